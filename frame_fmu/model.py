@@ -1,0 +1,87 @@
+"""FrameModel: the structure's physics behind one call, advance(t, h, base_acceleration).
+
+The same object runs inside the FMU (slave.py) and in the master's monolithic
+reference run, which is how co-simulation error is measured.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import StructureConfig
+from .errors import ConfigError, require_positive
+from .newmark import AverageAcceleration
+from .structure import assemble_stiffness, build_chain, modes, rayleigh_coefficients
+
+
+@dataclass(frozen=True)
+class ModalData:
+    frequency_hz: np.ndarray
+    shapes: np.ndarray
+
+
+class FrameModel:
+    """Linear axial response of a column or frame on a moving base.
+
+    Outputs after each :meth:`advance` (arrays of shape (n_dof,), DOF 0 lowest):
+    ``displacement_m`` and ``velocity_m_s`` relative to the base,
+    ``acceleration_m_s2`` absolute, and ``base_reaction_n``: the dynamic force
+    the base exerts on the structure, sum_i m_i a_abs_i (gravity excluded).
+    """
+
+    def __init__(self, config: StructureConfig):
+        self.config = config
+        self.chain = build_chain(config)
+        self.stiffness = assemble_stiffness(self.chain.element_stiffness_n_m)
+        omega, shapes = modes(self.stiffness, self.chain.mass_kg)
+        self.modal = ModalData(omega / (2.0 * math.pi), shapes)
+        self.beta_mass_1_s, self.beta_stiffness_s = rayleigh_coefficients(config.damping, omega)
+        self.damping = (
+            self.beta_mass_1_s * np.diag(self.chain.mass_kg) + self.beta_stiffness_s * self.stiffness
+        )
+        self.integrator = AverageAcceleration(self.chain.mass_kg, self.damping, self.stiffness)
+        self.base_acceleration_m_s2 = 0.0
+        self.time_s = 0.0
+
+    @property
+    def n_dof(self) -> int:
+        return self.chain.n_dof
+
+    def reset(self) -> None:
+        for arr in (self.integrator.x, self.integrator.v, self.integrator.a):
+            arr[:] = 0.0
+        self.base_acceleration_m_s2 = 0.0
+        self.time_s = 0.0
+
+    def substeps(self, h: float) -> int:
+        max_step = self.config.max_step_s
+        return 1 if max_step <= 0.0 else max(1, math.ceil(h / max_step - 1e-9))
+
+    def advance(self, t: float, h: float, base_acceleration_m_s2: float) -> None:
+        """Advance from ``t`` to ``t + h`` [s] under a base acceleration [m/s2] held over the step."""
+        require_positive("step size h", h)
+        if not math.isfinite(base_acceleration_m_s2):
+            raise ConfigError(
+                f"base_acceleration = {base_acceleration_m_s2!r} at t = {t:.6g} s is not allowed: "
+                "expected a finite number [m/s2]"
+            )
+        self.integrator.advance(base_acceleration_m_s2, h, self.substeps(h))
+        self.base_acceleration_m_s2 = base_acceleration_m_s2
+        self.time_s = t + h
+
+    @property
+    def displacement_m(self) -> np.ndarray:
+        return self.integrator.x
+
+    @property
+    def velocity_m_s(self) -> np.ndarray:
+        return self.integrator.v
+
+    @property
+    def acceleration_m_s2(self) -> np.ndarray:
+        return self.integrator.a + self.base_acceleration_m_s2
+
+    @property
+    def base_reaction_n(self) -> float:
+        return float(self.chain.mass_kg @ self.acceleration_m_s2)

@@ -1,0 +1,78 @@
+"""Newmark constant average acceleration (gamma = 1/2, beta = 1/4), eqs (17)-(30).
+
+Solves M x'' + C x' + K x = -M 1 a_base(t) in coordinates relative to the base.
+Per step (eq 28, right as printed):
+
+    [4M/dt^2 + 2C/dt + K] x1 = f1 + C (2/dt x0 + v0) + M (4/dt^2 x0 + 4/dt v0 + a0)
+    v1 = 2/dt (x1 - x0) - v0            (eq 27, with the paper's x'' misprint read as x')
+    a1 = M^-1 (f1 - C v1 - K x1)        (eq 30, M^-1 for the matrix case)
+
+The base acceleration is piecewise constant over a communication step (the
+soil reports the mean acceleration over each step). At a step boundary the
+relative acceleration is re-evaluated from equilibrium with the new input, so
+the load integral over the step is exact; the scheme is then the trapezoidal
+rule on the first-order form: unconditionally stable, second order, and
+energy conserving for an undamped linear system.
+"""
+
+import numpy as np
+import scipy.linalg
+
+
+class AverageAcceleration:
+    """Integrator state and the factorised effective stiffness for one step size.
+
+    Parameters
+    ----------
+    mass_kg : (n,) lumped masses
+    damping : (n, n) viscous damping matrix [N s/m]
+    stiffness : (n, n) stiffness matrix [N/m]
+    """
+
+    def __init__(self, mass_kg: np.ndarray, damping: np.ndarray, stiffness: np.ndarray):
+        self.m = np.asarray(mass_kg, dtype=float)
+        self.c = np.asarray(damping, dtype=float)
+        self.k = np.asarray(stiffness, dtype=float)
+        n = self.m.size
+        self.x = np.zeros(n)
+        self.v = np.zeros(n)
+        self.a = np.zeros(n)
+        self._dt = None
+        self._keff_inv = None
+        self._rhs = np.empty(n)
+        self._tmp = np.empty(n)
+
+    def _factorise(self, dt: float) -> None:
+        # Factorised once per step size. The effective stiffness is symmetric positive
+        # definite and tiny (n <= a few hundred), so its explicit inverse turns each
+        # step into one matrix-vector product instead of a Python-level solve call.
+        keff = self.k + (2.0 / dt) * self.c + np.diag(4.0 / dt**2 * self.m)
+        factor = scipy.linalg.cho_factor(keff)
+        self._keff_inv = scipy.linalg.cho_solve(factor, np.eye(self.m.size))
+        self._dt = dt
+
+    def equilibrium_acceleration(self, base_acceleration: float) -> np.ndarray:
+        """Relative acceleration from equilibrium at the current x, v and input (eq 30)."""
+        return -base_acceleration - (self.c @ self.v + self.k @ self.x) / self.m
+
+    def advance(self, base_acceleration: float, h: float, n_sub: int) -> None:
+        """Advance by ``h`` in ``n_sub`` equal steps under a constant base acceleration [m/s2]."""
+        dt = h / n_sub
+        if self._dt is None or dt != self._dt:
+            self._factorise(dt)
+        f = -self.m * base_acceleration
+        x, v, a, rhs, tmp = self.x, self.v, self.a, self._rhs, self._tmp
+        a[:] = self.equilibrium_acceleration(base_acceleration)
+        c2, m4, m4v = 2.0 / dt, 4.0 / dt**2, 4.0 / dt
+        for _ in range(n_sub):
+            np.multiply(x, c2, out=tmp)
+            tmp += v
+            rhs[:] = f + self.c @ tmp + self.m * (m4 * x + m4v * v + a)
+            x_new = self._keff_inv @ rhs
+            v[:] = c2 * (x_new - x) - v
+            x[:] = x_new
+            a[:] = (f - self.c @ v - self.k @ x) / self.m
+
+    def energy(self) -> float:
+        """Kinetic (relative) plus strain energy [J]."""
+        return 0.5 * float(self.m @ self.v**2) + 0.5 * float(self.x @ self.k @ self.x)

@@ -1,0 +1,97 @@
+"""Build the project's FMUs with pythonfmu into ``fmus/``.
+
+Each slave script is copied under a unique module name before building: under
+fmpy both FMUs share one interpreter and ``sys.modules``, and two modules both
+called ``slave`` would collide. The slaves import the installed physics
+packages, so the host Python needs this project installed (see ``sandframe fmu-env``).
+"""
+
+import importlib.util
+import json
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+FMU_DIR = Path(__file__).resolve().parent.parent / "fmus"
+
+
+@dataclass(frozen=True)
+class FmuSpec:
+    model_name: str  # the Fmi2Slave class name = modelIdentifier
+    package: str  # physics package holding slave.py
+    module_name: str  # unique module name inside the FMU
+
+
+FRAME = FmuSpec("CrackedFrame", "frame_fmu", "sandframe_frame_slave")
+SOIL = FmuSpec("SoilDeposit", "soil_fmu", "sandframe_soil_slave")
+SPECS = {spec.model_name: spec for spec in (FRAME, SOIL)}
+
+
+def package_dir(package: str) -> Path:
+    spec = importlib.util.find_spec(package)
+    if spec is None or spec.origin is None:
+        raise ModuleNotFoundError(f"package {package!r} is not installed: run `pip install -e .`")
+    return Path(spec.origin).parent
+
+
+def fmu_path(spec: FmuSpec, fmu_dir: Path = FMU_DIR, suffix: str = "") -> Path:
+    return Path(fmu_dir) / f"{spec.model_name}{suffix}.fmu"
+
+
+def is_stale(spec: FmuSpec, fmu_file: Path) -> bool:
+    """True if the FMU is missing or older than any source of its package."""
+    if not fmu_file.exists():
+        return True
+    built = fmu_file.stat().st_mtime
+    return any(p.stat().st_mtime > built for p in package_dir(spec.package).glob("*.py"))
+
+
+def requirements_text() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    lines = []
+    for dist in ("numpy", "scipy", "numba"):
+        try:
+            lines.append(f"{dist}>={version(dist)}")
+        except PackageNotFoundError:
+            lines.append(dist)
+    lines.append("sandframe  # this project: pip install <checkout of sandframe>")
+    return "\n".join(lines) + "\n"
+
+
+def build_fmu(spec: FmuSpec, dest: Path | None = None, layout: dict | None = None) -> Path:
+    """Build one FMU; ``layout`` is written to resources/<package-layout>.json for the slave."""
+    from pythonfmu.builder import FmuBuilder
+
+    dest = Path(dest) if dest is not None else fmu_path(spec)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="sandframe_build_") as tmp:
+        tmp = Path(tmp)
+        script = tmp / f"{spec.module_name}.py"
+        shutil.copy2(package_dir(spec.package) / "slave.py", script)
+        extra = []
+        if layout:
+            layout_file = tmp / f"{spec.package.split('_')[0]}_layout.json"
+            layout_file.write_text(json.dumps(layout))
+            extra.append(layout_file)
+        req = tmp / "requirements.txt"
+        req.write_text(requirements_text())
+        extra.append(req)
+        try:
+            FmuBuilder.build_FMU(script, dest=dest, project_files=extra)
+        finally:
+            # The builder imports the script by module name; drop it so a rebuild re-reads it.
+            sys.modules.pop(spec.module_name, None)
+            if str(tmp) in sys.path:
+                sys.path.remove(str(tmp))
+    return dest
+
+
+def ensure_fmu(spec: FmuSpec, fmu_dir: Path = FMU_DIR, force: bool = False) -> Path:
+    """Path of an up-to-date FMU, building it if missing or older than its sources."""
+    path = fmu_path(spec, fmu_dir)
+    if force or is_stale(spec, path):
+        build_fmu(spec, path)
+    return path

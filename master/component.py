@@ -1,0 +1,171 @@
+"""One FMU behind fmpy: variable names -> value references, typed errors, always freed.
+
+    with Component(path, "frame", params) as comp:
+        comp.set_inputs(...); comp.do_step(t, h); comp.get(["node4.displacement"])
+
+Leaving the ``with`` block terminates and frees the instance and removes its
+unzip folder, whatever happened.
+"""
+
+import shutil
+from pathlib import Path
+
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+
+FMI_STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+
+
+class FmuStepError(RuntimeError):
+    """An FMU refused a call (fmi2Discard, fmi2Error or fmi2Fatal).
+
+    Attributes: ``instance`` (name), ``time_s``, ``status`` ('discard', 'error',
+    'fatal'), ``log`` (the FMU's own messages for the call).
+    """
+
+    def __init__(self, instance: str, time_s: float | None, status: str, call: str, log: list[str]):
+        self.instance, self.time_s, self.status, self.log = instance, time_s, status, log
+        at = "" if time_s is None else f" at t = {time_s:.6g} s"
+        text = "; ".join(log) if log else "(no log message)"
+        super().__init__(f"FMU '{instance}' returned {status} from {call}{at}: {text}")
+
+
+class Component:
+    """An instantiated co-simulation FMU.
+
+    Parameters
+    ----------
+    fmu_path : path of the .fmu
+    instance_name : name used in messages and logs
+    parameters : name -> value (float, int, bool or str), set before initialisation
+    """
+
+    def __init__(self, fmu_path: Path, instance_name: str, parameters: dict | None = None):
+        self.path = Path(fmu_path)
+        self.name = instance_name
+        self.parameters = dict(parameters or {})
+        self.md = read_model_description(str(self.path))
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.log: list[str] = []
+        self._unzip = None
+        self._fmu = None
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def __enter__(self):
+        try:
+            self.open()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    def _logger(self, _component, _instance, status, _category, message):
+        text = message.decode(errors="replace") if isinstance(message, bytes) else str(message)
+        self.log.append(f"[{FMI_STATUS.get(status, status)}] {text}")
+
+    def _callbacks(self):
+        # Our own logger, so each FMU's messages are kept with the instance that sent them.
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(self._logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        return cb
+
+    def open(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        self._unzip = extract(str(self.path))
+        self._fmu = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=self._unzip,
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=self.name,
+        )
+        self._cb = self._callbacks()  # must outlive the instance
+        self._call("instantiate", None, lambda: self._fmu.instantiate(loggingOn=True, callbacks=self._cb))
+        self._call(
+            "setupExperiment",
+            start_time,
+            lambda: self._fmu.setupExperiment(startTime=start_time, stopTime=stop_time),
+        )
+        self._call("enterInitializationMode", start_time, self._fmu.enterInitializationMode)
+        self.set(self.parameters, start_time)
+        self._call("exitInitializationMode", start_time, self._fmu.exitInitializationMode)
+
+    def close(self) -> None:
+        fmu, self._fmu = self._fmu, None
+        if fmu is not None:
+            try:
+                fmu.terminate()
+            except Exception:  # noqa: BLE001 - terminate of a failed instance may fail too
+                pass
+            try:
+                fmu.freeInstance()
+            except Exception:  # noqa: BLE001
+                pass
+        if self._unzip is not None:
+            shutil.rmtree(self._unzip, ignore_errors=True)
+            self._unzip = None
+
+    @property
+    def unzip_directory(self):
+        return self._unzip
+
+    # -- calls -------------------------------------------------------------------------------
+    def _call(self, what: str, time_s, fn):
+        mark = len(self.log)
+        try:
+            return fn()
+        except Exception as err:  # fmpy raises FMICallException with .status
+            status = FMI_STATUS.get(getattr(err, "status", 3), "error")
+            raise FmuStepError(self.name, time_s, status, what, self.log[mark:] or [str(err)]) from err
+
+    def vr(self, names):
+        try:
+            return [self.variables[n].valueReference for n in names]
+        except KeyError as err:
+            raise KeyError(
+                f"FMU '{self.name}' has no variable {err.args[0]!r}; "
+                f"it has: {', '.join(sorted(self.variables))}"
+            ) from None
+
+    def set(self, values: dict, time_s: float | None = None) -> None:
+        by_type: dict[str, tuple[list, list]] = {}
+        for name, value in values.items():
+            var = self.variables.get(name)
+            if var is None:
+                self.vr([name])
+            by_type.setdefault(var.type, ([], []))
+            by_type[var.type][0].append(var.valueReference)
+            by_type[var.type][1].append(value)
+        setters = {
+            "Real": (self._fmu.setReal, float),
+            "Integer": (self._fmu.setInteger, int),
+            "Boolean": (self._fmu.setBoolean, bool),
+            "String": (self._fmu.setString, str),
+        }
+        for typ, (vrs, vals) in by_type.items():
+            setter, conv = setters[typ]
+            self._call(f"set{typ}", time_s, lambda s=setter, r=vrs, v=vals, c=conv: s(r, [c(x) for x in v]))
+
+    def set_real(self, vrs, values) -> None:
+        self._fmu.setReal(vrs, values)
+
+    def get_real(self, vrs) -> list[float]:
+        return self._fmu.getReal(vrs)
+
+    def get(self, names) -> list[float]:
+        return self.get_real(self.vr(names))
+
+    def do_step(self, t: float, h: float) -> None:
+        self._call(
+            "doStep", t, lambda: self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        )

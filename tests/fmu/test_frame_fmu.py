@@ -1,0 +1,91 @@
+"""The CrackedFrame FMU through fmpy against the same core run in-process."""
+
+import math
+import os
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from frame_fmu.config import ColumnConfig, Crack, FrameConfig, Storey, StructureConfig
+from frame_fmu.model import FrameModel
+from master.component import Component, FmuStepError
+
+H = 1e-3
+
+
+def harmonic(k):
+    return 6.3 * math.sin(2 * math.pi * 20 * k * H)
+
+
+def test_validates_clean(frame_fmu_path):
+    assert validate_fmu(str(frame_fmu_path)) == []
+
+
+def run_fmu(path, params, n_steps, names):
+    with Component(path, "frame", params) as comp:
+        vr_in = comp.vr(["base_acceleration"])
+        vr_out = comp.vr(names)
+        out = []
+        for k in range(n_steps):
+            comp.set_real(vr_in, [harmonic(k)])
+            comp.do_step(k * H, H)
+            out.append(comp.get_real(vr_out))
+    return np.array(out)
+
+
+def run_core(cfg, n_steps):
+    model = FrameModel(cfg)
+    out = []
+    for k in range(n_steps):
+        model.advance(k * H, H, harmonic(k))
+        out.append(np.concatenate([model.displacement_m, model.acceleration_m_s2, [model.base_reaction_n]]))
+    return np.array(out)
+
+
+def test_damaged_frame_matches_core(frame_fmu_path):
+    names = [f"node{j}.displacement" for j in range(1, 5)] + [f"node{j}.acceleration" for j in range(1, 5)]
+    names.append("base_reaction_force")
+    fmu = run_fmu(frame_fmu_path, {"storey_crack_depth_ratios": "0.6"}, 500, names)
+    storeys = tuple(Storey(floor_mass_kg=m, crack_depth_ratio=0.6) for m in (95e3, 90e3, 90e3, 90e3))
+    core = run_core(StructureConfig(frame=FrameConfig(storeys=storeys)), 500)
+    # Same code on the same inputs: equal to round-off (the XML start values are %.16g).
+    np.testing.assert_allclose(fmu, core, rtol=1e-12, atol=1e-15 * np.max(np.abs(core)))
+
+
+def test_column_output_nodes_at_quarter_points(frame_fmu_path):
+    params = {
+        "structure_kind": "column",
+        "column_elements": 8,
+        "column_crack_depth_ratio": 0.5,
+        "column_crack_element": 0,
+    }
+    with Component(frame_fmu_path, "col", params) as comp:
+        heights = comp.get([f"node{j}.height_m" for j in range(1, 5)])
+        f1 = comp.get(["frequency_mode1_hz"])[0]
+    assert heights == pytest.approx([0.75, 1.5, 2.25, 3.0])
+    model = FrameModel(
+        StructureConfig(
+            kind="column", column=ColumnConfig(n_elements=8, cracks=(Crack(depth_ratio=0.5, element=0),))
+        )
+    )
+    assert f1 == pytest.approx(model.modal.frequency_hz[0], rel=1e-14)
+
+
+def test_bad_parameter_fails_initialisation_with_message(frame_fmu_path):
+    comp = Component(frame_fmu_path, "bad", {"storey_crack_depth_ratios": "1.2"})
+    with pytest.raises(FmuStepError, match=r"storey.crack_depth_ratio = 1.2 .* 0 <= a/h < 1"):
+        with comp:
+            pass
+    assert comp.unzip_directory is None
+
+
+def test_nan_input_is_refused_with_message(frame_fmu_path):
+    with Component(frame_fmu_path, "nan", {}) as comp:
+        unzip = comp.unzip_directory
+        comp.do_step(0.0, H)
+        comp.set({"base_acceleration": float("nan")})
+        with pytest.raises(FmuStepError, match=r"base_acceleration = nan at t = 0.001 s") as info:
+            comp.do_step(H, H)
+        assert info.value.status == "discard"
+    assert not os.path.exists(unzip)
