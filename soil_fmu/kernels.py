@@ -1,0 +1,577 @@
+"""numba kernels of the 2D DEM: contact law, neighbour list, forces, integrator.
+
+All kernels take plain arrays and scalars (cached kernels freeze globals), and
+report trouble by status codes that the Python layer turns into exceptions.
+
+Conventions
+-----------
+- Grain i: pos[i] = (x, y) [m], vel[i] [m/s], omega[i] [rad/s, counter-clockwise],
+  radius[i] [m], mass[i] [kg], inertia[i] [kg m2], mat[i] material (layer) index.
+- Pair tables ``kn[a, b]``, ``ks``, ``beta``, ``mu``, ``mu_roll`` (shape (n_mat+1, n_mat+1));
+  index n_mat is the rigid base.
+- The column is periodic in x with period ``width``; the base is the plane y = base_y.
+- Contact i-j: n = (x_j - x_i)/|.|, t = (-n_y, n_x), overlap d = r_i + r_j - |x_j - x_i|
+  (= -D_n of eq 2). Normal force magnitude fn = kn d - c_n v_n with c_n = 2 beta sqrt(kn m_eff)
+  (eq 4: beta = -ln e / sqrt(pi^2 + ln^2 e)); fn is clipped at 0 (no attraction). Force on
+  i is -fn n. Tangential: Cundall-Strack spring, s += v_t dt, f_t = ks s on i along t, capped
+  |f_t| <= mu fn (the spring is reset to the cap when sliding). Torques r f_t on both grains.
+  Rolling resistance (optional): a rolling spring kr = ks r_eff^2 on the relative rotation,
+  capped at mu_roll r_eff fn.
+- Integrator: velocity Verlet (kick-drift-kick); forces use the half-step velocity.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+STATUS_OK = 0
+STATUS_NEIGHBOUR_OVERFLOW = 1
+STATUS_NON_FINITE = 2
+STATUS_OVERLAP = 3
+
+MOTION_HARMONIC_DISPLACEMENT = 0
+MOTION_HARMONIC_VELOCITY = 1
+MOTION_HARMONIC_ACCELERATION = 2
+MOTION_CONSTANT_ACCELERATION = 3  # base acceleration held over the call (records, FMU input)
+
+
+@njit(cache=True)
+def base_motion(kind, amp, omega_f, t, base):
+    """Base (y, v, a) at time t for the analytic kinds; ``base`` holds the integrated state
+    for MOTION_CONSTANT_ACCELERATION and is returned unchanged for it."""
+    if kind == MOTION_HARMONIC_DISPLACEMENT:
+        s, c = math.sin(omega_f * t), math.cos(omega_f * t)
+        return amp * s, amp * omega_f * c, -amp * omega_f * omega_f * s
+    if kind == MOTION_HARMONIC_VELOCITY:
+        s, c = math.sin(omega_f * t), math.cos(omega_f * t)
+        return amp * (1.0 - c) / omega_f, amp * s, amp * omega_f * c
+    if kind == MOTION_HARMONIC_ACCELERATION:
+        s, c = math.sin(omega_f * t), math.cos(omega_f * t)
+        return amp * (t - s / omega_f) / omega_f, amp * (1.0 - c) / omega_f, amp * s
+    return base[0], base[1], base[2]
+
+
+@njit(cache=True, inline="always")
+def min_image(dx, width):
+    return dx - width * math.floor(dx / width + 0.5)
+
+
+# --- neighbour list -------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def build_neighbours(pos, radius, width, cutoff_extra, nb_start, nb_j, capacity):
+    """Half neighbour list (j > i) of pairs closer than r_i + r_j + cutoff_extra.
+
+    Cell list over the periodic x and the occupied y range: O(N) time and memory.
+    Fills ``nb_start`` (n+1,) and ``nb_j`` (capacity,) CSR-style and returns the number of
+    pairs, or -(needed) if ``capacity`` is too small (nothing valid is written then).
+    """
+    n = pos.shape[0]
+    rmax = 0.0
+    ymin, ymax = 1e300, -1e300
+    for i in range(n):
+        rmax = max(rmax, radius[i])
+        ymin = min(ymin, pos[i, 1])
+        ymax = max(ymax, pos[i, 1])
+    cell = 2.0 * rmax + cutoff_extra
+    nx = int(width / cell)
+    if nx < 3:
+        nx = 1  # narrow column: one cell across, the minimum image finds every pair once
+    ny = max(1, int((ymax - ymin) / cell) + 1)
+    cw = width / nx
+    count = np.zeros(nx * ny + 1, np.int64)
+    cell_of = np.empty(n, np.int64)
+    for i in range(n):
+        cx = int((pos[i, 0] - width * math.floor(pos[i, 0] / width)) / cw)
+        cx = min(max(cx, 0), nx - 1)
+        cy = min(max(int((pos[i, 1] - ymin) / cell), 0), ny - 1)
+        c = cy * nx + cx
+        cell_of[i] = c
+        count[c + 1] += 1
+    for c in range(nx * ny):
+        count[c + 1] += count[c]
+    order = np.empty(n, np.int64)
+    fill = count[:-1].copy()
+    for i in range(n):
+        c = cell_of[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    xs = np.empty(3, np.int64)
+    total = 0
+    for i in range(n):
+        nb_start[i] = total
+        c = cell_of[i]
+        cx, cy = c % nx, c // nx
+        nxs = 1 if nx == 1 else 3
+        if nx == 1:
+            xs[0] = 0
+        else:
+            xs[0], xs[1], xs[2] = (cx - 1) % nx, cx, (cx + 1) % nx
+        for dy in range(-1, 2):
+            yy = cy + dy
+            if yy < 0 or yy >= ny:
+                continue
+            for a in range(nxs):
+                cc = yy * nx + xs[a]
+                for q in range(count[cc], count[cc + 1]):
+                    j = order[q]
+                    if j <= i:
+                        continue
+                    dx = min_image(pos[j, 0] - pos[i, 0], width)
+                    dyy = pos[j, 1] - pos[i, 1]
+                    lim = radius[i] + radius[j] + cutoff_extra
+                    if dx * dx + dyy * dyy < lim * lim:
+                        if total < capacity:
+                            nb_j[total] = j
+                        total += 1
+    nb_start[n] = total
+    if total > capacity:
+        return -total
+    return total
+
+
+@njit(cache=True)
+def transfer_history(n, old_start, old_j, old_hist, new_start, new_j, new_hist):
+    """Carry each pair's contact history (columns of ``*_hist``) over a list rebuild."""
+    for i in range(n):
+        for p in range(new_start[i], new_start[i + 1]):
+            j = new_j[p]
+            for h in range(new_hist.shape[1]):
+                new_hist[p, h] = 0.0
+            for q in range(old_start[i], old_start[i + 1]):
+                if old_j[q] == j:
+                    for h in range(new_hist.shape[1]):
+                        new_hist[p, h] = old_hist[q, h]
+                    break
+
+
+# --- forces ---------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _contact(
+    i,
+    j_is_base,
+    mi,
+    mj,
+    ri,
+    rj,
+    nx,
+    ny,
+    overlap,
+    vrx,
+    vry,
+    wsum,
+    wrel,
+    kn,
+    ks,
+    beta,
+    mu,
+    mu_roll,
+    hist,
+    p,
+    dt,
+    tangential,
+    rolling,
+):
+    """Forces of one contact on grain i: returns (fx, fy, torque_i, torque_j, fn).
+
+    vr = v_j - v_i (translational), wsum = omega_i r_i + omega_j r_j, wrel = omega_j - omega_i.
+    """
+    meff = mi if j_is_base else mi * mj / (mi + mj)
+    vn = vrx * nx + vry * ny
+    fn = kn * overlap - 2.0 * beta * math.sqrt(kn * meff) * vn
+    if fn < 0.0:
+        fn = 0.0
+    fx = -fn * nx
+    fy = -fn * ny
+    ti = 0.0
+    tj = 0.0
+    if tangential:
+        tx, ty = -ny, nx
+        vt = vrx * tx + vry * ty - wsum
+        s = hist[p, 0] + vt * dt
+        ft = ks * s
+        cap = mu * fn
+        if abs(ft) > cap:
+            ft = math.copysign(cap, ft)
+            s = ft / ks if ks > 0.0 else 0.0
+        hist[p, 0] = s
+        fx += ft * tx
+        fy += ft * ty
+        ti = ri * ft
+        tj = rj * ft
+        if rolling:
+            reff = ri if j_is_base else ri * rj / (ri + rj)
+            kr = ks * reff * reff
+            th = hist[p, 1] + wrel * dt
+            m_r = kr * th
+            cap_r = mu_roll * reff * fn
+            if abs(m_r) > cap_r:
+                m_r = math.copysign(cap_r, m_r)
+                th = m_r / kr if kr > 0.0 else 0.0
+            hist[p, 1] = th
+            ti += m_r
+            tj -= m_r
+    return fx, fy, ti, tj, fn
+
+
+@njit(cache=True)
+def compute_forces(
+    pos,
+    vel,
+    omega,
+    radius,
+    mass,
+    mat,
+    kn_t,
+    ks_t,
+    beta_t,
+    mu_t,
+    mur_t,
+    gravity,
+    width,
+    base_y,
+    base_v,
+    nb_start,
+    nb_j,
+    nb_hist,
+    wall_hist,
+    dt,
+    tangential,
+    rolling,
+    force,
+    torque,
+    stats,
+):
+    """Contact and gravity forces into ``force`` (n, 2) and ``torque`` (n,).
+
+    ``stats`` (3,) receives: [0] largest overlap / radius, [1] total normal force on the
+    base [N] (downward on the base), [2] number of contacts.
+    """
+    n = pos.shape[0]
+    wall = kn_t.shape[0] - 1
+    max_ratio = 0.0
+    base_force = 0.0
+    n_contacts = 0
+    for i in range(n):
+        force[i, 0] = 0.0
+        force[i, 1] = -mass[i] * gravity
+        torque[i] = 0.0
+    for i in range(n):
+        ri = radius[i]
+        a = mat[i]
+        for p in range(nb_start[i], nb_start[i + 1]):
+            j = nb_j[p]
+            dx = min_image(pos[j, 0] - pos[i, 0], width)
+            dy = pos[j, 1] - pos[i, 1]
+            rj = radius[j]
+            d2 = dx * dx + dy * dy
+            rs = ri + rj
+            if d2 >= rs * rs:
+                nb_hist[p, 0] = 0.0
+                nb_hist[p, 1] = 0.0
+                continue
+            d = math.sqrt(d2)
+            nx, ny = dx / d, dy / d
+            overlap = rs - d
+            b = mat[j]
+            fx, fy, ti, tj, fn = _contact(
+                i,
+                False,
+                mass[i],
+                mass[j],
+                ri,
+                rj,
+                nx,
+                ny,
+                overlap,
+                vel[j, 0] - vel[i, 0],
+                vel[j, 1] - vel[i, 1],
+                omega[i] * ri + omega[j] * rj,
+                omega[j] - omega[i],
+                kn_t[a, b],
+                ks_t[a, b],
+                beta_t[a, b],
+                mu_t[a, b],
+                mur_t[a, b],
+                nb_hist,
+                p,
+                dt,
+                tangential,
+                rolling,
+            )
+            force[i, 0] += fx
+            force[i, 1] += fy
+            force[j, 0] -= fx
+            force[j, 1] -= fy
+            torque[i] += ti
+            torque[j] += tj
+            n_contacts += 1
+            ratio = overlap / min(ri, rj)
+            if ratio > max_ratio:
+                max_ratio = ratio
+        # The base: a rigid plane below, n = (0, -1), contact point velocity (0, base_v).
+        overlap = ri - (pos[i, 1] - base_y)
+        if overlap > 0.0:
+            fx, fy, ti, tj, fn = _contact(
+                i,
+                True,
+                mass[i],
+                0.0,
+                ri,
+                0.0,
+                0.0,
+                -1.0,
+                overlap,
+                -vel[i, 0],
+                base_v - vel[i, 1],
+                omega[i] * ri,
+                -omega[i],
+                kn_t[a, wall],
+                ks_t[a, wall],
+                beta_t[a, wall],
+                mu_t[a, wall],
+                mur_t[a, wall],
+                wall_hist,
+                i,
+                dt,
+                tangential,
+                rolling,
+            )
+            force[i, 0] += fx
+            force[i, 1] += fy
+            torque[i] += ti
+            base_force += fn
+            n_contacts += 1
+            if overlap / ri > max_ratio:
+                max_ratio = overlap / ri
+        else:
+            wall_hist[i, 0] = 0.0
+            wall_hist[i, 1] = 0.0
+    stats[0] = max_ratio
+    stats[1] = base_force
+    stats[2] = n_contacts
+
+
+# --- time stepping --------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def run_steps(
+    n_steps,
+    t0,
+    dt,
+    pos,
+    vel,
+    omega,
+    force,
+    torque,
+    radius,
+    mass,
+    inertia,
+    mat,
+    kn_t,
+    ks_t,
+    beta_t,
+    mu_t,
+    mur_t,
+    gravity,
+    width,
+    motion_kind,
+    amp,
+    omega_f,
+    base,
+    bufs_start,
+    bufs_j,
+    bufs_hist,
+    current,
+    wall_hist,
+    ref_pos,
+    skin,
+    capacity,
+    tangential,
+    rolling,
+    background_damping,
+    max_overlap_ratio,
+    stats,
+    out_status,
+):
+    """Advance ``n_steps`` velocity-Verlet steps of size ``dt`` from time ``t0``.
+
+    ``bufs_*`` hold two neighbour-list buffers (index 0/1); ``current`` (1,) says which is
+    live and is updated on rebuilds (rebuilt when a grain has moved more than skin/2 since
+    the last build). ``base`` (3,) is the base (y, v, a), updated. ``background_damping``
+    [1/s] adds -c m v (used only while a deposit settles). ``stats`` (5,): largest overlap
+    ratio seen, mean base force over the steps [N], contacts at the end, rebuild count,
+    work done by the base on the grains [J].
+    ``out_status`` (2,): [status code, steps done]. Returns nothing; allocates nothing per
+    step.
+    """
+    n = pos.shape[0]
+    fstats = np.zeros(3)
+    cur = current[0]
+    max_ratio_seen = 0.0
+    base_force_sum = 0.0
+    base_work = 0.0
+    rebuilds = 0
+    half = 0.5 * dt
+    for step in range(n_steps):
+        t = t0 + step * dt
+        # Kick (half) and drift.
+        disp2 = 0.0
+        for i in range(n):
+            im = 1.0 / mass[i]
+            vel[i, 0] += half * force[i, 0] * im
+            vel[i, 1] += half * force[i, 1] * im
+            pos[i, 0] += dt * vel[i, 0]
+            pos[i, 1] += dt * vel[i, 1]
+            if tangential:
+                omega[i] += half * torque[i] / inertia[i]
+            ddx = pos[i, 0] - ref_pos[i, 0]
+            ddy = pos[i, 1] - ref_pos[i, 1]
+            disp2 = max(disp2, ddx * ddx + ddy * ddy)
+        # Neighbour list.
+        if disp2 > 0.25 * skin * skin:
+            other = 1 - cur
+            cnt = build_neighbours(pos, radius, width, skin, bufs_start[other], bufs_j[other], capacity)
+            if cnt < 0:
+                # Undo this step's drift so the caller can grow the buffers and resume.
+                for i in range(n):
+                    pos[i, 0] -= dt * vel[i, 0]
+                    pos[i, 1] -= dt * vel[i, 1]
+                    vel[i, 0] -= half * force[i, 0] / mass[i]
+                    vel[i, 1] -= half * force[i, 1] / mass[i]
+                    if tangential:
+                        omega[i] -= half * torque[i] / inertia[i]
+                out_status[0] = STATUS_NEIGHBOUR_OVERFLOW
+                out_status[1] = step
+                capacity_needed = -cnt
+                stats[2] = capacity_needed
+                current[0] = cur
+                return
+            transfer_history(
+                n,
+                bufs_start[cur],
+                bufs_j[cur],
+                bufs_hist[cur],
+                bufs_start[other],
+                bufs_j[other],
+                bufs_hist[other],
+            )
+            cur = other
+            rebuilds += 1
+            for i in range(n):
+                ref_pos[i, 0] = pos[i, 0]
+                ref_pos[i, 1] = pos[i, 1]
+        # Base at the end of the step and its mid-step velocity.
+        if motion_kind == MOTION_CONSTANT_ACCELERATION:
+            v_half = base[1] + half * base[2]
+            base[0] += dt * v_half
+            base[1] = v_half + half * base[2]
+            base_y = base[0]
+        else:
+            base_y, _, _ = base_motion(motion_kind, amp, omega_f, t + dt, base)
+            _, v_half, _ = base_motion(motion_kind, amp, omega_f, t + half, base)
+            yb, vb, ab = base_motion(motion_kind, amp, omega_f, t + dt, base)
+            base[0], base[1], base[2] = yb, vb, ab
+        compute_forces(
+            pos,
+            vel,
+            omega,
+            radius,
+            mass,
+            mat,
+            kn_t,
+            ks_t,
+            beta_t,
+            mu_t,
+            mur_t,
+            gravity,
+            width,
+            base_y,
+            v_half,
+            bufs_start[cur],
+            bufs_j[cur],
+            bufs_hist[cur],
+            wall_hist,
+            dt,
+            tangential,
+            rolling,
+            force,
+            torque,
+            fstats,
+        )
+        if background_damping > 0.0:
+            for i in range(n):
+                force[i, 0] -= background_damping * mass[i] * vel[i, 0]
+                force[i, 1] -= background_damping * mass[i] * vel[i, 1]
+                torque[i] -= background_damping * inertia[i] * omega[i]
+        # Kick (half).
+        for i in range(n):
+            im = 1.0 / mass[i]
+            vel[i, 0] += half * force[i, 0] * im
+            vel[i, 1] += half * force[i, 1] * im
+            if tangential:
+                omega[i] += half * torque[i] / inertia[i]
+        base_force_sum += fstats[1]
+        base_work += fstats[1] * v_half * dt  # the base pushes the grains up with fstats[1]
+        if fstats[0] > max_ratio_seen:
+            max_ratio_seen = fstats[0]
+        if fstats[0] > max_overlap_ratio or not math.isfinite(fstats[1]):
+            out_status[0] = STATUS_OVERLAP if math.isfinite(fstats[1]) else STATUS_NON_FINITE
+            out_status[1] = step + 1
+            stats[0] = max_ratio_seen
+            stats[1] = base_force_sum / (step + 1)
+            stats[2] = fstats[2]
+            stats[3] = rebuilds
+            stats[4] = base_work
+            current[0] = cur
+            return
+    current[0] = cur
+    stats[4] = base_work
+    stats[0] = max_ratio_seen
+    stats[1] = base_force_sum / max(n_steps, 1)
+    stats[2] = fstats[2]
+    stats[3] = rebuilds
+    out_status[0] = STATUS_OK
+    out_status[1] = n_steps
+
+
+@njit(cache=True)
+def group_mean_velocity(vel, group, n_groups, out):
+    """Mean vertical velocity of each grain group (group[i] = -1: in none)."""
+    cnt = np.zeros(n_groups)
+    for g in range(n_groups):
+        out[g] = 0.0
+    for i in range(vel.shape[0]):
+        g = group[i]
+        if g >= 0:
+            out[g] += vel[i, 1]
+            cnt[g] += 1.0
+    for g in range(n_groups):
+        if cnt[g] > 0:
+            out[g] /= cnt[g]
+
+
+@njit(cache=True)
+def elastic_energy(pos, radius, mat, kn_t, ks_t, width, base_y, nb_start, nb_j, nb_hist, wall_hist):
+    """Energy stored in the normal and tangential contact springs [J]."""
+    n = pos.shape[0]
+    wall = kn_t.shape[0] - 1
+    e = 0.0
+    for i in range(n):
+        for p in range(nb_start[i], nb_start[i + 1]):
+            j = nb_j[p]
+            dx = min_image(pos[j, 0] - pos[i, 0], width)
+            dy = pos[j, 1] - pos[i, 1]
+            d = math.sqrt(dx * dx + dy * dy)
+            ov = radius[i] + radius[j] - d
+            if ov > 0.0:
+                e += 0.5 * kn_t[mat[i], mat[j]] * ov * ov + 0.5 * ks_t[mat[i], mat[j]] * nb_hist[p, 0] ** 2
+        ov = radius[i] - (pos[i, 1] - base_y)
+        if ov > 0.0:
+            e += 0.5 * kn_t[mat[i], wall] * ov * ov + 0.5 * ks_t[mat[i], wall] * wall_hist[i, 0] ** 2
+    return e

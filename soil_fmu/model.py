@@ -1,0 +1,229 @@
+"""SoilModel: the shaken deposit behind one call, advance(t, h, bedrock_acceleration).
+
+The surface signal is the mean over the surface band (grains whose top lies within
+``surface_band_diameters`` mean diameters of the free surface after settling). The
+reported acceleration is the change of the band's mean vertical velocity over the
+communication step divided by h: the mean acceleration over the step, so a structure
+driven by it (held over the step) gets the right base velocity at every step end,
+even when surface grains fly and land within the step.
+"""
+
+import math
+
+import numpy as np
+
+from frame_fmu.errors import ConfigError, require_positive
+
+from . import kernels as K
+from .config import SoilConfig
+from .packing import contact_period, load_or_settle
+from .system import GrainSystem, pair_tables
+
+_MOTION = {
+    "displacement": K.MOTION_HARMONIC_DISPLACEMENT,
+    "velocity": K.MOTION_HARMONIC_VELOCITY,
+    "acceleration": K.MOTION_HARMONIC_ACCELERATION,
+    "record": K.MOTION_CONSTANT_ACCELERATION,
+    "input": K.MOTION_CONSTANT_ACCELERATION,
+    "none": K.MOTION_CONSTANT_ACCELERATION,
+}
+
+
+def record_mean_acceleration(t_rec: np.ndarray, a_rec: np.ndarray, t0: float, t1: float) -> float:
+    """Mean over [t0, t1] of the record's piecewise-linear acceleration (zero outside it)."""
+    ts = np.concatenate([[t0], t_rec[(t_rec > t0) & (t_rec < t1)], [t1]])
+    a = np.interp(ts, t_rec, a_rec, left=0.0, right=0.0)
+    return float(np.sum(0.5 * (a[1:] + a[:-1]) * np.diff(ts)) / (t1 - t0))
+
+
+def surface_band(pos, radius, width, thickness_m):
+    """Mask of grains whose top lies within ``thickness_m`` below the free surface.
+
+    The free surface is the mean, over bins two mean diameters wide, of the highest grain
+    top in each bin (robust to a single grain lying high)."""
+    top = pos[:, 1] + radius
+    bin_w = 4.0 * float(np.mean(radius))
+    n_bins = max(1, int(width / bin_w))
+    b = np.minimum((np.mod(pos[:, 0], width) / width * n_bins).astype(int), n_bins - 1)
+    highest = np.full(n_bins, -np.inf)
+    np.maximum.at(highest, b, top)
+    surface = float(np.mean(highest[np.isfinite(highest)]))
+    return top > surface - thickness_m, surface
+
+
+class SoilModel:
+    """The deposit, settled (or loaded from the cache), ready to be shaken.
+
+    After each :meth:`advance` the attributes below hold the step's outputs:
+    ``surface_acceleration`` (mean over the step) [m/s2], ``surface_velocity`` [m/s],
+    ``surface_displacement`` [m] (band mean, from its settled position),
+    ``bedrock_acceleration`` (mean over the step), ``bedrock_velocity``,
+    ``bedrock_displacement``, ``base_force`` (mean normal force of the grains on the base
+    over the step) [N], ``max_overlap_ratio`` [-], ``kinetic_energy`` [J] (if asked for),
+    ``probe_acceleration`` (n_interfaces,) [m/s2] (if asked for).
+    """
+
+    def __init__(self, config: SoilConfig, use_cache: bool = True, progress=None):
+        self.config = config
+        dep = config.deposit
+        state, self.from_cache = load_or_settle(dep, use_cache=use_cache, progress=progress)
+        self.settle_time_s = float(state.get("settle_time_s", np.nan))
+        tables = pair_tables(dep.layers)
+        skin = config.numerics.skin_ratio * dep.mean_radius_m
+        self.system = GrainSystem(
+            state["pos"],
+            state["radius"],
+            state["mass"],
+            state["inertia"],
+            state["mat"],
+            tables,
+            dep.width_m,
+            dep.gravity_m_s2,
+            skin,
+            tangential=config.tangential,
+            rolling=config.rolling,
+        )
+        s = self.system
+        K.transfer_history(s.n, state["nb_start"], state["nb_j"], state["nb_hist"], *s.live())
+        s.wall_hist[:] = state["wall_hist"]
+        self.contact_period_s = contact_period(s.mass, s.kn)
+        self.stability_limit_s = s.stability_limit()
+        num = config.numerics
+        if num.dt_s > 0.0:
+            if num.dt_s > self.stability_limit_s and not num.allow_unstable:
+                raise ConfigError(
+                    f"numerics.dt_s = {num.dt_s:.6g} s is not allowed: expected <= the stability limit "
+                    f"{self.stability_limit_s:.6g} s of this deposit (set numerics.allow_unstable to "
+                    "try anyway; instability is then detected and stopped)"
+                )
+            self.dt_s = num.dt_s
+        else:
+            self.dt_s = min(num.dt_fraction * self.contact_period_s, 0.5 * self.stability_limit_s)
+        self._motion = _MOTION[config.excitation.kind]
+        exc = config.excitation
+        self._omega_f = 2.0 * math.pi * exc.frequency_hz
+        self._amp = exc.amplitude if exc.kind in ("displacement", "velocity", "acceleration") else 0.0
+        self._rec_t = np.asarray(exc.record_time_s, dtype=float)
+        self._rec_a = np.asarray(exc.record_acceleration_m_s2, dtype=float)
+        # Measurement groups: 0 = surface band, 1.. = layer-interface probes.
+        d_mean = 2.0 * dep.mean_radius_m
+        band, self.surface_height_m = surface_band(
+            s.pos, s.radius, dep.width_m, config.outputs.surface_band_diameters * d_mean
+        )
+        self.group = np.where(band, 0, -1).astype(np.int64)
+        self.interface_height_m = np.zeros(0)
+        if config.outputs.probes and len(dep.layers) > 1:
+            heights = []
+            for k in range(len(dep.layers) - 1):
+                below, above = s.pos[s.mat == k, 1], s.pos[s.mat == k + 1, 1]
+                h_int = 0.5 * (below.max() + above.min())
+                heights.append(h_int)
+                sel = (np.abs(s.pos[:, 1] - h_int) < 0.5 * d_mean) & (self.group < 0)
+                self.group[sel] = k + 1
+            self.interface_height_m = np.array(heights)
+        self.n_groups = 1 + self.interface_height_m.size
+        self._gv = np.zeros(self.n_groups)
+        self._gv0 = np.zeros(self.n_groups)
+        self.n_surface_grains = int(np.sum(band))
+        self._band_y0 = float(np.mean(s.pos[band, 1]))
+        self._initial = (
+            s.pos.copy(),
+            s.vel.copy(),
+            s.omega.copy(),
+            s.wall_hist.copy(),
+            tuple(a.copy() for a in s.live()),
+        )
+        self.reset()
+
+    # -- properties users need to see -------------------------------------------------------------
+    @property
+    def n_grains(self) -> int:
+        return self.system.n
+
+    @property
+    def mass_model(self) -> str:
+        return self.config.deposit.mass_model
+
+    @property
+    def deposit_height_m(self) -> float:
+        return self.surface_height_m
+
+    def reset(self) -> None:
+        s = self.system
+        pos, vel, omega, wall, (start, nbj, hist) = self._initial
+        s.pos[:] = pos
+        s.vel[:] = vel
+        s.omega[:] = omega
+        s.wall_hist[:] = wall
+        s.current[0] = 0
+        s.nb_start[0][:] = start
+        s.nb_j[0][: nbj.size] = nbj
+        s.nb_hist[0][: hist.shape[0]] = hist
+        s.ref_pos[:] = s.pos
+        s.base[:] = 0.0
+        if self._motion != K.MOTION_CONSTANT_ACCELERATION:
+            s.base[:] = K.base_motion(self._motion, self._amp, self._omega_f, 0.0, s.base)
+        s.compute_forces(self.dt_s)
+        self.time_s = 0.0
+        self.grain_steps = 0
+        self.surface_acceleration = 0.0
+        self.surface_velocity = 0.0
+        self.surface_displacement = 0.0
+        self.bedrock_acceleration = float(s.base[2])
+        self.bedrock_velocity = float(s.base[1])
+        self.bedrock_displacement = float(s.base[0])
+        self.base_force = float(np.sum(s.mass) * self.config.deposit.gravity_m_s2)
+        self.max_overlap_ratio = 0.0
+        self.kinetic_energy = s.kinetic_energy() if self.config.outputs.energy else 0.0
+        self.probe_acceleration = np.zeros(self.n_groups - 1)
+
+    def substeps(self, h: float) -> int:
+        return max(1, math.ceil(h / self.dt_s - 1e-9))
+
+    def advance(self, t: float, h: float, bedrock_acceleration: float | None = None) -> None:
+        """Advance from ``t`` to ``t + h`` [s]. ``bedrock_acceleration`` [m/s2] is used (held
+        over the step) when the excitation kind is 'input'."""
+        require_positive("step size h", h)
+        s = self.system
+        kind = self.config.excitation.kind
+        if kind == "input":
+            a = 0.0 if bedrock_acceleration is None else float(bedrock_acceleration)
+            if not math.isfinite(a):
+                raise ConfigError(
+                    f"bedrock_acceleration = {a!r} at t = {t:.6g} s is not allowed: "
+                    "expected a finite number [m/s2]"
+                )
+            s.base[2] = a
+        elif kind == "record":
+            s.base[2] = record_mean_acceleration(self._rec_t, self._rec_a, t, t + h)
+        elif kind == "none":
+            s.base[2] = 0.0
+        n_sub = self.substeps(h)
+        dt = h / n_sub
+        K.group_mean_velocity(s.vel, self.group, self.n_groups, self._gv0)
+        vb0 = float(s.base[1])
+        stats = s.run(
+            n_sub,
+            t,
+            dt,
+            self._motion,
+            self._amp,
+            self._omega_f,
+            max_overlap_ratio=self.config.numerics.max_overlap_ratio,
+        )
+        K.group_mean_velocity(s.vel, self.group, self.n_groups, self._gv)
+        self.surface_acceleration = (self._gv[0] - self._gv0[0]) / h
+        self.surface_velocity = float(self._gv[0])
+        band = self.group == 0
+        self.surface_displacement = float(np.mean(s.pos[band, 1])) - self._band_y0
+        if self.n_groups > 1:
+            self.probe_acceleration = (self._gv[1:] - self._gv0[1:]) / h
+        self.bedrock_acceleration = (float(s.base[1]) - vb0) / h
+        self.bedrock_velocity = float(s.base[1])
+        self.bedrock_displacement = float(s.base[0])
+        self.base_force = float(stats[1])
+        self.max_overlap_ratio = float(stats[0])
+        if self.config.outputs.energy:
+            self.kinetic_energy = s.kinetic_energy()
+        self.time_s = t + h
+        self.grain_steps += n_sub * s.n

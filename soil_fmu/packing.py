@@ -1,0 +1,161 @@
+"""Deposit generation and settling, cached on disk by the generation parameters.
+
+Grains are drawn layer by layer (bottom layer first) with radii uniform in
+[radius_min, radius_max], placed without overlap on a loose jittered lattice, then
+settled under gravity with the layers' contact law, the preset's settling friction
+and a background damping (1/s) that only speeds settling up. Settling ends when the
+kinetic energy is below ``settle_ke_ratio`` x sum(m g r) and at least 0.2 s has passed.
+The same parameters and seed give the same deposit; the settled state is stored as
+``<cache>/deposit-<hash>.npz`` (cache: $SANDFRAME_CACHE or ~/.cache/sandframe).
+"""
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from frame_fmu.errors import ConfigError
+
+from . import kernels as K
+from .config import Deposit
+from .system import GrainSystem, pair_tables
+
+PACKING_VERSION = "1"
+SETTLE_BACKGROUND_DAMPING = 20.0  # 1/s
+SETTLE_MAX_TIME_S = 30.0
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("SANDFRAME_CACHE", Path.home() / ".cache" / "sandframe"))
+
+
+def deposit_key(deposit: Deposit) -> str:
+    fields = dataclasses.asdict(deposit)
+    fields["_version"] = PACKING_VERSION
+    blob = json.dumps(fields, sort_keys=True, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()[:20]
+
+
+def grain_mass(deposit: Deposit, radius, density):
+    """Mass and moment of inertia of each grain for the deposit's mass model."""
+    if deposit.mass_model == "sphere":
+        mass = 4.0 / 3.0 * math.pi * radius**3 * density
+        return mass, 0.4 * mass * radius**2
+    mass = math.pi * radius**2 * deposit.disk_thickness_m * density
+    return mass, 0.5 * mass * radius**2
+
+
+def initial_grains(deposit: Deposit):
+    """Radii, layer index and non-overlapping start positions (n, 2)."""
+    rng = np.random.default_rng(deposit.seed)
+    radius, mat, density = [], [], []
+    for k, layer in enumerate(deposit.layers):
+        radius.append(rng.uniform(layer.radius_min_m, layer.radius_max_m, layer.n_grains))
+        mat.append(np.full(layer.n_grains, k))
+        density.append(np.full(layer.n_grains, layer.density_kg_m3))
+    radius = np.concatenate(radius)
+    mat = np.concatenate(mat)
+    density = np.concatenate(density)
+    pos = np.empty((radius.size, 2))
+    y = 0.0
+    i = 0
+    for layer in deposit.layers:
+        spacing = 2.0 * layer.radius_max_m * 1.02
+        per_row = max(1, int(deposit.width_m / spacing))
+        dx = deposit.width_m / per_row
+        if dx < spacing:
+            raise ConfigError(
+                f"deposit.width_m = {deposit.width_m} is not allowed: expected at least one "
+                f"grain diameter ({spacing:.4g} m) of layer grains"
+            )
+        for q in range(layer.n_grains):
+            col = q % per_row
+            if col == 0:
+                y += spacing
+            jitter = (dx - 2.0 * radius[i]) * (rng.uniform() - 0.5) * 0.9
+            pos[i] = ((col + 0.5) * dx + jitter, y)
+            i += 1
+    return pos, radius, mat, density
+
+
+def settle(deposit: Deposit, progress=None) -> GrainSystem:
+    pos, radius, mat, density = initial_grains(deposit)
+    mass, inertia = grain_mass(deposit, radius, density)
+    tables = pair_tables(deposit.layers, friction_override=deposit.settle_friction)
+    tangential = deposit.settle_friction > 0.0
+    skin = 0.3 * float(np.mean(radius))
+    sys_ = GrainSystem(
+        pos,
+        radius,
+        mass,
+        inertia,
+        mat,
+        tables,
+        deposit.width_m,
+        deposit.gravity_m_s2,
+        skin,
+        tangential=tangential,
+        rolling=False,
+    )
+    dt = 0.02 * contact_period(mass, tables[0])
+    sys_.compute_forces(dt)
+    scale = float(np.sum(mass * max(deposit.gravity_m_s2, 1e-3) * radius))
+    chunk = max(1, int(0.01 / dt))
+    t = 0.0
+    while True:
+        sys_.run(chunk, t, dt, K.MOTION_CONSTANT_ACCELERATION, background_damping=SETTLE_BACKGROUND_DAMPING)
+        t += chunk * dt
+        ke = sys_.kinetic_energy()
+        if progress is not None:
+            progress(t, ke / scale)
+        if t >= 0.2 and ke < deposit.settle_ke_ratio * scale:
+            break
+        if t > SETTLE_MAX_TIME_S:
+            raise RuntimeError(
+                f"deposit did not settle within {SETTLE_MAX_TIME_S} s simulated "
+                f"(kinetic energy ratio {ke / scale:.3g} > {deposit.settle_ke_ratio})"
+            )
+    sys_.vel[:] = 0.0
+    sys_.omega[:] = 0.0
+    sys_.settle_time_s = t
+    return sys_
+
+
+def contact_period(mass, kn_table) -> float:
+    """Shortest contact period T_c = 2 pi sqrt(m_eff,min / k_n,max) [s] (two lightest grains)."""
+    m_eff = 0.5 * float(np.min(mass))
+    return 2.0 * math.pi * math.sqrt(m_eff / float(np.max(kn_table)))
+
+
+_STATE_FIELDS = ("pos", "radius", "mass", "inertia", "mat", "wall_hist")
+
+
+def load_or_settle(deposit: Deposit, use_cache: bool = True, progress=None):
+    """Settled (pos, radius, mass, inertia, mat, wall_hist, nb_start, nb_j, nb_hist) and
+    whether it came from the cache."""
+    path = cache_dir() / f"deposit-{deposit_key(deposit)}.npz"
+    if use_cache and path.exists():
+        try:
+            with np.load(path) as data:
+                return {k: data[k] for k in data.files}, True
+        except (OSError, ValueError, KeyError):
+            pass  # a damaged cache file is rebuilt
+    sys_ = settle(deposit, progress)
+    start, nbj, hist = sys_.live()
+    state = {k: getattr(sys_, k) for k in _STATE_FIELDS}
+    state.update(
+        nb_start=start,
+        nb_j=nbj[: start[-1]],
+        nb_hist=hist[: start[-1]],
+        settle_time_s=np.array(sys_.settle_time_s),
+    )
+    if use_cache:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+        np.savez(tmp, **state)
+        os.replace(tmp, path)
+    return state, False

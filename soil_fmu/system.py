@@ -1,0 +1,385 @@
+"""GrainSystem: the grain arrays, the neighbour-list buffers and the stepping call.
+
+Shared by deposit settling (packing.py) and the shaken run (model.py). One Python
+call advances many steps inside the numba kernel; nothing here loops over grains.
+"""
+
+import math
+
+import numpy as np
+
+from frame_fmu.errors import ConfigError
+
+from . import kernels as K
+
+
+class SoilInstabilityError(RuntimeError):
+    """The DEM integration went unstable (overlap too large or a non-finite force)."""
+
+
+def restitution_to_beta(e: float) -> float:
+    """Damping ratio of the contact dashpot from the restitution coefficient (eq 4 / (2 sqrt(k m)))."""
+    le = math.log(e)
+    return -le / math.sqrt(math.pi**2 + le**2)
+
+
+def pair_tables(layers, friction_override: float | None = None):
+    """(kn, ks, beta, mu, mu_roll) tables (n_mat + 1)^2; the last index is the rigid base.
+
+    Mixing rule between layers a and b: springs in series for k (2 ka kb / (ka + kb), = ka
+    when equal), mean damping ratio, smaller friction. Against the base a grain uses its own.
+    """
+    n = len(layers)
+    kn = np.zeros((n + 1, n + 1))
+    ks = np.zeros_like(kn)
+    beta = np.zeros_like(kn)
+    mu = np.zeros_like(kn)
+    mur = np.zeros_like(kn)
+    props = [
+        (
+            L.k_n,
+            L.k_s,
+            restitution_to_beta(L.restitution),
+            L.friction if friction_override is None else friction_override,
+            L.rolling_friction,
+        )
+        for L in layers
+    ]
+    props.append(None)
+    for a in range(n + 1):
+        for b in range(n + 1):
+            pa, pb = props[a], props[b]
+            if pa is None and pb is None:
+                continue
+            pa = pa or pb
+            pb = pb or pa
+
+            def series(x, y):
+                return 0.0 if x + y == 0.0 else 2.0 * x * y / (x + y)
+
+            kn[a, b] = series(pa[0], pb[0])
+            ks[a, b] = series(pa[1], pb[1])
+            beta[a, b] = 0.5 * (pa[2] + pb[2])
+            mu[a, b] = min(pa[3], pb[3])
+            mur[a, b] = min(pa[4], pb[4])
+    return kn, ks, beta, mu, mur
+
+
+class GrainSystem:
+    """Grains, contact tables and neighbour lists for one deposit.
+
+    Parameters
+    ----------
+    pos : (n, 2) positions [m]; radius, mass, inertia : (n,); mat : (n,) int layer index
+    tables : (kn, ks, beta, mu, mu_roll) from :func:`pair_tables`
+    width_m : period in x; gravity_m_s2 ; skin_m : Verlet skin
+    """
+
+    def __init__(
+        self,
+        pos,
+        radius,
+        mass,
+        inertia,
+        mat,
+        tables,
+        width_m,
+        gravity_m_s2,
+        skin_m,
+        tangential: bool,
+        rolling: bool,
+    ):
+        n = radius.size
+        self.pos = np.ascontiguousarray(pos, dtype=float)
+        self.vel = np.zeros((n, 2))
+        self.omega = np.zeros(n)
+        self.force = np.zeros((n, 2))
+        self.torque = np.zeros(n)
+        self.radius = np.ascontiguousarray(radius, dtype=float)
+        self.mass = np.ascontiguousarray(mass, dtype=float)
+        self.inertia = np.ascontiguousarray(inertia, dtype=float)
+        self.mat = np.ascontiguousarray(mat, dtype=np.int64)
+        self.set_tables(tables)
+        self.width = float(width_m)
+        self.gravity = float(gravity_m_s2)
+        self.skin = float(skin_m)
+        self.tangential = bool(tangential)
+        self.rolling = bool(rolling)
+        self.base = np.zeros(3)  # y [m], v [m/s], a [m/s2]
+        self.wall_hist = np.zeros((n, 2))
+        self.ref_pos = self.pos.copy()
+        self.current = np.zeros(1, np.int64)
+        self.status = np.zeros(2, np.int64)
+        self.stats = np.zeros(5)
+        self.capacity = 0
+        self._allocate(max(16, 4 * n))
+        self.rebuild()
+
+    def set_tables(self, tables):
+        self.kn, self.ks, self.beta, self.mu, self.mur = (np.ascontiguousarray(t) for t in tables)
+
+    @property
+    def n(self) -> int:
+        return self.radius.size
+
+    def _allocate(self, capacity: int) -> None:
+        n = self.n
+        self.capacity = int(capacity)
+        self.nb_start = (np.zeros(n + 1, np.int64), np.zeros(n + 1, np.int64))
+        self.nb_j = (np.zeros(capacity, np.int64), np.zeros(capacity, np.int64))
+        self.nb_hist = (np.zeros((capacity, 2)), np.zeros((capacity, 2)))
+
+    def live(self):
+        c = int(self.current[0])
+        return self.nb_start[c], self.nb_j[c], self.nb_hist[c]
+
+    def rebuild(self) -> None:
+        """Rebuild the live list (keeping contact history), growing the buffers if needed."""
+        cur = int(self.current[0])
+        old = (self.nb_start[cur].copy(), self.nb_j[cur].copy(), self.nb_hist[cur].copy())
+        while True:
+            cnt = K.build_neighbours(
+                self.pos,
+                self.radius,
+                self.width,
+                self.skin,
+                self.nb_start[cur],
+                self.nb_j[cur],
+                self.capacity,
+            )
+            if cnt >= 0:
+                break
+            self._allocate(int(-cnt * 1.5) + 16)
+            cur = 0
+            self.current[0] = 0
+        K.transfer_history(
+            self.n, old[0], old[1], old[2], self.nb_start[cur], self.nb_j[cur], self.nb_hist[cur]
+        )
+        self.ref_pos[:] = self.pos
+
+    def compute_forces(self, dt: float) -> np.ndarray:
+        start, nbj, hist = self.live()
+        fstats = np.zeros(3)
+        K.compute_forces(
+            self.pos,
+            self.vel,
+            self.omega,
+            self.radius,
+            self.mass,
+            self.mat,
+            self.kn,
+            self.ks,
+            self.beta,
+            self.mu,
+            self.mur,
+            self.gravity,
+            self.width,
+            self.base[0],
+            self.base[1],
+            start,
+            nbj,
+            hist,
+            self.wall_hist,
+            dt,
+            self.tangential,
+            self.rolling,
+            self.force,
+            self.torque,
+            fstats,
+        )
+        return fstats
+
+    def run(
+        self,
+        n_steps: int,
+        t0: float,
+        dt: float,
+        motion_kind: int,
+        amp: float = 0.0,
+        omega_f: float = 0.0,
+        background_damping: float = 0.0,
+        max_overlap_ratio: float = 0.5,
+        check_energy: bool = True,
+    ):
+        """Advance ``n_steps`` steps of ``dt`` [s] from ``t0``; returns the kernel stats (5,).
+
+        Instability is detected two ways: an overlap above ``max_overlap_ratio`` (or a
+        non-finite force) inside the kernel, and, with ``check_energy``, the energy balance
+        over the call: dashpots and friction only dissipate, so the total energy may exceed
+        its start value plus the work of the base by no more than the integrator's bounded
+        error. An explicit step beyond the stability limit breaks that within a few steps.
+        """
+        done = 0
+        work = 0.0
+        e_start = self.total_energy() if check_energy else 0.0
+        while done < n_steps:
+            K.run_steps(
+                n_steps - done,
+                t0 + done * dt,
+                dt,
+                self.pos,
+                self.vel,
+                self.omega,
+                self.force,
+                self.torque,
+                self.radius,
+                self.mass,
+                self.inertia,
+                self.mat,
+                self.kn,
+                self.ks,
+                self.beta,
+                self.mu,
+                self.mur,
+                self.gravity,
+                self.width,
+                motion_kind,
+                amp,
+                omega_f,
+                self.base,
+                self.nb_start,
+                self.nb_j,
+                self.nb_hist,
+                self.current,
+                self.wall_hist,
+                self.ref_pos,
+                self.skin,
+                self.capacity,
+                self.tangential,
+                self.rolling,
+                background_damping,
+                max_overlap_ratio,
+                self.stats,
+                self.status,
+            )
+            done += int(self.status[1])
+            work += float(self.stats[4])
+            code = int(self.status[0])
+            if code == K.STATUS_NEIGHBOUR_OVERFLOW:
+                self._grow(int(self.stats[2]))
+                continue
+            if code != K.STATUS_OK:
+                t_fail = t0 + done * dt
+                what = (
+                    "a non-finite force"
+                    if code == K.STATUS_NON_FINITE
+                    else f"an overlap of {self.stats[0]:.3g} x the grain radius (limit {max_overlap_ratio})"
+                )
+                raise SoilInstabilityError(
+                    f"DEM integration unstable at t = {t_fail:.6g} s (step {done} of this call, "
+                    f"dt = {dt:.4g} s): {what}. Use a smaller numerics.dt_s or the automatic step."
+                )
+        if check_energy:
+            excess = self.total_energy() - e_start - work
+            scale = float(np.sum(self.mass)) * max(self.gravity, 1.0) * float(np.mean(self.radius))
+            tol = 1e-3 * scale + 1e-2 * (abs(e_start - self.potential_energy()) + abs(work))
+            if excess > tol or not math.isfinite(excess):
+                raise SoilInstabilityError(
+                    f"DEM integration unstable between t = {t0:.6g} s and {t0 + n_steps * dt:.6g} s "
+                    f"(dt = {dt:.4g} s): the energy grew by {excess:.3g} J more than the base put in "
+                    f"(allowed {tol:.3g} J). Use a smaller numerics.dt_s or the automatic step."
+                )
+        self.stats[4] = work
+        return self.stats
+
+    def _grow(self, needed: int) -> None:
+        """Grow both neighbour buffers, keeping the live list and its history."""
+        start, nbj, hist = (a.copy() for a in self.live())
+        self._allocate(int(needed * 1.5) + 16)
+        self.current[0] = 0
+        self.nb_start[0][:] = start
+        self.nb_j[0][: nbj.size] = nbj
+        self.nb_hist[0][: hist.shape[0]] = hist
+
+    # -- diagnostics -----------------------------------------------------------------------------
+    def kinetic_energy(self) -> float:
+        return 0.5 * float(np.sum(self.mass[:, None] * self.vel**2) + np.sum(self.inertia * self.omega**2))
+
+    def potential_energy(self) -> float:
+        return float(np.sum(self.mass * self.gravity * self.pos[:, 1]))
+
+    def total_energy(self) -> float:
+        """Kinetic + gravitational + contact-spring energy [J]."""
+        return self.kinetic_energy() + self.potential_energy() + self.elastic_energy()
+
+    def elastic_energy(self) -> float:
+        start, nbj, hist = self.live()
+        return K.elastic_energy(
+            self.pos,
+            self.radius,
+            self.mat,
+            self.kn,
+            self.ks,
+            self.width,
+            self.base[0],
+            start,
+            nbj,
+            hist,
+            self.wall_hist,
+        )
+
+    def contact_pairs(self):
+        """(i, j, n (m,2), overlap) of the grain-grain contacts now; for diagnostics and tests."""
+        start, nbj, _ = self.live()
+        counts = np.diff(start)
+        i = np.repeat(np.arange(self.n), counts)
+        j = nbj[: start[-1]]
+        d = self.pos[j] - self.pos[i]
+        d[:, 0] -= self.width * np.floor(d[:, 0] / self.width + 0.5)
+        dist = np.hypot(d[:, 0], d[:, 1])
+        overlap = self.radius[i] + self.radius[j] - dist
+        m = overlap > 0.0
+        return i[m], j[m], d[m] / dist[m, None], overlap[m]
+
+    def stability_limit(self) -> float:
+        """Largest stable velocity-Verlet step [s] for the current contact network.
+
+        Gershgorin bound on the mass-normalised contact stiffness (normal springs, and
+        tangential springs with their rotational coupling when friction is on):
+        lambda_max <= max_p sum_c k_c |b_p| sum_q |b_q| / sqrt(M_p M_q). A damped oscillator
+        under leapfrog is stable for w dt < 2 (sqrt(1 + z^2) - z), z the largest contact
+        damping ratio.
+        """
+        n = self.n
+        rows = np.zeros(3 * n)  # x, y, theta of each grain
+        i, j, nvec, _ = self.contact_pairs()
+        a, b = self.mat[i], self.mat[j]
+        sm = np.sqrt(self.mass)
+        si = np.sqrt(self.inertia)
+
+        def add(k, dofs, coeff, scale):
+            w = np.abs(coeff) / scale  # (m, q)
+            tot = w.sum(axis=1)
+            for q in range(dofs.shape[1]):
+                np.add.at(rows, dofs[:, q], k * w[:, q] * tot)
+
+        dofs = np.stack([3 * i, 3 * i + 1, 3 * j, 3 * j + 1], axis=1)
+        coeff = np.concatenate([-nvec, nvec], axis=1)
+        scale = np.stack([sm[i], sm[i], sm[j], sm[j]], axis=1)
+        add(self.kn[a, b], dofs, coeff, scale)
+        # Grains within a skin of the base may touch it (a contact that comes and goes).
+        wall = self.kn.shape[0] - 1
+        near = (self.pos[:, 1] - self.radius - self.base[0] < self.skin).astype(float)
+        rows[1::3] += near * self.kn[self.mat, wall] / self.mass
+        if self.tangential:
+            t = np.stack([-nvec[:, 1], nvec[:, 0]], axis=1)
+            dofs_t = np.concatenate([dofs, np.stack([3 * i + 2, 3 * j + 2], axis=1)], axis=1)
+            coeff_t = np.concatenate([-t, t, -self.radius[i, None], -self.radius[j, None]], axis=1)
+            scale_t = np.concatenate([scale, si[i, None], si[j, None]], axis=1)
+            add(self.ks[a, b], dofs_t, coeff_t, scale_t)
+            ksw = near * self.ks[self.mat, wall]
+            r = self.radius
+            w = np.stack([1.0 / sm, r / si], axis=1)
+            tot = w.sum(axis=1)
+            rows[0::3] += ksw * w[:, 0] * tot
+            rows[2::3] += ksw * w[:, 1] * tot
+        lam = float(rows.max())
+        zeta = float(self.beta.max())
+        return 2.0 * (math.sqrt(1.0 + zeta**2) - zeta) / math.sqrt(lam)
+
+
+def check_finite_array(name: str, arr) -> None:
+    bad = np.flatnonzero(~np.isfinite(np.asarray(arr, dtype=float)))
+    if bad.size:
+        k = int(bad[0])
+        raise ConfigError(f"{name}[{k}] = {arr[k]!r} is not allowed: expected a finite number")

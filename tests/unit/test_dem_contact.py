@@ -1,0 +1,173 @@
+"""DEM contact law and neighbour search against independent references."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.optimize
+
+from soil_fmu import kernels as K
+from soil_fmu.system import restitution_to_beta
+
+from .dem_helpers import layer, system
+
+R = 0.01
+RHO = 2600.0
+M = 4.0 / 3.0 * math.pi * R**3 * RHO
+KN = 1.2e6
+
+
+def collide(e, v0=0.5, dt_frac=0.002):
+    """Head-on collision of two equal grains; returns (restitution, contact time, max |F1+F2|)."""
+    sys_ = system([[0.3, 0.5], [0.3 + 2 * R + 1e-5, 0.5]], [R, R], lay=layer(restitution=e))
+    sys_.vel[0] = (0.0, 0.0)
+    sys_.vel[1] = (0.0, 0.0)
+    sys_.vel[:, 0] = (v0 / 2, -v0 / 2)
+    meff = M / 2
+    dt = dt_frac * 2 * math.pi * math.sqrt(meff / KN)
+    sys_.compute_forces(dt)
+    t, t_in, t_out = 0.0, None, None
+    newton = 0.0
+    base_hist = np.zeros(2)
+    for _ in range(200000):
+        sys_.run(1, t, dt, K.MOTION_CONSTANT_ACCELERATION)
+        t += dt
+        f = sys_.force
+        newton = max(newton, abs(f[0, 0] + f[1, 0]))
+        gap = sys_.pos[1, 0] - sys_.pos[0, 0] - 2 * R
+        if gap < 0 and t_in is None:
+            t_in = t
+        if t_in is not None and t_out is None and np.all(f == 0.0):
+            t_out = t
+        if t_out is not None and gap > 1e-5:
+            break
+    del base_hist
+    rel_v = sys_.vel[1, 0] - sys_.vel[0, 0]
+    return rel_v / v0, t_out - t_in, newton
+
+
+def clipped_restitution(e):
+    """Independent: closed-form damped overlap d(t) = v0/wd exp(-z w0 t) sin(wd t) until the
+    force k d + c d' first reaches 0 (the clip); the grains then leave with d'(t*)."""
+    meff = M / 2
+    w0 = math.sqrt(KN / meff)
+    z = restitution_to_beta(e)
+    wd = w0 * math.sqrt(1 - z * z)
+    c = 2 * z * math.sqrt(KN * meff)
+
+    def d(t):
+        return math.exp(-z * w0 * t) * math.sin(wd * t) / wd
+
+    def dd(t):
+        return math.exp(-z * w0 * t) * (math.cos(wd * t) - z * w0 / wd * math.sin(wd * t))
+
+    t_star = scipy.optimize.brentq(lambda t: KN * d(t) + c * dd(t), 0.5 * math.pi / wd, math.pi / wd)
+    return -dd(t_star), t_star
+
+
+def test_elastic_collision_restitution_and_duration():
+    e_meas, t_c, _ = collide(1.0)
+    # Undamped: e = 1 and contact time pi sqrt(m_eff / k_n); Verlet errors are O(dt^2),
+    # dt = T/500 here, plus one step of timing resolution.
+    assert e_meas == pytest.approx(1.0, abs=1e-4)
+    dt = 0.002 * 2 * math.pi * math.sqrt(M / 2 / KN)
+    assert t_c == pytest.approx(math.pi * math.sqrt(M / 2 / KN), abs=1.5 * dt)
+
+
+@pytest.mark.parametrize("e", [0.3, 0.5, 0.9])
+def test_damped_collision_with_clipped_force(e):
+    # We clip the normal force at zero (no attraction): the measured restitution is then
+    # slightly above e_n; compare with the closed-form clipped value, not e_n itself.
+    # The error is first order in dt (the dashpot sees the half-step velocity and the clip
+    # is resolved to one step): for e = 0.3 it measured -9e-3, -2.9e-3, +2.6e-4 at
+    # dt = T/250, T/500, T/1000. At T/1000 we ask for 1e-3, and for convergence.
+    e_meas, t_c, newton = collide(e, dt_frac=0.001)
+    e_coarse = collide(e, dt_frac=0.004)[0]
+    e_ref, t_ref = clipped_restitution(e)
+    assert e_ref > e  # the clip always gives back some energy
+    assert e_meas == pytest.approx(e_ref, rel=1e-3)
+    assert abs(e_meas - e_ref) < abs(e_coarse - e_ref)
+    dt = 0.001 * 2 * math.pi * math.sqrt(M / 2 / KN)
+    assert t_c == pytest.approx(t_ref, abs=1.5 * dt)
+    # Newton's third law, to round-off of the force magnitude.
+    assert newton <= 1e-12 * KN * R
+
+
+def test_repulsion_sign_pushes_overlapping_grains_apart():
+    sys_ = system([[0.3, 0.5], [0.3 + 1.9 * R, 0.5]], [R, R])
+    sys_.compute_forces(1e-6)
+    assert sys_.force[0, 0] < 0 < sys_.force[1, 0]
+    assert sys_.force[1, 0] == pytest.approx(KN * 0.1 * R, rel=1e-12)
+
+
+def random_packing(n, width, rng, height=0.3):
+    r = rng.uniform(0.8 * R, 1.2 * R, n)
+    pos = np.column_stack([rng.uniform(0, width, n), rng.uniform(0.05, 0.05 + height, n)])
+    return pos, r
+
+
+def brute_force_forces(sys_, dt):
+    """All pairs j > i in the neighbour arrays: an O(N^2) list, no cells."""
+    n = sys_.n
+    start = np.zeros(n + 1, np.int64)
+    js = []
+    for i in range(n):
+        start[i] = len(js)
+        js.extend(range(i + 1, n))
+    start[n] = len(js)
+    nbj = np.array(js, np.int64)
+    hist = np.zeros((nbj.size, 2))
+    force, torque, stats = np.zeros((n, 2)), np.zeros(n), np.zeros(3)
+    K.compute_forces(
+        sys_.pos,
+        sys_.vel,
+        sys_.omega,
+        sys_.radius,
+        sys_.mass,
+        sys_.mat,
+        sys_.kn,
+        sys_.ks,
+        sys_.beta,
+        sys_.mu,
+        sys_.mur,
+        sys_.gravity,
+        sys_.width,
+        0.0,
+        0.0,
+        start,
+        nbj,
+        hist,
+        np.zeros((n, 2)),
+        dt,
+        sys_.tangential,
+        sys_.rolling,
+        force,
+        torque,
+        stats,
+    )
+    return force, torque
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_neighbour_list_forces_equal_brute_force_across_the_seam(seed):
+    rng = np.random.default_rng(seed)
+    width = 0.2
+    pos, r = random_packing(400, width, rng)
+    pos[:40, 0] = rng.uniform(-0.01, 0.01, 40) % width  # crowd the periodic seam
+    sys_ = system(pos, r, lay=layer(friction=0.5), width=width, gravity=9.81)
+    sys_.vel[:] = rng.normal(0, 0.1, (400, 2))
+    sys_.omega[:] = rng.normal(0, 5.0, 400)
+    stats = sys_.compute_forces(1e-6)
+    assert stats[2] > 200  # many contacts, some across the seam
+    f_ref, t_ref = brute_force_forces(sys_, 1e-6)
+    scale = KN * R
+    np.testing.assert_allclose(sys_.force, f_ref, rtol=0, atol=1e-11 * scale)
+    np.testing.assert_allclose(sys_.torque, t_ref, rtol=0, atol=1e-11 * scale * R)
+
+
+def test_narrow_column_finds_pairs_through_the_seam():
+    # Width of 4.2 radii: one cell across; a pair straddling x = 0 must be found.
+    width = 4.2 * R
+    sys_ = system([[0.1 * R, 0.5], [width - 1.8 * R, 0.5]], [R, R], width=width)
+    sys_.compute_forces(1e-6)
+    assert sys_.force[0, 0] > 0.0  # pushed to +x by its image neighbour at -1.9 R
