@@ -47,6 +47,7 @@ class CrackedFrame(Fmi2Slave):
         super().__init__(**kwargs)
         self.n_out = _read_layout(self.resources)
         self.model = None
+        self.init_error = ""
         # Parameters (SI units; see descriptions).
         self.structure_kind = "frame"
         self.youngs_modulus_pa = 32_164_195.1e3
@@ -276,8 +277,12 @@ class CrackedFrame(Fmi2Slave):
         try:
             self.model = FrameModel(self.structure_config())
         except ValueError as err:
-            self.log(f"CrackedFrame: bad parameter: {err}", Fmi2Status.error)
-            raise
+            # Raising here would reach pythonfmu 0.7 as fmi2Fatal, and that path corrupts the
+            # interpreter (a later garbage collection segfaults, seen here). So: log the error,
+            # keep no model, and discard every doStep with the same message.
+            self.init_error = f"CrackedFrame: bad parameter: {err}"
+            self.log(self.init_error, Fmi2Status.error)
+            return
         n = self.model.n_dof
         self._node_dof = [max(0, math.ceil((j + 1) * n / self.n_out) - 1) for j in range(self.n_out)]
         freq = self.model.modal.frequency_hz
@@ -296,6 +301,9 @@ class CrackedFrame(Fmi2Slave):
         self.base_reaction_force = m.base_reaction_n
 
     def do_step(self, current_time, step_size):
+        if self.model is None:
+            self.log(self.init_error or "CrackedFrame: not initialised", Fmi2Status.error)
+            return False
         try:
             self.model.advance(current_time, step_size, float(self.base_acceleration))
         except ValueError as err:

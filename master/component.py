@@ -98,7 +98,12 @@ class Component:
         )
         self._call("enterInitializationMode", start_time, self._fmu.enterInitializationMode)
         self.set(self.parameters, start_time)
+        mark = len(self.log)
         self._call("exitInitializationMode", start_time, self._fmu.exitInitializationMode)
+        errors = [m for m in self.log[mark:] if m.startswith(("[error]", "[fatal]"))]
+        if errors:
+            # Our FMUs report bad parameters as an [error] log line at initialisation.
+            raise FmuStepError(self.name, start_time, "error", "exitInitializationMode", errors)
 
     def close(self) -> None:
         fmu, self._fmu = self._fmu, None
@@ -108,7 +113,11 @@ class Component:
             except Exception:  # noqa: BLE001 - terminate of a failed instance may fail too
                 pass
             try:
-                fmu.freeInstance()
+                # fmi2FreeInstance only: fmpy's freeInstance() also unloads the shared library,
+                # and unloading a pythonfmu binary while its Python objects live on makes the
+                # next garbage collection segfault (seen here; cf. FMPy#147, PythonFMU#228).
+                # The library stays mapped; deleting its unzip folder is still safe on Linux.
+                fmu.fmi2FreeInstance(fmu.component)
             except Exception:  # noqa: BLE001
                 pass
         if self._unzip is not None:

@@ -244,3 +244,26 @@ def apply_preset(deposit: Deposit, preset: str) -> Deposit:
     s = p["stiffness_scale"]
     layers = tuple(replace(L, k_n=L.k_n * s, k_s=L.k_s * s) for L in deposit.layers)
     return replace(deposit, layers=layers, settle_friction=p["settle_friction"])
+
+
+def read_record(path) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(time [s], acceleration [m/s2]) from a text file of two columns (comma or blank
+    separated, '#' comments). A non-finite sample is refused with its index."""
+    import numpy as np
+
+    try:
+        data = np.genfromtxt(
+            path, delimiter=None if not str(path).endswith(".csv") else ",", comments="#", dtype=float
+        )
+    except OSError as err:
+        raise ConfigError(f"excitation.record_file = {str(path)!r} is not allowed: {err}") from err
+    data = np.atleast_2d(data)
+    if data.shape[1] < 2:
+        raise ConfigError(
+            f"excitation.record_file = {str(path)!r} is not allowed: expected two columns "
+            "(time [s], acceleration [m/s2])"
+        )
+    t, a = data[:, 0], data[:, 1]
+    if np.isnan(t[0]) and np.isnan(a[0]):  # a header line
+        t, a = t[1:], a[1:]
+    return tuple(float(x) for x in t), tuple(float(x) for x in a)

@@ -1,0 +1,54 @@
+"""The SoilDeposit FMU through fmpy against the same core run in-process."""
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from master.component import Component, FmuStepError
+from soil_fmu.config import Deposit, Excitation, SoilConfig, apply_preset, default_layers
+from soil_fmu.model import SoilModel
+
+PARAMS = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3}
+H = 1e-3
+
+
+def core_config():
+    layers = default_layers(n_layers=2, n_grains=240, height_m=0.3, width_m=0.25)
+    return SoilConfig(
+        deposit=apply_preset(Deposit(width_m=0.25, layers=layers), "dense"), excitation=Excitation()
+    )
+
+
+def test_validates_clean(soil_fmu_path):
+    assert validate_fmu(str(soil_fmu_path)) == []
+
+
+def test_surface_acceleration_matches_core(soil_fmu_path):
+    names = ["surface_acceleration", "bedrock_acceleration", "base_force"]
+    with Component(soil_fmu_path, "soil", PARAMS) as comp:
+        vrs = comp.vr(names)
+        fmu = []
+        for k in range(100):
+            comp.do_step(k * H, H)
+            fmu.append(comp.get_real(vrs))
+    model = SoilModel(core_config())
+    core = []
+    for k in range(100):
+        model.advance(k * H, H)
+        core.append([model.surface_acceleration, model.bedrock_acceleration, model.base_force])
+    # Same code, same cached deposit, same arithmetic: identical to round-off.
+    np.testing.assert_allclose(np.array(fmu), np.array(core), rtol=1e-12, atol=1e-12)
+
+
+def test_bad_restitution_fails_initialisation_with_message(soil_fmu_path):
+    with pytest.raises(FmuStepError, match=r"layer.restitution = 1.5 .* 0 < e_n <= 1"):
+        with Component(soil_fmu_path, "bad", dict(PARAMS, restitution=1.5)):
+            pass
+
+
+def test_nan_input_discards_step_with_message(soil_fmu_path):
+    with Component(soil_fmu_path, "nan", dict(PARAMS, excitation_kind="input")) as comp:
+        comp.set({"bedrock_acceleration_input": float("nan")})
+        with pytest.raises(FmuStepError, match=r"bedrock_acceleration = nan at t = 0 s") as info:
+            comp.do_step(0.0, H)
+        assert info.value.status == "discard"
