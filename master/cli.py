@@ -1,6 +1,7 @@
 """The ``sandframe`` command line."""
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -35,6 +36,44 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_run(args) -> int:
+    from master import scene as scenes
+    from master.cosim import run_cosim, run_monolithic
+    from master.recorder import new_run_dir, summary, write_run
+
+    try:
+        plan = scenes.load(args.scene)
+    except scenes.SceneError as err:
+        print(f"sandframe: {err}", file=sys.stderr)
+        return 2
+    progress = not args.quiet
+    fmus = [n for n, on in (("SoilDeposit", plan.soil), ("CrackedFrame", plan.structure)) if on is not None]
+    print(f"scene {plan.name}: {plan.duration_s} s at h = {plan.step_s} s ({plan.order}), "
+          f"FMUs: {', '.join(fmus)}", file=sys.stderr)
+    result = run_monolithic(plan, progress) if args.monolithic else run_cosim(plan, progress)
+    out = write_run(result, new_run_dir(Path(args.out), plan.name), plots=not args.no_plots)
+    info = summary(result)
+    print(f"wrote {out}")
+    for key in ("dem_dt_s", "n_grains", "mass_model", "settled_height_m", "frequencies_hz",
+                "amplification_peak_surface_over_bedrock", "wall_s"):
+        if key in info:
+            print(f"  {key}: {info[key]}")
+    for sig, peak in info["peak"].items():
+        print(f"  peak |{sig}| = {peak:.6g}")
+    if not result.complete:
+        print(f"sandframe: run incomplete: {result.message}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_scenes(args) -> int:
+    from master.scene import shipped_scenes
+
+    for name, text in shipped_scenes():
+        print(f"  {name:<24} {text}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sandframe", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -44,6 +83,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output folder (default: the project's fmus/)")
     p.set_defaults(func=cmd_build_fmus)
 
+    p = sub.add_parser("run", help="run a scene (default: the quick default scene)")
+    p.add_argument("scene", nargs="?", help="a scene file or the name of a shipped scene")
+    p.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs/)")
+    p.add_argument("--monolithic", action="store_true", help="run the physics in-process, without FMI")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("scenes", help="list the shipped scenes")
+    p.set_defaults(func=cmd_scenes)
+
     p = sub.add_parser("info", help="list an FMU's variables with units")
     p.add_argument("fmu")
     p.set_defaults(func=cmd_info)
@@ -52,7 +102,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    return args.func(args)
+    rc = args.func(args)
+    if "fmpy.fmi2" in sys.modules and argv is None:
+        # A pythonfmu 0.7 binary, once loaded, finalises the interpreter again from its own
+        # library destructor at process exit and aborts ("corrupted double-linked list",
+        # cf. PythonFMU#229). Everything is written by now: leave without running destructors.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc)
+    return rc
 
 
 if __name__ == "__main__":

@@ -1,0 +1,61 @@
+"""PNG plots of a run (matplotlib, headless)."""
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_run(result, out_dir: Path) -> list[Path]:
+    plt = _plt()
+    t, sig = result.time_s, result.signals
+    files = []
+    if "bedrock_acceleration" in sig and "surface_acceleration" in sig:
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+        ax.plot(t, sig["surface_acceleration"], lw=0.8, label="surface (accelerogram 2)")
+        ax.plot(t, sig["bedrock_acceleration"], lw=0.8, label="bedrock (accelerogram 1)")
+        ax.set(xlabel="time [s]", ylabel="vertical acceleration [m/s2]", title=result.plan.name)
+        ax.legend()
+        fig.tight_layout()
+        files.append(out_dir / "accelerations.png")
+        fig.savefig(files[-1], dpi=120)
+        plt.close(fig)
+        h = np.mean(np.diff(t))
+        a_s, a_b = sig["surface_acceleration"], sig["bedrock_acceleration"]
+        f = np.fft.rfftfreq(t.size, h)
+        ratio = np.abs(np.fft.rfft(a_s)) / np.maximum(np.abs(np.fft.rfft(a_b)), 1e-12 * np.abs(np.fft.rfft(a_b)).max())
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+        keep = (f > 0) & (f < 0.5 / h)
+        ax.semilogy(f[keep], ratio[keep], lw=0.8)
+        ax.set(xlabel="frequency [Hz]", ylabel="|A_surface / A_bedrock|", title="Fourier amplification",
+               xlim=(0, min(200.0, 0.5 / h)))
+        fig.tight_layout()
+        files.append(out_dir / "amplification.png")
+        fig.savefig(files[-1], dpi=120)
+        plt.close(fig)
+    nodes = sorted({s.split(".")[0] for s in sig if s.startswith("node")})
+    if nodes:
+        fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+        for q, ax, unit in zip(("displacement", "velocity", "acceleration"), axes, ("m", "m/s", "m/s2"),
+                               strict=True):
+            for n in nodes:
+                key = f"{n}.{q}"
+                if key in sig:
+                    ax.plot(t, sig[key], lw=0.8, label=n)
+            ax.set_ylabel(f"{q} [{unit}]")
+        axes[0].legend(ncol=4, fontsize=8)
+        axes[0].set_title(f"{result.plan.name}: structure response (relative disp./vel., absolute acc.)")
+        axes[-1].set_xlabel("time [s]")
+        fig.tight_layout()
+        files.append(out_dir / "structure.png")
+        fig.savefig(files[-1], dpi=120)
+        plt.close(fig)
+    return files
