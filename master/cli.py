@@ -48,14 +48,24 @@ def cmd_run(args) -> int:
         return 2
     progress = not args.quiet
     fmus = [n for n, on in (("SoilDeposit", plan.soil), ("CrackedFrame", plan.structure)) if on is not None]
-    print(f"scene {plan.name}: {plan.duration_s} s at h = {plan.step_s} s ({plan.order}), "
-          f"FMUs: {', '.join(fmus)}", file=sys.stderr)
+    print(
+        f"scene {plan.name}: {plan.duration_s} s at h = {plan.step_s} s ({plan.order}), "
+        f"FMUs: {', '.join(fmus)}",
+        file=sys.stderr,
+    )
     result = run_monolithic(plan, progress) if args.monolithic else run_cosim(plan, progress)
     out = write_run(result, new_run_dir(Path(args.out), plan.name), plots=not args.no_plots)
     info = summary(result)
     print(f"wrote {out}")
-    for key in ("dem_dt_s", "n_grains", "mass_model", "settled_height_m", "frequencies_hz",
-                "amplification_peak_surface_over_bedrock", "wall_s"):
+    for key in (
+        "dem_dt_s",
+        "n_grains",
+        "mass_model",
+        "settled_height_m",
+        "frequencies_hz",
+        "amplification_peak_surface_over_bedrock",
+        "wall_s",
+    ):
         if key in info:
             print(f"  {key}: {info[key]}")
     for sig, peak in info["peak"].items():

@@ -52,7 +52,9 @@ class Progress:
         el = now - self.t0
         eta = el / frac - el if frac > 0 else float("nan")
         bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r[{bar:<30}] t = {t_s:8.4f} / {self.total:.4f} s  elapsed {el:6.1f} s  ETA {eta:6.1f} s")
+        sys.stderr.write(
+            f"\r[{bar:<30}] t = {t_s:8.4f} / {self.total:.4f} s  elapsed {el:6.1f} s  ETA {eta:6.1f} s"
+        )
         if frac >= 1.0:
             sys.stderr.write("\n")
         sys.stderr.flush()
@@ -128,9 +130,13 @@ def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
                 path = ensure_fmu(SOIL, **({"fmu_dir": fmu_dir} if fmu_dir else {}))
                 soil = stack.enter_context(Component(path, "soil", plan.soil_parameters()))
                 names.append("SoilDeposit")
-                info.update(zip(("dem_dt_s", "dem_stability_limit_s", "settled_height_m", "n_grains"),
-                                soil.get(["dt_used_s", "stability_limit_s", "settled_height_m"]) +
-                                [float(soil._fmu.getInteger(soil.vr(["grains_total"]))[0])]))
+                info.update(
+                    zip(
+                        ("dem_dt_s", "dem_stability_limit_s", "settled_height_m", "n_grains"),
+                        soil.get(["dt_used_s", "stability_limit_s", "settled_height_m"])
+                        + [float(soil._fmu.getInteger(soil.vr(["grains_total"]))[0])],
+                    )
+                )
                 info["mass_model"] = plan.soil.get("mass_model", "sphere")
             if plan.structure is not None:
                 path = ensure_fmu(FRAME, **({"fmu_dir": fmu_dir} if fmu_dir else {}))
@@ -155,11 +161,20 @@ def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
             frame.do_step(t, h)
 
         try:
-            loop.run(soil.do_step if soil else None, soil_get if soil else None,
-                     frame_step if frame else None, frame_get if frame else None)
+            loop.run(
+                soil.do_step if soil else None,
+                soil_get if soil else None,
+                frame_step if frame else None,
+                frame_get if frame else None,
+            )
         except FmuStepError as err:
-            return loop.result(complete=False, message=str(err), wall_s=time.perf_counter() - t_wall,
-                               instantiated=names, info=info)
+            return loop.result(
+                complete=False,
+                message=str(err),
+                wall_s=time.perf_counter() - t_wall,
+                instantiated=names,
+                info=info,
+            )
     return loop.result(wall_s=time.perf_counter() - t_wall, instantiated=names, info=info)
 
 
@@ -198,8 +213,10 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
                 getters[v.name] = v.getter
 
     def soil_get():
-        return {"surface_acceleration": soil.surface_acceleration,
-                **{s: getters[s]() for s in plan.signals if s in _soil_names()}}
+        return {
+            "surface_acceleration": soil.surface_acceleration,
+            **{s: getters[s]() for s in plan.signals if s in _soil_names()},
+        }
 
     def frame_get():
         return {s: getters[s]() for s in plan.signals if s not in _soil_names()}
@@ -213,6 +230,10 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
         if not soil.do_step(t, h):
             raise RuntimeError("soil step refused")
 
-    loop.run(soil_step if soil else None, soil_get if soil else None, frame_step if frame else None,
-             frame_get if frame else None)
+    loop.run(
+        soil_step if soil else None,
+        soil_get if soil else None,
+        frame_step if frame else None,
+        frame_get if frame else None,
+    )
     return loop.result(wall_s=time.perf_counter() - t_wall)

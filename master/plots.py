@@ -31,12 +31,18 @@ def plot_run(result, out_dir: Path) -> list[Path]:
         h = np.mean(np.diff(t))
         a_s, a_b = sig["surface_acceleration"], sig["bedrock_acceleration"]
         f = np.fft.rfftfreq(t.size, h)
-        ratio = np.abs(np.fft.rfft(a_s)) / np.maximum(np.abs(np.fft.rfft(a_b)), 1e-12 * np.abs(np.fft.rfft(a_b)).max())
+        ratio = np.abs(np.fft.rfft(a_s)) / np.maximum(
+            np.abs(np.fft.rfft(a_b)), 1e-12 * np.abs(np.fft.rfft(a_b)).max()
+        )
         fig, ax = plt.subplots(figsize=(8, 3.5))
         keep = (f > 0) & (f < 0.5 / h)
         ax.semilogy(f[keep], ratio[keep], lw=0.8)
-        ax.set(xlabel="frequency [Hz]", ylabel="|A_surface / A_bedrock|", title="Fourier amplification",
-               xlim=(0, min(200.0, 0.5 / h)))
+        ax.set(
+            xlabel="frequency [Hz]",
+            ylabel="|A_surface / A_bedrock|",
+            title="Fourier amplification",
+            xlim=(0, min(200.0, 0.5 / h)),
+        )
         fig.tight_layout()
         files.append(out_dir / "amplification.png")
         fig.savefig(files[-1], dpi=120)
@@ -44,8 +50,9 @@ def plot_run(result, out_dir: Path) -> list[Path]:
     nodes = sorted({s.split(".")[0] for s in sig if s.startswith("node")})
     if nodes:
         fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-        for q, ax, unit in zip(("displacement", "velocity", "acceleration"), axes, ("m", "m/s", "m/s2"),
-                               strict=True):
+        for q, ax, unit in zip(
+            ("displacement", "velocity", "acceleration"), axes, ("m", "m/s", "m/s2"), strict=True
+        ):
             for n in nodes:
                 key = f"{n}.{q}"
                 if key in sig:

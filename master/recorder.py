@@ -24,12 +24,23 @@ def new_run_dir(root: Path, name: str) -> Path:
 def summary(result) -> dict:
     peaks = {s: float(np.max(np.abs(v))) if v.size else 0.0 for s, v in result.signals.items()}
     rms = {s: float(np.sqrt(np.mean(v**2))) if v.size else 0.0 for s, v in result.signals.items()}
-    out = {"scene": result.plan.name, "complete": result.complete, "message": result.message,
-           "duration_s": float(result.time_s[-1]) if result.time_s.size else 0.0,
-           "step_s": result.plan.step_s, "order": result.plan.order, "wall_s": result.wall_s,
-           "fmus": result.instantiated, "peak": peaks, "rms": rms, **result.info}
+    out = {
+        "scene": result.plan.name,
+        "complete": result.complete,
+        "message": result.message,
+        "duration_s": float(result.time_s[-1]) if result.time_s.size else 0.0,
+        "step_s": result.plan.step_s,
+        "order": result.plan.order,
+        "wall_s": result.wall_s,
+        "fmus": result.instantiated,
+        "peak": peaks,
+        "rms": rms,
+        **result.info,
+    }
     if "surface_acceleration" in peaks and peaks.get("bedrock_acceleration"):
-        out["amplification_peak_surface_over_bedrock"] = peaks["surface_acceleration"] / peaks["bedrock_acceleration"]
+        out["amplification_peak_surface_over_bedrock"] = (
+            peaks["surface_acceleration"] / peaks["bedrock_acceleration"]
+        )
     return out
 
 

@@ -30,7 +30,9 @@ def _num(lo=None, hi=None, lo_open=False, integer=False):
     def check(path, v):
         ok_type = isinstance(v, int) if integer else isinstance(v, int | float)
         if isinstance(v, bool) or not ok_type:
-            raise SceneError(f"{path} = {v!r} is not allowed: expected {'an integer' if integer else 'a number'}")
+            raise SceneError(
+                f"{path} = {v!r} is not allowed: expected {'an integer' if integer else 'a number'}"
+            )
         if not math.isfinite(v):
             raise SceneError(f"{path} = {v!r} is not allowed: expected a finite number")
         if lo is not None and (v <= lo if lo_open else v < lo):
@@ -45,7 +47,9 @@ def _num(lo=None, hi=None, lo_open=False, integer=False):
 def _choice(*options):
     def check(path, v):
         if v not in options:
-            raise SceneError(f"{path} = {v!r} is not allowed: expected one of {', '.join(map(repr, options))}")
+            raise SceneError(
+                f"{path} = {v!r} is not allowed: expected one of {', '.join(map(repr, options))}"
+            )
         return v
 
     return check
@@ -83,39 +87,78 @@ POS = _num(0.0, lo_open=True)
 NONNEG = _num(0.0)
 SCHEMA = {
     "run": {
-        "duration_s": POS, "step_s": POS, "order": _choice("gauss-seidel", "jacobi"),
+        "duration_s": POS,
+        "step_s": POS,
+        "order": _choice("gauss-seidel", "jacobi"),
         "output_interval_steps": _num(1, integer=True),
     },
     "bedrock": {
         "kind": _choice("displacement", "velocity", "acceleration", "record"),
-        "amplitude": _num(), "frequency_hz": POS, "record_file": _string,
+        "amplitude": _num(),
+        "frequency_hz": POS,
+        "record_file": _string,
     },
     "soil": {
-        "width_m": POS, "n_layers": _num(1, integer=True), "n_grains": _num(1, integer=True),
-        "deposit_height_m": POS, "preset": _choice("dense", "medium", "loose"), "density_kg_m3": POS,
-        "k_n": POS, "k_s": NONNEG, "restitution": _num(0.0, 1.0, lo_open=True), "friction": NONNEG,
-        "rolling_friction": NONNEG, "mass_model": _choice("sphere", "disk"), "disk_thickness_m": POS,
-        "gravity_m_s2": NONNEG, "seed": _num(0, integer=True), "dt_fraction": _num(0.0, 0.3, lo_open=True),
-        "dt_s": NONNEG, "allow_unstable": _bool, "surface_band_diameters": POS,
+        "width_m": POS,
+        "n_layers": _num(1, integer=True),
+        "n_grains": _num(1, integer=True),
+        "deposit_height_m": POS,
+        "preset": _choice("dense", "medium", "loose"),
+        "density_kg_m3": POS,
+        "k_n": POS,
+        "k_s": NONNEG,
+        "restitution": _num(0.0, 1.0, lo_open=True),
+        "friction": NONNEG,
+        "rolling_friction": NONNEG,
+        "mass_model": _choice("sphere", "disk"),
+        "disk_thickness_m": POS,
+        "gravity_m_s2": NONNEG,
+        "seed": _num(0, integer=True),
+        "dt_fraction": _num(0.0, 0.3, lo_open=True),
+        "dt_s": NONNEG,
+        "allow_unstable": _bool,
+        "surface_band_diameters": POS,
     },
     "structure": {
-        "structure_kind": _choice("frame", "column"), "youngs_modulus_pa": POS, "poisson": _num(0.0, 0.49),
-        "section_width_m": POS, "section_depth_m": POS, "column_length_m": POS, "column_density_kg_m3": POS,
-        "column_elements": _num(1, 2000, integer=True), "column_crack_depth_ratio": _num(0.0, 0.999999),
-        "column_crack_element": _num(0, integer=True), "column_top_mass_kg": NONNEG,
-        "storey_heights_m": _list_or_num(0.0), "floor_masses_kg": _list_or_num(0.0),
-        "columns_per_storey": _num(1, integer=True), "storey_crack_depth_ratios": _list_or_num(0.0, 1.0, True),
-        "damping_kind": _choice("modal", "rayleigh", "none"), "damping_ratio": _num(0.0, 0.999),
-        "damping_mode_i": _num(1, integer=True), "damping_mode_j": _num(1, integer=True),
-        "rayleigh_beta_mass_1_s": NONNEG, "rayleigh_beta_stiffness_s": NONNEG, "max_internal_step_s": NONNEG,
+        "structure_kind": _choice("frame", "column"),
+        "youngs_modulus_pa": POS,
+        "poisson": _num(0.0, 0.49),
+        "section_width_m": POS,
+        "section_depth_m": POS,
+        "column_length_m": POS,
+        "column_density_kg_m3": POS,
+        "column_elements": _num(1, 2000, integer=True),
+        "column_crack_depth_ratio": _num(0.0, 0.999999),
+        "column_crack_element": _num(0, integer=True),
+        "column_top_mass_kg": NONNEG,
+        "storey_heights_m": _list_or_num(0.0),
+        "floor_masses_kg": _list_or_num(0.0),
+        "columns_per_storey": _num(1, integer=True),
+        "storey_crack_depth_ratios": _list_or_num(0.0, 1.0, True),
+        "damping_kind": _choice("modal", "rayleigh", "none"),
+        "damping_ratio": _num(0.0, 0.999),
+        "damping_mode_i": _num(1, integer=True),
+        "damping_mode_j": _num(1, integer=True),
+        "rayleigh_beta_mass_1_s": NONNEG,
+        "rayleigh_beta_stiffness_s": NONNEG,
+        "max_internal_step_s": NONNEG,
     },
     "outputs": {"signals": None},
 }
 
-SOIL_SIGNALS = ("surface_acceleration", "surface_velocity", "surface_displacement", "bedrock_acceleration",
-                "bedrock_velocity", "bedrock_displacement", "base_force", "max_overlap_ratio")
-FRAME_SIGNALS = tuple(f"node{j}.{q}" for j in range(1, 5) for q in ("displacement", "velocity", "acceleration")) + (
-    "base_reaction_force",)
+SOIL_SIGNALS = (
+    "surface_acceleration",
+    "surface_velocity",
+    "surface_displacement",
+    "bedrock_acceleration",
+    "bedrock_velocity",
+    "bedrock_displacement",
+    "base_force",
+    "max_overlap_ratio",
+)
+FRAME_SIGNALS = tuple(
+    f"node{j}.{q}" for j in range(1, 5) for q in ("displacement", "velocity", "acceleration")
+) + ("base_reaction_force",)
 BEDROCK_SIGNALS = ("bedrock_acceleration",)
 UNITS = {"acceleration": "m/s2", "velocity": "m/s", "displacement": "m", "force": "N", "ratio": "-"}
 
@@ -136,7 +179,9 @@ class Plan:
     step_s: float = 1e-3
     order: str = "gauss-seidel"
     output_interval_steps: int = 1
-    bedrock: dict = field(default_factory=lambda: {"kind": "displacement", "amplitude": 4e-4, "frequency_hz": 20.0})
+    bedrock: dict = field(
+        default_factory=lambda: {"kind": "displacement", "amplitude": 4e-4, "frequency_hz": 20.0}
+    )
     soil: dict | None = None
     structure: dict | None = None
     signals: tuple[str, ...] = ()
@@ -200,12 +245,15 @@ def plan_from_dict(data: dict, name: str = "scene") -> Plan:
         if s not in available:
             near = difflib.get_close_matches(str(s), available, n=1)
             hint = f" (did you mean '{near[0]}'?)" if near else ""
-            raise SceneError(f"outputs.signals: {s!r} is not produced by this scene{hint}; "
-                             f"available: {', '.join(available)}")
+            raise SceneError(
+                f"outputs.signals: {s!r} is not produced by this scene{hint}; "
+                f"available: {', '.join(available)}"
+            )
     plan.signals = tuple(signals)
     if plan.duration_s < plan.step_s:
-        raise SceneError(f"run.duration_s = {plan.duration_s} is not allowed: expected >= run.step_s "
-                         f"= {plan.step_s}")
+        raise SceneError(
+            f"run.duration_s = {plan.duration_s} is not allowed: expected >= run.step_s = {plan.step_s}"
+        )
     return plan
 
 
@@ -220,7 +268,9 @@ def resolve(scene: str | Path | None) -> Path:
     if shipped.exists():
         return shipped
     names = sorted(q.stem for q in SCENE_DIR.glob("*.toml"))
-    raise SceneError(f"scene {str(scene)!r} is neither a file nor a shipped scene; shipped: {', '.join(names)}")
+    raise SceneError(
+        f"scene {str(scene)!r} is neither a file nor a shipped scene; shipped: {', '.join(names)}"
+    )
 
 
 def load(scene: str | Path | None) -> Plan:

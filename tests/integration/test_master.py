@@ -1,0 +1,107 @@
+"""The master end to end: co-simulation vs monolithic, scene validation, effect switches."""
+
+import glob
+import os
+import tempfile
+
+import numpy as np
+import pytest
+
+from master.cosim import run_cosim, run_monolithic
+from master.scene import SceneError, plan_from_dict
+
+SMALL_SOIL = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3}
+
+
+def scene(**sections):
+    base = {"run": {"duration_s": 0.05, "step_s": 1e-3}}
+    base.update(sections)
+    return plan_from_dict(base, name="test")
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("fmus")
+
+
+@pytest.mark.parametrize("order", ["gauss-seidel", "jacobi"])
+def test_cosim_equals_monolithic_to_round_off(fmu_dir, order):
+    plan = scene(
+        run={"duration_s": 0.05, "step_s": 1e-3, "order": order},
+        soil=SMALL_SOIL,
+        structure={"storey_crack_depth_ratios": 0.6},
+    )
+    co = run_cosim(plan, fmu_dir=fmu_dir)
+    mono = run_monolithic(plan)
+    assert co.complete, co.message
+    assert co.instantiated == ["SoilDeposit", "CrackedFrame"]
+    for s in ("surface_acceleration", "node4.displacement", "node1.acceleration"):
+        np.testing.assert_allclose(
+            co.signals[s], mono.signals[s], rtol=1e-12, atol=1e-12 * np.max(np.abs(mono.signals[s]))
+        )
+    assert np.max(np.abs(co.signals["node4.displacement"])) > 0
+
+
+def test_jacobi_lags_gauss_seidel_by_one_step(fmu_dir):
+    gs = run_monolithic(scene(soil=SMALL_SOIL, structure={}))
+    ja = run_monolithic(
+        scene(run={"duration_s": 0.05, "step_s": 1e-3, "order": "jacobi"}, soil=SMALL_SOIL, structure={})
+    )
+    assert not np.allclose(gs.signals["node4.displacement"], ja.signals["node4.displacement"])
+
+
+def test_no_soil_scene_instantiates_only_the_frame(fmu_dir):
+    plan = scene(structure={})
+    res = run_cosim(plan, fmu_dir=fmu_dir)
+    assert res.instantiated == ["CrackedFrame"]
+    assert "surface_acceleration" not in res.signals
+    # Bedrock drives the frame directly: displacement A sin(2 pi 20 t) -> peak a = A w^2.
+    assert np.max(np.abs(res.signals["bedrock_acceleration"])) == pytest.approx(
+        4e-4 * (40 * np.pi) ** 2, rel=0.01
+    )
+
+
+def test_no_structure_scene_is_soil_only(fmu_dir):
+    res = run_cosim(scene(soil=SMALL_SOIL), fmu_dir=fmu_dir)
+    assert res.instantiated == ["SoilDeposit"]
+    assert not any(s.startswith("node") for s in res.signals)
+
+
+def test_only_requested_signals_are_recorded(fmu_dir):
+    res = run_cosim(scene(structure={}, outputs={"signals": ["node4.displacement"]}), fmu_dir=fmu_dir)
+    assert list(res.signals) == ["node4.displacement"]
+
+
+@pytest.mark.parametrize(
+    ("data", "pattern"),
+    [
+        (
+            {"structure": {"storey_crack_depth_ratio": 0.6}},
+            r"structure.storey_crack_depth_ratio is not a known key "
+            r"\(did you mean 'storey_crack_depth_ratios'\?\)",
+        ),
+        ({"soil": {"n_grains": "many"}}, r"soil.n_grains = 'many' is not allowed: expected an integer"),
+        ({"soil": {"restitution": 1.5}}, r"soil.restitution = 1.5 is not allowed: expected <= 1.0"),
+        (
+            {"structure": {"storey_crack_depth_ratios": [0.2, 1.0]}},
+            r"storey_crack_depth_ratios\[1\] = 1.0 is not allowed: expected < 1.0",
+        ),
+        ({"sol": {}}, r"\[sol\] is not a known section \(did you mean '\[soil\]'\?\)"),
+        ({"run": {"duration_s": 1.0}}, r"needs \[soil\], \[structure\] or both"),
+    ],
+)
+def test_scene_errors_name_key_value_and_range(data, pattern):
+    with pytest.raises(SceneError, match=pattern):
+        plan_from_dict(data)
+
+
+def test_fmu_failure_mid_run_ends_cleanly(fmu_dir, tmp_path):
+    rec = tmp_path / "rec.txt"
+    rec.write_text("0 0\n0.01 1.0\n0.02 nan\n0.03 0\n")
+    plan = scene(soil=SMALL_SOIL, structure={}, bedrock={"kind": "record", "record_file": str(rec)})
+    before = set(glob.glob(os.path.join(tempfile.gettempdir(), "tmp*")))
+    res = run_cosim(plan, fmu_dir=fmu_dir)
+    assert not res.complete
+    assert "soil" in res.message and "record_acceleration_m_s2[2] = nan" in res.message
+    after = set(glob.glob(os.path.join(tempfile.gettempdir(), "tmp*")))
+    assert not (after - before)  # every unzip folder removed
