@@ -135,6 +135,7 @@ def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
                         ("dem_dt_s", "dem_stability_limit_s", "settled_height_m", "n_grains"),
                         soil.get(["dt_used_s", "stability_limit_s", "settled_height_m"])
                         + [float(soil._fmu.getInteger(soil.vr(["grains_total"]))[0])],
+                        strict=True,
                     )
                 )
                 info["mass_model"] = plan.soil.get("mass_model", "sphere")
