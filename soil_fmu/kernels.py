@@ -150,43 +150,44 @@ def transfer_history(n, old_start, old_j, old_hist, new_start, new_j, new_hist):
 # --- forces ---------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
-def _contact(
-    i,
-    j_is_base,
-    mi,
-    mj,
-    ri,
-    rj,
-    nx,
-    ny,
-    overlap,
-    vrx,
-    vry,
-    wsum,
-    wrel,
-    kn,
-    ks,
-    beta,
-    mu,
-    mu_roll,
-    hist,
-    p,
-    dt,
-    tangential,
-    rolling,
-):
-    """Forces of one contact on grain i: returns (fx, fy, torque_i, torque_j, fn).
+@njit(cache=True)
+def pair_damping(nb_start, nb_j, mass, mat, kn_t, beta_t, cn):
+    """Dashpot coefficient c_n = 2 beta sqrt(kn m_eff) of each listed pair [N s/m] (eq 4).
 
-    vr = v_j - v_i (translational), wsum = omega_i r_i + omega_j r_j, wrel = omega_j - omega_i.
-    """
-    meff = mi if j_is_base else mi * mj / (mi + mj)
+    Computed once per list rebuild: it takes a square root and a division off every
+    contact evaluation."""
+    n = mass.shape[0]
+    for i in range(n):
+        for p in range(nb_start[i], nb_start[i + 1]):
+            j = nb_j[p]
+            a, b = mat[i], mat[j]
+            meff = mass[i] * mass[j] / (mass[i] + mass[j])
+            cn[p] = 2.0 * beta_t[a, b] * math.sqrt(kn_t[a, b] * meff)
+
+
+@njit(cache=True)
+def wall_damping(mass, mat, kn_t, beta_t, cn_wall):
+    """Dashpot coefficient of each grain against the rigid base (m_eff = m_i)."""
+    wall = kn_t.shape[0] - 1
+    for i in range(mass.shape[0]):
+        a = mat[i]
+        cn_wall[i] = 2.0 * beta_t[a, wall] * math.sqrt(kn_t[a, wall] * mass[i])
+
+
+@njit(cache=True, inline="always")
+def _contact(overlap, nx, ny, vrx, vry, wsum, wrel, reff, kn, cn, ks, mu, mu_roll, hist, p, dt,
+             tangential, rolling):
+    """One contact seen from grain i: (fx, fy, torque_i, torque_j, fn, energy).
+
+    vr = v_j - v_i (translational), wsum = omega_i r_i + omega_j r_j, wrel = omega_j - omega_i;
+    hist[p] holds the tangential spring [m] and the rolling spring [rad]."""
     vn = vrx * nx + vry * ny
-    fn = kn * overlap - 2.0 * beta * math.sqrt(kn * meff) * vn
+    fn = kn * overlap - cn * vn
     if fn < 0.0:
         fn = 0.0
     fx = -fn * nx
     fy = -fn * ny
+    energy = 0.5 * kn * overlap * overlap
     ti = 0.0
     tj = 0.0
     if tangential:
@@ -199,12 +200,12 @@ def _contact(
             ft = math.copysign(cap, ft)
             s = ft / ks if ks > 0.0 else 0.0
         hist[p, 0] = s
+        energy += 0.5 * ks * s * s
         fx += ft * tx
         fy += ft * ty
-        ti = ri * ft
-        tj = rj * ft
+        ti = ft
+        tj = ft
         if rolling:
-            reff = ri if j_is_base else ri * rj / (ri + rj)
             kr = ks * reff * reff
             th = hist[p, 1] + wrel * dt
             m_r = kr * th
@@ -213,48 +214,29 @@ def _contact(
                 m_r = math.copysign(cap_r, m_r)
                 th = m_r / kr if kr > 0.0 else 0.0
             hist[p, 1] = th
-            ti += m_r
-            tj -= m_r
-    return fx, fy, ti, tj, fn
+            energy += 0.5 * kr * th * th
+            return fx, fy, ti, tj, fn, energy, m_r
+    return fx, fy, ti, tj, fn, energy, 0.0
 
 
 @njit(cache=True)
 def compute_forces(
-    pos,
-    vel,
-    omega,
-    radius,
-    mass,
-    mat,
-    kn_t,
-    ks_t,
-    beta_t,
-    mu_t,
-    mur_t,
-    gravity,
-    width,
-    base_y,
-    base_v,
-    nb_start,
-    nb_j,
-    nb_hist,
-    wall_hist,
-    dt,
-    tangential,
-    rolling,
-    force,
-    torque,
-    stats,
+    pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t,
+    gravity, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn,
+    dt, tangential, rolling, force, torque, stats,
 ):
     """Contact and gravity forces into ``force`` (n, 2) and ``torque`` (n,).
 
-    ``stats`` (3,) receives: [0] largest overlap / radius, [1] total normal force on the
-    base [N] (downward on the base), [2] number of contacts.
+    ``stats`` (4,) receives: [0] largest overlap / radius, [1] total normal force on the
+    base [N] (downward on the base), [2] number of contacts, [3] energy in the contact
+    springs [J].
     """
     n = pos.shape[0]
     wall = kn_t.shape[0] - 1
+    inv_w = 1.0 / width
     max_ratio = 0.0
     base_force = 0.0
+    energy = 0.0
     n_contacts = 0
     for i in range(n):
         force[i, 0] = 0.0
@@ -262,11 +244,13 @@ def compute_forces(
         torque[i] = 0.0
     for i in range(n):
         ri = radius[i]
+        xi, yi = pos[i, 0], pos[i, 1]
         a = mat[i]
         for p in range(nb_start[i], nb_start[i + 1]):
             j = nb_j[p]
-            dx = min_image(pos[j, 0] - pos[i, 0], width)
-            dy = pos[j, 1] - pos[i, 1]
+            dx = pos[j, 0] - xi
+            dx -= width * math.floor(dx * inv_w + 0.5)
+            dy = pos[j, 1] - yi
             rj = radius[j]
             d2 = dx * dx + dy * dy
             rs = ri + rj
@@ -275,78 +259,43 @@ def compute_forces(
                 nb_hist[p, 1] = 0.0
                 continue
             d = math.sqrt(d2)
-            nx, ny = dx / d, dy / d
+            inv_d = 1.0 / d
             overlap = rs - d
             b = mat[j]
-            fx, fy, ti, tj, fn = _contact(
-                i,
-                False,
-                mass[i],
-                mass[j],
-                ri,
-                rj,
-                nx,
-                ny,
-                overlap,
-                vel[j, 0] - vel[i, 0],
-                vel[j, 1] - vel[i, 1],
-                omega[i] * ri + omega[j] * rj,
-                omega[j] - omega[i],
-                kn_t[a, b],
-                ks_t[a, b],
-                beta_t[a, b],
-                mu_t[a, b],
-                mur_t[a, b],
-                nb_hist,
-                p,
-                dt,
-                tangential,
-                rolling,
+            fx, fy, ti, tj, fn, e, m_r = _contact(
+                overlap, dx * inv_d, dy * inv_d, vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1],
+                omega[i] * ri + omega[j] * rj, omega[j] - omega[i], ri * rj / rs if rolling else 0.0,
+                kn_t[a, b], nb_cn[p],
+                ks_t[a, b], mu_t[a, b], mur_t[a, b], nb_hist, p, dt, tangential, rolling,
             )
             force[i, 0] += fx
             force[i, 1] += fy
             force[j, 0] -= fx
             force[j, 1] -= fy
-            torque[i] += ti
-            torque[j] += tj
+            if tangential:
+                torque[i] += ri * ti + m_r
+                torque[j] += rj * tj - m_r
+            energy += e
             n_contacts += 1
-            ratio = overlap / min(ri, rj)
-            if ratio > max_ratio:
-                max_ratio = ratio
+            rmin = min(ri, rj)
+            if overlap > max_ratio * rmin:
+                max_ratio = overlap / rmin
         # The base: a rigid plane below, n = (0, -1), contact point velocity (0, base_v).
-        overlap = ri - (pos[i, 1] - base_y)
+        overlap = ri - (yi - base_y)
         if overlap > 0.0:
-            fx, fy, ti, tj, fn = _contact(
-                i,
-                True,
-                mass[i],
-                0.0,
-                ri,
-                0.0,
-                0.0,
-                -1.0,
-                overlap,
-                -vel[i, 0],
-                base_v - vel[i, 1],
-                omega[i] * ri,
-                -omega[i],
-                kn_t[a, wall],
-                ks_t[a, wall],
-                beta_t[a, wall],
-                mu_t[a, wall],
-                mur_t[a, wall],
-                wall_hist,
-                i,
-                dt,
-                tangential,
-                rolling,
+            fx, fy, ti, tj, fn, e, m_r = _contact(
+                overlap, 0.0, -1.0, -vel[i, 0], base_v - vel[i, 1], omega[i] * ri, -omega[i], ri,
+                kn_t[a, wall], wall_cn[i], ks_t[a, wall], mu_t[a, wall], mur_t[a, wall],
+                wall_hist, i, dt, tangential, rolling,
             )
             force[i, 0] += fx
             force[i, 1] += fy
-            torque[i] += ti
+            if tangential:
+                torque[i] += ri * ti + m_r
             base_force += fn
+            energy += e
             n_contacts += 1
-            if overlap / ri > max_ratio:
+            if overlap > max_ratio * ri:
                 max_ratio = overlap / ri
         else:
             wall_hist[i, 0] = 0.0
@@ -354,6 +303,7 @@ def compute_forces(
     stats[0] = max_ratio
     stats[1] = base_force
     stats[2] = n_contacts
+    stats[3] = energy
 
 
 # --- time stepping --------------------------------------------------------------------------
@@ -361,63 +311,35 @@ def compute_forces(
 
 @njit(cache=True)
 def run_steps(
-    n_steps,
-    t0,
-    dt,
-    pos,
-    vel,
-    omega,
-    force,
-    torque,
-    radius,
-    mass,
-    inertia,
-    mat,
-    kn_t,
-    ks_t,
-    beta_t,
-    mu_t,
-    mur_t,
-    gravity,
-    width,
-    motion_kind,
-    amp,
-    omega_f,
-    base,
-    bufs_start,
-    bufs_j,
-    bufs_hist,
-    current,
-    wall_hist,
-    ref_pos,
-    skin,
-    capacity,
-    tangential,
-    rolling,
-    background_damping,
-    max_overlap_ratio,
-    stats,
-    out_status,
+    n_steps, t0, dt,
+    pos, vel, omega, force, torque, radius, mass, inertia, mat,
+    kn_t, ks_t, beta_t, mu_t, mur_t, gravity, width,
+    motion_kind, amp, omega_f, base,
+    bufs_start, bufs_j, bufs_hist, bufs_cn, current, wall_hist, wall_cn, ref_pos, skin, capacity,
+    tangential, rolling, local_damping, max_overlap_ratio, stats, out_status,
 ):
     """Advance ``n_steps`` velocity-Verlet steps of size ``dt`` from time ``t0``.
 
     ``bufs_*`` hold two neighbour-list buffers (index 0/1); ``current`` (1,) says which is
     live and is updated on rebuilds (rebuilt when a grain has moved more than skin/2 since
-    the last build). ``base`` (3,) is the base (y, v, a), updated. ``background_damping``
-    [1/s] adds -c m v (used only while a deposit settles). ``stats`` (5,): largest overlap
-    ratio seen, mean base force over the steps [N], contacts at the end, rebuild count,
-    work done by the base on the grains [J].
-    ``out_status`` (2,): [status code, steps done]. Returns nothing; allocates nothing per
-    step.
+    the last build). ``base`` (3,) is the base (y, v, a), updated. ``local_damping`` (0..1)
+    is Cundall's non-viscous damping, F -= alpha |F| sign(v) per component, used only while a
+    deposit settles. ``stats`` (8,): [0] largest overlap ratio seen, [1] mean base force
+    over the steps [N], [2] contacts at the end (or the list size needed on overflow),
+    [3] rebuild count, [4] work of the base on the grains [J], [5] kinetic, [6]
+    gravitational and [7] contact-spring energy at the end [J]. ``out_status`` (2,):
+    [status code, steps done]. Allocates nothing per step.
     """
     n = pos.shape[0]
-    fstats = np.zeros(3)
+    fstats = np.zeros(4)
     cur = current[0]
     max_ratio_seen = 0.0
     base_force_sum = 0.0
     base_work = 0.0
     rebuilds = 0
     half = 0.5 * dt
+    steps_done = n_steps
+    out_status[0] = STATUS_OK
     for step in range(n_steps):
         t = t0 + step * dt
         # Kick (half) and drift.
@@ -448,19 +370,13 @@ def run_steps(
                         omega[i] -= half * torque[i] / inertia[i]
                 out_status[0] = STATUS_NEIGHBOUR_OVERFLOW
                 out_status[1] = step
-                capacity_needed = -cnt
-                stats[2] = capacity_needed
+                stats[2] = -cnt
                 current[0] = cur
+                stats[4] = base_work
                 return
-            transfer_history(
-                n,
-                bufs_start[cur],
-                bufs_j[cur],
-                bufs_hist[cur],
-                bufs_start[other],
-                bufs_j[other],
-                bufs_hist[other],
-            )
+            transfer_history(n, bufs_start[cur], bufs_j[cur], bufs_hist[cur],
+                             bufs_start[other], bufs_j[other], bufs_hist[other])
+            pair_damping(bufs_start[other], bufs_j[other], mass, mat, kn_t, beta_t, bufs_cn[other])
             cur = other
             rebuilds += 1
             for i in range(n):
@@ -473,42 +389,22 @@ def run_steps(
             base[1] = v_half + half * base[2]
             base_y = base[0]
         else:
-            base_y, _, _ = base_motion(motion_kind, amp, omega_f, t + dt, base)
             _, v_half, _ = base_motion(motion_kind, amp, omega_f, t + half, base)
             yb, vb, ab = base_motion(motion_kind, amp, omega_f, t + dt, base)
             base[0], base[1], base[2] = yb, vb, ab
+            base_y = yb
         compute_forces(
-            pos,
-            vel,
-            omega,
-            radius,
-            mass,
-            mat,
-            kn_t,
-            ks_t,
-            beta_t,
-            mu_t,
-            mur_t,
-            gravity,
-            width,
-            base_y,
-            v_half,
-            bufs_start[cur],
-            bufs_j[cur],
-            bufs_hist[cur],
-            wall_hist,
-            dt,
-            tangential,
-            rolling,
-            force,
-            torque,
-            fstats,
+            pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width,
+            base_y, v_half, bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_cn[cur], wall_hist,
+            wall_cn, dt, tangential, rolling, force, torque, fstats,
         )
-        if background_damping > 0.0:
+        if local_damping > 0.0:
             for i in range(n):
-                force[i, 0] -= background_damping * mass[i] * vel[i, 0]
-                force[i, 1] -= background_damping * mass[i] * vel[i, 1]
-                torque[i] -= background_damping * inertia[i] * omega[i]
+                for c in range(2):
+                    if vel[i, c] != 0.0:
+                        force[i, c] -= local_damping * abs(force[i, c]) * math.copysign(1.0, vel[i, c])
+                if omega[i] != 0.0:
+                    torque[i] -= local_damping * abs(torque[i]) * math.copysign(1.0, omega[i])
         # Kick (half).
         for i in range(n):
             im = 1.0 / mass[i]
@@ -522,22 +418,26 @@ def run_steps(
             max_ratio_seen = fstats[0]
         if fstats[0] > max_overlap_ratio or not math.isfinite(fstats[1]):
             out_status[0] = STATUS_OVERLAP if math.isfinite(fstats[1]) else STATUS_NON_FINITE
-            out_status[1] = step + 1
-            stats[0] = max_ratio_seen
-            stats[1] = base_force_sum / (step + 1)
-            stats[2] = fstats[2]
-            stats[3] = rebuilds
-            stats[4] = base_work
-            current[0] = cur
-            return
+            steps_done = step + 1
+            break
+    if out_status[0] == STATUS_OK:
+        out_status[1] = n_steps
+    else:
+        out_status[1] = steps_done
     current[0] = cur
-    stats[4] = base_work
+    ke = 0.0
+    pe = 0.0
+    for i in range(n):
+        ke += 0.5 * (mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2) + inertia[i] * omega[i] ** 2)
+        pe += mass[i] * gravity * pos[i, 1]
     stats[0] = max_ratio_seen
-    stats[1] = base_force_sum / max(n_steps, 1)
+    stats[1] = base_force_sum / max(steps_done, 1)
     stats[2] = fstats[2]
     stats[3] = rebuilds
-    out_status[0] = STATUS_OK
-    out_status[1] = n_steps
+    stats[4] = base_work
+    stats[5] = ke
+    stats[6] = pe
+    stats[7] = fstats[3]
 
 
 @njit(cache=True)
@@ -554,24 +454,3 @@ def group_mean_velocity(vel, group, n_groups, out):
     for g in range(n_groups):
         if cnt[g] > 0:
             out[g] /= cnt[g]
-
-
-@njit(cache=True)
-def elastic_energy(pos, radius, mat, kn_t, ks_t, width, base_y, nb_start, nb_j, nb_hist, wall_hist):
-    """Energy stored in the normal and tangential contact springs [J]."""
-    n = pos.shape[0]
-    wall = kn_t.shape[0] - 1
-    e = 0.0
-    for i in range(n):
-        for p in range(nb_start[i], nb_start[i + 1]):
-            j = nb_j[p]
-            dx = min_image(pos[j, 0] - pos[i, 0], width)
-            dy = pos[j, 1] - pos[i, 1]
-            d = math.sqrt(dx * dx + dy * dy)
-            ov = radius[i] + radius[j] - d
-            if ov > 0.0:
-                e += 0.5 * kn_t[mat[i], mat[j]] * ov * ov + 0.5 * ks_t[mat[i], mat[j]] * nb_hist[p, 0] ** 2
-        ov = radius[i] - (pos[i, 1] - base_y)
-        if ov > 0.0:
-            e += 0.5 * kn_t[mat[i], wall] * ov * ov + 0.5 * ks_t[mat[i], wall] * wall_hist[i, 0] ** 2
-    return e

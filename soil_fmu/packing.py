@@ -3,7 +3,7 @@
 Grains are drawn layer by layer (bottom layer first) with radii uniform in
 [radius_min, radius_max], placed without overlap on a loose jittered lattice, then
 settled under gravity with the layers' contact law, the preset's settling friction
-and a background damping (1/s) that only speeds settling up. Settling ends when the
+and Cundall's local non-viscous damping (alpha = 0.3) that only speeds settling up. Settling ends when the
 kinetic energy is below ``settle_ke_ratio`` x sum(m g r) and at least 0.2 s has passed.
 The same parameters and seed give the same deposit; the settled state is stored as
 ``<cache>/deposit-<hash>.npz`` (cache: $SANDFRAME_CACHE or ~/.cache/sandframe).
@@ -24,8 +24,8 @@ from . import kernels as K
 from .config import Deposit
 from .system import GrainSystem, pair_tables
 
-PACKING_VERSION = "1"
-SETTLE_BACKGROUND_DAMPING = 20.0  # 1/s
+PACKING_VERSION = "2"
+SETTLE_LOCAL_DAMPING = 0.3  # Cundall's non-viscous damping coefficient, settling only
 SETTLE_MAX_TIME_S = 30.0
 
 
@@ -107,7 +107,7 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
     chunk = max(1, int(0.01 / dt))
     t = 0.0
     while True:
-        sys_.run(chunk, t, dt, K.MOTION_CONSTANT_ACCELERATION, background_damping=SETTLE_BACKGROUND_DAMPING)
+        sys_.run(chunk, t, dt, K.MOTION_CONSTANT_ACCELERATION, local_damping=SETTLE_LOCAL_DAMPING)
         t += chunk * dt
         ke = sys_.kinetic_energy()
         if progress is not None:

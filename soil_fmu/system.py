@@ -107,11 +107,14 @@ class GrainSystem:
         self.rolling = bool(rolling)
         self.base = np.zeros(3)  # y [m], v [m/s], a [m/s2]
         self.wall_hist = np.zeros((n, 2))
+        self.wall_cn = np.zeros(n)
         self.ref_pos = self.pos.copy()
         self.current = np.zeros(1, np.int64)
         self.status = np.zeros(2, np.int64)
-        self.stats = np.zeros(5)
+        self.stats = np.zeros(8)
         self.capacity = 0
+        self._energy = None
+        self._pe_start = 0.0
         self._allocate(max(16, 4 * n))
         self.rebuild()
 
@@ -128,10 +131,17 @@ class GrainSystem:
         self.nb_start = (np.zeros(n + 1, np.int64), np.zeros(n + 1, np.int64))
         self.nb_j = (np.zeros(capacity, np.int64), np.zeros(capacity, np.int64))
         self.nb_hist = (np.zeros((capacity, 2)), np.zeros((capacity, 2)))
+        self.nb_cn = (np.zeros(capacity), np.zeros(capacity))
 
     def live(self):
         c = int(self.current[0])
         return self.nb_start[c], self.nb_j[c], self.nb_hist[c]
+
+    def refresh_damping(self) -> None:
+        """Recompute the per-pair and per-grain dashpot coefficients of the live list."""
+        c = int(self.current[0])
+        K.pair_damping(self.nb_start[c], self.nb_j[c], self.mass, self.mat, self.kn, self.beta, self.nb_cn[c])
+        K.wall_damping(self.mass, self.mat, self.kn, self.beta, self.wall_cn)
 
     def rebuild(self) -> None:
         """Rebuild the live list (keeping contact history), growing the buffers if needed."""
@@ -156,37 +166,20 @@ class GrainSystem:
             self.n, old[0], old[1], old[2], self.nb_start[cur], self.nb_j[cur], self.nb_hist[cur]
         )
         self.ref_pos[:] = self.pos
+        self.refresh_damping()
+        self._energy = None
 
     def compute_forces(self, dt: float) -> np.ndarray:
+        """Forces at the current state into self.force/torque; returns the kernel's stats (4,)."""
         start, nbj, hist = self.live()
-        fstats = np.zeros(3)
+        c = int(self.current[0])
+        fstats = np.zeros(4)
         K.compute_forces(
-            self.pos,
-            self.vel,
-            self.omega,
-            self.radius,
-            self.mass,
-            self.mat,
-            self.kn,
-            self.ks,
-            self.beta,
-            self.mu,
-            self.mur,
-            self.gravity,
-            self.width,
-            self.base[0],
-            self.base[1],
-            start,
-            nbj,
-            hist,
-            self.wall_hist,
-            dt,
-            self.tangential,
-            self.rolling,
-            self.force,
-            self.torque,
-            fstats,
-        )
+            self.pos, self.vel, self.omega, self.radius, self.mass, self.mat, self.kn, self.ks, self.mu,
+            self.mur, self.gravity, self.width, self.base[0], self.base[1], start, nbj, hist, self.nb_cn[c],
+            self.wall_hist, self.wall_cn, dt, self.tangential, self.rolling, self.force, self.torque, fstats,
+        )  # fmt: skip
+        self._energy = self.kinetic_energy() + self.potential_energy() + float(fstats[3])
         return fstats
 
     def run(
@@ -197,7 +190,7 @@ class GrainSystem:
         motion_kind: int,
         amp: float = 0.0,
         omega_f: float = 0.0,
-        background_damping: float = 0.0,
+        local_damping: float = 0.0,
         max_overlap_ratio: float = 0.5,
         check_energy: bool = True,
     ):
@@ -211,49 +204,22 @@ class GrainSystem:
         """
         done = 0
         work = 0.0
-        e_start = self.total_energy() if check_energy else 0.0
+        if self._energy is None:
+            self.compute_forces(0.0)
+        e_start = self._energy
+        self._pe_start = self.potential_energy()
         while done < n_steps:
             K.run_steps(
-                n_steps - done,
-                t0 + done * dt,
-                dt,
-                self.pos,
-                self.vel,
-                self.omega,
-                self.force,
-                self.torque,
-                self.radius,
-                self.mass,
-                self.inertia,
-                self.mat,
-                self.kn,
-                self.ks,
-                self.beta,
-                self.mu,
-                self.mur,
-                self.gravity,
-                self.width,
-                motion_kind,
-                amp,
-                omega_f,
-                self.base,
-                self.nb_start,
-                self.nb_j,
-                self.nb_hist,
-                self.current,
-                self.wall_hist,
-                self.ref_pos,
-                self.skin,
-                self.capacity,
-                self.tangential,
-                self.rolling,
-                background_damping,
-                max_overlap_ratio,
-                self.stats,
+                n_steps - done, t0 + done * dt, dt, self.pos, self.vel, self.omega, self.force, self.torque,
+                self.radius, self.mass, self.inertia, self.mat, self.kn, self.ks, self.beta, self.mu, self.mur,
+                self.gravity, self.width, motion_kind, amp, omega_f, self.base, self.nb_start, self.nb_j,
+                self.nb_hist, self.nb_cn, self.current, self.wall_hist, self.wall_cn, self.ref_pos, self.skin,
+                self.capacity, self.tangential, self.rolling, local_damping, max_overlap_ratio, self.stats,
                 self.status,
-            )
+            )  # fmt: skip
             done += int(self.status[1])
             work += float(self.stats[4])
+            self._energy = float(self.stats[5] + self.stats[6] + self.stats[7])
             code = int(self.status[0])
             if code == K.STATUS_NEIGHBOUR_OVERFLOW:
                 self._grow(int(self.stats[2]))
@@ -270,9 +236,9 @@ class GrainSystem:
                     f"dt = {dt:.4g} s): {what}. Use a smaller numerics.dt_s or the automatic step."
                 )
         if check_energy:
-            excess = self.total_energy() - e_start - work
+            excess = self._energy - e_start - work
             scale = float(np.sum(self.mass)) * max(self.gravity, 1.0) * float(np.mean(self.radius))
-            tol = 1e-3 * scale + 1e-2 * (abs(e_start - self.potential_energy()) + abs(work))
+            tol = 1e-3 * scale + 1e-2 * (abs(e_start - self._pe_start) + abs(work))
             if excess > tol or not math.isfinite(excess):
                 raise SoilInstabilityError(
                     f"DEM integration unstable between t = {t0:.6g} s and {t0 + n_steps * dt:.6g} s "
@@ -284,12 +250,14 @@ class GrainSystem:
 
     def _grow(self, needed: int) -> None:
         """Grow both neighbour buffers, keeping the live list and its history."""
-        start, nbj, hist = (a.copy() for a in self.live())
+        c = int(self.current[0])
+        start, nbj, hist, cn = (a.copy() for a in (*self.live(), self.nb_cn[c]))
         self._allocate(int(needed * 1.5) + 16)
         self.current[0] = 0
         self.nb_start[0][:] = start
         self.nb_j[0][: nbj.size] = nbj
         self.nb_hist[0][: hist.shape[0]] = hist
+        self.nb_cn[0][: cn.size] = cn
 
     # -- diagnostics -----------------------------------------------------------------------------
     def kinetic_energy(self) -> float:
@@ -299,24 +267,15 @@ class GrainSystem:
         return float(np.sum(self.mass * self.gravity * self.pos[:, 1]))
 
     def total_energy(self) -> float:
-        """Kinetic + gravitational + contact-spring energy [J]."""
+        """Kinetic + gravitational + contact-spring energy [J] at the current state."""
         return self.kinetic_energy() + self.potential_energy() + self.elastic_energy()
 
     def elastic_energy(self) -> float:
-        start, nbj, hist = self.live()
-        return K.elastic_energy(
-            self.pos,
-            self.radius,
-            self.mat,
-            self.kn,
-            self.ks,
-            self.width,
-            self.base[0],
-            start,
-            nbj,
-            hist,
-            self.wall_hist,
-        )
+        """Energy in the contact springs [J] (forces are re-evaluated with dt = 0)."""
+        force, torque = self.force.copy(), self.torque.copy()
+        e = float(self.compute_forces(0.0)[3])
+        self.force[:], self.torque[:] = force, torque
+        return e
 
     def contact_pairs(self):
         """(i, j, n (m,2), overlap) of the grain-grain contacts now; for diagnostics and tests."""

@@ -117,34 +117,14 @@ def brute_force_forces(sys_, dt):
     start[n] = len(js)
     nbj = np.array(js, np.int64)
     hist = np.zeros((nbj.size, 2))
-    force, torque, stats = np.zeros((n, 2)), np.zeros(n), np.zeros(3)
+    cn = np.zeros(nbj.size)
+    K.pair_damping(start, nbj, sys_.mass, sys_.mat, sys_.kn, sys_.beta, cn)
+    force, torque, stats = np.zeros((n, 2)), np.zeros(n), np.zeros(4)
     K.compute_forces(
-        sys_.pos,
-        sys_.vel,
-        sys_.omega,
-        sys_.radius,
-        sys_.mass,
-        sys_.mat,
-        sys_.kn,
-        sys_.ks,
-        sys_.beta,
-        sys_.mu,
-        sys_.mur,
-        sys_.gravity,
-        sys_.width,
-        0.0,
-        0.0,
-        start,
-        nbj,
-        hist,
-        np.zeros((n, 2)),
-        dt,
-        sys_.tangential,
-        sys_.rolling,
-        force,
-        torque,
-        stats,
-    )
+        sys_.pos, sys_.vel, sys_.omega, sys_.radius, sys_.mass, sys_.mat, sys_.kn, sys_.ks, sys_.mu, sys_.mur,
+        sys_.gravity, sys_.width, 0.0, 0.0, start, nbj, hist, cn, np.zeros((n, 2)), sys_.wall_cn, dt,
+        sys_.tangential, sys_.rolling, force, torque, stats,
+    )  # fmt: skip
     return force, torque
 
 
