@@ -23,6 +23,7 @@ from frame_fmu.errors import ConfigError, finite, require, require_nonnegative, 
 TABLE1_DENSITY = 2600.0
 TABLE1_KN = 1.2e6
 TABLE1_KS = 9.6e5
+PARALLEL_MIN_GRAINS = 2000  # below this one thread was as fast (benchmarks/bench_dem.py)
 ASSUMED_PACKING_FRACTION = 0.82  # 2D random dense packing, used only to size the default grains
 
 PRESETS = {
@@ -185,6 +186,9 @@ class Numerics:
     refused unless ``allow_unstable`` (then instability is detected and stopped).
     ``skin_ratio``: Verlet skin as a fraction of the mean radius.
     ``max_overlap_ratio``: overlap / radius that stops a run as unstable.
+    ``threads``: force-pass threads; 0 = automatic (numba's thread count for deposits of
+    ``PARALLEL_MIN_GRAINS`` grains or more, else 1). Results depend on the thread count at
+    round-off level (the force sums are added in another order).
     """
 
     dt_fraction: float = 0.02
@@ -192,6 +196,7 @@ class Numerics:
     allow_unstable: bool = False
     skin_ratio: float = 0.3
     max_overlap_ratio: float = 0.5
+    threads: int = 0
 
     def __post_init__(self):
         require(
@@ -203,6 +208,12 @@ class Numerics:
         require_nonnegative("numerics.dt_s", self.dt_s)
         require_positive("numerics.skin_ratio", self.skin_ratio)
         require_positive("numerics.max_overlap_ratio", self.max_overlap_ratio)
+        require(
+            "numerics.threads",
+            self.threads,
+            "an integer >= 0 (0 = automatic)",
+            isinstance(self.threads, int) and self.threads >= 0,
+        )
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -23,7 +23,7 @@ Conventions
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 STATUS_OK = 0
 STATUS_NEIGHBOUR_OVERFLOW = 1
@@ -175,8 +175,9 @@ def wall_damping(mass, mat, kn_t, beta_t, cn_wall):
 
 
 @njit(cache=True, inline="always")
-def _contact(overlap, nx, ny, vrx, vry, wsum, wrel, reff, kn, cn, ks, mu, mu_roll, hist, p, dt,
-             tangential, rolling):
+def _contact(
+    overlap, nx, ny, vrx, vry, wsum, wrel, reff, kn, cn, ks, mu, mu_roll, hist, p, dt, tangential, rolling
+):
     """One contact seen from grain i: (fx, fy, torque_i, torque_j, fn, energy).
 
     vr = v_j - v_i (translational), wsum = omega_i r_i + omega_j r_j, wrel = omega_j - omega_i;
@@ -221,9 +222,32 @@ def _contact(overlap, nx, ny, vrx, vry, wsum, wrel, reff, kn, cn, ks, mu, mu_rol
 
 @njit(cache=True)
 def compute_forces(
-    pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t,
-    gravity, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn,
-    dt, tangential, rolling, force, torque, stats,
+    pos,
+    vel,
+    omega,
+    radius,
+    mass,
+    mat,
+    kn_t,
+    ks_t,
+    mu_t,
+    mur_t,
+    gravity,
+    width,
+    base_y,
+    base_v,
+    nb_start,
+    nb_j,
+    nb_hist,
+    nb_cn,
+    wall_hist,
+    wall_cn,
+    dt,
+    tangential,
+    rolling,
+    force,
+    torque,
+    stats,
 ):
     """Contact and gravity forces into ``force`` (n, 2) and ``torque`` (n,).
 
@@ -263,10 +287,24 @@ def compute_forces(
             overlap = rs - d
             b = mat[j]
             fx, fy, ti, tj, fn, e, m_r = _contact(
-                overlap, dx * inv_d, dy * inv_d, vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1],
-                omega[i] * ri + omega[j] * rj, omega[j] - omega[i], ri * rj / rs if rolling else 0.0,
-                kn_t[a, b], nb_cn[p],
-                ks_t[a, b], mu_t[a, b], mur_t[a, b], nb_hist, p, dt, tangential, rolling,
+                overlap,
+                dx * inv_d,
+                dy * inv_d,
+                vel[j, 0] - vel[i, 0],
+                vel[j, 1] - vel[i, 1],
+                omega[i] * ri + omega[j] * rj,
+                omega[j] - omega[i],
+                ri * rj / rs if rolling else 0.0,
+                kn_t[a, b],
+                nb_cn[p],
+                ks_t[a, b],
+                mu_t[a, b],
+                mur_t[a, b],
+                nb_hist,
+                p,
+                dt,
+                tangential,
+                rolling,
             )
             force[i, 0] += fx
             force[i, 1] += fy
@@ -284,9 +322,24 @@ def compute_forces(
         overlap = ri - (yi - base_y)
         if overlap > 0.0:
             fx, fy, ti, tj, fn, e, m_r = _contact(
-                overlap, 0.0, -1.0, -vel[i, 0], base_v - vel[i, 1], omega[i] * ri, -omega[i], ri,
-                kn_t[a, wall], wall_cn[i], ks_t[a, wall], mu_t[a, wall], mur_t[a, wall],
-                wall_hist, i, dt, tangential, rolling,
+                overlap,
+                0.0,
+                -1.0,
+                -vel[i, 0],
+                base_v - vel[i, 1],
+                omega[i] * ri,
+                -omega[i],
+                ri,
+                kn_t[a, wall],
+                wall_cn[i],
+                ks_t[a, wall],
+                mu_t[a, wall],
+                mur_t[a, wall],
+                wall_hist,
+                i,
+                dt,
+                tangential,
+                rolling,
             )
             force[i, 0] += fx
             force[i, 1] += fy
@@ -306,17 +359,219 @@ def compute_forces(
     stats[3] = energy
 
 
+@njit(cache=True, parallel=True)
+def compute_forces_parallel(
+    pos,
+    vel,
+    omega,
+    radius,
+    mass,
+    mat,
+    kn_t,
+    ks_t,
+    mu_t,
+    mur_t,
+    gravity,
+    width,
+    base_y,
+    base_v,
+    nb_start,
+    nb_j,
+    nb_hist,
+    nb_cn,
+    wall_hist,
+    wall_cn,
+    dt,
+    tangential,
+    rolling,
+    force,
+    torque,
+    stats,
+    fbuf,
+    tbuf,
+    cstats,
+):
+    """As :func:`compute_forces`, the grains split in ``fbuf.shape[0]`` chunks run by threads.
+
+    Each chunk adds into its own buffers ``fbuf`` (chunks, n, 2), ``tbuf`` (chunks, n) and
+    ``cstats`` (chunks, 4) (a pair's j may lie in another chunk), then the buffers are summed.
+    A pair's history belongs to grain i's row, so no two chunks write the same entry.
+    """
+    n = pos.shape[0]
+    n_chunks = fbuf.shape[0]
+    inv_w = 1.0 / width
+    wall = kn_t.shape[0] - 1
+    for c in prange(n_chunks):
+        fb = fbuf[c]
+        tb = tbuf[c]
+        for i in range(n):
+            fb[i, 0] = 0.0
+            fb[i, 1] = 0.0
+            tb[i] = 0.0
+        max_ratio = 0.0
+        base_force = 0.0
+        energy = 0.0
+        n_contacts = 0
+        for i in range(c * n // n_chunks, (c + 1) * n // n_chunks):
+            ri = radius[i]
+            xi, yi = pos[i, 0], pos[i, 1]
+            a = mat[i]
+            for p in range(nb_start[i], nb_start[i + 1]):
+                j = nb_j[p]
+                dx = pos[j, 0] - xi
+                dx -= width * math.floor(dx * inv_w + 0.5)
+                dy = pos[j, 1] - yi
+                rj = radius[j]
+                d2 = dx * dx + dy * dy
+                rs = ri + rj
+                if d2 >= rs * rs:
+                    nb_hist[p, 0] = 0.0
+                    nb_hist[p, 1] = 0.0
+                    continue
+                d = math.sqrt(d2)
+                inv_d = 1.0 / d
+                overlap = rs - d
+                b = mat[j]
+                fx, fy, ti, tj, fn, e, m_r = _contact(
+                    overlap,
+                    dx * inv_d,
+                    dy * inv_d,
+                    vel[j, 0] - vel[i, 0],
+                    vel[j, 1] - vel[i, 1],
+                    omega[i] * ri + omega[j] * rj,
+                    omega[j] - omega[i],
+                    ri * rj / rs if rolling else 0.0,
+                    kn_t[a, b],
+                    nb_cn[p],
+                    ks_t[a, b],
+                    mu_t[a, b],
+                    mur_t[a, b],
+                    nb_hist,
+                    p,
+                    dt,
+                    tangential,
+                    rolling,
+                )
+                fb[i, 0] += fx
+                fb[i, 1] += fy
+                fb[j, 0] -= fx
+                fb[j, 1] -= fy
+                if tangential:
+                    tb[i] += ri * ti + m_r
+                    tb[j] += rj * tj - m_r
+                energy += e
+                n_contacts += 1
+                rmin = min(ri, rj)
+                if overlap > max_ratio * rmin:
+                    max_ratio = overlap / rmin
+            # The base: a rigid plane below, n = (0, -1), contact point velocity (0, base_v).
+            overlap = ri - (yi - base_y)
+            if overlap > 0.0:
+                fx, fy, ti, tj, fn, e, m_r = _contact(
+                    overlap,
+                    0.0,
+                    -1.0,
+                    -vel[i, 0],
+                    base_v - vel[i, 1],
+                    omega[i] * ri,
+                    -omega[i],
+                    ri,
+                    kn_t[a, wall],
+                    wall_cn[i],
+                    ks_t[a, wall],
+                    mu_t[a, wall],
+                    mur_t[a, wall],
+                    wall_hist,
+                    i,
+                    dt,
+                    tangential,
+                    rolling,
+                )
+                fb[i, 0] += fx
+                fb[i, 1] += fy
+                if tangential:
+                    tb[i] += ri * ti + m_r
+                base_force += fn
+                energy += e
+                n_contacts += 1
+                if overlap > max_ratio * ri:
+                    max_ratio = overlap / ri
+            else:
+                wall_hist[i, 0] = 0.0
+                wall_hist[i, 1] = 0.0
+        cstats[c, 0] = max_ratio
+        cstats[c, 1] = base_force
+        cstats[c, 2] = n_contacts
+        cstats[c, 3] = energy
+    for i in prange(n):
+        fx = 0.0
+        fy = -mass[i] * gravity
+        tq = 0.0
+        for c in range(n_chunks):
+            fx += fbuf[c, i, 0]
+            fy += fbuf[c, i, 1]
+            tq += tbuf[c, i]
+        force[i, 0] = fx
+        force[i, 1] = fy
+        torque[i] = tq
+    stats[0] = 0.0
+    stats[1] = 0.0
+    stats[2] = 0.0
+    stats[3] = 0.0
+    for c in range(n_chunks):
+        stats[0] = max(stats[0], cstats[c, 0])
+        stats[1] += cstats[c, 1]
+        stats[2] += cstats[c, 2]
+        stats[3] += cstats[c, 3]
+
+
 # --- time stepping --------------------------------------------------------------------------
 
 
 @njit(cache=True)
 def run_steps(
-    n_steps, t0, dt,
-    pos, vel, omega, force, torque, radius, mass, inertia, mat,
-    kn_t, ks_t, beta_t, mu_t, mur_t, gravity, width,
-    motion_kind, amp, omega_f, base,
-    bufs_start, bufs_j, bufs_hist, bufs_cn, current, wall_hist, wall_cn, ref_pos, skin, capacity,
-    tangential, rolling, local_damping, max_overlap_ratio, stats, out_status,
+    n_steps,
+    t0,
+    dt,
+    pos,
+    vel,
+    omega,
+    force,
+    torque,
+    radius,
+    mass,
+    inertia,
+    mat,
+    kn_t,
+    ks_t,
+    beta_t,
+    mu_t,
+    mur_t,
+    gravity,
+    width,
+    motion_kind,
+    amp,
+    omega_f,
+    base,
+    bufs_start,
+    bufs_j,
+    bufs_hist,
+    bufs_cn,
+    current,
+    wall_hist,
+    wall_cn,
+    ref_pos,
+    skin,
+    capacity,
+    tangential,
+    rolling,
+    local_damping,
+    max_overlap_ratio,
+    stats,
+    out_status,
+    fbuf,
+    tbuf,
+    cstats,
 ):
     """Advance ``n_steps`` velocity-Verlet steps of size ``dt`` from time ``t0``.
 
@@ -328,7 +583,9 @@ def run_steps(
     over the steps [N], [2] contacts at the end (or the list size needed on overflow),
     [3] rebuild count, [4] work of the base on the grains [J], [5] kinetic, [6]
     gravitational and [7] contact-spring energy at the end [J]. ``out_status`` (2,):
-    [status code, steps done]. Allocates nothing per step.
+    [status code, steps done]. ``fbuf``, ``tbuf``, ``cstats``: per-thread force buffers (see
+    :func:`compute_forces_parallel`); with one chunk the serial force pass runs.
+    Allocates nothing per step.
     """
     n = pos.shape[0]
     fstats = np.zeros(4)
@@ -374,8 +631,15 @@ def run_steps(
                 current[0] = cur
                 stats[4] = base_work
                 return
-            transfer_history(n, bufs_start[cur], bufs_j[cur], bufs_hist[cur],
-                             bufs_start[other], bufs_j[other], bufs_hist[other])
+            transfer_history(
+                n,
+                bufs_start[cur],
+                bufs_j[cur],
+                bufs_hist[cur],
+                bufs_start[other],
+                bufs_j[other],
+                bufs_hist[other],
+            )
             pair_damping(bufs_start[other], bufs_j[other], mass, mat, kn_t, beta_t, bufs_cn[other])
             cur = other
             rebuilds += 1
@@ -393,11 +657,67 @@ def run_steps(
             yb, vb, ab = base_motion(motion_kind, amp, omega_f, t + dt, base)
             base[0], base[1], base[2] = yb, vb, ab
             base_y = yb
-        compute_forces(
-            pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width,
-            base_y, v_half, bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_cn[cur], wall_hist,
-            wall_cn, dt, tangential, rolling, force, torque, fstats,
-        )
+        if fbuf.shape[0] > 1:
+            compute_forces_parallel(
+                pos,
+                vel,
+                omega,
+                radius,
+                mass,
+                mat,
+                kn_t,
+                ks_t,
+                mu_t,
+                mur_t,
+                gravity,
+                width,
+                base_y,
+                v_half,
+                bufs_start[cur],
+                bufs_j[cur],
+                bufs_hist[cur],
+                bufs_cn[cur],
+                wall_hist,
+                wall_cn,
+                dt,
+                tangential,
+                rolling,
+                force,
+                torque,
+                fstats,
+                fbuf,
+                tbuf,
+                cstats,
+            )
+        else:
+            compute_forces(
+                pos,
+                vel,
+                omega,
+                radius,
+                mass,
+                mat,
+                kn_t,
+                ks_t,
+                mu_t,
+                mur_t,
+                gravity,
+                width,
+                base_y,
+                v_half,
+                bufs_start[cur],
+                bufs_j[cur],
+                bufs_hist[cur],
+                bufs_cn[cur],
+                wall_hist,
+                wall_cn,
+                dt,
+                tangential,
+                rolling,
+                force,
+                torque,
+                fstats,
+            )
         if local_damping > 0.0:
             for i in range(n):
                 for c in range(2):

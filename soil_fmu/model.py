@@ -15,7 +15,7 @@ import numpy as np
 from frame_fmu.errors import ConfigError, require_positive
 
 from . import kernels as K
-from .config import SoilConfig
+from .config import PARALLEL_MIN_GRAINS, SoilConfig
 from .packing import contact_period, load_or_settle
 from .system import GrainSystem, pair_tables
 
@@ -86,6 +86,12 @@ class SoilModel:
         s = self.system
         K.transfer_history(s.n, state["nb_start"], state["nb_j"], state["nb_hist"], *s.live())
         s.wall_hist[:] = state["wall_hist"]
+        threads = config.numerics.threads
+        if threads == 0:
+            import numba
+
+            threads = numba.get_num_threads() if s.n >= PARALLEL_MIN_GRAINS else 1
+        s.set_threads(threads)
         self.contact_period_s = contact_period(s.mass, s.kn)
         self.stability_limit_s = s.stability_limit()
         num = config.numerics

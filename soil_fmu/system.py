@@ -115,8 +115,18 @@ class GrainSystem:
         self.capacity = 0
         self._energy = None
         self._pe_start = 0.0
+        self.set_threads(1)
         self._allocate(max(16, 4 * n))
         self.rebuild()
+
+    def set_threads(self, threads: int) -> None:
+        """Force-pass threads: 1 = serial kernel; k > 1 = k chunks with their own buffers."""
+        k = max(1, int(threads))
+        n = self.radius.size
+        self.threads = k
+        self._fbuf = np.zeros((k if k > 1 else 1, n if k > 1 else 1, 2))
+        self._tbuf = np.zeros((k if k > 1 else 1, n if k > 1 else 1))
+        self._cstats = np.zeros((k if k > 1 else 1, 4))
 
     def set_tables(self, tables):
         self.kn, self.ks, self.beta, self.mu, self.mur = (np.ascontiguousarray(t) for t in tables)
@@ -215,7 +225,7 @@ class GrainSystem:
                 self.gravity, self.width, motion_kind, amp, omega_f, self.base, self.nb_start, self.nb_j,
                 self.nb_hist, self.nb_cn, self.current, self.wall_hist, self.wall_cn, self.ref_pos, self.skin,
                 self.capacity, self.tangential, self.rolling, local_damping, max_overlap_ratio, self.stats,
-                self.status,
+                self.status, self._fbuf, self._tbuf, self._cstats,
             )  # fmt: skip
             done += int(self.status[1])
             work += float(self.stats[4])

@@ -151,3 +151,28 @@ def test_narrow_column_finds_pairs_through_the_seam():
     sys_ = system([[0.1 * R, 0.5], [width - 1.8 * R, 0.5]], [R, R], width=width)
     sys_.compute_forces(1e-6)
     assert sys_.force[0, 0] > 0.0  # pushed to +x by its image neighbour at -1.9 R
+
+
+def test_threaded_force_pass_equals_serial_to_round_off():
+    rng = np.random.default_rng(7)
+    width = 0.3
+    pos, r = random_packing(600, width, rng)
+    sys_ = system(pos, r, lay=layer(friction=0.5), width=width, gravity=9.81)
+    sys_.vel[:] = rng.normal(0, 0.1, (600, 2))
+    serial = sys_.compute_forces(1e-6).copy()
+    f1, t1 = sys_.force.copy(), sys_.torque.copy()
+    start, nbj, hist = sys_.live()
+    hist[:] = 0.0
+    sys_.wall_hist[:] = 0.0
+    fb, tb, cs = np.zeros((3, 600, 2)), np.zeros((3, 600)), np.zeros((3, 4))
+    stats = np.zeros(4)
+    c = int(sys_.current[0])
+    K.compute_forces_parallel(
+        sys_.pos, sys_.vel, sys_.omega, sys_.radius, sys_.mass, sys_.mat, sys_.kn, sys_.ks, sys_.mu, sys_.mur,
+        sys_.gravity, width, 0.0, 0.0, start, nbj, hist, sys_.nb_cn[c], sys_.wall_hist, sys_.wall_cn, 1e-6,
+        True, False, sys_.force, sys_.torque, stats, fb, tb, cs,
+    )  # fmt: skip
+    # Same terms, summed per chunk then across chunks: equal to round-off of the largest force.
+    np.testing.assert_allclose(sys_.force, f1, rtol=0, atol=1e-12 * KN * R)
+    np.testing.assert_allclose(sys_.torque, t1, rtol=0, atol=1e-12 * KN * R * R)
+    np.testing.assert_allclose(stats, serial, rtol=1e-12)
