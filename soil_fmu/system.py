@@ -220,10 +220,11 @@ class GrainSystem:
         self._pe_start = self.potential_energy()
         while done < n_steps:
             K.run_steps(
-                n_steps - done, t0 + done * dt, dt, self.pos, self.vel, self.omega, self.force, self.torque,
-                self.radius, self.mass, self.inertia, self.mat, self.kn, self.ks, self.beta, self.mu, self.mur,
-                self.gravity, self.width, motion_kind, amp, omega_f, self.base, self.nb_start, self.nb_j,
-                self.nb_hist, self.nb_cn, self.current, self.wall_hist, self.wall_cn, self.ref_pos, self.skin,
+                n_steps - done, t0 + done * dt, dt, self.pos, self.vel, self.omega, self.force,
+                self.torque, self.radius, self.mass, self.inertia, self.mat, self.kn, self.ks, self.beta,
+                self.mu, self.mur, self.gravity, self.width, motion_kind, amp, omega_f, self.base,
+                self.nb_start, self.nb_j, self.nb_hist, self.nb_cn, self.current, self.wall_hist,
+                self.wall_cn, self.ref_pos, self.skin,
                 self.capacity, self.tangential, self.rolling, local_damping, max_overlap_ratio, self.stats,
                 self.status, self._fbuf, self._tbuf, self._cstats,
             )  # fmt: skip
