@@ -61,8 +61,32 @@ def requirements_text() -> str:
     return "\n".join(lines) + "\n"
 
 
-def build_fmu(spec: FmuSpec, dest: Path | None = None, layout: dict | None = None) -> Path:
-    """Build one FMU; ``layout`` is written to resources/<package-layout>.json for the slave."""
+def build_fmu(spec: FmuSpec, dest: Path | None = None) -> Path:
+    """Build one FMU in a fresh interpreter and check that it holds its binary.
+
+    A fresh process, because once an FMU has run in this one, ``pythonfmu`` in sys.modules
+    may be the copy from that FMU's (since deleted) unzip folder, and building with it
+    silently leaves the binaries and the pythonfmu sources out of the new FMU (seen here).
+    """
+    import subprocess
+    import zipfile
+
+    dest = Path(dest) if dest is not None else fmu_path(spec)
+    proc = subprocess.run(
+        [sys.executable, "-m", "master.build", spec.model_name, str(dest)], capture_output=True, text=True
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(f"building {spec.model_name} failed:\n{proc.stdout}{proc.stderr}")
+    with zipfile.ZipFile(dest) as zf:
+        names = set(zf.namelist())
+    needed = f"binaries/linux64/{spec.model_name}.so"
+    if needed not in names or "resources/pythonfmu/fmi2slave.py" not in names:
+        raise RuntimeError(f"built {dest} lacks {needed} or the pythonfmu sources")
+    return dest
+
+
+def _build_here(spec: FmuSpec, dest: Path, layout: dict | None = None) -> Path:
+    """Build one FMU in this process; ``layout`` goes to resources/<package-layout>.json."""
     from pythonfmu.builder import FmuBuilder
 
     dest = Path(dest) if dest is not None else fmu_path(spec)
@@ -95,3 +119,7 @@ def ensure_fmu(spec: FmuSpec, fmu_dir: Path = FMU_DIR, force: bool = False) -> P
     if force or is_stale(spec, path):
         build_fmu(spec, path)
     return path
+
+
+if __name__ == "__main__":
+    _build_here(SPECS[sys.argv[1]], Path(sys.argv[2]))

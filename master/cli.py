@@ -76,6 +76,15 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_reproduce(args) -> int:
+    from master.reproduce import reproduce, table
+
+    rows = reproduce(Path(args.out), quick=args.quick, progress=not args.quiet, duration_s=args.duration)
+    print(table(rows))
+    print(f"wrote {args.out}/reproduce.md, reproduce.json and PNG plots")
+    return 0
+
+
 def cmd_scenes(args) -> int:
     from master.scene import shipped_scenes
 
@@ -100,6 +109,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("reproduce", help="the paper's examples, as a table against its reported trends")
+    p.add_argument("--out", default="runs/reproduce", help="output folder (default: runs/reproduce)")
+    p.add_argument("--quick", action="store_true", help="a 400-grain deposit and 0.5 s (a smoke run)")
+    p.add_argument("--duration", type=float, help="simulated time [s] (default 3 s, quick 0.5 s)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("scenes", help="list the shipped scenes")
     p.set_defaults(func=cmd_scenes)

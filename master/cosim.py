@@ -79,16 +79,16 @@ class _Loop:
             self.data[s][self.rec] = values[s]
         self.rec += 1
 
-    def run(self, soil_step, soil_get, frame_step, frame_get):
-        """soil_step(t, h) / frame_step(t, h, a_base) advance; *_get() -> dict of signals."""
+    def run(self, soil_step, soil_get, frames):
+        """soil_step(t, h) advances the soil, soil_get() -> dict of its signals; ``frames`` is a
+        list of (step(t, h, a_base), get() -> dict), all driven by the same base signal."""
         plan, h = self.plan, self.plan.step_s
         bedrock = Bedrock(plan.bedrock) if soil_step is None else None
-        values = {}
+        values = {"bedrock_acceleration": 0.0}
         if soil_get:
             values.update(soil_get())
-        if frame_get:
-            values.update(frame_get())
-        values.setdefault("bedrock_acceleration", 0.0)
+        for _, get in frames:
+            values.update(get())
         self.record(0.0, values)
         a_prev = values.get("surface_acceleration", 0.0)
         for k in range(self.n):
@@ -100,10 +100,10 @@ class _Loop:
             else:
                 a_new = bedrock.mean_acceleration(t, t + h)
                 values["bedrock_acceleration"] = a_new
-            if frame_step is not None:
-                a_base = a_new if (plan.order == "gauss-seidel" or soil_step is None) else a_prev
-                frame_step(t, h, a_base)
-                values.update(frame_get())
+            a_base = a_new if (plan.order == "gauss-seidel" or soil_step is None) else a_prev
+            for step, get in frames:
+                step(t, h, a_base)
+                values.update(get())
             a_prev = a_new
             if (k + 1) % self.every == 0:
                 self.record((k + 1) * h, values)
@@ -114,59 +114,85 @@ class _Loop:
         return Result(self.plan, self.time[:n].copy(), {s: v[:n].copy() for s, v in self.data.items()}, **kw)
 
 
+def _split(label: str, signals) -> list[tuple[str, str]]:
+    """(recorded name, FMU variable name) of the frame signals that belong to ``label``."""
+    prefix = f"{label}/" if label else ""
+    out = []
+    for s in signals:
+        if s in _soil_names() or s == "bedrock_acceleration":
+            continue
+        if label and s.startswith(prefix):
+            out.append((s, s[len(prefix) :]))
+        elif not label and "/" not in s:
+            out.append((s, s))
+    return out
+
+
 def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
     """Run the plan through the FMUs with fmpy. Only the FMUs the plan needs are built and
     instantiated; an FMU failure ends the run with the results so far, marked incomplete."""
     loop = _Loop(plan, progress)
     t_wall = time.perf_counter()
     soil_sig = [s for s in plan.signals if s in _soil_names()] if plan.soil is not None else []
-    frame_sig = [s for s in plan.signals if s not in _soil_names()] if plan.structure is not None else []
     names = []
     info = {}
+    where = {"fmu_dir": fmu_dir} if fmu_dir else {}
+    # Build what is missing before any FMU runs in this process (see master.build.build_fmu).
+    if plan.soil is not None:
+        ensure_fmu(SOIL, **where)
+    if plan.structures:
+        ensure_fmu(FRAME, **where)
     with ExitStack() as stack:
-        soil = frame = None
+        soil = None
+        frames = []
         try:
             if plan.soil is not None:
-                path = ensure_fmu(SOIL, **({"fmu_dir": fmu_dir} if fmu_dir else {}))
-                soil = stack.enter_context(Component(path, "soil", plan.soil_parameters()))
-                names.append("SoilDeposit")
-                info.update(
-                    zip(
-                        ("dem_dt_s", "dem_stability_limit_s", "settled_height_m", "n_grains"),
-                        soil.get(["dt_used_s", "stability_limit_s", "settled_height_m"])
-                        + [float(soil._fmu.getInteger(soil.vr(["grains_total"]))[0])],
-                        strict=True,
-                    )
+                soil = stack.enter_context(
+                    Component(ensure_fmu(SOIL, **where), "soil", plan.soil_parameters())
                 )
-                info["mass_model"] = plan.soil.get("mass_model", "sphere")
-            if plan.structure is not None:
-                path = ensure_fmu(FRAME, **({"fmu_dir": fmu_dir} if fmu_dir else {}))
-                frame = stack.enter_context(Component(path, "frame", plan.structure))
+                names.append("SoilDeposit")
+                dem = soil.get(["dt_used_s", "stability_limit_s", "settled_height_m"])
+                info.update(
+                    dem_dt_s=dem[0],
+                    dem_stability_limit_s=dem[1],
+                    settled_height_m=dem[2],
+                    n_grains=int(soil._fmu.getInteger(soil.vr(["grains_total"]))[0]),
+                    mass_model=plan.soil.get("mass_model", "sphere"),
+                )
+            for label, params in plan.structures.items():
+                inst = f"frame[{label}]" if label else "frame"
+                frame = stack.enter_context(Component(ensure_fmu(FRAME, **where), inst, params))
                 names.append("CrackedFrame")
-                info["frequencies_hz"] = frame.get([f"frequency_mode{j}_hz" for j in range(1, 5)])
+                freqs = frame.get([f"frequency_mode{j}_hz" for j in range(1, 5)])
+                info.setdefault("frequencies_hz", {})[label or "structure"] = freqs
+                frames.append((frame, _split(label, plan.signals)))
         except FmuStepError as err:
             return Result(plan, np.zeros(0), {}, complete=False, message=str(err), instantiated=names)
-        soil_vr = soil.vr(soil_sig + ["surface_acceleration"]) if soil else None
         soil_keys = soil_sig + ["surface_acceleration"]
-        frame_vr = frame.vr(frame_sig) if frame else None
-        base_vr = frame.vr(["base_acceleration"]) if frame else None
+        soil_vr = soil.vr(soil_keys) if soil else None
 
         def soil_get():
             return dict(zip(soil_keys, soil.get_real(soil_vr), strict=True))
 
-        def frame_get():
-            return dict(zip(frame_sig, frame.get_real(frame_vr), strict=True))
+        def make(frame, pairs):
+            vr_out = frame.vr([v for _, v in pairs])
+            vr_in = frame.vr(["base_acceleration"])
+            keys = [k for k, _ in pairs]
 
-        def frame_step(t, h, a):
-            frame.set_real(base_vr, [a])
-            frame.do_step(t, h)
+            def step(t, h, a):
+                frame.set_real(vr_in, [a])
+                frame.do_step(t, h)
+
+            def get():
+                return dict(zip(keys, frame.get_real(vr_out), strict=True))
+
+            return step, get
 
         try:
             loop.run(
                 soil.do_step if soil else None,
                 soil_get if soil else None,
-                frame_step if frame else None,
-                frame_get if frame else None,
+                [make(f, pairs) for f, pairs in frames],
             )
         except FmuStepError as err:
             return loop.result(
@@ -189,7 +215,7 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
     """The same physics in-process (the FMUs' Python classes driven directly, no FMI)."""
     loop = _Loop(plan, progress)
     t_wall = time.perf_counter()
-    soil = frame = None
+    soil = None
     if plan.soil is not None:
         from soil_fmu.slave import SoilDeposit
 
@@ -197,44 +223,41 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
         for k, v in plan.soil_parameters().items():
             setattr(soil, k, v)
         soil.exit_initialization_mode()
-    if plan.structure is not None:
-        from frame_fmu.slave import CrackedFrame
+        if soil.model is None:
+            raise ValueError(soil.init_error)
+    frames = []
+    from frame_fmu.slave import CrackedFrame
 
+    for label, params in plan.structures.items():
         frame = CrackedFrame(instance_name="frame")
-        for k, v in plan.structure.items():
+        for k, v in params.items():
             setattr(frame, k, v)
         frame.exit_initialization_mode()
-    for slave in (soil, frame):
-        if slave is not None and slave.model is None:
-            raise ValueError(slave.init_error)
-    getters = {}
-    for slave in (soil, frame):
-        if slave is not None:
-            for v in slave.vars.values():
-                getters[v.name] = v.getter
+        if frame.model is None:
+            raise ValueError(frame.init_error)
+        getters = {v.name: v.getter for v in frame.vars.values()}
+        pairs = _split(label, plan.signals)
+
+        def step(t, h, a, frame=frame):
+            frame.base_acceleration = a
+            if not frame.do_step(t, h):
+                raise RuntimeError(frame.log_queue[-1].msg if frame.log_queue else "frame step refused")
+
+        def get(pairs=pairs, getters=getters):
+            return {k: getters[v]() for k, v in pairs}
+
+        frames.append((step, get))
+    soil_getters = {v.name: v.getter for v in soil.vars.values()} if soil else {}
 
     def soil_get():
         return {
             "surface_acceleration": soil.surface_acceleration,
-            **{s: getters[s]() for s in plan.signals if s in _soil_names()},
+            **{s: soil_getters[s]() for s in plan.signals if s in _soil_names()},
         }
-
-    def frame_get():
-        return {s: getters[s]() for s in plan.signals if s not in _soil_names()}
-
-    def frame_step(t, h, a):
-        frame.base_acceleration = a
-        if not frame.do_step(t, h):
-            raise RuntimeError(frame.init_error or "frame step refused")
 
     def soil_step(t, h):
         if not soil.do_step(t, h):
-            raise RuntimeError("soil step refused")
+            raise RuntimeError(soil.log_queue[-1].msg if soil.log_queue else "soil step refused")
 
-    loop.run(
-        soil_step if soil else None,
-        soil_get if soil else None,
-        frame_step if frame else None,
-        frame_get if frame else None,
-    )
+    loop.run(soil_step if soil else None, soil_get if soil else None, frames)
     return loop.result(wall_s=time.perf_counter() - t_wall)

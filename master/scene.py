@@ -143,6 +143,7 @@ SCHEMA = {
         "rayleigh_beta_stiffness_s": NONNEG,
         "max_internal_step_s": NONNEG,
     },
+    "sweep": {"key": _string, "values": None},
     "outputs": {"signals": None},
 }
 
@@ -184,7 +185,25 @@ class Plan:
     )
     soil: dict | None = None
     structure: dict | None = None
+    sweep: dict | None = None
+    variants: dict[str, dict] | None = None  # label -> parameters, set by programs (reproduce)
     signals: tuple[str, ...] = ()
+
+    @property
+    def structures(self) -> dict[str, dict]:
+        """label -> CrackedFrame parameters: one per sweep value (all driven by the same soil
+        output), or a single one labelled ''."""
+        if self.variants is not None:
+            return {label: dict(p) for label, p in self.variants.items()}
+        if self.structure is None:
+            return {}
+        if not self.sweep:
+            return {"": dict(self.structure)}
+        key = self.sweep["key"]
+        return {f"{key}={v}": {**self.structure, key: v} for v in self.sweep["values"]}
+
+    def frame_signals(self) -> tuple[str, ...]:
+        return tuple(s if not label else f"{label}/{s}" for label in self.structures for s in FRAME_SIGNALS)
 
     @property
     def n_steps(self) -> int:
@@ -201,7 +220,7 @@ class Plan:
 
     def available_signals(self) -> tuple[str, ...]:
         sig = SOIL_SIGNALS if self.soil is not None else BEDROCK_SIGNALS
-        return sig + (FRAME_SIGNALS if self.structure is not None else ())
+        return sig + self.frame_signals()
 
 
 def _check_table(path: str, table, schema: dict) -> dict:
@@ -234,6 +253,21 @@ def plan_from_dict(data: dict, name: str = "scene") -> Plan:
         plan.soil = _check_table("soil", data["soil"], SCHEMA["soil"])
     if "structure" in data:
         plan.structure = _check_table("structure", data["structure"], SCHEMA["structure"])
+    if "sweep" in data:
+        if plan.structure is None:
+            raise SceneError("[sweep] needs a [structure]: it varies one structure parameter")
+        sweep = _check_table("sweep", data["sweep"], SCHEMA["sweep"])
+        key, values = sweep.get("key"), sweep.get("values")
+        if key not in SCHEMA["structure"]:
+            near = difflib.get_close_matches(str(key), SCHEMA["structure"], n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            raise SceneError(f"sweep.key = {key!r} is not a structure parameter{hint}")
+        if not isinstance(values, list) or not values:
+            raise SceneError(f"sweep.values = {values!r} is not allowed: expected a non-empty list")
+        plan.sweep = {
+            "key": key,
+            "values": [SCHEMA["structure"][key](f"sweep.values[{k}]", v) for k, v in enumerate(values)],
+        }
     if plan.soil is None and plan.structure is None:
         raise SceneError("a scene needs [soil], [structure] or both: it has neither")
     available = plan.available_signals()

@@ -1,0 +1,227 @@
+"""``sandframe reproduce``: the paper's examples and a table against its reported trends.
+
+One soil run per sand preset drives, through the same surface signal, the four-storey frame
+intact and damaged (a/h = 0.6) and the 3 m column over an a/h sweep; one run without soil
+drives the frames with the bedrock motion (accelerogram 1). What our physics gives is
+reported as it is, with the natural frequencies next to the 20 Hz excitation that explain it.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .cosim import run_cosim
+from .scene import Plan
+
+PAPER = {
+    "frame_damaged_vs_intact_bedrock_pct": 34.73,
+    "frame_damaged_vs_intact_surface_pct": 32.33,
+    "frame_acc_damaged_vs_intact_bedrock_pct": 28.25,
+    "dense_vs_loose_pct": 30.61,
+}
+COLUMN_RATIOS = (0.0, 0.2, 0.4, 0.6, 0.8)
+PRESETS = ("dense", "medium", "loose")
+TOP = "node4"
+
+
+def paper_soil(quick: bool) -> dict:
+    if quick:
+        return {"width_m": 0.3, "n_layers": 4, "n_grains": 400, "deposit_height_m": 0.4}
+    return {"width_m": 1.0, "n_layers": 4, "n_grains": 4000, "deposit_height_m": 1.9}
+
+
+def structures() -> dict[str, dict]:
+    out = {
+        "frame_intact": {"structure_kind": "frame", "storey_crack_depth_ratios": "0"},
+        "frame_damaged": {"structure_kind": "frame", "storey_crack_depth_ratios": "0.6"},
+    }
+    for r in COLUMN_RATIOS:
+        out[f"column_ah{r:.1f}"] = {
+            "structure_kind": "column",
+            "column_elements": 10,
+            "column_crack_depth_ratio": r,
+            "column_crack_element": 0,
+        }
+    return out
+
+
+def plan(name, soil, duration_s, variants) -> Plan:
+    p = Plan(
+        name=name,
+        duration_s=duration_s,
+        step_s=1e-3,
+        soil=soil,
+        variants=variants,
+        structure=next(iter(variants.values())) if variants else None,
+    )
+    keep = ("surface_acceleration", "bedrock_acceleration")
+    p.signals = tuple(
+        s
+        for s in p.available_signals()
+        if s in keep or s.endswith((f"{TOP}.displacement", f"{TOP}.acceleration"))
+    )
+    return p
+
+
+def peak(result, key):
+    return float(np.max(np.abs(result.signals[key])))
+
+
+def spectral_ratio_at(result, f_hz):
+    t = result.time_s
+    h = t[1] - t[0]
+    f = np.fft.rfftfreq(t.size, h)
+    k = int(np.argmin(np.abs(f - f_hz)))
+    return float(
+        np.abs(np.fft.rfft(result.signals["surface_acceleration"])[k])
+        / np.abs(np.fft.rfft(result.signals["bedrock_acceleration"])[k])
+    )
+
+
+def pct(a, b):
+    return 100.0 * (a - b) / b
+
+
+def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duration_s: float | None = None):
+    out_dir = Path(out_dir)
+    duration = duration_s or (0.5 if quick else 3.0)
+    frames = {k: v for k, v in structures().items() if k.startswith("frame")}
+    runs = {"bedrock": run_cosim(plan("bedrock", None, duration, frames), progress)}
+    for preset in PRESETS:
+        soil = {**paper_soil(quick), "preset": preset}
+        runs[preset] = run_cosim(plan(preset, soil, duration, structures()), progress)
+    for name, r in runs.items():
+        if not r.complete:
+            raise RuntimeError(f"reproduce: run {name!r} failed: {r.message}")
+    d = runs["dense"]
+    col_peaks = [peak(d, f"column_ah{r:.1f}/{TOP}.displacement") for r in COLUMN_RATIOS]
+    b = runs["bedrock"]
+    rows = {
+        "amplification_peak_surface_over_bedrock": {
+            p: peak(runs[p], "surface_acceleration") / peak(runs[p], "bedrock_acceleration") for p in PRESETS
+        },
+        "amplification_fourier_at_20hz": {p: spectral_ratio_at(runs[p], 20.0) for p in PRESETS},
+        "column_tip_peak_displacement_vs_ah_m": dict(
+            zip([f"{r:.1f}" for r in COLUMN_RATIOS], col_peaks, strict=True)
+        ),
+        "column_displacement_grows_with_ah": bool(np.all(np.diff(col_peaks) > 0)),
+        "frame_damaged_vs_intact_bedrock_pct": pct(
+            peak(b, f"frame_damaged/{TOP}.displacement"), peak(b, f"frame_intact/{TOP}.displacement")
+        ),
+        "frame_acc_damaged_vs_intact_bedrock_pct": pct(
+            peak(b, f"frame_damaged/{TOP}.acceleration"), peak(b, f"frame_intact/{TOP}.acceleration")
+        ),
+        "frame_damaged_vs_intact_surface_pct": pct(
+            peak(d, f"frame_damaged/{TOP}.displacement"), peak(d, f"frame_intact/{TOP}.displacement")
+        ),
+        "surface_vs_bedrock_signal_damaged_frame_pct": pct(
+            peak(d, f"frame_damaged/{TOP}.displacement"), peak(b, f"frame_damaged/{TOP}.displacement")
+        ),
+        "dense_vs_loose_pct": pct(
+            peak(d, f"frame_damaged/{TOP}.displacement"),
+            peak(runs["loose"], f"frame_damaged/{TOP}.displacement"),
+        ),
+        "frequencies_hz": d.info.get("frequencies_hz", {}),
+        "deposit": {
+            p: {k: runs[p].info.get(k) for k in ("n_grains", "mass_model", "settled_height_m", "dem_dt_s")}
+            for p in PRESETS
+        },
+        "duration_s": duration,
+        "wall_s": {k: r.wall_s for k, r in runs.items()},
+    }
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "reproduce.json").write_text(json.dumps(rows, indent=2))
+    (out_dir / "reproduce.md").write_text(table(rows))
+    _plots(runs, col_peaks, out_dir)
+    return rows
+
+
+def _row(text, key, rows):
+    return f"| {text} | +{PAPER[key]} % | {rows[key]:+.2f} % |"
+
+
+def table(rows) -> str:
+    amp = rows["amplification_peak_surface_over_bedrock"]
+    four = rows["amplification_fourier_at_20hz"]
+    f = rows["frequencies_hz"]
+    lines = [
+        "| trend (MODEL.md) | paper | ours |",
+        "|---|---|---|",
+        "| motion amplifies bedrock -> surface (peak acc. ratio; dense / medium / loose) | > 1 | "
+        + " / ".join(f"{amp[p]:.2f}" for p in PRESETS)
+        + " |",
+        "| Fourier ratio surface/bedrock at 20 Hz (dense / medium / loose) | > 1 | "
+        + " / ".join(f"{four[p]:.2f}" for p in PRESETS)
+        + " |",
+        "| column tip displacement grows with a/h (0 .. 0.8, dense) | yes | "
+        + ("yes" if rows["column_displacement_grows_with_ah"] else "no")
+        + ": "
+        + ", ".join(f"{v * 1e6:.2f}" for v in rows["column_tip_peak_displacement_vs_ah_m"].values())
+        + " um |",
+        _row(
+            "frame damaged vs intact, peak top disp., bedrock signal",
+            "frame_damaged_vs_intact_bedrock_pct",
+            rows,
+        ),
+        _row(
+            "frame damaged vs intact, peak top acc., bedrock signal",
+            "frame_acc_damaged_vs_intact_bedrock_pct",
+            rows,
+        ),
+        _row(
+            "frame damaged vs intact, peak top disp., surface signal",
+            "frame_damaged_vs_intact_surface_pct",
+            rows,
+        ),
+        "| damaged frame: surface-driven vs bedrock-driven peak disp. | larger | "
+        f"{rows['surface_vs_bedrock_signal_damaged_frame_pct']:+.2f} % |",
+        f"| dense vs loose, damaged frame peak disp. | +{PAPER['dense_vs_loose_pct']} % | "
+        f"{rows['dense_vs_loose_pct']:+.2f} % |",
+    ]
+    if f:
+        lines.append("")
+        lines.append(
+            "Natural frequencies [Hz] next to the 20 Hz excitation: "
+            + "; ".join(
+                f"{k}: " + ", ".join(f"{x:.1f}" for x in v if x > 0)
+                for k, v in f.items()
+                if k.startswith("frame") or k == "column_ah0.0"
+            )
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _plots(runs, col_peaks, out_dir):
+    from .plots import _plt
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    ax.plot(COLUMN_RATIOS, np.array(col_peaks) * 1e6, "o-")
+    ax.set(
+        xlabel="crack depth ratio a/h",
+        ylabel="peak tip displacement [um]",
+        title="Column on dense sand (Fig. 5)",
+    )
+    fig.tight_layout()
+    fig.savefig(out_dir / "peak_vs_ah.png", dpi=120)
+    plt.close(fig)
+    d = runs["dense"]
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(d.time_s, d.signals["surface_acceleration"], lw=0.6, label="surface (accelerogram 2)")
+    ax.plot(d.time_s, d.signals["bedrock_acceleration"], lw=0.8, label="bedrock (accelerogram 1)")
+    ax.set(xlabel="time [s]", ylabel="acceleration [m/s2]", title="Dense deposit (Fig. 4)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out_dir / "accelerograms.png", dpi=120)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for p in PRESETS:
+        ax.plot(runs[p].time_s, runs[p].signals[f"frame_damaged/{TOP}.displacement"] * 1e3, lw=0.7, label=p)
+    b = runs["bedrock"]
+    ax.plot(b.time_s, b.signals[f"frame_damaged/{TOP}.displacement"] * 1e3, "k", lw=0.7, label="bedrock only")
+    ax.set(xlabel="time [s]", ylabel="top floor displacement [mm]", title="Damaged frame (Figs 7, 10, 11)")
+    ax.legend(ncol=4, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_dir / "frame_presets.png", dpi=120)
+    plt.close(fig)
