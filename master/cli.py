@@ -85,6 +85,20 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_fmu_env(args) -> int:
+    from master.fmu_env import environment, shell_lines
+
+    env = environment()
+    if args.shell:
+        print(shell_lines(env))
+    else:
+        print("A non-Python FMI host needs this environment to run the sandframe FMUs:")
+        for k, v in env.items():
+            print(f"  {k}={v}")
+        print('(`sandframe fmu-env --shell` prints export lines: eval "$(sandframe fmu-env --shell)")')
+    return 0
+
+
 def cmd_scenes(args) -> int:
     from master.scene import shipped_scenes
 
@@ -116,6 +130,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="simulated time [s] (default 3 s, quick 0.5 s)")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("fmu-env", help="the environment a non-Python FMI host needs for our FMUs")
+    p.add_argument("--shell", action="store_true", help="print export lines")
+    p.set_defaults(func=cmd_fmu_env)
 
     p = sub.add_parser("scenes", help="list the shipped scenes")
     p.set_defaults(func=cmd_scenes)

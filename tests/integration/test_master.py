@@ -108,9 +108,14 @@ def test_fmu_failure_mid_run_ends_cleanly(fmu_dir, tmp_path):
 
 
 def test_sweep_drives_several_frames_from_one_soil_run(fmu_dir):
-    plan = plan_from_dict({"run": {"duration_s": 0.03, "step_s": 1e-3}, "soil": SMALL_SOIL,
-                           "structure": {"structure_kind": "column"},
-                           "sweep": {"key": "column_crack_depth_ratio", "values": [0.0, 0.6]}})
+    plan = plan_from_dict(
+        {
+            "run": {"duration_s": 0.03, "step_s": 1e-3},
+            "soil": SMALL_SOIL,
+            "structure": {"structure_kind": "column"},
+            "sweep": {"key": "column_crack_depth_ratio", "values": [0.0, 0.6]},
+        }
+    )
     co = run_cosim(plan, fmu_dir=fmu_dir)
     assert co.instantiated == ["SoilDeposit", "CrackedFrame", "CrackedFrame"]
     intact = co.signals["column_crack_depth_ratio=0.0/node4.displacement"]
@@ -118,5 +123,6 @@ def test_sweep_drives_several_frames_from_one_soil_run(fmu_dir):
     # Same base motion, softer column: a larger relative tip displacement.
     assert np.max(np.abs(cracked)) > np.max(np.abs(intact))
     mono = run_monolithic(plan)
-    np.testing.assert_allclose(cracked, mono.signals["column_crack_depth_ratio=0.6/node4.displacement"],
-                               rtol=1e-12, atol=1e-20)
+    np.testing.assert_allclose(
+        cracked, mono.signals["column_crack_depth_ratio=0.6/node4.displacement"], rtol=1e-12, atol=1e-20
+    )
