@@ -99,6 +99,19 @@ def cmd_fmu_env(args) -> int:
     return 0
 
 
+def cmd_export_ssp(args) -> int:
+    from master import scene as scenes
+    from master.ssp import export_ssp
+
+    try:
+        path = export_ssp(scenes.load(args.scene), Path(args.output))
+    except scenes.SceneError as err:
+        print(f"sandframe: {err}", file=sys.stderr)
+        return 2
+    print(f"wrote {path}")
+    return 0
+
+
 def cmd_scenes(args) -> int:
     from master.scene import shipped_scenes
 
@@ -134,6 +147,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("fmu-env", help="the environment a non-Python FMI host needs for our FMUs")
     p.add_argument("--shell", action="store_true", help="print export lines")
     p.set_defaults(func=cmd_fmu_env)
+
+    p = sub.add_parser("export-ssp", help="write a scene as an SSP 1.0 package for other SSP engines")
+    p.add_argument("scene")
+    p.add_argument("-o", "--output", default="scene.ssp")
+    p.set_defaults(func=cmd_export_ssp)
 
     p = sub.add_parser("scenes", help="list the shipped scenes")
     p.set_defaults(func=cmd_scenes)
