@@ -112,6 +112,23 @@ def cmd_export_ssp(args) -> int:
     return 0
 
 
+def cmd_accuracy(args) -> int:
+    from master import scene as scenes
+    from master.accuracy import study, write
+
+    try:
+        plan = scenes.load(args.scene)
+    except scenes.SceneError as err:
+        print(f"sandframe: {err}", file=sys.stderr)
+        return 2
+    target = float(args.target.rstrip("%")) / (100.0 if args.target.endswith("%") else 1.0)
+    result = study(plan, progress=(lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr)))
+    out = write(result, Path(args.out) / f"accuracy-{plan.name}", target)
+    print((out / "accuracy.md").read_text())
+    print(f"wrote {out}/accuracy.md, accuracy.json, pareto.png")
+    return 0
+
+
 def cmd_scenes(args) -> int:
     from master.scene import shipped_scenes
 
@@ -152,6 +169,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene")
     p.add_argument("-o", "--output", default="scene.ssp")
     p.set_defaults(func=cmd_export_ssp)
+
+    p = sub.add_parser("accuracy", help="error against cost over a ladder of each accuracy knob")
+    p.add_argument("scene", nargs="?")
+    p.add_argument("--target", default="1%", help="error target for the recommendation (e.g. 1%%)")
+    p.add_argument("--out", default="runs")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_accuracy)
 
     p = sub.add_parser("scenes", help="list the shipped scenes")
     p.set_defaults(func=cmd_scenes)

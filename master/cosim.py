@@ -260,4 +260,5 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
             raise RuntimeError(soil.log_queue[-1].msg if soil.log_queue else "soil step refused")
 
     loop.run(soil_step if soil else None, soil_get if soil else None, frames)
-    return loop.result(wall_s=time.perf_counter() - t_wall)
+    info = {"grain_steps": soil.model.grain_steps} if soil else {}
+    return loop.result(wall_s=time.perf_counter() - t_wall, info=info)

@@ -126,3 +126,16 @@ def test_sweep_drives_several_frames_from_one_soil_run(fmu_dir):
     np.testing.assert_allclose(
         cracked, mono.signals["column_crack_depth_ratio=0.6/node4.displacement"], rtol=1e-12, atol=1e-20
     )
+
+
+def test_accuracy_study_finds_newmark_second_order_and_recommends():
+    from master.accuracy import recommend, study
+
+    plan = scene(run={"duration_s": 0.1, "step_s": 2e-3}, structure={"storey_crack_depth_ratios": 0.6})
+    res = study(plan, progress=lambda m: None)
+    # Frame sub-stepping refines Newmark alone: the observed order must be the scheme's 2.
+    assert res["observed_order"]["frame_substep"]["top_disp_rms"] == pytest.approx(2.0, abs=0.2)
+    errs = [r["err"]["top_disp_rms"] for r in res["table"] if r["knob"] == "frame_substep"]
+    assert errs == sorted(errs, reverse=True)
+    rec = recommend(res, 0.01)
+    assert rec["max_error"] <= 0.01

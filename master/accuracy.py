@@ -1,0 +1,228 @@
+"""``sandframe accuracy SCENE``: what accuracy costs in time, measured.
+
+Each accuracy knob is refined along a ladder, one at a time (the others at the scene's
+values), then all together. Every run is the monolithic reference of the scene (the same
+physics as the co-simulation without the FMI layer, whose cost is measured separately by
+``sandframe bench``). Errors are measured against the finest run of the same ladder, or
+against its Richardson extrapolation when the three finest runs show a clean observed order
+(0.5 < p < 4); the observed order is reported. Cost: wall time, grain-steps and peak
+memory (tracemalloc) of each run.
+
+Knobs: comm_step_s (h), dem_dt_fraction (of the contact period), frame_substep
+(Newmark steps per communication step), column_elements (columns only), n_grains (the
+same deposit height with smaller grains).
+"""
+
+import copy
+import json
+import math
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+from .cosim import run_monolithic
+from .scene import Plan
+
+QUANTITIES = (
+    "top_disp_peak",
+    "top_disp_rms",
+    "top_acc_peak",
+    "top_acc_rms",
+    "surface_acc_peak",
+    "amplification_at_f",
+)
+
+
+def ladders(plan: Plan) -> dict[str, list]:
+    h = plan.step_s
+    out = {"comm_step_s": [4 * h, 2 * h, h, h / 2]}
+    if plan.soil is not None:
+        frac = plan.soil.get("dt_fraction", 0.02)
+        out["dem_dt_fraction"] = [4 * frac, 2 * frac, frac, frac / 2]
+        n = int(plan.soil.get("n_grains", 4000))
+        out["n_grains"] = [max(n // 4, 50), max(n // 2, 100), n]
+    if plan.structure is not None:
+        out["frame_substep"] = [1, 2, 4, 8]
+        if plan.structure.get("structure_kind") == "column":
+            n = int(plan.structure.get("column_elements", 10))
+            out["column_elements"] = [max(n // 2, 1), n, 2 * n, 4 * n]
+    return out
+
+
+def variant(plan: Plan, knob: str, value) -> Plan:
+    p = copy.deepcopy(plan)
+    if knob == "comm_step_s":
+        p.step_s = float(value)
+    elif knob == "dem_dt_fraction":
+        p.soil["dt_fraction"] = float(value)
+    elif knob == "n_grains":
+        p.soil["n_grains"] = int(value)
+    elif knob == "frame_substep":
+        p.structure["max_internal_step_s"] = p.step_s / int(value) * (1 + 1e-9)
+    elif knob == "column_elements":
+        p.structure["column_elements"] = int(value)
+    return p
+
+
+def quantities(result) -> dict[str, float]:
+    sig, t = result.signals, result.time_s
+    q = {}
+    if "node4.displacement" in sig:
+        d, a = sig["node4.displacement"], sig["node4.acceleration"]
+        q.update(
+            top_disp_peak=float(np.max(np.abs(d))),
+            top_disp_rms=float(np.sqrt(np.mean(d**2))),
+            top_acc_peak=float(np.max(np.abs(a))),
+            top_acc_rms=float(np.sqrt(np.mean(a**2))),
+        )
+    if "surface_acceleration" in sig:
+        s, b = sig["surface_acceleration"], sig["bedrock_acceleration"]
+        q["surface_acc_peak"] = float(np.max(np.abs(s)))
+        f = np.fft.rfftfreq(t.size, t[1] - t[0])
+        k = int(np.argmin(np.abs(f - result.plan.bedrock.get("frequency_hz", 20.0))))
+        q["amplification_at_f"] = float(np.abs(np.fft.rfft(s)[k]) / max(np.abs(np.fft.rfft(b)[k]), 1e-300))
+    return q
+
+
+def measure(plan: Plan) -> dict:
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    res = run_monolithic(plan)
+    wall = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    grain_steps = 0
+    if plan.soil is not None:
+        grain_steps = int(res.info.get("grain_steps", 0))
+    return {"wall_s": wall, "peak_mem_mb": peak / 2**20, "grain_steps": grain_steps, "q": quantities(res)}
+
+
+def _reference(values, runs, name):
+    """(reference value, observed order or None) for quantity ``name`` along a ladder
+    ordered coarse -> fine with constant refinement ratio."""
+    qs = [r["q"].get(name) for r in runs]
+    if any(v is None for v in qs):
+        return None, None
+    if len(qs) >= 3:
+        q1, q2, q3 = qs[-3:]
+        ratio = abs(values[-2] / values[-1]) if values[-1] else 2.0
+        ratio = 1.0 / ratio if ratio < 1 else ratio
+        d1, d2 = q1 - q2, q2 - q3
+        if d2 != 0 and d1 / d2 > 0:
+            p = math.log(abs(d1 / d2)) / math.log(ratio)
+            if 0.5 < p < 4:
+                return q3 + d2 / (ratio**p - 1.0), p
+    return qs[-1], None
+
+
+def study(plan: Plan, progress=print) -> dict:
+    table = []
+    orders = {}
+    lad = ladders(plan)
+    lad["joint"] = [0, 1, 2]
+    progress("accuracy: warm-up run (JIT and deposit cache, not timed)")
+    run_monolithic(plan)
+    for knob, values in lad.items():
+        runs = []
+        for k, v in enumerate(values):
+            if knob == "joint":
+                # Level k takes, for every knob, the k-th of its three finest values.
+                p = plan
+                for kn, vals in ladders(plan).items():
+                    p = variant(p, kn, vals[len(vals) - 3 + k])
+            else:
+                p = variant(plan, knob, v)
+            progress(f"accuracy: {knob} = {v} ...")
+            runs.append(measure(p))
+        for name in QUANTITIES:
+            ref, p_obs = _reference(values, runs, name)
+            if ref is None:
+                continue
+            orders.setdefault(knob, {})[name] = p_obs
+            for r in runs:
+                r.setdefault("err", {})[name] = abs(r["q"][name] - ref) / max(abs(ref), 1e-300)
+        for v, r in zip(values, runs, strict=True):
+            table.append({"knob": knob, "value": v, **r})
+    return {"scene": plan.name, "table": table, "observed_order": orders}
+
+
+def recommend(result: dict, target: float) -> dict:
+    """The cheapest run whose every error is below ``target`` (relative)."""
+    ok = [r for r in result["table"] if r.get("err") and max(r["err"].values()) <= target]
+    if not ok:
+        return {"target": target, "setting": None}
+    best = min(ok, key=lambda r: r["wall_s"])
+    return {
+        "target": target,
+        "knob": best["knob"],
+        "value": best["value"],
+        "wall_s": best["wall_s"],
+        "max_error": max(best["err"].values()),
+    }
+
+
+def write(result: dict, out_dir: Path, target: float) -> Path:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    result["recommendation"] = recommend(result, target)
+    (out_dir / "accuracy.json").write_text(json.dumps(result, indent=2, default=float))
+    names = [q for q in QUANTITIES if any(q in r.get("err", {}) for r in result["table"])]
+    lines = [
+        "| knob | value | "
+        + " | ".join(f"err {n}" for n in names)
+        + " | wall [s] | grain-steps | mem [MB] |",
+        "|---" * (len(names) + 5) + "|",
+    ]
+    for r in result["table"]:
+        errs = " | ".join(f"{r.get('err', {}).get(n, float('nan')):.2e}" for n in names)
+        lines.append(
+            f"| {r['knob']} | {r['value']:.4g} | {errs} | {r['wall_s']:.2f} | {r['grain_steps']:.3g} | "
+            f"{r['peak_mem_mb']:.1f} |"
+        )
+    lines.append("")
+    lines.append(
+        "Observed orders (None: no clean order; error against the finest run): "
+        + "; ".join(
+            f"{k}: " + ", ".join(f"{q}={'-' if p is None else f'{p:.2f}'}" for q, p in v.items())
+            for k, v in result["observed_order"].items()
+        )
+    )
+    rec = result["recommendation"]
+    lines.append("")
+    lines.append(
+        f"Cheapest run with every error <= {target:.2%}: "
+        + (
+            "none"
+            if rec.get("setting", 1) is None
+            else f"{rec['knob']} = {rec['value']:.4g} "
+            f"({rec['wall_s']:.2f} s, max error {rec['max_error']:.2%})"
+        )
+    )
+    (out_dir / "accuracy.md").write_text("\n".join(lines) + "\n")
+    _pareto(result, out_dir / "pareto.png")
+    return out_dir
+
+
+def _pareto(result, path):
+    from .plots import _plt
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    knobs = dict.fromkeys(r["knob"] for r in result["table"])
+    for knob in knobs:
+        rows = [r for r in result["table"] if r["knob"] == knob and r.get("err")]
+        x = [r["wall_s"] for r in rows]
+        y = [max(max(r["err"].values()), 1e-16) for r in rows]
+        ax.loglog(x, y, "o-", label=knob)
+    ax.set(
+        xlabel="wall time per run [s]",
+        ylabel="largest relative error [-]",
+        title=f"{result['scene']}: error against cost",
+    )
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
