@@ -129,6 +129,17 @@ def cmd_accuracy(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from master.bench import run_all, table
+
+    out = run_all(
+        Path(args.out), progress=(lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
+    )
+    print(table(out))
+    print(f"wrote {args.out}/bench.md and bench.json")
+    return 0
+
+
 def cmd_scenes(args) -> int:
     from master.scene import shipped_scenes
 
@@ -176,6 +187,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_accuracy)
+
+    p = sub.add_parser("bench", help="DEM throughput, FMU overhead and LAMMPS side by side")
+    p.add_argument("--out", default="runs/bench")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("scenes", help="list the shipped scenes")
     p.set_defaults(func=cmd_scenes)

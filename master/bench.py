@@ -1,0 +1,260 @@
+"""``sandframe bench``: speed, measured side by side in one run.
+
+- DEM throughput in grain-steps per second at 500 / 4 000 / 16 000 / 64 000 grains with 1
+  and 2 threads. The 16 000 and 64 000 deposits are the settled 4 000-grain deposit tiled
+  4 and 16 times across the periodic width (same packing, same contacts per grain), so no
+  hour-long settling is needed to measure them.
+- The same scene through the FMUs (fmpy) and monolithic, wall-time ratio.
+- LAMMPS (serial, GRANULAR package: pair gran/hooke/history, fix wall/gran, 2D) on the same
+  settled deposit with the same step, stiffnesses and friction, when ``lmp`` is installed.
+"""
+
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _deposit_4000():
+    from soil_fmu.config import Deposit, SoilConfig, apply_preset
+
+    return SoilConfig(deposit=apply_preset(Deposit(), "dense"))
+
+
+def _system_from(model, tiles: int, threads: int):
+    """A GrainSystem of the model's settled deposit tiled ``tiles`` times in x."""
+    from soil_fmu.system import GrainSystem, pair_tables
+
+    s = model.system
+    w = s.width
+    pos = np.concatenate([s.pos + np.array([k * w, 0.0]) for k in range(tiles)])
+    rep = lambda a: np.concatenate([a] * tiles)  # noqa: E731
+    g = GrainSystem(
+        pos,
+        rep(s.radius),
+        rep(s.mass),
+        rep(s.inertia),
+        rep(s.mat),
+        pair_tables(model.config.deposit.layers),
+        w * tiles,
+        s.gravity,
+        s.skin,
+        tangential=s.tangential,
+        rolling=s.rolling,
+    )
+    g.set_threads(threads)
+    g.compute_forces(model.dt_s)
+    return g
+
+
+def grain_steps_per_s(system, dt: float, n_steps: int) -> float:
+    from soil_fmu import kernels as K
+
+    system.run(20, 0.0, dt, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, 2 * math.pi * 20.0)  # warm
+    t0 = time.perf_counter()
+    system.run(n_steps, 0.0, dt, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, 2 * math.pi * 20.0)
+    return system.n * n_steps / (time.perf_counter() - t0)
+
+
+def dem_scaling(progress=print) -> list[dict]:
+    from soil_fmu.config import Deposit, SoilConfig, apply_preset, default_layers
+    from soil_fmu.model import SoilModel
+
+    rows = []
+    small = SoilConfig(
+        deposit=apply_preset(
+            Deposit(width_m=0.35, layers=default_layers(n_grains=500, height_m=0.67, width_m=0.35)), "dense"
+        )
+    )
+    m500 = SoilModel(small)
+    m4000 = SoilModel(_deposit_4000())
+    for n, model, tiles in ((500, m500, 1), (4000, m4000, 1), (16000, m4000, 4), (64000, m4000, 16)):
+        for threads in (1, 2):
+            sys_ = _system_from(model, tiles, threads)
+            steps = max(200, int(4e7 / n / 20))
+            rate = grain_steps_per_s(sys_, model.dt_s, steps)
+            progress(f"bench: {n} grains, {threads} thread(s): {rate:.3g} grain-steps/s")
+            rows.append(
+                {
+                    "grains": n,
+                    "threads": threads,
+                    "grain_steps_per_s": rate,
+                    "ns_per_grain_step": 1e9 / rate,
+                    "mem_mb": _arrays_mb(sys_),
+                }
+            )
+    return rows
+
+
+def _arrays_mb(sys_) -> float:
+    total = 0
+    for v in vars(sys_).values():
+        if isinstance(v, np.ndarray):
+            total += v.nbytes
+        elif isinstance(v, tuple):
+            total += sum(a.nbytes for a in v if isinstance(a, np.ndarray))
+    return total / 2**20
+
+
+def fmu_overhead(scene="default") -> dict:
+    from master import scene as scenes
+    from master.cosim import run_cosim, run_monolithic
+
+    plan = scenes.load(scene)
+    run_monolithic(plan)  # warm: JIT, deposit cache, FMU build
+    run_cosim(plan)
+    t_mono, t_co = [], []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        run_monolithic(plan)
+        t_mono.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        run_cosim(plan)
+        t_co.append(time.perf_counter() - t0)
+    return {
+        "scene": plan.name,
+        "steps": plan.n_steps,
+        "monolithic_s": min(t_mono),
+        "cosim_s": min(t_co),
+        "ratio": min(t_co) / min(t_mono),
+    }
+
+
+LAMMPS_INPUT = """
+dimension 2
+units si
+atom_style sphere
+boundary p f p
+comm_modify vel yes
+read_data {data}
+pair_style gran/hooke/history {kn} {kt} {gn} NULL {mu} 1
+pair_coeff * *
+neighbor {skin} bin
+neigh_modify delay 0
+fix g all gravity 9.81 vector 0 -1 0
+fix w all wall/gran hooke/history {kn} {kt} {gn} NULL {mu} 1 yplane 0.0 NULL
+fix i all nve/sphere
+fix e all enforce2d
+timestep {dt}
+thermo 100000
+run 20
+run {steps}
+"""
+
+
+def lammps_ratio(progress=print) -> dict | None:
+    """Serial LAMMPS vs our serial kernel on the settled 4 000-grain deposit, one run each."""
+    lmp = shutil.which("lmp") or shutil.which("lmp_serial")
+    if lmp is None:
+        return None
+    from soil_fmu.model import SoilModel
+
+    model = SoilModel(_deposit_4000())
+    s = model.system
+    n = s.n
+    m_eff = 0.5 * float(np.mean(s.mass))
+    beta = float(s.beta[0, 0])
+    kn, kt = float(s.kn[0, 0]), float(s.ks[0, 0])
+    # LAMMPS' damping is m_eff * gamma_n: gamma_n = 2 beta sqrt(kn / m_eff) at the mean mass.
+    gn = 2.0 * beta * math.sqrt(kn / m_eff)
+    steps = 20000
+    with tempfile.TemporaryDirectory() as tmp:
+        data = Path(tmp) / "deposit.data"
+        ymax = float(s.pos[:, 1].max() + 2 * s.radius.max())
+        lines = [
+            "sandframe deposit",
+            "",
+            f"{n} atoms",
+            "1 atom types",
+            "",
+            f"0 {s.width!r} xlo xhi",
+            f"0 {ymax!r} ylo yhi",
+            "-0.5 0.5 zlo zhi",
+            "",
+            "Atoms # sphere",
+            "",
+        ]
+        for i in range(n):
+            rho = s.mass[i] / (4.0 / 3.0 * math.pi * s.radius[i] ** 3)
+            x = s.pos[i, 0] % s.width
+            lines.append(f"{i + 1} 1 {2 * s.radius[i]:.17g} {rho:.17g} {x:.17g} {s.pos[i, 1]:.17g} 0.0")
+        data.write_text("\n".join(lines) + "\n")
+        inp = Path(tmp) / "in.deposit"
+        inp.write_text(
+            LAMMPS_INPUT.format(
+                data=data, kn=kn, kt=kt, gn=gn, mu=float(s.mu[0, 0]), skin=s.skin, dt=model.dt_s, steps=steps
+            )
+        )
+        proc = subprocess.run(
+            [lmp, "-in", str(inp), "-log", "none"],
+            capture_output=True,
+            text=True,
+            cwd=tmp,
+            env={**os.environ, "OMP_NUM_THREADS": "1"},
+        )
+    loops = re.findall(
+        r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", proc.stdout
+    )
+    if proc.returncode != 0 or not loops:
+        progress(f"bench: LAMMPS failed: {proc.stdout[-500:]}{proc.stderr[-500:]}")
+        return None
+    t_lmp = float(loops[-1][0])
+    lammps_rate = n * steps / t_lmp
+    ours = _system_from(model, 1, 1)
+    ours_rate = grain_steps_per_s(ours, model.dt_s, steps)
+    return {
+        "grains": n,
+        "steps": steps,
+        "lammps_grain_steps_per_s": lammps_rate,
+        "ours_serial_grain_steps_per_s": ours_rate,
+        "ratio_ours_over_lammps": ours_rate / lammps_rate,
+        "lammps": lmp,
+    }
+
+
+def run_all(out_dir: Path, progress=print) -> dict:
+    out = {"dem": dem_scaling(progress)}
+    progress("bench: FMU co-simulation vs monolithic (default scene)")
+    out["fmu_vs_monolithic"] = fmu_overhead()
+    progress("bench: LAMMPS side by side")
+    out["lammps"] = lammps_ratio(progress)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "bench.json").write_text(json.dumps(out, indent=2))
+    (out_dir / "bench.md").write_text(table(out))
+    return out
+
+
+def table(out) -> str:
+    lines = [
+        "| grains | threads | grain-steps/s | ns per grain-step | arrays [MB] |",
+        "|---|---|---|---|---|",
+    ]
+    for r in out["dem"]:
+        lines.append(
+            f"| {r['grains']} | {r['threads']} | {r['grain_steps_per_s']:.3g} | "
+            f"{r['ns_per_grain_step']:.1f} | {r['mem_mb']:.1f} |"
+        )
+    f = out["fmu_vs_monolithic"]
+    lines += [
+        "",
+        f"FMU co-simulation vs monolithic ({f['scene']}, {f['steps']} steps): {f['cosim_s']:.3f} s vs "
+        f"{f['monolithic_s']:.3f} s, ratio {f['ratio']:.3f}",
+    ]
+    lam = out.get("lammps")
+    if lam:
+        lines.append(
+            f"LAMMPS serial on the same {lam['grains']}-grain deposit: {lam['lammps_grain_steps_per_s']:.3g} "
+            f"grain-steps/s; ours serial {lam['ours_serial_grain_steps_per_s']:.3g}: ratio "
+            f"{lam['ratio_ours_over_lammps']:.2f}"
+        )
+    else:
+        lines.append("LAMMPS: not installed (Debian package lammps), skipped")
+    return "\n".join(lines) + "\n"
