@@ -122,6 +122,8 @@ def cmd_accuracy(args) -> int:
         print(f"sandframe: {err}", file=sys.stderr)
         return 2
     target = float(args.target.rstrip("%")) / (100.0 if args.target.endswith("%") else 1.0)
+    if args.duration:
+        plan.duration_s = args.duration
     result = study(plan, progress=(lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr)))
     out = write(result, Path(args.out) / f"accuracy-{plan.name}", target)
     print((out / "accuracy.md").read_text())
@@ -184,6 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("accuracy", help="error against cost over a ladder of each accuracy knob")
     p.add_argument("scene", nargs="?")
     p.add_argument("--target", default="1%", help="error target for the recommendation (e.g. 1%%)")
+    p.add_argument("--duration", type=float, help="simulated time [s] instead of the scene's")
     p.add_argument("--out", default="runs")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_accuracy)

@@ -124,8 +124,8 @@ class Excitation:
             for k, v in enumerate(a):
                 if not finite(v):
                     raise ConfigError(
-                        f"excitation.record_acceleration_m_s2[{k}] = {v!r} is not allowed: "
-                        f"expected a finite number (sample {k} at t = {t[k]!r} s)"
+                        f"excitation.record_acceleration_m_s2[{k}] = {float(v)!r} is not allowed: "
+                        f"expected a finite number (sample {k} at t = {float(t[k])!r} s)"
                     )
             for k in range(1, len(t)):
                 if not (finite(t[k]) and t[k] > t[k - 1]):

@@ -760,6 +760,13 @@ def run_steps(
     stats[7] = fstats[3]
 
 
+@njit(cache=True, parallel=True)
+def probe_parallel(x):
+    """A trivial parallel loop: run once so numba picks (and reports) its threading layer."""
+    for i in prange(x.size):
+        x[i] += 1.0
+
+
 @njit(cache=True)
 def group_mean_velocity(vel, group, n_groups, out):
     """Mean vertical velocity of each grain group (group[i] = -1: in none)."""

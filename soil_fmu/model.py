@@ -51,6 +51,17 @@ def surface_band(pos, radius, width, thickness_m):
     return top > surface - thickness_m, surface
 
 
+def auto_threads(n_grains: int) -> int:
+    """numba's thread count for large deposits, if the threading layer is OpenMP (the only
+    layer that beat one thread here: see soil_fmu/__init__.py), else 1."""
+    import numba
+
+    if n_grains < PARALLEL_MIN_GRAINS or numba.get_num_threads() < 2:
+        return 1
+    K.probe_parallel(np.zeros(4))
+    return numba.get_num_threads() if numba.threading_layer() == "omp" else 1
+
+
 class SoilModel:
     """The deposit, settled (or loaded from the cache), ready to be shaken.
 
@@ -88,9 +99,7 @@ class SoilModel:
         s.wall_hist[:] = state["wall_hist"]
         threads = config.numerics.threads
         if threads == 0:
-            import numba
-
-            threads = numba.get_num_threads() if s.n >= PARALLEL_MIN_GRAINS else 1
+            threads = auto_threads(s.n)
         s.set_threads(threads)
         self.contact_period_s = contact_period(s.mass, s.kn)
         self.stability_limit_s = s.stability_limit()

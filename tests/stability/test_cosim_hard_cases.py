@@ -1,0 +1,86 @@
+"""Hard cases through the master: finite, bounded results or a clear refusal before running."""
+
+import math
+
+import numpy as np
+import pytest
+
+from master.cosim import run_cosim, run_monolithic
+from master.scene import plan_from_dict
+from soil_fmu.config import ConfigError, Excitation
+from soil_fmu.model import SoilModel
+from tests.soil_scenes import small_config
+
+
+def frame_plan(step_s, duration_s, **structure):
+    return plan_from_dict({"run": {"duration_s": duration_s, "step_s": step_s}, "structure": structure})
+
+
+@pytest.mark.parametrize("which", ["shortest", "longest"])
+def test_communication_step_ten_times_a_structure_period(which, tmp_path):
+    # Damaged frame: periods 1/10.5 s .. 1/56.8 s. Newmark is unconditionally stable, so a step
+    # of 10 periods must stay bounded: by the static response to the peak base acceleration
+    # times the dynamic amplification bound 1/(2 zeta) = 10 (5 % damping).
+    f = {"shortest": 56.79535236390127, "longest": 10.52858368122494}[which]
+    h = 10.0 / f
+    res = run_cosim(frame_plan(h, 40 * h, storey_crack_depth_ratios=0.6), fmu_dir=tmp_path)
+    assert res.complete, res.message
+    d = res.signals["node4.displacement"]
+    assert np.all(np.isfinite(d))
+    w1 = 2 * math.pi * 10.52858368122494
+    bound = 10 * (4e-4 * (2 * math.pi * 20) ** 2) / w1**2 * 4  # 4: participation of a 4-DOF chain
+    assert np.max(np.abs(d)) < bound
+
+
+def test_dem_1000x_stiffer_and_100x_softer_adapt_the_step():
+    base = SoilModel(small_config())
+    stiff = SoilModel(small_config(k_n=1.2e9, k_s=9.6e8))
+    soft = SoilModel(small_config(k_n=1.2e4, k_s=9.6e3))
+    # dt ~ 1/sqrt(k) from the contact period: sqrt(1000) and sqrt(100).
+    assert stiff.dt_s == pytest.approx(base.dt_s / math.sqrt(1000), rel=1e-6)
+    assert soft.dt_s == pytest.approx(base.dt_s * 10, rel=1e-6)
+    for model in (stiff, soft):
+        for k in range(20):
+            model.advance(k * 1e-3, 1e-3)
+        assert np.all(np.isfinite(model.system.pos))
+
+
+def test_record_with_a_spike_runs_and_nan_is_refused_with_its_index():
+    t = np.arange(0, 0.1, 1e-3)
+    a = np.zeros_like(t)
+    a[30] = 50.0  # a 5 g spike of one sample
+    model = SoilModel(
+        small_config(
+            excitation=Excitation(kind="record", record_time_s=tuple(t), record_acceleration_m_s2=tuple(a))
+        )
+    )
+    for k in range(100):
+        model.advance(k * 1e-3, 1e-3)
+    assert np.isfinite(model.surface_acceleration)
+    a[57] = float("nan")
+    with pytest.raises(ConfigError, match=r"record_acceleration_m_s2\[57\] = nan"):
+        Excitation(kind="record", record_time_s=tuple(t), record_acceleration_m_s2=tuple(a))
+
+
+@pytest.mark.slow
+def test_long_run_energy_stays_bounded():
+    # 30 s of 20 Hz shaking on a small deposit: the grains' kinetic energy must not grow
+    # without bound (no numerical heating). Bound: a steady state, the last 10 s no more
+    # energetic on average than 2x the 10 s-20 s window.
+    model = SoilModel(small_config(n_grains=120, height=0.2, outputs=None))
+    h = 1e-3
+    ke = []
+    for k in range(30000):
+        model.advance(k * h, h)
+        if k % 50 == 0:
+            ke.append(model.system.kinetic_energy())
+    ke = np.array(ke)
+    n = ke.size
+    assert np.all(np.isfinite(ke))
+    assert ke[2 * n // 3 :].mean() < 2.0 * ke[n // 3 : 2 * n // 3].mean()
+
+
+def test_monolithic_refuses_bad_structure_before_running():
+    plan = frame_plan(1e-3, 0.01, storey_crack_depth_ratios=0.3, damping_mode_j=9)
+    with pytest.raises(ValueError, match=r"damping.mode_j = 9 .* 1 <= mode <= 4"):
+        run_monolithic(plan)
