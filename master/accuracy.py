@@ -87,6 +87,11 @@ def quantities(result) -> dict[str, float]:
 
 
 def measure(plan: Plan) -> dict:
+    # One untimed step first: a new deposit is settled (and cached) and kernels compiled
+    # here, so the timed run is the simulation alone.
+    warm = copy.deepcopy(plan)
+    warm.duration_s = warm.step_s
+    run_monolithic(warm)
     tracemalloc.start()
     t0 = time.perf_counter()
     res = run_monolithic(plan)
@@ -149,18 +154,23 @@ def study(plan: Plan, progress=print) -> dict:
 
 
 def recommend(result: dict, target: float) -> dict:
-    """The cheapest run whose every error is below ``target`` (relative)."""
-    ok = [r for r in result["table"] if r.get("err") and max(r["err"].values()) <= target]
-    if not ok:
-        return {"target": target, "setting": None}
-    best = min(ok, key=lambda r: r["wall_s"])
-    return {
-        "target": target,
-        "knob": best["knob"],
-        "value": best["value"],
-        "wall_s": best["wall_s"],
-        "max_error": max(best["err"].values()),
-    }
+    """For each knob, the cheapest value whose every error is <= ``target`` (relative), the
+    other knobs at the scene's values; None where no value of the ladder meets it."""
+    out = {"target": target, "per_knob": {}}
+    knobs = dict.fromkeys(r["knob"] for r in result["table"] if r["knob"] != "joint")
+    for knob in knobs:
+        ok = [
+            r
+            for r in result["table"]
+            if r["knob"] == knob and r.get("err") and max(r["err"].values()) <= target
+        ]
+        best = min(ok, key=lambda r: r["wall_s"]) if ok else None
+        out["per_knob"][knob] = (
+            None
+            if best is None
+            else {"value": best["value"], "wall_s": best["wall_s"], "max_error": max(best["err"].values())}
+        )
+    return out
 
 
 def write(result: dict, out_dir: Path, target: float) -> Path:
@@ -189,15 +199,18 @@ def write(result: dict, out_dir: Path, target: float) -> Path:
             for k, v in result["observed_order"].items()
         )
     )
-    rec = result["recommendation"]
+    rec = result["recommendation"]["per_knob"]
     lines.append("")
     lines.append(
-        f"Cheapest run with every error <= {target:.2%}: "
-        + (
-            "none"
-            if rec.get("setting", 1) is None
-            else f"{rec['knob']} = {rec['value']:.4g} "
-            f"({rec['wall_s']:.2f} s, max error {rec['max_error']:.2%})"
+        f"Cheapest value of each knob with every error <= {target:.2%} (others at the scene's values): "
+        + "; ".join(
+            f"{k}: "
+            + (
+                "none on this ladder"
+                if v is None
+                else f"{v['value']:.4g} ({v['wall_s']:.2f} s, max error {v['max_error']:.2%})"
+            )
+            for k, v in rec.items()
         )
     )
     (out_dir / "accuracy.md").write_text("\n".join(lines) + "\n")

@@ -137,5 +137,5 @@ def test_accuracy_study_finds_newmark_second_order_and_recommends():
     assert res["observed_order"]["frame_substep"]["top_disp_rms"] == pytest.approx(2.0, abs=0.2)
     errs = [r["err"]["top_disp_rms"] for r in res["table"] if r["knob"] == "frame_substep"]
     assert errs == sorted(errs, reverse=True)
-    rec = recommend(res, 0.01)
+    rec = recommend(res, 0.01)["per_knob"]["frame_substep"]
     assert rec["max_error"] <= 0.01
