@@ -41,11 +41,7 @@ def cmd_run(args) -> int:
     from master.cosim import run_cosim, run_monolithic
     from master.recorder import new_run_dir, summary, write_run
 
-    try:
-        plan = scenes.load(args.scene)
-    except scenes.SceneError as err:
-        print(f"sandframe: {err}", file=sys.stderr)
-        return 2
+    plan = scenes.load(args.scene)
     progress = not args.quiet
     fmus = [n for n, on in (("SoilDeposit", plan.soil), ("CrackedFrame", plan.structure)) if on is not None]
     print(
@@ -103,11 +99,7 @@ def cmd_export_ssp(args) -> int:
     from master import scene as scenes
     from master.ssp import export_ssp
 
-    try:
-        path = export_ssp(scenes.load(args.scene), Path(args.output))
-    except scenes.SceneError as err:
-        print(f"sandframe: {err}", file=sys.stderr)
-        return 2
+    path = export_ssp(scenes.load(args.scene), Path(args.output))
     print(f"wrote {path}")
     return 0
 
@@ -116,11 +108,7 @@ def cmd_accuracy(args) -> int:
     from master import scene as scenes
     from master.accuracy import study, write
 
-    try:
-        plan = scenes.load(args.scene)
-    except scenes.SceneError as err:
-        print(f"sandframe: {err}", file=sys.stderr)
-        return 2
+    plan = scenes.load(args.scene)
     target = float(args.target.rstrip("%")) / (100.0 if args.target.endswith("%") else 1.0)
     if args.duration:
         plan.duration_s = args.duration
@@ -207,7 +195,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    rc = args.func(args)
+    try:
+        rc = args.func(args)
+    except ValueError as err:  # SceneError and the physics' ConfigError: name, value, range
+        print(f"sandframe: {err}", file=sys.stderr)
+        rc = 2
     if "fmpy.fmi2" in sys.modules and argv is None:
         # A pythonfmu 0.7 binary, once loaded, finalises the interpreter again from its own
         # library destructor at process exit and aborts ("corrupted double-linked list",
