@@ -225,9 +225,12 @@ def _pareto(result, path):
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     knobs = dict.fromkeys(r["knob"] for r in result["table"])
     for knob in knobs:
-        rows = [r for r in result["table"] if r["knob"] == knob and r.get("err")]
+        # The reference run of each ladder has error 0 by construction: it is not a point.
+        rows = [
+            r for r in result["table"] if r["knob"] == knob and r.get("err") and max(r["err"].values()) > 0
+        ]
         x = [r["wall_s"] for r in rows]
-        y = [max(max(r["err"].values()), 1e-16) for r in rows]
+        y = [max(r["err"].values()) for r in rows]
         ax.loglog(x, y, "o-", label=knob)
     ax.set(
         xlabel="wall time per run [s]",
