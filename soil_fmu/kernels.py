@@ -36,7 +36,7 @@ MOTION_HARMONIC_ACCELERATION = 2
 MOTION_CONSTANT_ACCELERATION = 3  # base acceleration held over the call (records, FMU input)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def base_motion(kind, amp, omega_f, t, base):
     """Base (y, v, a) at time t for the analytic kinds; ``base`` holds the integrated state
     for MOTION_CONSTANT_ACCELERATION and is returned unchanged for it."""
@@ -52,7 +52,7 @@ def base_motion(kind, amp, omega_f, t, base):
     return base[0], base[1], base[2]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def min_image(dx, width):
     return dx - width * math.floor(dx / width + 0.5)
 
@@ -60,7 +60,7 @@ def min_image(dx, width):
 # --- neighbour list -------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_neighbours(pos, radius, width, cutoff_extra, nb_start, nb_j, capacity):
     """Half neighbour list (j > i) of pairs closer than r_i + r_j + cutoff_extra.
 
@@ -132,7 +132,7 @@ def build_neighbours(pos, radius, width, cutoff_extra, nb_start, nb_j, capacity)
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def transfer_history(n, old_start, old_j, old_hist, new_start, new_j, new_hist):
     """Carry each pair's contact history (columns of ``*_hist``) over a list rebuild."""
     for i in range(n):
@@ -150,7 +150,7 @@ def transfer_history(n, old_start, old_j, old_hist, new_start, new_j, new_hist):
 # --- forces ---------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pair_damping(nb_start, nb_j, mass, mat, kn_t, beta_t, cn):
     """Dashpot coefficient c_n = 2 beta sqrt(kn m_eff) of each listed pair [N s/m] (eq 4).
 
@@ -165,7 +165,7 @@ def pair_damping(nb_start, nb_j, mass, mat, kn_t, beta_t, cn):
             cn[p] = 2.0 * beta_t[a, b] * math.sqrt(kn_t[a, b] * meff)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wall_damping(mass, mat, kn_t, beta_t, cn_wall):
     """Dashpot coefficient of each grain against the rigid base (m_eff = m_i)."""
     wall = kn_t.shape[0] - 1
@@ -174,7 +174,7 @@ def wall_damping(mass, mat, kn_t, beta_t, cn_wall):
         cn_wall[i] = 2.0 * beta_t[a, wall] * math.sqrt(kn_t[a, wall] * mass[i])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _contact(
     overlap, nx, ny, vrx, vry, wsum, wrel, reff, kn, cn, ks, mu, mu_roll, hist, p, dt, tangential, rolling
 ):
@@ -220,7 +220,7 @@ def _contact(
     return fx, fy, ti, tj, fn, energy, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def compute_forces(
     pos,
     vel,
@@ -359,7 +359,7 @@ def compute_forces(
     stats[3] = energy
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def compute_forces_parallel(
     pos,
     vel,
@@ -528,7 +528,7 @@ def compute_forces_parallel(
 # --- time stepping --------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_steps(
     n_steps,
     t0,
@@ -760,14 +760,14 @@ def run_steps(
     stats[7] = fstats[3]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def probe_parallel(x):
     """A trivial parallel loop: run once so numba picks (and reports) its threading layer."""
     for i in prange(x.size):
         x[i] += 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def group_mean_velocity(vel, group, n_groups, out):
     """Mean vertical velocity of each grain group (group[i] = -1: in none)."""
     cnt = np.zeros(n_groups)
