@@ -14,7 +14,7 @@ import json
 import math
 import os
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 LAYOUT_FILE = "frame_layout.json"
@@ -38,6 +38,8 @@ def _floats(name: str, text: str) -> list[float]:
 
 class CrackedFrame(Fmi2Slave):
     author = "sandframe"
+    # The paper's 3 s at a 1 ms communication step.
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=3.0, step_size=1e-3)
     description = (
         "Cracked column or multi-storey lumped-mass frame (axial), fracture-mechanics crack "
         "spring, Rayleigh damping, Newmark average acceleration; input: base acceleration"

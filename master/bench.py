@@ -103,11 +103,13 @@ def _arrays_mb(sys_) -> float:
     return total / 2**20
 
 
-def fmu_overhead(scene="default") -> dict:
+def fmu_overhead(scene="default", duration_s: float | None = None) -> dict:
     from master import scene as scenes
     from master.cosim import run_cosim, run_monolithic
 
     plan = scenes.load(scene)
+    if duration_s:
+        plan.duration_s = duration_s
     run_monolithic(plan)  # warm: JIT, deposit cache, FMU build
     run_cosim(plan)
     t_mono, t_co = [], []
@@ -221,8 +223,8 @@ def lammps_ratio(progress=print) -> dict | None:
 
 def run_all(out_dir: Path, progress=print) -> dict:
     out = {"dem": dem_scaling(progress)}
-    progress("bench: FMU co-simulation vs monolithic (default scene)")
-    out["fmu_vs_monolithic"] = fmu_overhead()
+    progress("bench: FMU co-simulation vs monolithic (default scene, and the paper's deposit for 0.1 s)")
+    out["fmu_vs_monolithic"] = [fmu_overhead(), fmu_overhead("example2_frame_surface", 0.1)]
     progress("bench: LAMMPS side by side")
     out["lammps"] = lammps_ratio(progress)
     out_dir = Path(out_dir)

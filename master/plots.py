@@ -47,6 +47,9 @@ def plot_run(result, out_dir: Path) -> list[Path]:
         files.append(out_dir / "amplification.png")
         fig.savefig(files[-1], dpi=120)
         plt.close(fig)
+    swept = sorted({s.split("/")[0] for s in sig if "/" in s})
+    if swept:
+        files += _plot_sweep(result, swept, out_dir, plt)
     nodes = sorted({s.split(".")[0] for s in sig if s.startswith("node")})
     if nodes:
         fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
@@ -65,4 +68,37 @@ def plot_run(result, out_dir: Path) -> list[Path]:
         files.append(out_dir / "structure.png")
         fig.savefig(files[-1], dpi=120)
         plt.close(fig)
+    return files
+
+
+def _plot_sweep(result, labels, out_dir, plt) -> list[Path]:
+    """Top-node displacement of each swept structure, and its peak against the swept value."""
+    t, sig = result.time_s, result.signals
+    files = []
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    peaks = []
+    for label in labels:
+        key = f"{label}/node4.displacement"
+        if key in sig:
+            ax.plot(t, sig[key], lw=0.7, label=label)
+            peaks.append((label, float(np.max(np.abs(sig[key])))))
+    ax.set(xlabel="time [s]", ylabel="top displacement (relative) [m]", title=f"{result.plan.name}: sweep")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    files.append(out_dir / "sweep_top_displacement.png")
+    fig.savefig(files[-1], dpi=120)
+    plt.close(fig)
+    try:
+        key = labels[0].split("=")[0]
+        values = [float(lbl.split("=")[1]) for lbl, _ in peaks]
+    except (IndexError, ValueError):
+        return files
+    order = np.argsort(values)
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    ax.plot(np.array(values)[order], np.array([p for _, p in peaks])[order], "o-")
+    ax.set(xlabel=key, ylabel="peak top displacement [m]", title="peak against the swept parameter")
+    fig.tight_layout()
+    files.append(out_dir / "peak_vs_sweep.png")
+    fig.savefig(files[-1], dpi=120)
+    plt.close(fig)
     return files

@@ -5,7 +5,16 @@ on-disk cache) in ``exit_initialization_mode``, never inside the first doStep.
 The build copies this file under a unique module name; imports are absolute.
 """
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import (
+    Boolean,
+    DefaultExperiment,
+    Fmi2Causality,
+    Fmi2Slave,
+    Fmi2Variability,
+    Integer,
+    Real,
+    String,
+)
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 _OUTPUTS = (
@@ -23,6 +32,8 @@ _OUTPUTS = (
 
 class SoilDeposit(Fmi2Slave):
     author = "sandframe"
+    # The paper's 3 s at a 1 ms communication step.
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=3.0, step_size=1e-3)
     description = (
         "2D DEM sand deposit (round grains, spring-dashpot contacts, Coulomb friction, gravity, "
         "layers) in a laterally periodic column shaken vertically at its rigid base; outputs the "

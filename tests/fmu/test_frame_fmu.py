@@ -89,3 +89,14 @@ def test_nan_input_is_refused_with_message(frame_fmu_path):
             comp.do_step(H, H)
         assert info.value.status == "discard"
     assert not os.path.exists(unzip)
+
+
+def test_model_description_has_default_experiment_and_units(frame_fmu_path, soil_fmu_path):
+    from fmpy import read_model_description
+
+    for path in (frame_fmu_path, soil_fmu_path):
+        md = read_model_description(str(path))
+        assert md.defaultExperiment.stopTime == "3.0" and md.defaultExperiment.stepSize == "0.001"
+        for v in md.modelVariables:
+            if v.type == "Real" and v.causality in ("input", "output", "parameter"):
+                assert v.description and "[" in v.description, v.name  # the unit, in brackets
