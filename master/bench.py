@@ -244,12 +244,12 @@ def table(out) -> str:
             f"| {r['grains']} | {r['threads']} | {r['grain_steps_per_s']:.3g} | "
             f"{r['ns_per_grain_step']:.1f} | {r['mem_mb']:.1f} |"
         )
-    f = out["fmu_vs_monolithic"]
-    lines += [
-        "",
-        f"FMU co-simulation vs monolithic ({f['scene']}, {f['steps']} steps): {f['cosim_s']:.3f} s vs "
-        f"{f['monolithic_s']:.3f} s, ratio {f['ratio']:.3f}",
-    ]
+    lines.append("")
+    for f in out["fmu_vs_monolithic"]:
+        lines.append(
+            f"FMU co-simulation vs monolithic ({f['scene']}, {f['steps']} steps of 1 ms): "
+            f"{f['cosim_s']:.3f} s vs {f['monolithic_s']:.3f} s, ratio {f['ratio']:.3f}"
+        )
     lam = out.get("lammps")
     if lam:
         lines.append(
