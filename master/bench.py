@@ -112,13 +112,14 @@ def fmu_overhead(scene="default", duration_s: float | None = None) -> dict:
         plan.duration_s = duration_s
     run_monolithic(plan)  # warm: JIT, deposit cache, FMU build
     run_cosim(plan)
-    t_mono, t_co = [], []
-    for _ in range(2):
+    # Alternate the two, three times each, and keep each one's fastest (the machine is shared).
+    t_mono, t_co, loop_mono, loop_co = [], [], [], []
+    for _ in range(3):
         t0 = time.perf_counter()
-        run_monolithic(plan)
+        loop_mono.append(run_monolithic(plan).info["loop_s"])
         t_mono.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        run_cosim(plan)
+        loop_co.append(run_cosim(plan).info["loop_s"])
         t_co.append(time.perf_counter() - t0)
     return {
         "scene": plan.name,
@@ -126,6 +127,8 @@ def fmu_overhead(scene="default", duration_s: float | None = None) -> dict:
         "monolithic_s": min(t_mono),
         "cosim_s": min(t_co),
         "ratio": min(t_co) / min(t_mono),
+        "stepping_ratio": min(loop_co) / min(loop_mono),
+        "fmu_step_overhead_us": (min(loop_co) - min(loop_mono)) / plan.n_steps * 1e6,
     }
 
 
@@ -248,7 +251,9 @@ def table(out) -> str:
     for f in out["fmu_vs_monolithic"]:
         lines.append(
             f"FMU co-simulation vs monolithic ({f['scene']}, {f['steps']} steps of 1 ms): "
-            f"{f['cosim_s']:.3f} s vs {f['monolithic_s']:.3f} s, ratio {f['ratio']:.3f}"
+            f"{f['cosim_s']:.3f} s vs {f['monolithic_s']:.3f} s, ratio {f['ratio']:.3f}; stepping alone "
+            f"ratio {f['stepping_ratio']:.4f} ({f['fmu_step_overhead_us']:.0f} us per step); the rest is the "
+            "one-off unzip and model-description parse of each FMU"
         )
     lam = out.get("lammps")
     if lam:

@@ -83,6 +83,7 @@ class _Loop:
         """soil_step(t, h) advances the soil, soil_get() -> dict of its signals; ``frames`` is a
         list of (step(t, h, a_base), get() -> dict), all driven by the same base signal."""
         plan, h = self.plan, self.plan.step_s
+        t_loop = time.perf_counter()
         bedrock = Bedrock(plan.bedrock) if soil_step is None else None
         values = {"bedrock_acceleration": 0.0}
         if soil_get:
@@ -108,8 +109,10 @@ class _Loop:
             if (k + 1) % self.every == 0:
                 self.record((k + 1) * h, values)
             self.progress((k + 1) * h)
+        self.loop_s = time.perf_counter() - t_loop
 
     def result(self, **kw) -> Result:
+        kw.setdefault("info", {})["loop_s"] = getattr(self, "loop_s", float("nan"))
         n = self.rec
         return Result(self.plan, self.time[:n].copy(), {s: v[:n].copy() for s, v in self.data.items()}, **kw)
 
