@@ -29,7 +29,7 @@ class Bedrock:
                 delimiter="," if spec["record_file"].endswith(".csv") else None,
                 comments="#",
             )
-            data = data[np.isfinite(data).all(axis=1) | ~np.isnan(data[:, 0])]
+            data = data[~np.isnan(data[:, 0])]  # a header line reads as NaN
             bad = np.flatnonzero(~np.isfinite(data[:, 1]))
             if bad.size:
                 raise ValueError(
