@@ -61,7 +61,7 @@ def requirements_text() -> str:
     return "\n".join(lines) + "\n"
 
 
-def build_fmu(spec: FmuSpec, dest: Path | None = None) -> Path:
+def build_fmu(spec: FmuSpec, dest: Path | None = None, layout: dict | None = None) -> Path:
     """Build one FMU in a fresh interpreter and check that it holds its binary.
 
     A fresh process, because once an FMU has run in this one, ``pythonfmu`` in sys.modules
@@ -73,7 +73,9 @@ def build_fmu(spec: FmuSpec, dest: Path | None = None) -> Path:
 
     dest = Path(dest) if dest is not None else fmu_path(spec)
     proc = subprocess.run(
-        [sys.executable, "-m", "master.build", spec.model_name, str(dest)], capture_output=True, text=True
+        [sys.executable, "-m", "master.build", spec.model_name, str(dest), json.dumps(layout or {})],
+        capture_output=True,
+        text=True,
     )
     if proc.returncode != 0:
         raise RuntimeError(f"building {spec.model_name} failed:\n{proc.stdout}{proc.stderr}")
@@ -122,4 +124,4 @@ def ensure_fmu(spec: FmuSpec, fmu_dir: Path = FMU_DIR, force: bool = False) -> P
 
 
 if __name__ == "__main__":
-    _build_here(SPECS[sys.argv[1]], Path(sys.argv[2]))
+    _build_here(SPECS[sys.argv[1]], Path(sys.argv[2]), json.loads(sys.argv[3]) if len(sys.argv) > 3 else None)

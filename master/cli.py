@@ -12,7 +12,12 @@ def cmd_build_fmus(args) -> int:
     out_dir = Path(args.out) if args.out else FMU_DIR
     for name in args.which or list(SPECS):
         spec = SPECS[name]
-        path = build_fmu(spec, fmu_path(spec, out_dir))
+        layout = (
+            {"output_nodes": args.frame_output_nodes}
+            if name == "CrackedFrame" and args.frame_output_nodes
+            else None
+        )
+        path = build_fmu(spec, fmu_path(spec, out_dir), layout)
         print(f"built {path}")
     return 0
 
@@ -145,6 +150,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("build-fmus", help="build the FMUs into fmus/")
     p.add_argument("which", nargs="*", choices=["CrackedFrame", "SoilDeposit"], help="default: all")
     p.add_argument("--out", help="output folder (default: the project's fmus/)")
+    p.add_argument(
+        "--frame-output-nodes",
+        type=int,
+        help="output nodes of the frame FMU (default 4; "
+        "the last is the top). The master expects 4: use another count for other tools",
+    )
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("run", help="run a scene (default: the quick default scene)")

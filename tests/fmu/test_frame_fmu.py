@@ -100,3 +100,15 @@ def test_model_description_has_default_experiment_and_units(frame_fmu_path, soil
         for v in md.modelVariables:
             if v.type == "Real" and v.causality in ("input", "output", "parameter"):
                 assert v.description and "[" in v.description, v.name  # the unit, in brackets
+
+
+def test_output_node_count_is_set_at_build(tmp_path):
+    from fmpy import read_model_description
+
+    from master.build import FRAME, build_fmu
+
+    path = build_fmu(FRAME, tmp_path / "CrackedFrame.fmu", {"output_nodes": 2})
+    names = {v.name for v in read_model_description(str(path)).modelVariables}
+    assert {"node1.displacement", "node2.displacement"} <= names and "node3.displacement" not in names
+    with Component(path, "two", {"structure_kind": "column", "column_elements": 6}) as comp:
+        assert comp.get(["node1.height_m", "node2.height_m"]) == pytest.approx([1.5, 3.0])
