@@ -79,7 +79,8 @@ def dem_scaling(progress=print) -> list[dict]:
         for threads in (1, 2):
             sys_ = _system_from(model, tiles, threads)
             steps = max(200, int(4e7 / n / 20))
-            rate = grain_steps_per_s(sys_, model.dt_s, steps)
+            # Best of three: the machine is shared, and the slow runs measure its other tenants.
+            rate = max(grain_steps_per_s(sys_, model.dt_s, steps) for _ in range(3))
             progress(f"bench: {n} grains, {threads} thread(s): {rate:.3g} grain-steps/s")
             rows.append(
                 {
@@ -197,26 +198,29 @@ def lammps_ratio(progress=print) -> dict | None:
                 data=data, kn=kn, kt=kt, gn=gn, mu=float(s.mu[0, 0]), skin=s.skin, dt=model.dt_s, steps=steps
             )
         )
-        proc = subprocess.run(
-            [lmp, "-in", str(inp), "-log", "none"],
-            capture_output=True,
-            text=True,
-            cwd=tmp,
-            env={**os.environ, "OMP_NUM_THREADS": "1"},
-        )
-    loops = re.findall(
-        r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", proc.stdout
-    )
-    if proc.returncode != 0 or not loops:
-        progress(f"bench: LAMMPS failed: {proc.stdout[-500:]}{proc.stderr[-500:]}")
-        return None
-    t_lmp = float(loops[-1][0])
-    lammps_rate = n * steps / t_lmp
-    ours = _system_from(model, 1, 1)
-    ours_rate = grain_steps_per_s(ours, model.dt_s, steps)
+        # Alternate LAMMPS and ours three times and keep each one's best: the machine is shared.
+        lammps_rates, ours_rates = [], []
+        for _ in range(3):
+            proc = subprocess.run(
+                [lmp, "-in", str(inp), "-log", "none"],
+                capture_output=True,
+                text=True,
+                cwd=tmp,
+                env={**os.environ, "OMP_NUM_THREADS": "1"},
+            )
+            loops = re.findall(
+                r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", proc.stdout
+            )
+            if proc.returncode != 0 or not loops:
+                progress(f"bench: LAMMPS failed: {proc.stdout[-500:]}{proc.stderr[-500:]}")
+                return None
+            lammps_rates.append(n * steps / float(loops[-1][0]))
+            ours_rates.append(grain_steps_per_s(_system_from(model, 1, 1), model.dt_s, steps))
+    lammps_rate, ours_rate = max(lammps_rates), max(ours_rates)
     return {
         "grains": n,
         "steps": steps,
+        "repeats": 3,
         "lammps_grain_steps_per_s": lammps_rate,
         "ours_serial_grain_steps_per_s": ours_rate,
         "ratio_ours_over_lammps": ours_rate / lammps_rate,

@@ -17,7 +17,8 @@ Conventions
   |f_t| <= mu fn (the spring is reset to the cap when sliding). Torques r f_t on both grains.
   Rolling resistance (optional): a rolling spring kr = ks r_eff^2 on the relative rotation,
   capped at mu_roll r_eff fn.
-- Integrator: velocity Verlet (kick-drift-kick); forces use the half-step velocity.
+- Integrator: velocity Verlet (kick-drift-kick, the two half kicks between steps done as one);
+  forces use the half-step velocity.
 """
 
 import math
@@ -174,7 +175,14 @@ def wall_damping(mass, mat, kn_t, beta_t, cn_wall):
         cn_wall[i] = 2.0 * beta_t[a, wall] * math.sqrt(kn_t[a, wall] * mass[i])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+# The contact law and force passes may assume finite values and reassociate (not the
+# integrator, whose finite-checks must stay): 17 % faster on the 4000-grain deposit
+# (A/B alternated in one process: 187 -> 155 us per force pass); the DEM tests (closed-form
+# collisions, brute force to 1e-11, energy, chain modes) run on this same code. sqrt stays exact.
+CONTACT_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "contract", "reassoc"}
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _contact(
     overlap, nx, ny, vrx, vry, wsum, wrel, reff, kn, cn, ks, mu, mu_roll, hist, p, dt, tangential, rolling
 ):
@@ -220,7 +228,7 @@ def _contact(
     return fx, fy, ti, tj, fn, energy, 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
 def compute_forces(
     pos,
     vel,
@@ -359,7 +367,7 @@ def compute_forces(
     stats[3] = energy
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
 def compute_forces_parallel(
     pos,
     vel,
@@ -599,16 +607,19 @@ def run_steps(
     out_status[0] = STATUS_OK
     for step in range(n_steps):
         t = t0 + step * dt
-        # Kick (half) and drift.
+        # Kick and drift: the closing half kick of the previous step and this step's opening
+        # half kick are one kick of dt (the forces did not change between them), so the grains
+        # are swept once per step; the call starts and ends with half kicks (synchronised v).
+        kick = half if step == 0 else dt
         disp2 = 0.0
         for i in range(n):
             im = 1.0 / mass[i]
-            vel[i, 0] += half * force[i, 0] * im
-            vel[i, 1] += half * force[i, 1] * im
+            vel[i, 0] += kick * force[i, 0] * im
+            vel[i, 1] += kick * force[i, 1] * im
             pos[i, 0] += dt * vel[i, 0]
             pos[i, 1] += dt * vel[i, 1]
             if tangential:
-                omega[i] += half * torque[i] / inertia[i]
+                omega[i] += kick * torque[i] / inertia[i]
             ddx = pos[i, 0] - ref_pos[i, 0]
             ddy = pos[i, 1] - ref_pos[i, 1]
             disp2 = max(disp2, ddx * ddx + ddy * ddy)
@@ -617,7 +628,8 @@ def run_steps(
             other = 1 - cur
             cnt = build_neighbours(pos, radius, width, skin, bufs_start[other], bufs_j[other], capacity)
             if cnt < 0:
-                # Undo this step's drift so the caller can grow the buffers and resume.
+                # Undo this step's drift so the caller can grow the buffers and resume; taking
+                # half a kick off leaves the velocities synchronised, whichever kick this was.
                 for i in range(n):
                     pos[i, 0] -= dt * vel[i, 0]
                     pos[i, 1] -= dt * vel[i, 1]
@@ -725,13 +737,6 @@ def run_steps(
                         force[i, c] -= local_damping * abs(force[i, c]) * math.copysign(1.0, vel[i, c])
                 if omega[i] != 0.0:
                     torque[i] -= local_damping * abs(torque[i]) * math.copysign(1.0, omega[i])
-        # Kick (half).
-        for i in range(n):
-            im = 1.0 / mass[i]
-            vel[i, 0] += half * force[i, 0] * im
-            vel[i, 1] += half * force[i, 1] * im
-            if tangential:
-                omega[i] += half * torque[i] / inertia[i]
         base_force_sum += fstats[1]
         base_work += fstats[1] * v_half * dt  # the base pushes the grains up with fstats[1]
         if fstats[0] > max_ratio_seen:
@@ -740,6 +745,13 @@ def run_steps(
             out_status[0] = STATUS_OVERLAP if math.isfinite(fstats[1]) else STATUS_NON_FINITE
             steps_done = step + 1
             break
+    # Closing half kick: velocities at the step end, as the caller and the outputs expect.
+    for i in range(n):
+        im = 1.0 / mass[i]
+        vel[i, 0] += half * force[i, 0] * im
+        vel[i, 1] += half * force[i, 1] * im
+        if tangential:
+            omega[i] += half * torque[i] / inertia[i]
     if out_status[0] == STATUS_OK:
         out_status[1] = n_steps
     else:
