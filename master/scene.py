@@ -117,6 +117,7 @@ SCHEMA = {
         "dt_fraction": _num(0.0, 0.3, lo_open=True),
         "dt_s": NONNEG,
         "allow_unstable": _bool,
+        "threads": _num(0, integer=True),
         "surface_band_diameters": POS,
     },
     "structure": {

@@ -66,6 +66,7 @@ class SoilDeposit(Fmi2Slave):
         self.dt_fraction = 0.02
         self.dt_s = 0.0
         self.allow_unstable = False
+        self.threads = 0
         self.surface_band_diameters = 2.0
         self.record_energy = False
         self.bedrock_acceleration_input = 0.0
@@ -108,6 +109,7 @@ class SoilDeposit(Fmi2Slave):
             ("dt_fraction", Real, "automatic DEM step as a fraction of the shortest contact period [-]"),
             ("dt_s", Real, "explicit DEM step [s], 0 = automatic"),
             ("allow_unstable", Boolean, "allow dt_s above the stability limit (instability is then stopped)"),
+            ("threads", Integer, "force-pass threads, 0 = automatic (numba's threads from 2000 grains) [-]"),
             ("surface_band_diameters", Real, "surface band thickness in mean grain diameters [-]"),
             ("record_energy", Boolean, "compute the kinetic energy output each step"),
         ):
@@ -179,7 +181,10 @@ class SoilDeposit(Fmi2Slave):
             record_acceleration_m_s2=rec_a,
         )
         numerics = Numerics(
-            dt_fraction=self.dt_fraction, dt_s=self.dt_s, allow_unstable=bool(self.allow_unstable)
+            dt_fraction=self.dt_fraction,
+            dt_s=self.dt_s,
+            allow_unstable=bool(self.allow_unstable),
+            threads=int(self.threads),
         )
         outputs = Outputs(surface_band_diameters=self.surface_band_diameters, energy=bool(self.record_energy))
         return SoilConfig(deposit=deposit, excitation=excitation, numerics=numerics, outputs=outputs)
