@@ -77,10 +77,13 @@ def dem_scaling(progress=print) -> list[dict]:
     m4000 = SoilModel(_deposit_4000())
     for n, model, tiles in ((500, m500, 1), (4000, m4000, 1), (16000, m4000, 4), (64000, m4000, 16)):
         for threads in (1, 2):
-            sys_ = _system_from(model, tiles, threads)
             steps = max(200, int(4e7 / n / 20))
-            # Best of three: the machine is shared, and the slow runs measure its other tenants.
-            rate = max(grain_steps_per_s(sys_, model.dt_s, steps) for _ in range(3))
+            # Best of three, each from the settled state (a run starts the base motion at t = 0):
+            # the machine is shared, and the slow runs measure its other tenants.
+            rate = max(
+                grain_steps_per_s(_system_from(model, tiles, threads), model.dt_s, steps) for _ in range(3)
+            )
+            sys_ = _system_from(model, tiles, threads)
             progress(f"bench: {n} grains, {threads} thread(s): {rate:.3g} grain-steps/s")
             rows.append(
                 {
