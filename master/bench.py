@@ -76,22 +76,27 @@ def dem_scaling(progress=print) -> list[dict]:
     m500 = SoilModel(small)
     m4000 = SoilModel(_deposit_4000())
     for n, model, tiles in ((500, m500, 1), (4000, m4000, 1), (16000, m4000, 4), (64000, m4000, 16)):
+        steps = max(200, int(4e7 / n / 20))
+        # 1 and 2 threads alternated, five times each, each run from the settled state (a run
+        # starts the base motion at t = 0); the best of each is kept: the machine is shared,
+        # and the slow runs measure its other tenants. The median is kept too.
+        rates = {1: [], 2: []}
+        for _ in range(5):
+            for threads in (1, 2):
+                rates[threads].append(
+                    grain_steps_per_s(_system_from(model, tiles, threads), model.dt_s, steps)
+                )
         for threads in (1, 2):
-            steps = max(200, int(4e7 / n / 20))
-            # Best of three, each from the settled state (a run starts the base motion at t = 0):
-            # the machine is shared, and the slow runs measure its other tenants.
-            rate = max(
-                grain_steps_per_s(_system_from(model, tiles, threads), model.dt_s, steps) for _ in range(3)
-            )
-            sys_ = _system_from(model, tiles, threads)
+            rate = max(rates[threads])
             progress(f"bench: {n} grains, {threads} thread(s): {rate:.3g} grain-steps/s")
             rows.append(
                 {
                     "grains": n,
                     "threads": threads,
                     "grain_steps_per_s": rate,
+                    "median_grain_steps_per_s": float(np.median(rates[threads])),
                     "ns_per_grain_step": 1e9 / rate,
-                    "mem_mb": _arrays_mb(sys_),
+                    "mem_mb": _arrays_mb(_system_from(model, tiles, threads)),
                 }
             )
     return rows
@@ -246,12 +251,12 @@ def run_all(out_dir: Path, progress=print) -> dict:
 
 def table(out) -> str:
     lines = [
-        "| grains | threads | grain-steps/s | ns per grain-step | arrays [MB] |",
-        "|---|---|---|---|---|",
+        "| grains | threads | grain-steps/s (best of 5) | median of 5 | ns per grain-step (best) | arrays [MB] |",
+        "|---|---|---|---|---|---|",
     ]
     for r in out["dem"]:
         lines.append(
-            f"| {r['grains']} | {r['threads']} | {r['grain_steps_per_s']:.3g} | "
+            f"| {r['grains']} | {r['threads']} | {r['grain_steps_per_s']:.3g} | {r['median_grain_steps_per_s']:.3g} | "
             f"{r['ns_per_grain_step']:.1f} | {r['mem_mb']:.1f} |"
         )
     lines.append("")
