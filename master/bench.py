@@ -251,13 +251,14 @@ def run_all(out_dir: Path, progress=print) -> dict:
 
 def table(out) -> str:
     lines = [
-        "| grains | threads | grain-steps/s (best of 5) | median of 5 | ns per grain-step (best) | arrays [MB] |",
+        "| grains | threads | grain-steps/s (best of 5) | median of 5 | ns per grain-step (best) "
+        "| arrays [MB] |",
         "|---|---|---|---|---|---|",
     ]
     for r in out["dem"]:
         lines.append(
-            f"| {r['grains']} | {r['threads']} | {r['grain_steps_per_s']:.3g} | {r['median_grain_steps_per_s']:.3g} | "
-            f"{r['ns_per_grain_step']:.1f} | {r['mem_mb']:.1f} |"
+            f"| {r['grains']} | {r['threads']} | {r['grain_steps_per_s']:.3g} | "
+            f"{r['median_grain_steps_per_s']:.3g} | {r['ns_per_grain_step']:.1f} | {r['mem_mb']:.1f} |"
         )
     lines.append("")
     for f in out["fmu_vs_monolithic"]:
