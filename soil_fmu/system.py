@@ -8,8 +8,6 @@ import math
 
 import numpy as np
 
-from frame_fmu.errors import ConfigError
-
 from . import kernels as K
 
 
@@ -346,10 +344,3 @@ class GrainSystem:
         lam = float(rows.max())
         zeta = float(self.beta.max())
         return 2.0 * (math.sqrt(1.0 + zeta**2) - zeta) / math.sqrt(lam)
-
-
-def check_finite_array(name: str, arr) -> None:
-    bad = np.flatnonzero(~np.isfinite(np.asarray(arr, dtype=float)))
-    if bad.size:
-        k = int(bad[0])
-        raise ConfigError(f"{name}[{k}] = {arr[k]!r} is not allowed: expected a finite number")
