@@ -154,8 +154,10 @@ def study(plan: Plan, progress=print) -> dict:
 
 
 def recommend(result: dict, target: float) -> dict:
-    """For each knob, the cheapest value whose every error is <= ``target`` (relative), the
-    other knobs at the scene's values; None where no value of the ladder meets it."""
+    """For each knob, the coarsest value of its ladder (ladders run from cheap to costly) whose
+    every error is <= ``target`` (relative), the other knobs at the scene's values; None where
+    no value meets it. Wall times of runs of equal work differ only by the machine's noise, so
+    the ladder order, not the measured time, decides."""
     out = {"target": target, "per_knob": {}}
     knobs = dict.fromkeys(r["knob"] for r in result["table"] if r["knob"] != "joint")
     for knob in knobs:
@@ -164,7 +166,7 @@ def recommend(result: dict, target: float) -> dict:
             for r in result["table"]
             if r["knob"] == knob and r.get("err") and max(r["err"].values()) <= target
         ]
-        best = min(ok, key=lambda r: r["wall_s"]) if ok else None
+        best = ok[0] if ok else None
         out["per_knob"][knob] = (
             None
             if best is None
