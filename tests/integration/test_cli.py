@@ -35,3 +35,32 @@ def test_scenes_lists_the_paper_examples(capsys):
     out = capsys.readouterr().out
     for name in ("default", "example1_column", "example2_frame_surface", "example3_loose"):
         assert name in out
+
+
+def test_reproduce_quick_writes_the_trend_table(tmp_path, capsys):
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--quick", "--duration", "0.1", "--quiet", "--out", str(out)]) == 0
+    table = (out / "reproduce.md").read_text()
+    assert "+34.73 %" in table and "column tip displacement grows with a/h" in table
+    rows = json.loads((out / "reproduce.json").read_text())
+    # A cracked column is more flexible: its peak relative tip displacement cannot be smaller.
+    peaks = list(rows["column_tip_peak_displacement_vs_ah_m"].values())
+    assert peaks[-1] > peaks[0]
+    for png in ("peak_vs_ah.png", "accelerograms.png", "frame_presets.png"):
+        assert (out / png).stat().st_size > 1000
+
+
+def test_fmu_env_and_export_ssp(tmp_path, capsys):
+    assert main(["fmu-env", "--shell"]) == 0
+    env = capsys.readouterr().out
+    assert "export LD_PRELOAD=" in env and "export PYTHONHOME=" in env and "export PYTHONPATH=" in env
+    scene = tmp_path / "s.toml"
+    scene.write_text(
+        "[run]\nduration_s = 0.01\n[soil]\nn_grains = 240\nwidth_m = 0.25\nn_layers = 2\n"
+        "deposit_height_m = 0.3\n[structure]\nstorey_crack_depth_ratios = 0.6\n"
+    )
+    assert main(["export-ssp", str(scene), "-o", str(tmp_path / "s.ssp")]) == 0
+    import zipfile
+
+    names = zipfile.ZipFile(tmp_path / "s.ssp").namelist()
+    assert {"SystemStructure.ssd", "resources/SoilDeposit.fmu", "resources/CrackedFrame.fmu"} <= set(names)
