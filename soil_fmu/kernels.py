@@ -404,6 +404,10 @@ def compute_forces_parallel(
     Each chunk adds into its own buffers ``fbuf`` (chunks, n, 2), ``tbuf`` (chunks, n) and
     ``cstats`` (chunks, 4) (a pair's j may lie in another chunk), then the buffers are summed.
     A pair's history belongs to grain i's row, so no two chunks write the same entry.
+    The contact loop is written out here and in :func:`compute_forces` on purpose: one numba
+    helper shared by both ran 4x slower (4.4e6 vs 1.7e7 grain-steps/s at 4000 grains). A
+    change to one loop must be made to the other; tests/unit/test_dem_contact.py checks that
+    both give the same forces.
     """
     n = pos.shape[0]
     n_chunks = fbuf.shape[0]

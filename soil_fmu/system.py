@@ -275,10 +275,6 @@ class GrainSystem:
     def potential_energy(self) -> float:
         return float(np.sum(self.mass * self.gravity * self.pos[:, 1]))
 
-    def total_energy(self) -> float:
-        """Kinetic + gravitational + contact-spring energy [J] at the current state."""
-        return self.kinetic_energy() + self.potential_energy() + self.elastic_energy()
-
     def elastic_energy(self) -> float:
         """Energy in the contact springs [J] (forces are re-evaluated with dt = 0)."""
         force, torque = self.force.copy(), self.torque.copy()

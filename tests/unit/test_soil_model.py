@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from frame_fmu.errors import ConfigError
-from soil_fmu.config import Deposit, Excitation, Layer, Numerics, Outputs, SoilConfig, apply_preset
+from soil_fmu.config import Deposit, Excitation, Layer, Numerics, Outputs, apply_preset
 from soil_fmu.model import SoilModel
 from tests.soil_scenes import small_config, small_deposit
 
@@ -135,5 +135,19 @@ def test_probes_at_layer_interfaces_see_the_motion():
     assert peak > 1.0  # the 20 Hz, 4e-4 m default drives ~6 m/s2 at the base
 
 
-def test_input_config_is_used_with_unified_soil_config_type():
-    assert isinstance(small_config(), SoilConfig)
+@pytest.mark.parametrize("kind", [0, 1, 2])
+def test_master_bedrock_twin_matches_the_soil_base(kind):
+    # master/bedrock.py restates the soil base's closed forms so that a scene without soil
+    # needs no physics package; both must give the same step-mean acceleration
+    # (change of the base velocity over the step / h).
+    from master.bedrock import Bedrock
+    from soil_fmu import kernels as K
+
+    name = {0: "displacement", 1: "velocity", 2: "acceleration"}[kind]
+    amp, w, h = 4e-4, 2 * math.pi * 20.0, 1e-3
+    bed = Bedrock({"kind": name, "amplitude": amp, "frequency_hz": 20.0})
+    for k in (0, 7, 123):
+        t0, t1 = k * h, (k + 1) * h
+        v0 = K.base_motion(kind, amp, w, t0, np.zeros(3))[1]
+        v1 = K.base_motion(kind, amp, w, t1, np.zeros(3))[1]
+        assert bed.mean_acceleration(t0, t1) == pytest.approx((v1 - v0) / h, rel=1e-12, abs=1e-12)
