@@ -9,8 +9,17 @@ h = 3 m, two columns per storey). What the paper leaves open follows
 
 from dataclasses import dataclass, field
 
+from sandframe_common.errors import (
+    ConfigError,
+    finite,
+    require,
+    require_int_range,
+    require_nonnegative,
+    require_range,
+)
+from sandframe_common.params import Param, parse
+
 from .crack import check_depth_ratio
-from .errors import ConfigError, finite, require, require_nonnegative, require_positive
 
 PAPER_YOUNGS_MODULUS_PA = 32_164_195.1e3
 
@@ -25,9 +34,10 @@ class Section:
     poisson: float = 0.2
 
     def __post_init__(self):
-        require_positive("width_m", self.width_m)
-        require_positive("depth_m", self.depth_m)
-        require_positive("youngs_modulus_pa", self.youngs_modulus_pa)
+        # Bounds keep every derived number (k, frequencies, the Newmark matrices) finite.
+        require_range("section_width_m", self.width_m, 0.0, 100.0, "m", lo_open=True)
+        require_range("section_depth_m", self.depth_m, 0.0, 100.0, "m", lo_open=True)
+        require_range("youngs_modulus_pa", self.youngs_modulus_pa, 1e3, 1e13, "Pa")
         require(
             "poisson", self.poisson, "0 <= poisson < 0.5", finite(self.poisson) and 0.0 <= self.poisson < 0.5
         )
@@ -72,21 +82,21 @@ class ColumnConfig:
     top_mass_kg: float = 0.0
 
     def __post_init__(self):
-        require_positive("length_m", self.length_m)
-        require_positive("density_kg_m3", self.density_kg_m3)
+        require_range("column_length_m", self.length_m, 0.0, 1e4, "m", lo_open=True)
+        require_range("column_density_kg_m3", self.density_kg_m3, 1.0, 1e5, "kg/m3")
         require(
-            "n_elements",
+            "column_elements",
             self.n_elements,
             "an integer in [1, 2000]",
             isinstance(self.n_elements, int) and 1 <= self.n_elements <= 2000,
         )
-        require_nonnegative("top_mass_kg", self.top_mass_kg)
+        require_range("column_top_mass_kg", self.top_mass_kg, 0.0, 1e10, "kg")
         for crack in self.cracks:
             if crack.element is not None:
                 require(
-                    "crack.element",
+                    "column_crack_element",
                     crack.element,
-                    f"0 <= element < n_elements = {self.n_elements}",
+                    f"0 <= element < column_elements = {self.n_elements}",
                     crack.element < self.n_elements,
                 )
             else:
@@ -115,15 +125,15 @@ class Storey:
     crack_depth_ratio: float = 0.0
 
     def __post_init__(self):
-        require_positive("storey.height_m", self.height_m)
-        require_positive("storey.floor_mass_kg", self.floor_mass_kg)
+        require_range("storey_heights_m", self.height_m, 0.01, 1e3, "m")
+        require_range("floor_masses_kg", self.floor_mass_kg, 1e-3, 1e10, "kg")
         require(
-            "storey.n_columns",
+            "columns_per_storey",
             self.n_columns,
             "an integer >= 1",
             isinstance(self.n_columns, int) and self.n_columns >= 1,
         )
-        check_depth_ratio("storey.crack_depth_ratio", self.crack_depth_ratio)
+        check_depth_ratio("storey_crack_depth_ratios", self.crack_depth_ratio)
 
 
 def paper_storeys(crack_depth_ratio: float = 0.0) -> tuple[Storey, ...]:
@@ -137,7 +147,12 @@ class FrameConfig:
     storeys: tuple[Storey, ...] = field(default_factory=paper_storeys)
 
     def __post_init__(self):
-        require("storeys", len(self.storeys), "at least one storey", len(self.storeys) >= 1)
+        require(
+            "storey_heights_m",
+            len(self.storeys),
+            "between 1 and 1000 storeys",
+            1 <= len(self.storeys) <= 1000,
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -158,16 +173,16 @@ class Damping:
 
     def __post_init__(self):
         require(
-            "damping.kind",
+            "damping_kind",
             self.kind,
             "'modal', 'rayleigh' or 'none'",
             self.kind in ("modal", "rayleigh", "none"),
         )
-        require("damping.ratio", self.ratio, "0 <= ratio < 1", finite(self.ratio) and 0 <= self.ratio < 1)
-        require("damping.mode_i", self.mode_i, "an integer >= 1", int(self.mode_i) >= 1)
-        require("damping.mode_j", self.mode_j, "an integer >= 1", int(self.mode_j) >= 1)
-        require_nonnegative("damping.beta_mass_1_s", self.beta_mass_1_s)
-        require_nonnegative("damping.beta_stiffness_s", self.beta_stiffness_s)
+        require("damping_ratio", self.ratio, "0 <= ratio < 1", finite(self.ratio) and 0 <= self.ratio < 1)
+        require_int_range("damping_mode_i", self.mode_i, 1, 2000)
+        require_int_range("damping_mode_j", self.mode_j, 1, 2000)
+        require_range("rayleigh_beta_mass_1_s", self.beta_mass_1_s, 0.0, 1e6, "1/s")
+        require_range("rayleigh_beta_stiffness_s", self.beta_stiffness_s, 0.0, 1.0, "s")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -182,5 +197,153 @@ class StructureConfig:
     max_step_s: float = 0.0
 
     def __post_init__(self):
-        require("structure.kind", self.kind, "'column' or 'frame'", self.kind in ("column", "frame"))
-        require_nonnegative("max_step_s", self.max_step_s)
+        require("structure_kind", self.kind, "'column' or 'frame'", self.kind in ("column", "frame"))
+        require(
+            "max_internal_step_s",
+            self.max_step_s,
+            f"0 (one Newmark step per doStep) or a step in [{MIN_INTERNAL_STEP_S:g}, 10] s",
+            finite(self.max_step_s)
+            and (self.max_step_s == 0.0 or MIN_INTERNAL_STEP_S <= self.max_step_s <= 10.0),
+        )
+
+    def substeps(self, h: float) -> int:
+        """Newmark steps in a communication step of ``h`` [s]; at most MAX_SUBSTEPS."""
+        import math
+
+        n = 1 if self.max_step_s <= 0.0 else max(1, math.ceil(h / self.max_step_s - 1e-9))
+        if n > MAX_SUBSTEPS:
+            raise ConfigError(
+                f"max_internal_step_s = {self.max_step_s!r} is not allowed with a communication step of "
+                f"{h:g} s: it asks for {n} Newmark steps per step; expected at most {MAX_SUBSTEPS}"
+            )
+        return n
+
+    @classmethod
+    def from_parameters(cls, mapping: dict) -> "StructureConfig":
+        """The config from CrackedFrame parameters (names of :data:`PARAMETERS`; missing ones
+        take their defaults). Raises ConfigError naming the parameter, value and range."""
+        p = parse(PARAMETERS, mapping)
+        section = Section(
+            width_m=p["section_width_m"],
+            depth_m=p["section_depth_m"],
+            youngs_modulus_pa=p["youngs_modulus_pa"],
+            poisson=p["poisson"],
+        )
+        cracks = ()
+        if p["column_crack_depth_ratio"] != 0.0:
+            cracks = (Crack(depth_ratio=p["column_crack_depth_ratio"], element=p["column_crack_element"]),)
+        column = ColumnConfig(
+            length_m=p["column_length_m"],
+            section=section,
+            density_kg_m3=p["column_density_kg_m3"],
+            n_elements=p["column_elements"],
+            cracks=cracks,
+            top_mass_kg=p["column_top_mass_kg"],
+        )
+        heights, masses, ratios = p["storey_heights_m"], p["floor_masses_kg"], p["storey_crack_depth_ratios"]
+        require(
+            "floor_masses_kg",
+            list(masses),
+            f"{len(heights)} values, one per storey_heights_m entry",
+            len(masses) == len(heights),
+        )
+        if len(ratios) == 1:
+            ratios = ratios * len(heights)
+        require(
+            "storey_crack_depth_ratios",
+            list(ratios),
+            f"1 or {len(heights)} values (one per storey)",
+            len(ratios) == len(heights),
+        )
+        storeys = tuple(
+            Storey(
+                height_m=h,
+                floor_mass_kg=m,
+                n_columns=p["columns_per_storey"],
+                section=section,
+                crack_depth_ratio=r,
+            )
+            for h, m, r in zip(heights, masses, ratios, strict=True)
+        )
+        damping = Damping(
+            kind=p["damping_kind"],
+            ratio=p["damping_ratio"],
+            mode_i=p["damping_mode_i"],
+            mode_j=p["damping_mode_j"],
+            beta_mass_1_s=p["rayleigh_beta_mass_1_s"],
+            beta_stiffness_s=p["rayleigh_beta_stiffness_s"],
+        )
+        return cls(
+            kind=p["structure_kind"],
+            column=column,
+            frame=FrameConfig(storeys=storeys),
+            damping=damping,
+            max_step_s=p["max_internal_step_s"],
+        )
+
+
+MIN_INTERNAL_STEP_S = 1e-7
+MAX_SUBSTEPS = 100_000  # Newmark steps per doStep (about 1 s of work for the paper's frame)
+
+# The CrackedFrame FMU's parameters: the adapter registers these, the scene checks its keys and
+# types against them, and StructureConfig.from_parameters reads them. Ranges live above.
+PARAMETERS = (
+    Param("structure_kind", "string", "frame", "'frame' (lumped floors) or 'column' (N axial elements)"),
+    Param("youngs_modulus_pa", "real", PAPER_YOUNGS_MODULUS_PA, "Young's modulus of the columns [Pa]"),
+    Param("poisson", "real", 0.2, "Poisson's ratio of concrete (eq 8) [-], 0 <= poisson < 0.5"),
+    Param("section_width_m", "real", 0.6, "column section width [m]"),
+    Param("section_depth_m", "real", 0.6, "column section depth h, the crack's h in eq 8 [m]"),
+    Param("column_length_m", "real", 3.0, "column: length L [m]"),
+    Param(
+        "column_density_kg_m3", "real", 2500.0, "column: density, lumped mass rho A L / N per node [kg/m3]"
+    ),
+    Param("column_elements", "integer", 10, "column: number of axial elements N [-]"),
+    Param("column_crack_depth_ratio", "real", 0.0, "column: crack depth ratio a/h, 0 = intact, < 1 [-]"),
+    Param(
+        "column_crack_element", "integer", 0, "column: element holding the crack, 0 = at the clamped base [-]"
+    ),
+    Param("column_top_mass_kg", "real", 0.0, "column: extra mass lumped at the top [kg]"),
+    Param(
+        "storey_heights_m",
+        "reals",
+        (3.0, 3.0, 3.0, 3.0),
+        "frame: storey heights, comma-separated, bottom first [m]",
+    ),
+    Param(
+        "floor_masses_kg",
+        "reals",
+        (95000.0, 90000.0, 90000.0, 90000.0),
+        "frame: lumped floor masses, comma-separated, bottom first [kg]",
+    ),
+    Param("columns_per_storey", "integer", 2, "frame: columns per storey, acting in parallel [-]"),
+    Param(
+        "storey_crack_depth_ratios",
+        "reals",
+        (0.0,),
+        "frame: crack depth ratio a/h of each storey's columns, comma-separated or one for all [-]",
+    ),
+    Param(
+        "damping_kind", "string", "modal", "'modal' (ratio on two modes), 'rayleigh' (coefficients) or 'none'"
+    ),
+    Param("damping_ratio", "real", 0.05, "modal damping ratio zeta on modes i and j [-]"),
+    Param("damping_mode_i", "integer", 1, "first mode (1-based) that gets damping_ratio [-]"),
+    Param("damping_mode_j", "integer", 2, "second mode (1-based) that gets damping_ratio [-]"),
+    Param(
+        "rayleigh_beta_mass_1_s",
+        "real",
+        0.0,
+        "Rayleigh mass coefficient beta1 (damping_kind='rayleigh') [1/s]",
+    ),
+    Param(
+        "rayleigh_beta_stiffness_s",
+        "real",
+        0.0,
+        "Rayleigh stiffness coefficient beta2 (damping_kind='rayleigh') [s]",
+    ),
+    Param(
+        "max_internal_step_s",
+        "real",
+        0.0,
+        "largest Newmark step inside a doStep, 0 = one step per doStep [s]",
+    ),
+)

@@ -15,7 +15,8 @@ f(0) = 0, so a/h = 0 gives k_x = inf and k^D = k exactly (no division by zero).
 
 import math
 
-from .errors import require, require_positive
+from sandframe_common.errors import require, require_positive
+from sandframe_common.mechanics import springs_in_series
 
 # Coefficients of eq (9), for powers 2..10 of the crack depth ratio.
 _F_COEFFS = (0.627, -0.172, 5.921, -10.700, 31.564, -67.445, 139.048, -146.577, 92.306)
@@ -48,6 +49,4 @@ def crack_spring_stiffness(
 
 def series_stiffness(k_element: float, k_crack: float) -> float:
     """Element in series with a crack spring, eq (10); k_crack = inf returns k_element."""
-    if math.isinf(k_crack):
-        return k_element
-    return k_element * k_crack / (k_element + k_crack)
+    return springs_in_series(k_element, k_crack)

@@ -9,8 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sandframe_common.errors import ConfigError, require_positive
+from sandframe_common.motion import check_input_acceleration
+
 from .config import StructureConfig
-from .errors import ConfigError, require_positive
 from .newmark import AverageAcceleration
 from .structure import assemble_stiffness, build_chain, modes, rayleigh_coefficients
 
@@ -34,7 +36,13 @@ class FrameModel:
         self.config = config
         self.chain = build_chain(config)
         self.stiffness = assemble_stiffness(self.chain.element_stiffness_n_m)
-        omega, shapes = modes(self.stiffness, self.chain.mass_kg)
+        try:
+            omega, shapes = modes(self.stiffness, self.chain.mass_kg)
+        except (np.linalg.LinAlgError, ValueError) as err:
+            raise ConfigError(
+                f"the structure's eigenvalue problem failed ({err}); check that section, masses and "
+                "stiffness are of realistic magnitude"
+            ) from err
         self.modal = ModalData(omega / (2.0 * math.pi), shapes)
         self.beta_mass_1_s, self.beta_stiffness_s = rayleigh_coefficients(config.damping, omega)
         self.damping = (
@@ -55,18 +63,24 @@ class FrameModel:
         self.time_s = 0.0
 
     def substeps(self, h: float) -> int:
-        max_step = self.config.max_step_s
-        return 1 if max_step <= 0.0 else max(1, math.ceil(h / max_step - 1e-9))
+        return self.config.substeps(h)
 
     def advance(self, t: float, h: float, base_acceleration_m_s2: float) -> None:
-        """Advance from ``t`` to ``t + h`` [s] under a base acceleration [m/s2] held over the step."""
+        """Advance from ``t`` to ``t + h`` [s] under a base acceleration [m/s2] held over the step.
+
+        Transactional: a refused input or a non-finite result leaves the state at ``t``."""
         require_positive("step size h", h)
-        if not math.isfinite(base_acceleration_m_s2):
+        check_input_acceleration("base_acceleration", base_acceleration_m_s2, t)
+        n_sub = self.substeps(h)
+        it = self.integrator
+        saved = (it.x.copy(), it.v.copy(), it.a.copy())
+        it.advance(base_acceleration_m_s2, h, n_sub)
+        if not (np.isfinite(it.x).all() and np.isfinite(it.v).all() and np.isfinite(it.a).all()):
+            it.x[:], it.v[:], it.a[:] = saved
             raise ConfigError(
-                f"base_acceleration = {base_acceleration_m_s2!r} at t = {t:.6g} s is not allowed: "
-                "expected a finite number [m/s2]"
+                f"the structure's response became non-finite at t = {t + h:.6g} s under a base "
+                f"acceleration of {base_acceleration_m_s2!r} m/s2 (the step is undone)"
             )
-        self.integrator.advance(base_acceleration_m_s2, h, self.substeps(h))
         self.base_acceleration_m_s2 = base_acceleration_m_s2
         self.time_s = t + h
 

@@ -12,9 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from sandframe_common.errors import ConfigError
+
 from .config import ColumnConfig, Damping, FrameConfig, StructureConfig
 from .crack import crack_spring_stiffness, series_stiffness
-from .errors import ConfigError
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cosim import run_monolithic
+from .monolithic import run_monolithic
 from .scene import Plan
 
 QUANTITIES = (
@@ -118,7 +118,8 @@ def _reference(values, runs, name):
         if d2 != 0 and d1 / d2 > 0:
             p = math.log(abs(d1 / d2)) / math.log(ratio)
             if 0.5 < p < 4:
-                return q3 + d2 / (ratio**p - 1.0), p
+                # q = q* + C v^p: q3 - q* = (q2 - q3) / (r^p - 1), so q* = q3 - d2 / (r^p - 1).
+                return q3 - d2 / (ratio**p - 1.0), p
     return qs[-1], None
 
 

@@ -2,6 +2,7 @@
 
 import argparse
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -10,6 +11,15 @@ def cmd_build_fmus(args) -> int:
     from master.build import FMU_DIR, SPECS, build_fmu, fmu_path
 
     out_dir = Path(args.out) if args.out else FMU_DIR
+    unknown = [w for w in args.which if w not in SPECS]
+    if unknown:
+        raise ValueError(
+            f"build-fmus: {unknown[0]!r} is not an FMU of this project; expected {', '.join(SPECS)}"
+        )
+    if args.frame_output_nodes is not None and not 1 <= args.frame_output_nodes <= 1000:
+        raise ValueError(f"--frame-output-nodes = {args.frame_output_nodes} is not allowed: expected 1..1000")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ValueError(f"--out = {str(out_dir)!r} is a file; expected a folder for the FMUs")
     for name in args.which or list(SPECS):
         spec = SPECS[name]
         layout = (
@@ -23,9 +33,19 @@ def cmd_build_fmus(args) -> int:
 
 
 def cmd_info(args) -> int:
+    import zipfile
+
     from fmpy import read_model_description
 
-    md = read_model_description(args.fmu)
+    path = Path(args.fmu)
+    if not path.is_file():
+        raise ValueError(f"info: {args.fmu!r} is not a file; expected an .fmu")
+    if not zipfile.is_zipfile(path):
+        raise ValueError(f"info: {args.fmu!r} is not an FMU (an FMU is a zip archive)")
+    try:
+        md = read_model_description(str(path))
+    except Exception as err:  # noqa: BLE001 - fmpy raises plain exceptions for bad archives
+        raise ValueError(f"info: {args.fmu!r} has no readable modelDescription.xml: {err}") from None
     print(f"{md.modelName}  (FMI {md.fmiVersion}, {md.generationTool})")
     if md.description:
         print(md.description)
@@ -43,7 +63,8 @@ def cmd_info(args) -> int:
 
 def cmd_run(args) -> int:
     from master import scene as scenes
-    from master.cosim import run_cosim, run_monolithic
+    from master.cosim import interruptible, run_cosim
+    from master.monolithic import run_monolithic
     from master.recorder import new_run_dir, summary, write_run
 
     plan = scenes.load(args.scene)
@@ -54,8 +75,21 @@ def cmd_run(args) -> int:
         f"FMUs: {', '.join(fmus)}",
         file=sys.stderr,
     )
-    result = run_monolithic(plan, progress) if args.monolithic else run_cosim(plan, progress)
-    out = write_run(result, new_run_dir(Path(args.out), plan.name), plots=not args.no_plots)
+    for warning in plan.warnings:
+        print(f"sandframe: warning: {warning}", file=sys.stderr)
+    out_dir = new_run_dir(Path(args.out), plan.name)  # before the work: a bad --out fails now
+    try:
+        with interruptible():
+            result = run_monolithic(plan, progress) if args.monolithic else run_cosim(plan, progress)
+    except BaseException:
+        if not any(out_dir.iterdir()):
+            out_dir.rmdir()
+        raise
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # the results are written whole
+    try:
+        out = write_run(result, out_dir, plots=not args.no_plots)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     info = summary(result)
     print(f"wrote {out}")
     for key in (
@@ -70,10 +104,10 @@ def cmd_run(args) -> int:
         if key in info:
             print(f"  {key}: {info[key]}")
     for sig, peak in info["peak"].items():
-        print(f"  peak |{sig}| = {peak:.6g}")
-    if not result.complete:
-        print(f"sandframe: run incomplete: {result.message}", file=sys.stderr)
-        return 1
+        print(f"  peak |{sig}| = {peak:.6g}" if peak is not None else f"  peak |{sig}| = (not finite)")
+    if not info["complete"]:
+        print(f"sandframe: run incomplete: {info['message']}", file=sys.stderr)
+        return 130 if result.interrupted else 1
     return 0
 
 
@@ -104,7 +138,10 @@ def cmd_export_ssp(args) -> int:
     from master import scene as scenes
     from master.ssp import export_ssp
 
-    path = export_ssp(scenes.load(args.scene), Path(args.output))
+    out = Path(args.output)
+    if out.is_dir():
+        raise ValueError(f"export-ssp: -o {args.output!r} is a folder; expected the path of the .ssp file")
+    path = export_ssp(scenes.load(args.scene), out)
     print(f"wrote {path}")
     return 0
 
@@ -148,7 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("build-fmus", help="build the FMUs into fmus/")
-    p.add_argument("which", nargs="*", choices=["CrackedFrame", "SoilDeposit"], help="default: all")
+    # No `choices` here: argparse (3.11) rejects an empty nargs="*" list against them.
+    p.add_argument("which", nargs="*", metavar="FMU", help="CrackedFrame and/or SoilDeposit (default: both)")
     p.add_argument("--out", help="output folder (default: the project's fmus/)")
     p.add_argument(
         "--frame-output-nodes",
@@ -211,6 +249,12 @@ def main(argv=None) -> int:
     except ValueError as err:  # SceneError and the physics' ConfigError: name, value, range
         print(f"sandframe: {err}", file=sys.stderr)
         rc = 2
+    except KeyboardInterrupt:
+        print("sandframe: interrupted", file=sys.stderr)
+        rc = 130
+    except OSError as err:  # a full disk, a read-only folder: say which file and why
+        print(f"sandframe: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
+        rc = 1
     if "fmpy.fmi2" in sys.modules and argv is None:
         # A pythonfmu 0.7 binary, once loaded, finalises the interpreter again from its own
         # library destructor at process exit and aborts ("corrupted double-linked list",

@@ -22,6 +22,25 @@ from fmpy.fmi2 import (
 FMI_STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 
 
+def _prepare_llvm() -> None:
+    """Initialise LLVM's native target before any FMU binary is loaded into this process.
+
+    Seen here (pythonfmu 0.7, numba 0.68): when numba's LLVM target is first initialised after
+    a pythonfmu binary was loaded, the heap is corrupted and the process aborts at exit
+    ("corrupted double-linked list") in 5 of 6 runs; initialised before the load: 0 of 6.
+    The master touches no physics: llvmlite only, and only if it is installed."""
+    try:
+        import llvmlite.binding as ll
+
+        ll.initialize_native_target()
+        ll.initialize_native_asmprinter()
+    except Exception:  # noqa: BLE001 - no llvmlite, no numba FMU to protect
+        pass
+
+
+_prepare_llvm()
+
+
 class FmuStepError(RuntimeError):
     """An FMU refused a call (fmi2Discard, fmi2Error or fmi2Fatal).
 
@@ -141,8 +160,8 @@ class Component:
         try:
             return [self.variables[n].valueReference for n in names]
         except KeyError as err:
-            raise KeyError(
-                f"FMU '{self.name}' has no variable {err.args[0]!r}; "
+            raise ValueError(
+                f"FMU '{self.name}' ({self.path.name}) has no variable {err.args[0]!r}; "
                 f"it has: {', '.join(sorted(self.variables))}"
             ) from None
 
@@ -165,11 +184,15 @@ class Component:
             setter, conv = setters[typ]
             self._call(f"set{typ}", time_s, lambda s=setter, r=vrs, v=vals, c=conv: s(r, [c(x) for x in v]))
 
-    def set_real(self, vrs, values) -> None:
-        self._fmu.setReal(vrs, values)
+    def set_real(self, vrs, values, time_s: float | None = None) -> None:
+        self._call("setReal", time_s, lambda: self._fmu.setReal(vrs, values))
 
-    def get_real(self, vrs) -> list[float]:
-        return self._fmu.getReal(vrs)
+    def get_real(self, vrs, time_s: float | None = None) -> list[float]:
+        return self._call("getReal", time_s, lambda: self._fmu.getReal(vrs))
+
+    def outputs(self) -> list[str]:
+        """Names of the FMU's output variables, in modelDescription order."""
+        return [v.name for v in self.md.modelVariables if v.causality == "output"]
 
     def get(self, names) -> list[float]:
         return self.get_real(self.vr(names))

@@ -5,14 +5,21 @@ default): the soil steps [t_k, t_k+1] first and the frame steps the same interva
 the fresh surface acceleration (the soil's mean over that interval). Jacobi: both step
 from the values at t_k, the frame using the soil output of the previous step.
 
-``run_cosim`` knows the FMUs only through FMI (master.component). ``run_monolithic``
-runs the FMUs' own Python classes in-process, without FMI, on the same h and order: the
-reference that measures what the co-simulation layer costs and changes.
+``run_cosim`` knows the FMUs only through FMI (master.component). The monolithic reference
+(master.monolithic) runs the same loop over the physics cores in-process.
+
+A run ends early, with what it computed so far and ``complete = False``, when an FMU refuses
+a step, when a signal becomes non-finite (the message names the first one and its time), or
+when the user presses Ctrl-C (:func:`interruptible`: the loop stops at the next step boundary;
+a second Ctrl-C interrupts the step itself, which the FMUs undo).
 """
 
+import math
+import signal
 import sys
+import threading
 import time
-from contextlib import ExitStack
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,7 +27,7 @@ import numpy as np
 from .bedrock import Bedrock
 from .build import FRAME, SOIL, ensure_fmu
 from .component import Component, FmuStepError
-from .scene import Plan
+from .scene import SOIL_SIGNALS, Plan
 
 
 @dataclass
@@ -33,56 +40,136 @@ class Result:
     wall_s: float = 0.0
     instantiated: list[str] = field(default_factory=list)
     info: dict = field(default_factory=dict)
+    interrupted: bool = False
+
+
+class Interrupt:
+    """Set by the first Ctrl-C while the loop runs (the loop stops at the next step boundary)."""
+
+    requested = False
+
+
+@contextmanager
+def interruptible(announce=True):
+    """SIGINT handling for a run: during set-up Ctrl-C raises KeyboardInterrupt at once (there
+    is nothing to save yet); while stepping, the first Ctrl-C asks the loop to stop at the next
+    step boundary and a second raises KeyboardInterrupt. Only in the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    Interrupt.requested = False
+    stepping = {"on": False}
+
+    def handler(signum, frame):
+        if stepping["on"] and not Interrupt.requested:
+            Interrupt.requested = True
+            if announce:
+                sys.stderr.write(
+                    "\nsandframe: stopping at the next step boundary (Ctrl-C again to stop now)\n"
+                )
+            return
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    interruptible.stepping = stepping
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        interruptible.stepping = None
+        Interrupt.requested = False
+
+
+interruptible.stepping = None
 
 
 class Progress:
-    """Simulated time and ETA on one line of stderr (only when it is a terminal or forced)."""
+    """Simulated time and ETA on stderr: a live bar on a terminal, a line every ``every_s``
+    seconds otherwise (log files get no carriage-return frames). Its clock starts with the
+    stepping loop, so FMU start-up (settling, compiling) is reported apart."""
 
-    def __init__(self, total_s: float, enabled: bool):
-        self.total, self.enabled, self.t0, self.last = total_s, enabled, time.perf_counter(), 0.0
+    def __init__(self, total_s: float, enabled: bool, stream=None, every_s: float = 5.0):
+        self.stream = stream or sys.stderr
+        self.total, self.enabled = total_s, enabled
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.every = 0.25 if self.tty else every_s
+        self.t0 = self.last = time.perf_counter()
+
+    def start(self) -> None:
+        self.t0 = self.last = time.perf_counter()
 
     def __call__(self, t_s: float) -> None:
         if not self.enabled:
             return
         now = time.perf_counter()
-        if now - self.last < 0.25 and t_s < self.total:
+        done = t_s >= self.total
+        if now - self.last < self.every and not done:
             return
         self.last = now
         frac = min(1.0, t_s / self.total)
         el = now - self.t0
         eta = el / frac - el if frac > 0 else float("nan")
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(
-            f"\r[{bar:<30}] t = {t_s:8.4f} / {self.total:.4f} s  elapsed {el:6.1f} s  ETA {eta:6.1f} s"
-        )
-        if frac >= 1.0:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+        text = f"t = {t_s:8.4f} / {self.total:.4f} s  elapsed {el:6.1f} s  ETA {eta:6.1f} s"
+        if self.tty:
+            bar = "#" * int(30 * frac)
+            self.stream.write(f"\r[{bar:<30}] {text}" + ("\n" if done else ""))
+        else:
+            self.stream.write(f"{100 * frac:5.1f} %  {text}\n")
+        self.stream.flush()
 
 
-class _Loop:
-    """Shared by both modes: the order, the integer time grid and the recording."""
+def phase(message: str, enabled: bool):
+    """Print a start-up phase and, on leaving, how long it took."""
 
-    def __init__(self, plan: Plan, progress: bool):
+    @contextmanager
+    def _phase():
+        t0 = time.perf_counter()
+        if enabled:
+            sys.stderr.write(f"{message} ...\n")
+            sys.stderr.flush()
+        yield
+        if enabled:
+            sys.stderr.write(f"{message}: done in {time.perf_counter() - t0:.1f} s\n")
+            sys.stderr.flush()
+
+    return _phase()
+
+
+class Loop:
+    """Shared by both modes: the order, the integer time grid, the checks and the recording."""
+
+    def __init__(self, plan: Plan, signals: tuple[str, ...], progress: bool):
         self.plan = plan
+        self.signals = signals
         self.n = plan.n_steps
         self.every = plan.output_interval_steps
         n_rec = self.n // self.every + 1
         self.time = np.zeros(n_rec)
-        self.data = {s: np.zeros(n_rec) for s in plan.signals}
+        self.data = {s: np.zeros(n_rec) for s in signals}
         self.rec = 0
         self.progress = Progress(plan.n_steps * plan.step_s, progress)
+        self.loop_s = float("nan")
 
     def record(self, t: float, values: dict) -> None:
         self.time[self.rec] = t
-        for s in self.plan.signals:
+        for s in self.signals:
             self.data[s][self.rec] = values[s]
         self.rec += 1
 
-    def run(self, soil_step, soil_get, frames):
+    @staticmethod
+    def first_non_finite(values: dict) -> str | None:
+        for name, v in values.items():
+            if not math.isfinite(v):
+                return name
+        return None
+
+    def run(self, soil_step, soil_get, frames) -> tuple[bool, str, bool]:
         """soil_step(t, h) advances the soil, soil_get() -> dict of its signals; ``frames`` is a
-        list of (step(t, h, a_base), get() -> dict), all driven by the same base signal."""
+        list of (step(t, h, a_base), get() -> dict), all driven by the same base signal.
+
+        Returns (complete, message, interrupted)."""
         plan, h = self.plan, self.plan.step_s
+        self.progress.start()
         t_loop = time.perf_counter()
         bedrock = Bedrock(plan.bedrock) if soil_step is None else None
         values = {"bedrock_acceleration": 0.0}
@@ -92,37 +179,68 @@ class _Loop:
             values.update(get())
         self.record(0.0, values)
         a_prev = values.get("surface_acceleration", 0.0)
-        for k in range(self.n):
-            t = k * h  # t_k = t0 + k h, t0 = 0
-            if soil_step is not None:
-                soil_step(t, h)
-                values.update(soil_get())
-                a_new = values["surface_acceleration"]
-            else:
-                a_new = bedrock.mean_acceleration(t, t + h)
-                values["bedrock_acceleration"] = a_new
-            a_base = a_new if (plan.order == "gauss-seidel" or soil_step is None) else a_prev
-            for step, get in frames:
-                step(t, h, a_base)
-                values.update(get())
-            a_prev = a_new
-            if (k + 1) % self.every == 0:
-                self.record((k + 1) * h, values)
-            self.progress((k + 1) * h)
-        self.loop_s = time.perf_counter() - t_loop
+        stepping = interruptible.stepping
+        if stepping is not None:
+            stepping["on"] = True
+        k = 0
+        try:
+            for k in range(self.n):
+                if Interrupt.requested:
+                    return False, self._stopped(k, "interrupted by the user (Ctrl-C)"), True
+                t = k * h  # t_k = t0 + k h, t0 = 0
+                if soil_step is not None:
+                    soil_step(t, h)
+                    values.update(soil_get())
+                    a_new = values["surface_acceleration"]
+                else:
+                    a_new = bedrock.mean_acceleration(t, t + h)
+                    values["bedrock_acceleration"] = a_new
+                a_base = a_new if (plan.order == "gauss-seidel" or soil_step is None) else a_prev
+                for step, get in frames:
+                    step(t, h, a_base)
+                    values.update(get())
+                bad = self.first_non_finite(values)
+                if bad is not None:
+                    return (
+                        False,
+                        f"signal {bad} = {values[bad]!r} is not finite at t = {(k + 1) * h:.6g} s",
+                        False,
+                    )
+                a_prev = a_new
+                if (k + 1) % self.every == 0:
+                    self.record((k + 1) * h, values)
+                self.progress((k + 1) * h)
+        except KeyboardInterrupt:
+            return False, self._stopped(k, "interrupted by the user (Ctrl-C, inside a step)"), True
+        finally:
+            if stepping is not None:
+                stepping["on"] = False
+            self.loop_s = time.perf_counter() - t_loop
+        return True, "", False
 
-    def result(self, **kw) -> Result:
-        kw.setdefault("info", {})["loop_s"] = getattr(self, "loop_s", float("nan"))
+    def _stopped(self, k: int, why: str) -> str:
+        return f"{why} at t = {k * self.plan.step_s:.6g} s of {self.n * self.plan.step_s:.6g} s"
+
+    def result(self, complete=True, message="", interrupted=False, **kw) -> Result:
+        kw.setdefault("info", {})["loop_s"] = self.loop_s
         n = self.rec
-        return Result(self.plan, self.time[:n].copy(), {s: v[:n].copy() for s, v in self.data.items()}, **kw)
+        return Result(
+            self.plan,
+            self.time[:n].copy(),
+            {s: v[:n].copy() for s, v in self.data.items()},
+            complete=complete,
+            message=message,
+            interrupted=interrupted,
+            **kw,
+        )
 
 
-def _split(label: str, signals) -> list[tuple[str, str]]:
+def split_signals(label: str, signals) -> list[tuple[str, str]]:
     """(recorded name, FMU variable name) of the frame signals that belong to ``label``."""
     prefix = f"{label}/" if label else ""
     out = []
     for s in signals:
-        if s in _soil_names() or s == "bedrock_acceleration":
+        if s in SOIL_SIGNALS or s == "bedrock_acceleration":
             continue
         if label and s.startswith(prefix):
             out.append((s, s[len(prefix) :]))
@@ -131,28 +249,49 @@ def _split(label: str, signals) -> list[tuple[str, str]]:
     return out
 
 
+def frame_signals_of(plan: Plan, label: str, outputs: list[str]) -> list[tuple[str, str]]:
+    """The frame signals to record for one structure: the scene's choice, or (by default) every
+    output of the FMU as its modelDescription lists them (any number of output nodes)."""
+    prefix = f"{label}/" if label else ""
+    if plan.signals_are_default:
+        return [(prefix + name, name) for name in outputs]
+    pairs = split_signals(label, plan.signals)
+    missing = [v for _, v in pairs if v not in outputs]
+    if missing:
+        raise ValueError(
+            f"outputs.signals asks for {missing[0]!r}, which the frame FMU does not have; "
+            f"its outputs: {', '.join(outputs)}"
+        )
+    return pairs
+
+
 def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
     """Run the plan through the FMUs with fmpy. Only the FMUs the plan needs are built and
-    instantiated; an FMU failure ends the run with the results so far, marked incomplete."""
-    loop = _Loop(plan, progress)
+    instantiated; an FMU failure, a non-finite signal or Ctrl-C ends the run with the results
+    so far, marked incomplete."""
     t_wall = time.perf_counter()
-    soil_sig = [s for s in plan.signals if s in _soil_names()] if plan.soil is not None else []
-    names = []
-    info = {}
+    soil_sig = [s for s in plan.signals if s in SOIL_SIGNALS] if plan.soil is not None else []
+    names, info = [], {}
     where = {"fmu_dir": fmu_dir} if fmu_dir else {}
-    # Build what is missing before any FMU runs in this process (see master.build.build_fmu).
-    if plan.soil is not None:
-        ensure_fmu(SOIL, **where)
-    if plan.structures:
-        ensure_fmu(FRAME, **where)
+
+    def failed(message, interrupted=False):
+        return Result(plan, np.zeros(0), {}, complete=False, message=message, instantiated=names,
+                      wall_s=time.perf_counter() - t_wall, info=info, interrupted=interrupted)  # fmt: skip
+
     with ExitStack() as stack:
-        soil = None
-        frames = []
+        soil, frames = None, []
         try:
+            # Build what is missing before any FMU runs in this process (see master.build.build_fmu).
+            with phase("building FMUs", progress and _needs_build(plan, where)):
+                if plan.soil is not None:
+                    ensure_fmu(SOIL, **where)
+                if plan.structures:
+                    ensure_fmu(FRAME, **where)
             if plan.soil is not None:
-                soil = stack.enter_context(
-                    Component(ensure_fmu(SOIL, **where), "soil", plan.soil_parameters())
-                )
+                with phase("starting the soil FMU (deposit from the cache, or settled now)", progress):
+                    soil = stack.enter_context(
+                        Component(ensure_fmu(SOIL, **where), "soil", plan.soil_parameters())
+                    )
                 names.append("SoilDeposit")
                 dem = soil.get(["dt_used_s", "stability_limit_s", "settled_height_m"])
                 info.update(
@@ -166,11 +305,17 @@ def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
                 inst = f"frame[{label}]" if label else "frame"
                 frame = stack.enter_context(Component(ensure_fmu(FRAME, **where), inst, params))
                 names.append("CrackedFrame")
-                freqs = frame.get([f"frequency_mode{j}_hz" for j in range(1, 5)])
-                info.setdefault("frequencies_hz", {})[label or "structure"] = freqs
-                frames.append((frame, _split(label, plan.signals)))
+                modes = [v for v in frame.variables if v.startswith("frequency_mode")]
+                info.setdefault("frequencies_hz", {})[label or "structure"] = frame.get(modes)
+                frames.append((frame, frame_signals_of(plan, label, frame.outputs())))
         except FmuStepError as err:
-            return Result(plan, np.zeros(0), {}, complete=False, message=str(err), instantiated=names)
+            return failed(str(err))
+        except KeyboardInterrupt:
+            return failed("interrupted by the user (Ctrl-C) while the FMUs started", interrupted=True)
+        signals = tuple(soil_sig) + (("bedrock_acceleration",) if plan.soil is None and
+                                      "bedrock_acceleration" in plan.signals else ())  # fmt: skip
+        signals += tuple(k for _, pairs in frames for k, _ in pairs)
+        loop = Loop(plan, signals, progress)
         soil_keys = soil_sig + ["surface_acceleration"]
         soil_vr = soil.vr(soil_keys) if soil else None
 
@@ -183,7 +328,7 @@ def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
             keys = [k for k, _ in pairs]
 
             def step(t, h, a):
-                frame.set_real(vr_in, [a])
+                frame.set_real(vr_in, [a], t)
                 frame.do_step(t, h)
 
             def get():
@@ -192,76 +337,19 @@ def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
             return step, get
 
         try:
-            loop.run(
+            complete, message, interrupted = loop.run(
                 soil.do_step if soil else None,
                 soil_get if soil else None,
                 [make(f, pairs) for f, pairs in frames],
             )
         except FmuStepError as err:
-            return loop.result(
-                complete=False,
-                message=str(err),
-                wall_s=time.perf_counter() - t_wall,
-                instantiated=names,
-                info=info,
-            )
-    return loop.result(wall_s=time.perf_counter() - t_wall, instantiated=names, info=info)
+            complete, message, interrupted = False, str(err), False
+        return loop.result(complete, message, interrupted, wall_s=time.perf_counter() - t_wall,
+                           instantiated=names, info=info)  # fmt: skip
 
 
-def _soil_names():
-    from .scene import SOIL_SIGNALS
+def _needs_build(plan: Plan, where: dict) -> bool:
+    from .build import fmu_path, is_stale
 
-    return SOIL_SIGNALS
-
-
-def run_monolithic(plan: Plan, progress: bool = False) -> Result:
-    """The same physics in-process (the FMUs' Python classes driven directly, no FMI)."""
-    loop = _Loop(plan, progress)
-    t_wall = time.perf_counter()
-    soil = None
-    if plan.soil is not None:
-        from soil_fmu.slave import SoilDeposit
-
-        soil = SoilDeposit(instance_name="soil")
-        for k, v in plan.soil_parameters().items():
-            setattr(soil, k, v)
-        soil.exit_initialization_mode()
-        if soil.model is None:
-            raise ValueError(soil.init_error)
-    frames = []
-    from frame_fmu.slave import CrackedFrame
-
-    for label, params in plan.structures.items():
-        frame = CrackedFrame(instance_name="frame")
-        for k, v in params.items():
-            setattr(frame, k, v)
-        frame.exit_initialization_mode()
-        if frame.model is None:
-            raise ValueError(frame.init_error)
-        getters = {v.name: v.getter for v in frame.vars.values()}
-        pairs = _split(label, plan.signals)
-
-        def step(t, h, a, frame=frame):
-            frame.base_acceleration = a
-            if not frame.do_step(t, h):
-                raise RuntimeError(frame.log_queue[-1].msg if frame.log_queue else "frame step refused")
-
-        def get(pairs=pairs, getters=getters):
-            return {k: getters[v]() for k, v in pairs}
-
-        frames.append((step, get))
-    soil_getters = {v.name: v.getter for v in soil.vars.values()} if soil else {}
-
-    def soil_get():
-        return {
-            "surface_acceleration": soil.surface_acceleration,
-            **{s: soil_getters[s]() for s in plan.signals if s in _soil_names()},
-        }
-
-    def soil_step(t, h):
-        if not soil.do_step(t, h):
-            raise RuntimeError(soil.log_queue[-1].msg if soil.log_queue else "soil step refused")
-
-    loop.run(soil_step if soil else None, soil_get if soil else None, frames)
-    info = {"grain_steps": soil.model.grain_steps} if soil else {}
-    return loop.result(wall_s=time.perf_counter() - t_wall, info=info)
+    specs = ([SOIL] if plan.soil is not None else []) + ([FRAME] if plan.structures else [])
+    return any(is_stale(s, fmu_path(s, **({"fmu_dir": where["fmu_dir"]} if where else {}))) for s in specs)

@@ -1,6 +1,7 @@
 """A run's folder: results.csv (units in the header), summary.json, plots."""
 
 import json
+import os
 from datetime import datetime
 from pathlib import Path
 
@@ -11,23 +12,51 @@ from .scene import unit_of
 
 def new_run_dir(root: Path, name: str) -> Path:
     """A fresh folder runs/<scene>-<timestamp>[-n]: a second run never overwrites a first."""
+    root = Path(root)
+    if root.exists() and not root.is_dir():
+        raise ValueError(f"--out = {str(root)!r} is a file; expected a folder for the run folders")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    base = Path(root) / f"{name}-{stamp}"
-    path, k = base, 1
-    while path.exists():
-        k += 1
-        path = base.with_name(f"{base.name}-{k}")
-    path.mkdir(parents=True)
-    return path
+    base = root / f"{name}-{stamp}"
+    k = 1
+    while True:
+        path = base if k == 1 else base.with_name(f"{base.name}-{k}")
+        try:
+            path.mkdir(parents=True)  # atomic: two runs started in the same second get two folders
+            return path
+        except FileExistsError:
+            k += 1
+
+
+def _finite_or_none(x):
+    """JSON has no NaN or infinity: a non-finite number is written as null."""
+    if isinstance(x, float | np.floating):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite_or_none(v) for k, v in x.items()}
+    if isinstance(x, list | tuple | np.ndarray):
+        return [_finite_or_none(v) for v in x]
+    return x
 
 
 def summary(result) -> dict:
     peaks = {s: float(np.max(np.abs(v))) if v.size else 0.0 for s, v in result.signals.items()}
     rms = {s: float(np.sqrt(np.mean(v**2))) if v.size else 0.0 for s, v in result.signals.items()}
+    bad = [s for s, v in result.signals.items() if not np.isfinite(v).all()]
+    complete, message = result.complete, result.message
+    if complete and bad:  # never "complete" with a NaN in it, whoever produced it
+        complete, message = False, f"signal {bad[0]} has non-finite values"
+    if (
+        complete
+        and result.time_s.size
+        and result.time_s[-1] < result.plan.n_steps * result.plan.step_s * (1 - 1e-9)
+    ):
+        complete, message = False, f"the run ended at t = {result.time_s[-1]:.6g} s"
     out = {
         "scene": result.plan.name,
-        "complete": result.complete,
-        "message": result.message,
+        "complete": complete,
+        "interrupted": bool(getattr(result, "interrupted", False)),
+        "message": message,
+        "warnings": list(result.plan.warnings),
         "duration_s": float(result.time_s[-1]) if result.time_s.size else 0.0,
         "step_s": result.plan.step_s,
         "order": result.plan.order,
@@ -41,7 +70,17 @@ def summary(result) -> dict:
         out["amplification_peak_surface_over_bedrock"] = (
             peaks["surface_acceleration"] / peaks["bedrock_acceleration"]
         )
-    return out
+    return _finite_or_none(out)
+
+
+def _atomic_write(path: Path, write) -> None:
+    """``write(tmp_path)`` then rename: a reader never sees half a file."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def write_run(result, out_dir: Path, plots: bool = True) -> Path:
@@ -49,8 +88,12 @@ def write_run(result, out_dir: Path, plots: bool = True) -> Path:
     names = list(result.signals)
     header = ",".join(["time [s]"] + [f"{s} [{unit_of(s)}]" for s in names])
     table = np.column_stack([result.time_s] + [result.signals[s] for s in names])
-    np.savetxt(out_dir / "results.csv", table, delimiter=",", header=header, comments="", fmt="%.10g")
-    (out_dir / "summary.json").write_text(json.dumps(summary(result), indent=2))
+    _atomic_write(
+        out_dir / "results.csv",
+        lambda p: np.savetxt(p, table, delimiter=",", header=header, comments="", fmt="%.10g"),
+    )
+    text = json.dumps(summary(result), indent=2, allow_nan=False)
+    _atomic_write(out_dir / "summary.json", lambda p: p.write_text(text))
     if plots and result.time_s.size > 1:
         from .plots import plot_run
 

@@ -10,7 +10,10 @@
     [outputs]    signals = [...] (default: all the plan's signals)
 
 Unknown keys, wrong types and out-of-range values are refused with the key path,
-the value and what is allowed ("did you mean" for near misses).
+the value and what is allowed ("did you mean" for near misses), before any FMU is built
+or started. Keys and types of [soil] and [structure] come from the FMUs' parameter tables
+(soil_fmu.config.PARAMETERS, frame_fmu.config.PARAMETERS); their ranges are checked by the
+cores' own configs (``from_parameters``), whose messages are reported with the key path.
 """
 
 import difflib
@@ -61,28 +64,6 @@ def _string(path, v):
     return v
 
 
-def _bool(path, v):
-    if not isinstance(v, bool):
-        raise SceneError(f"{path} = {v!r} is not allowed: expected true or false")
-    return v
-
-
-def _list_or_num(lo=None, hi=None, hi_open=False):
-    def check(path, v):
-        items = v if isinstance(v, list) else [v]
-        for k, x in enumerate(items):
-            p = f"{path}[{k}]" if isinstance(v, list) else path
-            if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
-                raise SceneError(f"{p} = {x!r} is not allowed: expected a finite number")
-            if lo is not None and x < lo:
-                raise SceneError(f"{p} = {x!r} is not allowed: expected >= {lo}")
-            if hi is not None and (x >= hi if hi_open else x > hi):
-                raise SceneError(f"{p} = {x!r} is not allowed: expected {'<' if hi_open else '<='} {hi}")
-        return ",".join(repr(float(x)) for x in items)
-
-    return check
-
-
 POS = _num(0.0, lo_open=True)
 NONNEG = _num(0.0)
 SCHEMA = {
@@ -98,55 +79,55 @@ SCHEMA = {
         "frequency_hz": POS,
         "record_file": _string,
     },
-    "soil": {
-        "width_m": POS,
-        "n_layers": _num(1, integer=True),
-        "n_grains": _num(1, integer=True),
-        "deposit_height_m": POS,
-        "preset": _choice("dense", "medium", "loose"),
-        "density_kg_m3": POS,
-        "k_n": POS,
-        "k_s": NONNEG,
-        "restitution": _num(0.0, 1.0, lo_open=True),
-        "friction": NONNEG,
-        "rolling_friction": NONNEG,
-        "mass_model": _choice("sphere", "disk"),
-        "disk_thickness_m": POS,
-        "gravity_m_s2": NONNEG,
-        "seed": _num(0, integer=True),
-        "dt_fraction": _num(0.0, 0.3, lo_open=True),
-        "dt_s": NONNEG,
-        "allow_unstable": _bool,
-        "threads": _num(0, integer=True),
-        "surface_band_diameters": POS,
-    },
-    "structure": {
-        "structure_kind": _choice("frame", "column"),
-        "youngs_modulus_pa": POS,
-        "poisson": _num(0.0, 0.49),
-        "section_width_m": POS,
-        "section_depth_m": POS,
-        "column_length_m": POS,
-        "column_density_kg_m3": POS,
-        "column_elements": _num(1, 2000, integer=True),
-        "column_crack_depth_ratio": _num(0.0, 0.999999),
-        "column_crack_element": _num(0, integer=True),
-        "column_top_mass_kg": NONNEG,
-        "storey_heights_m": _list_or_num(0.0),
-        "floor_masses_kg": _list_or_num(0.0),
-        "columns_per_storey": _num(1, integer=True),
-        "storey_crack_depth_ratios": _list_or_num(0.0, 1.0, True),
-        "damping_kind": _choice("modal", "rayleigh", "none"),
-        "damping_ratio": _num(0.0, 0.999),
-        "damping_mode_i": _num(1, integer=True),
-        "damping_mode_j": _num(1, integer=True),
-        "rayleigh_beta_mass_1_s": NONNEG,
-        "rayleigh_beta_stiffness_s": NONNEG,
-        "max_internal_step_s": NONNEG,
-    },
+    "soil": None,  # from soil_fmu.config.PARAMETERS (see _core_tables)
+    "structure": None,  # from frame_fmu.config.PARAMETERS
     "sweep": {"key": _string, "values": None},
     "outputs": {"signals": None},
 }
+
+# Scene keys that the scene sets itself (from [bedrock]), not the user in [soil].
+_SOIL_FROM_BEDROCK = ("excitation_kind", "amplitude", "frequency_hz", "record_file")
+
+
+def _core_tables():
+    """The FMUs' parameter tables (imported lazily: the cores load numba)."""
+    from frame_fmu.config import PARAMETERS as FRAME_PARAMETERS
+    from soil_fmu.config import PARAMETERS as SOIL_PARAMETERS
+
+    soil = tuple(p for p in SOIL_PARAMETERS if p.name not in _SOIL_FROM_BEDROCK)
+    return soil, FRAME_PARAMETERS
+
+
+def _check_params(section: str, table, values: dict) -> dict:
+    """Keys and types against a core's table; the values as the FMU takes them."""
+    from sandframe_common.errors import ConfigError
+    from sandframe_common.params import coerce, format_reals, unknown_key
+
+    if not isinstance(values, dict):
+        raise SceneError(f"[{section}] is not allowed as {values!r}: expected a table")
+    by_name = {p.name: p for p in table}
+    out = {}
+    for key, value in values.items():
+        if key not in by_name:
+            raise SceneError(str(unknown_key(f"{section}.", key, by_name)))
+        p = by_name[key]
+        try:
+            v = coerce(p, value, f"{section}.{key}")
+        except ConfigError as err:
+            raise SceneError(str(err)) from None
+        out[key] = format_reals(v) if p.kind == "reals" else v
+    return out
+
+
+def _validate_with_core(section: str, build, params: dict) -> None:
+    """Run the core's config over the scene's parameters: its range checks, its message."""
+    from sandframe_common.errors import ConfigError
+
+    try:
+        build(params)
+    except ConfigError as err:
+        raise SceneError(f"{section}: {err}") from None
+
 
 SOIL_SIGNALS = (
     "surface_acceleration",
@@ -189,6 +170,8 @@ class Plan:
     sweep: dict | None = None
     variants: dict[str, dict] | None = None  # label -> parameters, set by programs (reproduce)
     signals: tuple[str, ...] = ()
+    warnings: list[str] = field(default_factory=list)
+    signals_are_default: bool = True  # no [outputs] signals: record all the FMUs' outputs
 
     @property
     def structures(self) -> dict[str, dict]:
@@ -238,7 +221,8 @@ def _check_table(path: str, table, schema: dict) -> dict:
     return out
 
 
-def plan_from_dict(data: dict, name: str = "scene") -> Plan:
+def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None) -> Plan:
+    """A validated plan; a relative record_file is taken from ``base_dir`` (the scene's folder)."""
     for section in data:
         if section not in SCHEMA:
             near = difflib.get_close_matches(section, SCHEMA, n=1)
@@ -250,30 +234,38 @@ def plan_from_dict(data: dict, name: str = "scene") -> Plan:
         plan.bedrock = {**plan.bedrock, **_check_table("bedrock", data["bedrock"], SCHEMA["bedrock"])}
     if plan.bedrock.get("kind") == "record" and not plan.bedrock.get("record_file"):
         raise SceneError("bedrock.record_file is missing: expected a file path for kind = 'record'")
+    rec = plan.bedrock.get("record_file")
+    if rec and base_dir is not None and not Path(rec).is_absolute():
+        plan.bedrock["record_file"] = str((Path(base_dir) / rec).resolve())
+    soil_table, frame_table = _core_tables()
     if "soil" in data:
-        plan.soil = _check_table("soil", data["soil"], SCHEMA["soil"])
+        plan.soil = _check_params("soil", soil_table, data["soil"])
     if "structure" in data:
-        plan.structure = _check_table("structure", data["structure"], SCHEMA["structure"])
+        plan.structure = _check_params("structure", frame_table, data["structure"])
     if "sweep" in data:
         if plan.structure is None:
             raise SceneError("[sweep] needs a [structure]: it varies one structure parameter")
         sweep = _check_table("sweep", data["sweep"], SCHEMA["sweep"])
         key, values = sweep.get("key"), sweep.get("values")
-        if key not in SCHEMA["structure"]:
-            near = difflib.get_close_matches(str(key), SCHEMA["structure"], n=1)
+        names = [p.name for p in frame_table]
+        if key not in names:
+            near = difflib.get_close_matches(str(key), names, n=1)
             hint = f" (did you mean '{near[0]}'?)" if near else ""
             raise SceneError(f"sweep.key = {key!r} is not a structure parameter{hint}")
         if not isinstance(values, list) or not values:
             raise SceneError(f"sweep.values = {values!r} is not allowed: expected a non-empty list")
         plan.sweep = {
             "key": key,
-            "values": [SCHEMA["structure"][key](f"sweep.values[{k}]", v) for k, v in enumerate(values)],
+            "values": [
+                _check_params(f"sweep.values[{k}]", frame_table, {key: v})[key] for k, v in enumerate(values)
+            ],
         }
     if plan.soil is None and plan.structure is None:
         raise SceneError("a scene needs [soil], [structure] or both: it has neither")
     available = plan.available_signals()
     outputs = _check_table("outputs", data.get("outputs", {}), SCHEMA["outputs"])
     signals = outputs.get("signals", list(available))
+    plan.signals_are_default = "signals" not in outputs
     if not isinstance(signals, list):
         raise SceneError(f"outputs.signals = {signals!r} is not allowed: expected a list of names")
     for s in signals:
@@ -285,11 +277,55 @@ def plan_from_dict(data: dict, name: str = "scene") -> Plan:
                 f"available: {', '.join(available)}"
             )
     plan.signals = tuple(signals)
+    _check_run(plan)
+    return plan
+
+
+def _check_run(plan: Plan) -> None:
+    """The run as a whole: a whole number of steps, a recording that records, the cores'
+    range checks on every FMU's parameters, and warnings a user should read."""
     if plan.duration_s < plan.step_s:
         raise SceneError(
             f"run.duration_s = {plan.duration_s} is not allowed: expected >= run.step_s = {plan.step_s}"
         )
-    return plan
+    steps = plan.duration_s / plan.step_s
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        raise SceneError(
+            f"run.duration_s = {plan.duration_s} is not allowed: expected a whole number of run.step_s = "
+            f"{plan.step_s} (it is {steps:.6g} steps; e.g. {round(steps) * plan.step_s:.6g} s)"
+        )
+    if plan.output_interval_steps > plan.n_steps:
+        raise SceneError(
+            f"run.output_interval_steps = {plan.output_interval_steps} is not allowed: expected <= the "
+            f"run's {plan.n_steps} steps (otherwise only t = 0 is recorded)"
+        )
+    from frame_fmu.config import StructureConfig
+    from soil_fmu.config import SoilConfig
+
+    from .bedrock import Bedrock
+
+    if plan.soil is not None:
+        _validate_with_core("soil", SoilConfig.from_parameters, plan.soil_parameters())
+    else:
+        try:
+            Bedrock(plan.bedrock)
+        except ValueError as err:
+            raise SceneError(str(err)) from None
+    for label, params in plan.structures.items():
+        section = f"structure ({label})" if label else "structure"
+        _validate_with_core(
+            section, lambda p: StructureConfig.from_parameters(p).substeps(plan.step_s), params
+        )
+    b = plan.bedrock
+    nyquist = 0.5 / plan.step_s
+    if b.get("kind", "displacement") in ("displacement", "velocity", "acceleration"):
+        f = float(b.get("frequency_hz", 20.0))
+        if f > nyquist:
+            plan.warnings.append(
+                f"bedrock.frequency_hz = {f:g} Hz is above the Nyquist frequency 1/(2 h) = {nyquist:g} Hz of "
+                f"run.step_s = {plan.step_s} s: the step-mean signals alias or vanish; "
+                f"use step_s < {0.5 / f:.3g} s"
+            )
 
 
 def resolve(scene: str | Path | None) -> Path:
@@ -297,11 +333,15 @@ def resolve(scene: str | Path | None) -> Path:
     if scene is None:
         scene = "default"
     p = Path(scene)
-    if p.exists():
+    if p.is_file():
         return p
     shipped = SCENE_DIR / f"{scene}.toml"
-    if shipped.exists():
+    if "/" not in str(scene) and shipped.is_file():
         return shipped
+    if p.is_dir():
+        raise SceneError(
+            f"scene {str(scene)!r} is a folder; expected a scene file (.toml) or a shipped scene name"
+        )
     names = sorted(q.stem for q in SCENE_DIR.glob("*.toml"))
     raise SceneError(
         f"scene {str(scene)!r} is neither a file nor a shipped scene; shipped: {', '.join(names)}"
@@ -311,14 +351,12 @@ def resolve(scene: str | Path | None) -> Path:
 def load(scene: str | Path | None) -> Plan:
     path = resolve(scene)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"{path}: not valid TOML: {err}") from err
-    plan = plan_from_dict(data, name=path.stem)
-    rec = plan.bedrock.get("record_file")
-    if rec and not Path(rec).is_absolute():
-        plan.bedrock["record_file"] = str((path.parent / rec).resolve())
-    return plan
+    except (OSError, UnicodeDecodeError) as err:
+        raise SceneError(f"scene {str(path)!r} cannot be read: {err}") from err
+    return plan_from_dict(data, name=path.stem, base_dir=path.parent)
 
 
 def shipped_scenes() -> list[tuple[str, str]]:

@@ -18,7 +18,18 @@ contact stiffness is scaled (looser sand, softer contacts):
 import math
 from dataclasses import dataclass, field, replace
 
-from frame_fmu.errors import ConfigError, finite, require, require_nonnegative, require_positive
+from sandframe_common.errors import (
+    ConfigError,
+    finite,
+    require,
+    require_int_range,
+    require_nonnegative,
+    require_positive,
+    require_range,
+)
+from sandframe_common.motion import check_base_motion
+from sandframe_common.params import Param, parse
+from sandframe_common.records import read_record
 
 TABLE1_DENSITY = 2600.0
 TABLE1_KN = 1.2e6
@@ -49,29 +60,29 @@ class Layer:
 
     def __post_init__(self):
         require(
-            "layer.n_grains",
+            "n_grains (per layer)",
             self.n_grains,
             "an integer >= 1",
             isinstance(self.n_grains, int) and self.n_grains >= 1,
         )
-        require_positive("layer.radius_min_m", self.radius_min_m)
+        require_positive("radius_min_m", self.radius_min_m)
         require(
-            "layer.radius_max_m",
+            "radius_max_m",
             self.radius_max_m,
             f">= radius_min_m = {self.radius_min_m}",
             finite(self.radius_max_m) and self.radius_max_m >= self.radius_min_m,
         )
-        require_positive("layer.density_kg_m3", self.density_kg_m3)
-        require_positive("layer.k_n", self.k_n)
-        require_nonnegative("layer.k_s", self.k_s)
+        require_positive("density_kg_m3", self.density_kg_m3)
+        require_positive("k_n", self.k_n)
+        require_nonnegative("k_s", self.k_s)
         require(
-            "layer.restitution",
+            "restitution",
             self.restitution,
             "0 < e_n <= 1",
             finite(self.restitution) and 0.0 < self.restitution <= 1.0,
         )
-        require_nonnegative("layer.friction", self.friction)
-        require_nonnegative("layer.rolling_friction", self.rolling_friction)
+        require_nonnegative("friction", self.friction)
+        require_nonnegative("rolling_friction", self.rolling_friction)
 
 
 def default_layers(
@@ -80,7 +91,7 @@ def default_layers(
     """Equal layers whose mean radius makes ``n_grains`` fill ``height_m`` at ``width_m``."""
     require("n_layers", n_layers, "an integer >= 1", isinstance(n_layers, int) and n_layers >= 1)
     require("n_grains", n_grains, f"an integer >= n_layers = {n_layers}", n_grains >= n_layers)
-    require_positive("height_m", height_m)
+    require_positive("deposit_height_m", height_m)
     require_positive("width_m", width_m)
     mean_r2_factor = 1.0 + 0.4**2 / 12.0  # E[r^2] / rbar^2 for r uniform in [0.8, 1.2] rbar
     rbar = math.sqrt(width_m * height_m * ASSUMED_PACKING_FRACTION / (n_grains * math.pi * mean_r2_factor))
@@ -109,30 +120,16 @@ class Excitation:
     record_acceleration_m_s2: tuple[float, ...] = ()
 
     def __post_init__(self):
-        kinds = ("displacement", "velocity", "acceleration", "record", "input", "none")
-        require("excitation.kind", self.kind, " | ".join(kinds), self.kind in kinds)
-        require("excitation.amplitude", self.amplitude, "a finite number", finite(self.amplitude))
-        require_positive("excitation.frequency_hz", self.frequency_hz)
+        # Same checks as a structure driven by the bedrock directly (one place).
+        check_base_motion(self.kind, self.amplitude, self.frequency_hz, self.record_acceleration_m_s2)
         if self.kind == "record":
             t, a = self.record_time_s, self.record_acceleration_m_s2
             require(
-                "excitation.record",
+                "record_file",
                 len(t),
                 "at least 2 samples and as many times as values",
                 len(t) >= 2 and len(t) == len(a),
             )
-            for k, v in enumerate(a):
-                if not finite(v):
-                    raise ConfigError(
-                        f"excitation.record_acceleration_m_s2[{k}] = {float(v)!r} is not allowed: "
-                        f"expected a finite number (sample {k} at t = {float(t[k])!r} s)"
-                    )
-            for k in range(1, len(t)):
-                if not (finite(t[k]) and t[k] > t[k - 1]):
-                    raise ConfigError(
-                        f"excitation.record_time_s[{k}] = {t[k]!r} is not allowed: "
-                        f"expected increasing finite times (previous {t[k - 1]!r})"
-                    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -149,18 +146,18 @@ class Deposit:
     settle_ke_ratio: float = 1e-7
 
     def __post_init__(self):
-        require_positive("deposit.width_m", self.width_m)
-        require("deposit.layers", len(self.layers), "at least one layer", len(self.layers) >= 1)
-        require(
-            "deposit.mass_model", self.mass_model, "'sphere' or 'disk'", self.mass_model in ("sphere", "disk")
-        )
-        require_positive("deposit.disk_thickness_m", self.disk_thickness_m)
-        require_nonnegative("deposit.gravity_m_s2", self.gravity_m_s2)
-        require_nonnegative("deposit.settle_friction", self.settle_friction)
-        require_positive("deposit.settle_ke_ratio", self.settle_ke_ratio)
+        require_positive("width_m", self.width_m)
+        require("n_layers", len(self.layers), "at least one layer", len(self.layers) >= 1)
+        require("mass_model", self.mass_model, "'sphere' or 'disk'", self.mass_model in ("sphere", "disk"))
+        require_positive("disk_thickness_m", self.disk_thickness_m)
+        # Settling needs gravity; above 100 m/s2 (10 g) is no sand deposit on this planet.
+        require_range("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0, "m/s2", lo_open=True)
+        require_int_range("seed", self.seed, 0, 2**63 - 1)
+        require_nonnegative("settle_friction", self.settle_friction)
+        require_positive("settle_ke_ratio", self.settle_ke_ratio)
         dmax = 2.0 * max(layer.radius_max_m for layer in self.layers)
         require(
-            "deposit.width_m",
+            "width_m",
             self.width_m,
             f">= 2 grain diameters = {2 * dmax:.6g} m (the periodic column must hold a grain "
             "and its image apart)",
@@ -189,6 +186,8 @@ class Numerics:
     ``threads``: force-pass threads; 0 = automatic (numba's thread count for deposits of
     ``PARALLEL_MIN_GRAINS`` grains or more, else 1). Results depend on the thread count at
     round-off level (the force sums are added in another order).
+    ``max_grains``: the largest deposit accepted (a bound on work and memory: about 0.4 kB
+    and 40 ns per grain-step; 200 000 grains settle in minutes). Raise it knowingly.
     """
 
     dt_fraction: float = 0.02
@@ -197,19 +196,21 @@ class Numerics:
     skin_ratio: float = 0.3
     max_overlap_ratio: float = 0.5
     threads: int = 0
+    max_grains: int = 200_000
 
     def __post_init__(self):
+        require_int_range("max_grains", self.max_grains, 1, 10**8)
         require(
-            "numerics.dt_fraction",
+            "dt_fraction",
             self.dt_fraction,
             "0 < dt_fraction <= 0.3",
             finite(self.dt_fraction) and 0.0 < self.dt_fraction <= 0.3,
         )
-        require_nonnegative("numerics.dt_s", self.dt_s)
-        require_positive("numerics.skin_ratio", self.skin_ratio)
-        require_positive("numerics.max_overlap_ratio", self.max_overlap_ratio)
+        require_nonnegative("dt_s", self.dt_s)
+        require_positive("skin_ratio", self.skin_ratio)
+        require_positive("max_overlap_ratio", self.max_overlap_ratio)
         require(
-            "numerics.threads",
+            "threads",
             self.threads,
             "an integer >= 0 (0 = automatic)",
             isinstance(self.threads, int) and self.threads >= 0,
@@ -228,7 +229,7 @@ class Outputs:
     energy: bool = False
 
     def __post_init__(self):
-        require_positive("outputs.surface_band_diameters", self.surface_band_diameters)
+        require_positive("surface_band_diameters", self.surface_band_diameters)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -237,6 +238,58 @@ class SoilConfig:
     excitation: Excitation = field(default_factory=Excitation)
     numerics: Numerics = field(default_factory=Numerics)
     outputs: Outputs = field(default_factory=Outputs)
+
+    def __post_init__(self):
+        n = self.deposit.n_grains
+        if n > self.numerics.max_grains:
+            raise ConfigError(
+                f"n_grains = {n} is not allowed: expected at most max_grains = {self.numerics.max_grains} "
+                f"(about {estimated_memory_mb(n):.0f} MB and minutes of settling per 100 000 grains; "
+                "set max_grains higher to run it anyway)"
+            )
+
+    @classmethod
+    def from_parameters(cls, mapping: dict) -> "SoilConfig":
+        """The config from SoilDeposit parameters (names of :data:`PARAMETERS`; missing ones
+        take their defaults). Raises ConfigError naming the parameter, value and range."""
+        p = parse(PARAMETERS, mapping)
+        layers = default_layers(
+            n_layers=p["n_layers"],
+            n_grains=p["n_grains"],
+            height_m=p["deposit_height_m"],
+            width_m=p["width_m"],
+            **{
+                k: p[k]
+                for k in ("density_kg_m3", "k_n", "k_s", "restitution", "friction", "rolling_friction")
+            },
+        )
+        deposit = Deposit(
+            width_m=p["width_m"],
+            layers=layers,
+            mass_model=p["mass_model"],
+            disk_thickness_m=p["disk_thickness_m"],
+            gravity_m_s2=p["gravity_m_s2"],
+            seed=p["seed"],
+        )
+        deposit = apply_preset(deposit, p["preset"])
+        kind = p["excitation_kind"]
+        rec_t, rec_a = read_record(p["record_file"]) if kind == "record" else ((), ())
+        excitation = Excitation(
+            kind=kind,
+            amplitude=p["amplitude"],
+            frequency_hz=p["frequency_hz"],
+            record_time_s=tuple(float(x) for x in rec_t),
+            record_acceleration_m_s2=tuple(float(x) for x in rec_a),
+        )
+        numerics = Numerics(
+            dt_fraction=p["dt_fraction"],
+            dt_s=p["dt_s"],
+            allow_unstable=p["allow_unstable"],
+            threads=p["threads"],
+            max_grains=p["max_grains"],
+        )
+        outputs = Outputs(surface_band_diameters=p["surface_band_diameters"], energy=p["record_energy"])
+        return cls(deposit=deposit, excitation=excitation, numerics=numerics, outputs=outputs)
 
     @property
     def tangential(self) -> bool:
@@ -257,24 +310,56 @@ def apply_preset(deposit: Deposit, preset: str) -> Deposit:
     return replace(deposit, layers=layers, settle_friction=p["settle_friction"])
 
 
-def read_record(path) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """(time [s], acceleration [m/s2]) from a text file of two columns (comma or blank
-    separated, '#' comments). A non-finite sample is refused with its index."""
-    import numpy as np
+def estimated_memory_mb(n_grains: int) -> float:
+    """Working memory of a deposit [MB]: grain arrays, two neighbour lists with history and
+    the settling cache (0.4 kB per grain, measured by ``sandframe bench``)."""
+    return 0.4e-3 * n_grains
 
-    try:
-        data = np.genfromtxt(
-            path, delimiter=None if not str(path).endswith(".csv") else ",", comments="#", dtype=float
-        )
-    except OSError as err:
-        raise ConfigError(f"excitation.record_file = {str(path)!r} is not allowed: {err}") from err
-    data = np.atleast_2d(data)
-    if data.shape[1] < 2:
-        raise ConfigError(
-            f"excitation.record_file = {str(path)!r} is not allowed: expected two columns "
-            "(time [s], acceleration [m/s2])"
-        )
-    t, a = data[:, 0], data[:, 1]
-    if np.isnan(t[0]) and np.isnan(a[0]):  # a header line
-        t, a = t[1:], a[1:]
-    return tuple(float(x) for x in t), tuple(float(x) for x in a)
+
+# The SoilDeposit FMU's parameters: the adapter registers these, the scene checks its keys and
+# types against them, and SoilConfig.from_parameters reads them. Ranges live in the dataclasses.
+PARAMETERS = (
+    Param("width_m", "real", 1.0, "width of the laterally periodic column [m]"),
+    Param("n_layers", "integer", 4, "number of equal layers, bottom first [-]"),
+    Param(
+        "n_grains",
+        "integer",
+        4000,
+        "grains in the deposit; their size is set so they fill deposit_height_m [-]",
+    ),
+    Param("deposit_height_m", "real", 1.9, "target deposit height that sizes the grains [m]"),
+    Param(
+        "preset", "string", "dense", "'dense', 'medium' or 'loose' (settling friction and stiffness scale)"
+    ),
+    Param("density_kg_m3", "real", TABLE1_DENSITY, "grain density [kg/m3]"),
+    Param("k_n", "real", TABLE1_KN, "normal contact stiffness [N/m] (before the preset's scale)"),
+    Param("k_s", "real", TABLE1_KS, "tangential contact stiffness [N/m] (before the preset's scale)"),
+    Param("restitution", "real", 0.5, "normal restitution coefficient e_n, 0 < e_n <= 1 [-]"),
+    Param("friction", "real", 0.5, "dynamic friction coefficient mu_d >= 0 [-] (0 skips tangential work)"),
+    Param("rolling_friction", "real", 0.0, "rolling resistance coefficient >= 0 [-] (0 = off)"),
+    Param("mass_model", "string", "sphere", "'sphere' (4/3 pi r^3 rho) or 'disk' (pi r^2 t rho)"),
+    Param("disk_thickness_m", "real", 1.0, "disk thickness t for mass_model='disk' [m]"),
+    Param("gravity_m_s2", "real", 9.81, "gravitational acceleration, 0 < g <= 100 [m/s2]"),
+    Param("seed", "integer", 1, "random seed of the deposit generation (the packing sample) [-]"),
+    Param(
+        "excitation_kind",
+        "string",
+        "displacement",
+        "'displacement' | 'velocity' | 'acceleration' (A sin 2 pi f t), 'record', 'input', 'none'",
+    ),
+    Param("amplitude", "real", 4e-4, "harmonic amplitude A [m, m/s or m/s2 by excitation_kind]"),
+    Param("frequency_hz", "real", 20.0, "harmonic frequency f [Hz]"),
+    Param("record_file", "string", "", "two-column file (time [s], acceleration [m/s2]) for 'record'"),
+    Param("dt_fraction", "real", 0.02, "automatic DEM step as a fraction of the shortest contact period [-]"),
+    Param("dt_s", "real", 0.0, "explicit DEM step [s], 0 = automatic"),
+    Param(
+        "allow_unstable",
+        "boolean",
+        False,
+        "allow dt_s above the stability limit (instability is then stopped)",
+    ),
+    Param("threads", "integer", 0, "force-pass threads, 0 = automatic (2 only when a core is free) [-]"),
+    Param("max_grains", "integer", 200_000, "largest deposit accepted (work and memory bound) [-]"),
+    Param("surface_band_diameters", "real", 2.0, "surface band thickness in mean grain diameters [-]"),
+    Param("record_energy", "boolean", False, "compute the kinetic energy output each step"),
+)

@@ -26,31 +26,29 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from sandframe_common import motion as _motion
+
 STATUS_OK = 0
 STATUS_NEIGHBOUR_OVERFLOW = 1
 STATUS_NON_FINITE = 2
 STATUS_OVERLAP = 3
 
-MOTION_HARMONIC_DISPLACEMENT = 0
-MOTION_HARMONIC_VELOCITY = 1
-MOTION_HARMONIC_ACCELERATION = 2
-MOTION_CONSTANT_ACCELERATION = 3  # base acceleration held over the call (records, FMU input)
+MOTION_HARMONIC_DISPLACEMENT = _motion.MOTION_HARMONIC_DISPLACEMENT
+MOTION_HARMONIC_VELOCITY = _motion.MOTION_HARMONIC_VELOCITY
+MOTION_HARMONIC_ACCELERATION = _motion.MOTION_HARMONIC_ACCELERATION
+MOTION_CONSTANT_ACCELERATION = _motion.MOTION_CONSTANT_ACCELERATION  # held over the call
+
+# The closed forms are written once (sandframe_common.motion) and compiled here.
+_harmonic_motion = njit(cache=True, inline="always", error_model="numpy")(_motion.harmonic_motion)
 
 
 @njit(cache=True, error_model="numpy")
 def base_motion(kind, amp, omega_f, t, base):
     """Base (y, v, a) at time t for the analytic kinds; ``base`` holds the integrated state
     for MOTION_CONSTANT_ACCELERATION and is returned unchanged for it."""
-    if kind == MOTION_HARMONIC_DISPLACEMENT:
-        s, c = math.sin(omega_f * t), math.cos(omega_f * t)
-        return amp * s, amp * omega_f * c, -amp * omega_f * omega_f * s
-    if kind == MOTION_HARMONIC_VELOCITY:
-        s, c = math.sin(omega_f * t), math.cos(omega_f * t)
-        return amp * (1.0 - c) / omega_f, amp * s, amp * omega_f * c
-    if kind == MOTION_HARMONIC_ACCELERATION:
-        s, c = math.sin(omega_f * t), math.cos(omega_f * t)
-        return amp * (t - s / omega_f) / omega_f, amp * (1.0 - c) / omega_f, amp * s
-    return base[0], base[1], base[2]
+    if kind == MOTION_CONSTANT_ACCELERATION:
+        return base[0], base[1], base[2]
+    return _harmonic_motion(kind, amp, omega_f, t)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

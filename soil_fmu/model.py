@@ -12,12 +12,14 @@ import math
 
 import numpy as np
 
-from frame_fmu.errors import ConfigError, require_positive
+from sandframe_common.errors import ConfigError, require_positive
+from sandframe_common.motion import check_input_acceleration
+from sandframe_common.records import record_mean_acceleration
 
 from . import kernels as K
 from .config import PARALLEL_MIN_GRAINS, SoilConfig
 from .packing import contact_period, load_or_settle
-from .system import GrainSystem, pair_tables
+from .system import GrainSystem, SoilInstabilityError, pair_tables
 
 _MOTION = {
     "displacement": K.MOTION_HARMONIC_DISPLACEMENT,
@@ -27,13 +29,6 @@ _MOTION = {
     "input": K.MOTION_CONSTANT_ACCELERATION,
     "none": K.MOTION_CONSTANT_ACCELERATION,
 }
-
-
-def record_mean_acceleration(t_rec: np.ndarray, a_rec: np.ndarray, t0: float, t1: float) -> float:
-    """Mean over [t0, t1] of the record's piecewise-linear acceleration (zero outside it)."""
-    ts = np.concatenate([[t0], t_rec[(t_rec > t0) & (t_rec < t1)], [t1]])
-    a = np.interp(ts, t_rec, a_rec, left=0.0, right=0.0)
-    return float(np.sum(0.5 * (a[1:] + a[:-1]) * np.diff(ts)) / (t1 - t0))
 
 
 def surface_band(pos, radius, width, thickness_m):
@@ -141,6 +136,7 @@ class SoilModel:
         self._gv0 = np.zeros(self.n_groups)
         self.n_surface_grains = int(np.sum(band))
         self._band_y0 = float(np.mean(s.pos[band, 1]))
+        self._snapshot = s.new_state()
         self._initial = (
             s.pos.copy(),
             s.vel.copy(),
@@ -196,20 +192,50 @@ class SoilModel:
     def substeps(self, h: float) -> int:
         return max(1, math.ceil(h / self.dt_s - 1e-9))
 
+    _OUTPUT_NAMES = (
+        "surface_acceleration",
+        "surface_velocity",
+        "surface_displacement",
+        "bedrock_acceleration",
+        "bedrock_velocity",
+        "bedrock_displacement",
+        "base_force",
+        "max_overlap_ratio",
+        "kinetic_energy",
+    )
+
     def advance(self, t: float, h: float, bedrock_acceleration: float | None = None) -> None:
         """Advance from ``t`` to ``t + h`` [s]. ``bedrock_acceleration`` [m/s2] is used (held
-        over the step) when the excitation kind is 'input'."""
+        over the step) when the excitation kind is 'input'.
+
+        Transactional: if the step fails (a refused input, an instability, a non-finite
+        output, Ctrl-C inside it) the deposit and the outputs are back at ``t`` and the
+        error is raised; the same step may then be retried or the run ended."""
         require_positive("step size h", h)
+        if self.config.excitation.kind == "input":
+            a = 0.0 if bedrock_acceleration is None else float(bedrock_acceleration)
+            check_input_acceleration("bedrock_acceleration_input", a, t)
+        self.system.save_state(self._snapshot)
+        before = tuple(getattr(self, k) for k in self._OUTPUT_NAMES)
+        try:
+            self._advance(t, h, bedrock_acceleration)
+            bad = [k for k in self._OUTPUT_NAMES if not math.isfinite(getattr(self, k))]
+            if bad:
+                raise SoilInstabilityError(
+                    f"non-finite output {bad[0]} = {getattr(self, bad[0])!r} at t = {t + h:.6g} s "
+                    "(the step is undone)"
+                )
+        except BaseException:
+            self.system.restore_state(self._snapshot)
+            for k, v in zip(self._OUTPUT_NAMES, before, strict=True):
+                setattr(self, k, v)
+            raise
+
+    def _advance(self, t: float, h: float, bedrock_acceleration: float | None) -> None:
         s = self.system
         kind = self.config.excitation.kind
         if kind == "input":
-            a = 0.0 if bedrock_acceleration is None else float(bedrock_acceleration)
-            if not math.isfinite(a):
-                raise ConfigError(
-                    f"bedrock_acceleration = {a!r} at t = {t:.6g} s is not allowed: "
-                    "expected a finite number [m/s2]"
-                )
-            s.base[2] = a
+            s.base[2] = 0.0 if bedrock_acceleration is None else float(bedrock_acceleration)
         elif kind == "record":
             s.base[2] = record_mean_acceleration(self._rec_t, self._rec_a, t, t + h)
         elif kind == "none":

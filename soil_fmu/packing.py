@@ -14,11 +14,12 @@ import hashlib
 import json
 import math
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from frame_fmu.errors import ConfigError
+from sandframe_common.errors import ConfigError
 
 from . import kernels as K
 from .config import Deposit
@@ -104,7 +105,9 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
     dt = 0.02 * contact_period(mass, tables[0])
     sys_.compute_forces(dt)
     scale = float(np.sum(mass * max(deposit.gravity_m_s2, 1e-3) * radius))
-    chunk = max(1, int(0.01 / dt))
+    # About 1e7 grain-steps (a fraction of a second) per kernel call: progress and Ctrl-C are
+    # seen between calls, whatever the deposit size.
+    chunk = max(1, min(int(0.01 / dt), int(1e7 / radius.size)))
     t = 0.0
     while True:
         sys_.run(chunk, t, dt, K.MOTION_CONSTANT_ACCELERATION, local_damping=SETTLE_LOCAL_DAMPING)
@@ -112,7 +115,7 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
         ke = sys_.kinetic_energy()
         if progress is not None:
             progress(t, ke / scale)
-        if t >= 0.2 and ke < deposit.settle_ke_ratio * scale:
+        if t >= 0.2 and ke < deposit.settle_ke_ratio * scale and len(sys_.contact_pairs()[0]) > 0:
             break
         if t > SETTLE_MAX_TIME_S:
             raise RuntimeError(
@@ -139,11 +142,9 @@ def load_or_settle(deposit: Deposit, use_cache: bool = True, progress=None):
     whether it came from the cache."""
     path = cache_dir() / f"deposit-{deposit_key(deposit)}.npz"
     if use_cache and path.exists():
-        try:
-            with np.load(path) as data:
-                return {k: data[k] for k in data.files}, True
-        except (OSError, ValueError, KeyError):
-            pass  # a damaged cache file is rebuilt
+        state = _read_cached(path, deposit.n_grains)
+        if state is not None:
+            return state, True
     sys_ = settle(deposit, progress)
     start, nbj, hist = sys_.live()
     state = {k: getattr(sys_, k) for k in _STATE_FIELDS}
@@ -154,8 +155,49 @@ def load_or_settle(deposit: Deposit, use_cache: bool = True, progress=None):
         settle_time_s=np.array(sys_.settle_time_s),
     )
     if use_cache:
+        _write_cached(path, state)
+    return state, False
+
+
+_NEEDED = (*_STATE_FIELDS, "nb_start", "nb_j", "nb_hist")
+
+
+def _read_cached(path: Path, n_grains: int):
+    """The cached state, or None (and the file removed, with a warning naming it) if it cannot
+    be read or does not hold this deposit: a truncated, emptied or foreign file is settled anew."""
+    try:
+        with np.load(path) as data:
+            state = {k: data[k] for k in data.files}
+        missing = [k for k in _NEEDED if k not in state]
+        if missing:
+            raise ValueError(f"it lacks {missing[0]!r}")
+        if state["pos"].shape != (n_grains, 2) or state["nb_start"].shape != (n_grains + 1,):
+            raise ValueError(f"it holds {state['pos'].shape[0]} grains, not {n_grains}")
+        if not all(np.isfinite(state[k]).all() for k in ("pos", "radius", "mass", "nb_hist")):
+            raise ValueError("it holds non-finite values")
+        return state
+    except Exception as err:  # noqa: BLE001 - zip, pickle, EOF, shape: any unreadable entry is rebuilt
+        warnings.warn(
+            f"deposit cache entry {path} cannot be used ({type(err).__name__}: {err}); it is removed "
+            "and the deposit settled again",
+            stacklevel=3,
+        )
+        try:
+            path.unlink()
+        except OSError:
+            pass
+        return None
+
+
+def _write_cached(path: Path, state: dict) -> None:
+    """Atomic: written to a temporary file beside it, then renamed (two runs at once, a killed
+    run or a full disk never leave a half-written entry under the real name)."""
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
+    try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
         np.savez(tmp, **state)
         os.replace(tmp, path)
-    return state, False
+    except OSError as err:
+        warnings.warn(f"deposit cache entry {path} not written ({err}); the run goes on", stacklevel=3)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 
+from sandframe_common.mechanics import springs_in_series
+
 from . import kernels as K
 
 
@@ -51,12 +53,9 @@ def pair_tables(layers, friction_override: float | None = None):
                 continue
             pa = pa or pb
             pb = pb or pa
-
-            def series(x, y):
-                return 0.0 if x + y == 0.0 else 2.0 * x * y / (x + y)
-
-            kn[a, b] = series(pa[0], pb[0])
-            ks[a, b] = series(pa[1], pb[1])
+            # Each grain's half of the contact is a spring 2 k: in series they give k for equals.
+            kn[a, b] = 2.0 * springs_in_series(pa[0], pb[0])
+            ks[a, b] = 2.0 * springs_in_series(pa[1], pb[1])
             beta[a, b] = 0.5 * (pa[2] + pb[2])
             mu[a, b] = min(pa[3], pb[3])
             mur[a, b] = min(pa[4], pb[4])
@@ -212,6 +211,8 @@ class GrainSystem:
         """
         done = 0
         work = 0.0
+        max_ratio = 0.0
+        force_sum = 0.0  # base force x steps, over every kernel call of this run
         if self._energy is None:
             self.compute_forces(0.0)
         e_start = self._energy
@@ -226,8 +227,11 @@ class GrainSystem:
                 self.capacity, self.tangential, self.rolling, local_damping, max_overlap_ratio, self.stats,
                 self.status, self._fbuf, self._tbuf, self._cstats,
             )  # fmt: skip
-            done += int(self.status[1])
+            steps = int(self.status[1])
+            done += steps
             work += float(self.stats[4])
+            max_ratio = max(max_ratio, float(self.stats[0]))
+            force_sum += float(self.stats[1]) * steps
             self._energy = float(self.stats[5] + self.stats[6] + self.stats[7])
             code = int(self.status[0])
             if code == K.STATUS_NEIGHBOUR_OVERFLOW:
@@ -255,7 +259,51 @@ class GrainSystem:
                     f"(allowed {tol:.3g} J). Use a smaller numerics.dt_s or the automatic step."
                 )
         self.stats[4] = work
+        # After a buffer overflow the kernel was called more than once: the step's statistics
+        # cover all of its calls.
+        self.stats[0] = max_ratio
+        self.stats[1] = force_sum / max(done, 1)
         return self.stats
+
+    # -- state (rollback of a refused step; FMU get/set state) -----------------------------------
+    _STATE_ARRAYS = ("pos", "vel", "omega", "force", "torque", "base", "wall_hist", "ref_pos")
+
+    def new_state(self) -> dict:
+        """Buffers for :meth:`save_state`, allocated once."""
+        state = {k: np.empty_like(getattr(self, k)) for k in self._STATE_ARRAYS}
+        state["_capacity"] = -1
+        return state
+
+    def save_state(self, state: dict) -> None:
+        """Copy the full dynamic state (grains, base, live neighbour list with its contact
+        history) into ``state`` without allocating, unless the list has grown since."""
+        for k in self._STATE_ARRAYS:
+            np.copyto(state[k], getattr(self, k))
+        start, nbj, hist = self.live()
+        cn = self.nb_cn[int(self.current[0])]
+        if state["_capacity"] != self.capacity:
+            state.update(nb_start=np.empty_like(start), nb_j=np.empty_like(nbj), nb_hist=np.empty_like(hist),
+                         nb_cn=np.empty_like(cn), _capacity=self.capacity)  # fmt: skip
+        m = int(start[-1])
+        np.copyto(state["nb_start"], start)
+        state["nb_j"][:m] = nbj[:m]
+        state["nb_hist"][:m] = hist[:m]
+        state["nb_cn"][:m] = cn[:m]
+        state["_energy"] = self._energy
+
+    def restore_state(self, state: dict) -> None:
+        """Back to a state saved by :meth:`save_state` (the list goes into buffer 0)."""
+        for k in self._STATE_ARRAYS:
+            np.copyto(getattr(self, k), state[k])
+        m = int(state["nb_start"][-1])
+        if m > self.capacity:
+            self._allocate(int(m * 1.5) + 16)
+        self.current[0] = 0
+        self.nb_start[0][:] = state["nb_start"]
+        self.nb_j[0][:m] = state["nb_j"][:m]
+        self.nb_hist[0][:m] = state["nb_hist"][:m]
+        self.nb_cn[0][:m] = state["nb_cn"][:m]
+        self._energy = state["_energy"]
 
     def _grow(self, needed: int) -> None:
         """Grow both neighbour buffers, keeping the live list and its history."""
@@ -337,6 +385,8 @@ class GrainSystem:
             tot = w.sum(axis=1)
             rows[0::3] += ksw * w[:, 0] * tot
             rows[2::3] += ksw * w[:, 1] * tot
-        lam = float(rows.max())
+        # Never below one isolated contact of the stiffest pair (w^2 = k / m_eff, m_eff = m / 2):
+        # a deposit with no contacts yet (or a test of one grain) still gets a finite limit.
+        lam = max(float(rows.max()), 2.0 * float(self.kn.max()) / float(self.mass.min()))
         zeta = float(self.beta.max())
         return 2.0 * (math.sqrt(1.0 + zeta**2) - zeta) / math.sqrt(lam)

@@ -73,10 +73,13 @@ def test_column_output_nodes_at_quarter_points(frame_fmu_path):
 
 
 def test_bad_parameter_fails_initialisation_with_message(frame_fmu_path):
+    # pythonfmu 0.7 cannot return fmi2Error; a refused parameter is fmi2Fatal from
+    # exitInitializationMode (a status no host can miss), with the parameter named in the log.
     comp = Component(frame_fmu_path, "bad", {"storey_crack_depth_ratios": "1.2"})
-    with pytest.raises(FmuStepError, match=r"storey.crack_depth_ratio = 1.2 .* 0 <= a/h < 1"):
+    with pytest.raises(FmuStepError, match=r"storey_crack_depth_ratios = 1.2 .* 0 <= a/h < 1") as info:
         with comp:
             pass
+    assert info.value.status == "fatal"
     assert comp.unzip_directory is None
 
 

@@ -41,14 +41,15 @@ def test_surface_acceleration_matches_core(soil_fmu_path):
 
 
 def test_bad_restitution_fails_initialisation_with_message(soil_fmu_path):
-    with pytest.raises(FmuStepError, match=r"layer.restitution = 1.5 .* 0 < e_n <= 1"):
+    with pytest.raises(FmuStepError, match=r"restitution = 1.5 .* 0 < e_n <= 1") as info:
         with Component(soil_fmu_path, "bad", dict(PARAMS, restitution=1.5)):
             pass
+    assert info.value.status == "fatal"  # the nearest status to fmi2Error that pythonfmu 0.7 can give
 
 
 def test_nan_input_discards_step_with_message(soil_fmu_path):
     with Component(soil_fmu_path, "nan", dict(PARAMS, excitation_kind="input")) as comp:
         comp.set({"bedrock_acceleration_input": float("nan")})
-        with pytest.raises(FmuStepError, match=r"bedrock_acceleration = nan at t = 0 s") as info:
+        with pytest.raises(FmuStepError, match=r"bedrock_acceleration_input = nan at t = 0 s") as info:
             comp.do_step(0.0, H)
         assert info.value.status == "discard"

@@ -26,7 +26,7 @@ def test_bad_scene_is_one_clear_line_and_exit_2(tmp_path, capsys):
     scene.write_text("[structure]\nstorey_crack_depth_ratios = 1.5\n")
     assert main(["run", str(scene), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert "storey_crack_depth_ratios = 1.5 is not allowed: expected < 1.0" in err
+    assert "structure: storey_crack_depth_ratios = 1.5 is not allowed: expected 0 <= a/h < 1" in err
     assert "Traceback" not in err
 
 

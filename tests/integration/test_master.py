@@ -7,7 +7,8 @@ import tempfile
 import numpy as np
 import pytest
 
-from master.cosim import run_cosim, run_monolithic
+from master.cosim import run_cosim
+from master.monolithic import run_monolithic
 from master.scene import SceneError, plan_from_dict
 
 SMALL_SOIL = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3}
@@ -81,10 +82,11 @@ def test_only_requested_signals_are_recorded(fmu_dir):
             r"\(did you mean 'storey_crack_depth_ratios'\?\)",
         ),
         ({"soil": {"n_grains": "many"}}, r"soil.n_grains = 'many' is not allowed: expected an integer"),
-        ({"soil": {"restitution": 1.5}}, r"soil.restitution = 1.5 is not allowed: expected <= 1.0"),
+        # Ranges come from the cores' configs (one source of truth), prefixed with the section.
+        ({"soil": {"restitution": 1.5}}, r"^soil: restitution = 1.5 is not allowed: expected 0 < e_n <= 1"),
         (
-            {"structure": {"storey_crack_depth_ratios": [0.2, 1.0]}},
-            r"storey_crack_depth_ratios\[1\] = 1.0 is not allowed: expected < 1.0",
+            {"structure": {"storey_crack_depth_ratios": [0.2, 0.3, 0.4, 1.0]}},
+            r"^structure: storey_crack_depth_ratios = 1.0 is not allowed: expected 0 <= a/h < 1",
         ),
         ({"sol": {}}, r"\[sol\] is not a known section \(did you mean '\[soil\]'\?\)"),
         ({"run": {"duration_s": 1.0}}, r"needs \[soil\], \[structure\] or both"),
@@ -96,13 +98,13 @@ def test_scene_errors_name_key_value_and_range(data, pattern):
 
 
 def test_fmu_failure_mid_run_ends_cleanly(fmu_dir, tmp_path):
-    rec = tmp_path / "rec.txt"
-    rec.write_text("0 0\n0.01 1.0\n0.02 nan\n0.03 0\n")
-    plan = scene(soil=SMALL_SOIL, structure={}, bedrock={"kind": "record", "record_file": str(rec)})
+    # A DEM step 20x above the stability limit, allowed on purpose: the soil FMU detects the
+    # instability in the first steps and discards; the run ends with what it has, incomplete.
+    plan = scene(soil={**SMALL_SOIL, "dt_s": 1e-4, "allow_unstable": True}, structure={})
     before = set(glob.glob(os.path.join(tempfile.gettempdir(), "tmp*")))
     res = run_cosim(plan, fmu_dir=fmu_dir)
     assert not res.complete
-    assert "soil" in res.message and "record_acceleration_m_s2[2] = nan" in res.message
+    assert "FMU 'soil' returned discard from doStep" in res.message and "unstable" in res.message
     after = set(glob.glob(os.path.join(tempfile.gettempdir(), "tmp*")))
     assert not (after - before)  # every unzip folder removed
 

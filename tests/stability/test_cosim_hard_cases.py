@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from master.cosim import run_cosim, run_monolithic
+from master.cosim import run_cosim
+from master.monolithic import run_monolithic
 from master.scene import plan_from_dict
 from soil_fmu.config import ConfigError, Excitation
 from soil_fmu.model import SoilModel

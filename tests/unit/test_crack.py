@@ -7,8 +7,8 @@ import pytest
 
 from frame_fmu.config import ColumnConfig, Crack, Section
 from frame_fmu.crack import compliance_function, crack_spring_stiffness, series_stiffness
-from frame_fmu.errors import ConfigError
 from frame_fmu.structure import assemble_stiffness, column_chain
+from sandframe_common.errors import ConfigError
 
 SEC = Section()
 E, A, H, NU = SEC.youngs_modulus_pa, SEC.area_m2, SEC.depth_m, SEC.poisson
@@ -83,8 +83,15 @@ def test_depth_ratio_out_of_range_is_refused(bad):
 
 
 @pytest.mark.parametrize(
-    ("field", "value"), [("width_m", 0.0), ("depth_m", -1.0), ("youngs_modulus_pa", float("nan"))]
+    ("field", "param", "value"),
+    [
+        ("width_m", "section_width_m", 0.0),
+        ("depth_m", "section_depth_m", -1.0),
+        ("youngs_modulus_pa", "youngs_modulus_pa", float("nan")),
+        ("youngs_modulus_pa", "youngs_modulus_pa", 1e300),  # extreme: would overflow the eigenproblem
+    ],
 )
-def test_bad_section_is_refused(field, value):
-    with pytest.raises(ConfigError, match=f"{field} = .* expected a finite number > 0"):
+def test_bad_section_is_refused(field, param, value):
+    # The message names the FMU/scene parameter, the value and the allowed interval.
+    with pytest.raises(ConfigError, match=rf"^{param} = .* expected a finite number in \S+, \S+\]"):
         Section(**{field: value})

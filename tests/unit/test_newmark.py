@@ -12,9 +12,9 @@ import pytest
 import scipy.linalg
 
 from frame_fmu.config import ColumnConfig, Crack, Damping, FrameConfig, Storey, StructureConfig
-from frame_fmu.errors import ConfigError
 from frame_fmu.model import FrameModel
 from frame_fmu.newmark import AverageAcceleration
+from sandframe_common.errors import ConfigError
 
 OMEGA = 2 * math.pi * 5.0  # 5 Hz oscillator
 ZETA = 0.05

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from frame_fmu.errors import ConfigError
+from sandframe_common.errors import ConfigError
 from soil_fmu.config import Deposit, Excitation, Layer, Numerics, Outputs, apply_preset
 from soil_fmu.model import SoilModel
 from tests.soil_scenes import small_config, small_deposit
@@ -92,20 +92,20 @@ def test_presets_order_stiffness_and_settling_friction():
 @pytest.mark.parametrize(
     ("make", "pattern"),
     [
-        (lambda: Layer(radius_min_m=-0.01), r"layer.radius_min_m = -0.01 .* > 0"),
-        (lambda: Layer(restitution=0.0), r"layer.restitution = 0.0 .* 0 < e_n <= 1"),
-        (lambda: Layer(restitution=1.2), r"layer.restitution = 1.2 .* 0 < e_n <= 1"),
-        (lambda: Layer(friction=-0.1), r"layer.friction = -0.1 .* >= 0"),
-        (lambda: Deposit(width_m=0.01, layers=(Layer(),)), r"deposit.width_m = 0.01 .* 2 grain diameters"),
+        (lambda: Layer(radius_min_m=-0.01), r"^radius_min_m = -0.01 .* > 0"),
+        (lambda: Layer(restitution=0.0), r"^restitution = 0.0 .* 0 < e_n <= 1"),
+        (lambda: Layer(restitution=1.2), r"^restitution = 1.2 .* 0 < e_n <= 1"),
+        (lambda: Layer(friction=-0.1), r"^friction = -0.1 .* >= 0"),
+        (lambda: Deposit(width_m=0.01, layers=(Layer(),)), r"^width_m = 0.01 .* 2 grain diameters"),
         (
             lambda: Excitation(
                 kind="record",
                 record_time_s=(0.0, 0.1, 0.2),
                 record_acceleration_m_s2=(0.0, float("nan"), 1.0),
             ),
-            r"record_acceleration_m_s2\[1\] = nan .*\(sample 1 at t = 0.1 s\)",
+            r"^record sample 1 = nan m/s2 is not allowed",
         ),
-        (lambda: Excitation(kind="wobble"), r"excitation.kind = 'wobble'"),
+        (lambda: Excitation(kind="wobble"), r"^excitation_kind = 'wobble'"),
     ],
 )
 def test_bad_input_is_refused_with_name_value_and_range(make, pattern):
@@ -121,7 +121,8 @@ def test_step_above_stability_limit_is_refused_naming_the_limit(settled):
 
 def test_nan_fmu_input_is_refused():
     model = SoilModel(small_config(excitation=Excitation(kind="input")))
-    with pytest.raises(ConfigError, match=r"bedrock_acceleration = nan at t = 0 s"):
+    pattern = r"bedrock_acceleration_input = nan at t = 0 s .* \|a\| <= 10000 m/s2"
+    with pytest.raises(ConfigError, match=pattern):
         model.advance(0.0, 1e-3, float("nan"))
 
 

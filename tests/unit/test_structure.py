@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from frame_fmu.config import ColumnConfig, Damping, FrameConfig, Storey, StructureConfig
-from frame_fmu.errors import ConfigError
 from frame_fmu.model import FrameModel
 from frame_fmu.structure import assemble_stiffness, column_chain, modes, rayleigh_coefficients
+from sandframe_common.errors import ConfigError
 
 
 def bar_frequency_hz(mode: int, cfg: ColumnConfig) -> float:

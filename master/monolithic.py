@@ -1,0 +1,74 @@
+"""The monolithic reference: the scene's physics in-process, without FMI.
+
+The cores are built from the same parameters through the same ``from_parameters`` as the
+FMUs, and stepped by the same loop (master.cosim.Loop) on the same h and order: comparing
+with ``run_cosim`` measures what the co-simulation layer costs and changes.
+"""
+
+import math
+import time
+
+from .cosim import Loop, Result, split_signals
+from .scene import SOIL_SIGNALS, Plan
+
+
+def _node_dofs(n_dof: int, n_out: int = 4) -> list[int]:
+    """Chain DOF of each output node, as the frame FMU picks them (last = top)."""
+    return [max(0, math.ceil((j + 1) * n_dof / n_out) - 1) for j in range(n_out)]
+
+
+def _frame_getters(model):
+    dofs = _node_dofs(model.n_dof)
+    get = {"base_reaction_force": lambda: model.base_reaction_n}
+    for j, dof in enumerate(dofs, start=1):
+        get[f"node{j}.displacement"] = lambda d=dof: float(model.displacement_m[d])
+        get[f"node{j}.velocity"] = lambda d=dof: float(model.velocity_m_s[d])
+        get[f"node{j}.acceleration"] = lambda d=dof: float(model.acceleration_m_s2[d])
+    return get
+
+
+def run_monolithic(plan: Plan, progress: bool = False) -> Result:
+    """The same physics in-process (the cores' models driven directly, no FMI)."""
+    from frame_fmu.config import StructureConfig
+    from frame_fmu.model import FrameModel
+    from soil_fmu.config import SoilConfig
+    from soil_fmu.model import SoilModel
+
+    t_wall = time.perf_counter()
+    try:
+        soil = (
+            SoilModel(SoilConfig.from_parameters(plan.soil_parameters())) if plan.soil is not None else None
+        )
+    except KeyboardInterrupt:
+        return Result(plan, [], {}, complete=False, message="interrupted by the user (Ctrl-C) while settling",
+                      interrupted=True)  # fmt: skip
+    frames, signals = [], [s for s in plan.signals if s in SOIL_SIGNALS or s == "bedrock_acceleration"]
+    for label, params in plan.structures.items():
+        model = FrameModel(StructureConfig.from_parameters(params))
+        getters = _frame_getters(model)
+        pairs = split_signals(label, plan.signals)
+        signals += [k for k, _ in pairs]
+
+        def step(t, h, a, model=model):
+            model.advance(t, h, a)
+
+        def get(pairs=pairs, getters=getters):
+            return {k: getters[v]() for k, v in pairs}
+
+        frames.append((step, get))
+    if soil is not None:
+        soil_names = [s for s in plan.signals if s in SOIL_SIGNALS]
+
+        def soil_get():
+            return {
+                "surface_acceleration": soil.surface_acceleration,
+                **{s: getattr(soil, s) for s in soil_names},
+            }
+
+        def soil_step(t, h):
+            soil.advance(t, h)
+
+    loop = Loop(plan, tuple(signals), progress)
+    complete, message, interrupted = loop.run(soil_step if soil else None, soil_get if soil else None, frames)
+    info = {"grain_steps": soil.grain_steps} if soil else {}
+    return loop.result(complete, message, interrupted, wall_s=time.perf_counter() - t_wall, info=info)

@@ -1,0 +1,101 @@
+"""Parameter tables: one declaration per parameter (name, type, default, description with
+its unit) from which the FMU adapters register their variables, the scene checks keys and
+types, and the cores' ``from_parameters`` read their values. Ranges are not here: each is
+checked once, by the config dataclass that owns the field.
+"""
+
+import difflib
+from dataclasses import dataclass
+
+from .errors import ConfigError
+
+KINDS = ("real", "integer", "boolean", "string", "reals")  # reals: a list, or comma-separated text
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    kind: str
+    default: object
+    description: str
+
+    @property
+    def fmi_type(self) -> str:
+        return {"real": "Real", "integer": "Integer", "boolean": "Boolean"}.get(self.kind, "String")
+
+    @property
+    def fmi_default(self):
+        """The default as the FMU variable holds it (a list as comma-separated text)."""
+        if self.kind == "reals":
+            return format_reals(self.default)
+        return self.default
+
+
+def format_reals(values) -> str:
+    if isinstance(values, str):
+        return values
+    return ",".join(repr(float(v)) for v in values)
+
+
+def _type_error(path: str, value, what: str) -> ConfigError:
+    return ConfigError(f"{path} = {value!r} is not allowed: expected {what}")
+
+
+def coerce(param: Param, value, path: str | None = None):
+    """``value`` as the parameter's Python type, or a ConfigError naming ``path``."""
+    path = path or param.name
+    kind = param.kind
+    if kind == "real":
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise _type_error(path, value, "a number")
+        return float(value)
+    if kind == "integer":
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer() and abs(value) < 2**53:
+                return int(value)
+            raise _type_error(path, value, "an integer")
+        return int(value)
+    if kind == "boolean":
+        if not isinstance(value, bool | int) or value not in (0, 1, True, False):
+            raise _type_error(path, value, "true or false")
+        return bool(value)
+    if kind == "string":
+        if not isinstance(value, str):
+            raise _type_error(path, value, "a string")
+        return value
+    if isinstance(value, str):
+        try:
+            return tuple(float(x) for x in value.replace(";", ",").split(",") if x.strip())
+        except ValueError:
+            raise _type_error(path, value, "comma-separated numbers") from None
+    items = value if isinstance(value, list | tuple) else [value]
+    out = []
+    for k, x in enumerate(items):
+        if isinstance(x, bool) or not isinstance(x, int | float):
+            raise _type_error(f"{path}[{k}]", x, "a number")
+        out.append(float(x))
+    return tuple(out)
+
+
+def unknown_key(path: str, key: str, names) -> ConfigError:
+    near = difflib.get_close_matches(str(key), list(names), n=1)
+    hint = f" (did you mean '{near[0]}'?)" if near else ""
+    return ConfigError(f"{path}{key} is not a known key{hint}; allowed: {', '.join(names)}")
+
+
+def parse(table: tuple[Param, ...], mapping: dict, prefix: str = "") -> dict:
+    """Defaults filled in, unknown names refused, types checked. ``prefix`` (e.g. 'soil.')
+    goes before each name in the messages."""
+    by_name = {p.name: p for p in table}
+    out = {p.name: coerce(p, p.default) if p.kind == "reals" else p.default for p in table}
+    for key, value in mapping.items():
+        if key not in by_name:
+            raise unknown_key(prefix, key, by_name)
+        out[key] = coerce(by_name[key], value, prefix + key)
+    return out
+
+
+def with_prefix(err: ConfigError, prefix: str) -> ConfigError:
+    """The config's own message, its leading parameter name given the scene's key path."""
+    text = str(err)
+    return ConfigError(text if text.startswith(prefix) else prefix + text)
