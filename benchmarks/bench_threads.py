@@ -73,9 +73,9 @@ def main() -> None:
         base = rows["1 thread"]["grain_steps_per_s"]
         for name, r in rows.items():
             g = r["grain_steps_per_s"]
-            print(
-                f"{load:7s} {name:30s} {g:10.3e} grain-steps/s  {g / base:5.2f} x one thread  ({r['threads']} used)"
-            )
+            ratio = g / base
+            used = r["threads"]
+            print(f"{load:7s} {name:30s} {g:10.3e} grain-steps/s  {ratio:5.2f} x one thread  ({used} used)")
 
 
 if __name__ == "__main__":

@@ -59,7 +59,7 @@ def test_record_with_a_spike_runs_and_nan_is_refused_with_its_index():
         model.advance(k * 1e-3, 1e-3)
     assert np.isfinite(model.surface_acceleration)
     a[57] = float("nan")
-    with pytest.raises(ConfigError, match=r"record_acceleration_m_s2\[57\] = nan"):
+    with pytest.raises(ConfigError, match=r"record sample 57 = nan m/s2 is not allowed"):
         Excitation(kind="record", record_time_s=tuple(t), record_acceleration_m_s2=tuple(a))
 
 

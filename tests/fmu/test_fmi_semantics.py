@@ -1,0 +1,72 @@
+"""FMI semantics of both FMUs as a host sees them (the review's A6/A7), through fmpy."""
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+
+from master.component import Component, FmuStepError
+
+SOIL = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3, "excitation_kind": "input"}
+H = 1e-3
+
+
+def test_unknown_value_reference_is_fatal_not_a_crash(frame_fmu_path):
+    with Component(frame_fmu_path, "frame", {}) as comp:
+        with pytest.raises(FmuStepError, match=r"no variable has value reference 99999") as info:
+            comp._call("getReal", 0.0, lambda: comp._fmu.getReal([99999]))
+        assert info.value.status == "fatal"
+    # The instance was freed after the fatal: the process goes on, and a new instance works.
+    with Component(frame_fmu_path, "again", {}) as comp:
+        comp.do_step(0.0, H)
+
+
+def test_fixed_parameter_after_initialisation_is_refused(frame_fmu_path):
+    with Component(frame_fmu_path, "frame", {}) as comp:
+        with pytest.raises(FmuStepError, match=r"poisson cannot be set now: it is a fixed parameter") as info:
+            comp.set({"poisson": 0.3})
+        assert info.value.status == "fatal"
+
+
+def test_skipped_or_repeated_communication_point_is_discarded(soil_fmu_path):
+    with Component(soil_fmu_path, "soil", SOIL) as comp:
+        comp.do_step(0.0, H)
+        with pytest.raises(FmuStepError, match=r"doStep at t = 0.003 s .* expected the end of the last step"):
+            comp.do_step(3 * H, H)  # skips [0.001, 0.003]
+        with pytest.raises(FmuStepError, match=r"doStep at t = 0.0 s"):
+            comp.do_step(0.0, H)  # repeats [0, 0.001]
+        comp.do_step(H, H)  # the right point is still accepted
+
+
+def test_discarded_step_is_rolled_back_and_can_be_retried(soil_fmu_path):
+    names = ["surface_acceleration", "surface_velocity", "base_force"]
+    with Component(soil_fmu_path, "ref", SOIL) as ref, Component(soil_fmu_path, "retry", SOIL) as retry:
+        vr_in = ref.vr(["bedrock_acceleration_input"])
+        out_ref, out_retry = [], []
+        for k in range(6):
+            ref.set_real(vr_in, [1.0])
+            ref.do_step(k * H, H)
+            out_ref.append(ref.get(names))
+            if k == 3:
+                retry.set_real(vr_in, [1e308])  # refused: the step is undone inside the FMU
+                with pytest.raises(FmuStepError, match="bedrock_acceleration_input = 1e\\+308") as info:
+                    retry.do_step(k * H, H)
+                assert info.value.status == "discard"
+            retry.set_real(vr_in, [1.0])
+            retry.do_step(k * H, H)
+            out_retry.append(retry.get(names))
+    # Same deterministic arithmetic from the restored state: bit-identical outputs.
+    np.testing.assert_array_equal(np.array(out_retry), np.array(out_ref))
+
+
+def test_simulate_fmu_with_a_refused_parameter_raises(frame_fmu_path):
+    # What fmpy.simulate_fmu shows a user with its default arguments: an exception naming the
+    # fatal status of exitInitializationMode (no silent rows of zeros).
+    with pytest.raises(FMICallException, match=r"fmi2ExitInitializationMode failed with status 4"):
+        simulate_fmu(str(frame_fmu_path), start_values={"damping_ratio": 1.5}, stop_time=0.01)
+
+
+def test_simulate_fmu_runs_the_frame_at_its_step(frame_fmu_path):
+    res = simulate_fmu(str(frame_fmu_path), stop_time=0.01, output_interval=1e-3)
+    assert len(res) == 11 and np.isfinite(res["node4.displacement"]).all()
+    assert read_model_description(str(frame_fmu_path)).defaultExperiment.stepSize == "0.001"

@@ -1,0 +1,91 @@
+"""Faults users cause every day, through the command line: Ctrl-C, bad paths, bad files."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from master.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+LONG_SCENE = """
+[run]
+duration_s = 10.0
+step_s = 1e-3
+[soil]
+width_m = 0.25
+n_layers = 2
+n_grains = 240
+deposit_height_m = 0.3
+[structure]
+structure_kind = "frame"
+"""
+
+
+@pytest.mark.parametrize("mode", [[], ["--monolithic"]], ids=["cosim", "monolithic"])
+def test_ctrl_c_stops_cleanly_writes_what_was_computed_and_exits_130(mode, tmp_path):
+    scene = tmp_path / "long.toml"
+    scene.write_text(LONG_SCENE)
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    cmd = [sys.executable, "-m", "master.cli", "run", str(scene), "--out", str(tmp_path / "runs"), *mode]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Wait until it is stepping (the first progress line), then press Ctrl-C once.
+    deadline = time.time() + 240
+    seen = ""
+    while time.time() < deadline:
+        line = proc.stderr.readline()
+        seen += line
+        if " %  t = " in line or not line:
+            break
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    err = seen + err
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "returned fatal" not in err
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    info = json.loads((run_dir / "summary.json").read_text())
+    assert info["complete"] is False and info["interrupted"] is True
+    assert "interrupted by the user (Ctrl-C)" in info["message"]
+    rows = (run_dir / "results.csv").read_text().splitlines()
+    assert 2 < len(rows) < 10002  # header + what was computed, not the whole run
+    assert len(list(run_dir.glob("*.png"))) >= 2  # the plots of what was computed
+
+
+def test_out_pointing_at_a_file_fails_before_any_work(tmp_path, capsys):
+    target = tmp_path / "afile"
+    target.write_text("x")
+    t0 = time.perf_counter()
+    assert main(["run", "--out", str(target)]) == 2
+    assert "is a file; expected a folder" in capsys.readouterr().err
+    assert time.perf_counter() - t0 < 20  # refused up front, not after the simulation
+
+
+def test_a_local_folder_named_like_a_shipped_scene_does_not_shadow_it(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "default").mkdir()
+    from master.scene import SCENE_DIR, resolve
+
+    assert resolve("default") == SCENE_DIR / "default.toml"
+    assert main(["run", str(tmp_path / "default"), "--out", str(tmp_path)]) == 2
+    assert "is a folder; expected a scene file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("content", [None, b"not a zip"], ids=["missing", "not-zip"])
+def test_info_on_a_bad_file_is_one_line(content, tmp_path, capsys):
+    path = tmp_path / "x.fmu"
+    if content is not None:
+        path.write_bytes(content)
+    assert main(["info", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and ("is not a file" in err or "is not an FMU" in err)
+
+
+def test_export_ssp_onto_a_folder_is_refused(tmp_path, capsys):
+    assert main(["export-ssp", "default", "-o", str(tmp_path)]) == 2
+    assert "is a folder; expected the path of the .ssp file" in capsys.readouterr().err
