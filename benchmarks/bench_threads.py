@@ -5,7 +5,7 @@
 Each variant runs in its own process (libgomp reads its environment when it loads), the
 variants alternated ``repeats`` times, best kept: threads = 1; threads = 2 with libgomp's
 default spinning (GOMP_SPINCOUNT unset by us: we pass the library default 300000); threads = 2
-with GOMP_SPINCOUNT=0 (what soil_fmu sets); and threads = 0 (automatic). 'loaded' runs the
+with GOMP_SPINCOUNT=0 (the second thread sleeps while it waits); threads = 0 (automatic). 'loaded' runs the
 same beside one `yes > /dev/null` process (a second terminal, a study worker, a CI neighbour).
 """
 

@@ -142,16 +142,30 @@ def study(plan: Plan, progress=print) -> dict:
                 p = variant(plan, knob, v)
             progress(f"accuracy: {knob} = {v} ...")
             runs.append(measure(p))
+        for v, r in zip(values, runs, strict=True):
+            table.append({"knob": knob, "value": v, **r})
+    return score({"scene": plan.name, "table": table, "observed_order": orders})
+
+
+def score(result: dict) -> dict:
+    """Errors and observed orders of every ladder from its runs' quantities (``q``): run after
+    a study, or again on a saved accuracy.json (``python -m master.accuracy FILE``)."""
+    orders = {}
+    knobs = dict.fromkeys(r["knob"] for r in result["table"])
+    for knob in knobs:
+        runs = [r for r in result["table"] if r["knob"] == knob]
+        values = [r["value"] for r in runs]
+        for r in runs:
+            r["err"] = {}
         for name in QUANTITIES:
             ref, p_obs = _reference(values, runs, name)
             if ref is None:
                 continue
             orders.setdefault(knob, {})[name] = p_obs
             for r in runs:
-                r.setdefault("err", {})[name] = abs(r["q"][name] - ref) / max(abs(ref), 1e-300)
-        for v, r in zip(values, runs, strict=True):
-            table.append({"knob": knob, "value": v, **r})
-    return {"scene": plan.name, "table": table, "observed_order": orders}
+                r["err"][name] = abs(r["q"][name] - ref) / max(abs(ref), 1e-300)
+    result["observed_order"] = orders
+    return result
 
 
 def recommend(result: dict, target: float) -> dict:
@@ -245,3 +259,14 @@ def _pareto(result, path):
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+if __name__ == "__main__":
+    # Re-score a saved study (e.g. after a fix to the extrapolation) without rerunning it.
+    import sys
+
+    path = Path(sys.argv[1])
+    saved = json.loads(path.read_text())
+    target = saved.get("recommendation", {}).get("target", 0.01)
+    write(score(saved), path.parent, target)
+    print((path.parent / "accuracy.md").read_text())

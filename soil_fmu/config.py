@@ -34,7 +34,6 @@ from sandframe_common.records import read_record
 TABLE1_DENSITY = 2600.0
 TABLE1_KN = 1.2e6
 TABLE1_KS = 9.6e5
-PARALLEL_MIN_GRAINS = 2000  # below this one thread was as fast (benchmarks/bench_dem.py)
 ASSUMED_PACKING_FRACTION = 0.82  # 2D random dense packing, used only to size the default grains
 
 PRESETS = {
@@ -183,9 +182,9 @@ class Numerics:
     refused unless ``allow_unstable`` (then instability is detected and stopped).
     ``skin_ratio``: Verlet skin as a fraction of the mean radius.
     ``max_overlap_ratio``: overlap / radius that stops a run as unstable.
-    ``threads``: force-pass threads; 0 = automatic (numba's thread count for deposits of
-    ``PARALLEL_MIN_GRAINS`` grains or more, else 1). Results depend on the thread count at
-    round-off level (the force sums are added in another order).
+    ``threads``: force-pass threads; 0 = automatic (one thread: see
+    :func:`soil_fmu.model.auto_threads` for the measurement behind it). Results depend on the
+    thread count at round-off level (the force sums are added in another order).
     ``max_grains``: the largest deposit accepted (a bound on work and memory: about 0.4 kB
     and 40 ns per grain-step; 200 000 grains settle in minutes). Raise it knowingly.
     """
@@ -358,7 +357,7 @@ PARAMETERS = (
         False,
         "allow dt_s above the stability limit (instability is then stopped)",
     ),
-    Param("threads", "integer", 0, "force-pass threads, 0 = automatic (2 only when a core is free) [-]"),
+    Param("threads", "integer", 0, "force-pass threads, 0 = automatic (= 1; 2 pays only on an idle machine)"),
     Param("max_grains", "integer", 200_000, "largest deposit accepted (work and memory bound) [-]"),
     Param("surface_band_diameters", "real", 2.0, "surface band thickness in mean grain diameters [-]"),
     Param("record_energy", "boolean", False, "compute the kinetic energy output each step"),

@@ -17,7 +17,7 @@ from sandframe_common.motion import check_input_acceleration
 from sandframe_common.records import record_mean_acceleration
 
 from . import kernels as K
-from .config import PARALLEL_MIN_GRAINS, SoilConfig
+from .config import SoilConfig
 from .packing import contact_period, load_or_settle
 from .system import GrainSystem, SoilInstabilityError, pair_tables
 
@@ -47,14 +47,15 @@ def surface_band(pos, radius, width, thickness_m):
 
 
 def auto_threads(n_grains: int) -> int:
-    """numba's thread count for large deposits, if the threading layer is OpenMP (the only
-    layer that beat one thread here: see soil_fmu/__init__.py), else 1."""
-    import numba
+    """The automatic force-pass thread count: one.
 
-    if n_grains < PARALLEL_MIN_GRAINS or numba.get_num_threads() < 2:
-        return 1
-    K.probe_parallel(np.zeros(4))
-    return numba.get_num_threads() if numba.threading_layer() == "omp" else 1
+    Measured side by side (benchmarks/bench_threads.py, 4000 grains, this 2-core machine):
+    libgomp (numba's OpenMP layer) either spins while it waits - 1.29-1.59x one thread when
+    the machine is idle, 0.17-0.31x beside one busy process - or sleeps (GOMP_SPINCOUNT=0) -
+    1.13x loaded but 0.51x idle. No setting wins both, and a study's workers, a second
+    terminal or a CI neighbour are the usual case, so automatic never threads; ask for
+    ``threads = 2`` on a machine you have to yourself (the cost of this choice when idle)."""
+    return 1
 
 
 class SoilModel:

@@ -206,3 +206,12 @@ def test_no_warning_for_a_plain_scene():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         plan_from_dict({"soil": SMALL_SOIL, "structure": {}})
+
+
+# -- A3: the automatic thread count never falls into libgomp's spin-wait collapse ------------------
+def test_automatic_threads_is_one_for_any_deposit_size():
+    # benchmarks/bench_threads.py: two threads lost 3-6x beside one busy process (spinning) or
+    # 2x on an idle machine (sleeping); automatic therefore never threads.
+    from soil_fmu.model import auto_threads
+
+    assert {auto_threads(n) for n in (100, 4000, 200_000)} == {1}
