@@ -141,3 +141,19 @@ def test_accuracy_study_finds_newmark_second_order_and_recommends():
     assert errs == sorted(errs, reverse=True)
     rec = recommend(res, 0.01)["per_knob"]["frame_substep"]
     assert rec["max_error"] <= 0.01
+
+
+def test_frame_fmu_with_two_output_nodes_runs_through_the_master(tmp_path):
+    # The master reads the frame's outputs from its modelDescription (it once assumed four).
+    from master.build import FRAME, build_fmu
+
+    build_fmu(FRAME, tmp_path / "CrackedFrame.fmu", {"output_nodes": 2})
+    res = run_cosim(scene(structure={}), fmu_dir=tmp_path)
+    assert res.complete, res.message
+    assert {"node1.displacement", "node2.displacement"} <= set(res.signals)
+    assert "node3.displacement" not in res.signals
+    mono = run_monolithic(scene(structure={}))
+    # Node 2 of 2 is the top floor, which is node 4 of the monolithic reference's four.
+    np.testing.assert_allclose(
+        res.signals["node2.displacement"], mono.signals["node4.displacement"], rtol=1e-12
+    )
