@@ -24,6 +24,7 @@ import numpy as np
 
 from .monolithic import run_monolithic
 from .scene import Plan
+from .signals import fourier_ratio_at
 
 QUANTITIES = (
     "top_disp_peak",
@@ -80,9 +81,7 @@ def quantities(result) -> dict[str, float]:
     if "surface_acceleration" in sig:
         s, b = sig["surface_acceleration"], sig["bedrock_acceleration"]
         q["surface_acc_peak"] = float(np.max(np.abs(s)))
-        f = np.fft.rfftfreq(t.size, t[1] - t[0])
-        k = int(np.argmin(np.abs(f - result.plan.bedrock.get("frequency_hz", 20.0))))
-        q["amplification_at_f"] = float(np.abs(np.fft.rfft(s)[k]) / max(np.abs(np.fft.rfft(b)[k]), 1e-300))
+        q["amplification_at_f"] = fourier_ratio_at(t, s, b, result.plan.bedrock.get("frequency_hz", 20.0))
     return q
 
 

@@ -4,6 +4,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .signals import fourier_ratio
+
 
 def _plt():
     import matplotlib
@@ -29,11 +31,7 @@ def plot_run(result, out_dir: Path) -> list[Path]:
         fig.savefig(files[-1], dpi=120)
         plt.close(fig)
         h = np.mean(np.diff(t))
-        a_s, a_b = sig["surface_acceleration"], sig["bedrock_acceleration"]
-        f = np.fft.rfftfreq(t.size, h)
-        ratio = np.abs(np.fft.rfft(a_s)) / np.maximum(
-            np.abs(np.fft.rfft(a_b)), 1e-12 * np.abs(np.fft.rfft(a_b)).max()
-        )
+        f, ratio = fourier_ratio(t, sig["surface_acceleration"], sig["bedrock_acceleration"])
         fig, ax = plt.subplots(figsize=(8, 3.5))
         keep = (f > 0) & (f < 0.5 / h)
         ax.semilogy(f[keep], ratio[keep], lw=0.8)

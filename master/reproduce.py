@@ -13,6 +13,7 @@ import numpy as np
 
 from .cosim import run_cosim
 from .scene import Plan
+from .signals import fourier_ratio_at
 
 PAPER = {
     "frame_damaged_vs_intact_bedrock_pct": 34.73,
@@ -69,14 +70,8 @@ def peak(result, key):
 
 
 def spectral_ratio_at(result, f_hz):
-    t = result.time_s
-    h = t[1] - t[0]
-    f = np.fft.rfftfreq(t.size, h)
-    k = int(np.argmin(np.abs(f - f_hz)))
-    return float(
-        np.abs(np.fft.rfft(result.signals["surface_acceleration"])[k])
-        / np.abs(np.fft.rfft(result.signals["bedrock_acceleration"])[k])
-    )
+    sig = result.signals
+    return fourier_ratio_at(result.time_s, sig["surface_acceleration"], sig["bedrock_acceleration"], f_hz)
 
 
 def pct(a, b):

@@ -641,6 +641,9 @@ def run_steps(
                         omega[i] -= half * torque[i] / inertia[i]
                 out_status[0] = STATUS_NEIGHBOUR_OVERFLOW
                 out_status[1] = step
+                # The statistics of the steps done so far: the caller resumes and combines them.
+                stats[0] = max_ratio_seen
+                stats[1] = base_force_sum / max(step, 1)
                 stats[2] = -cnt
                 current[0] = cur
                 stats[4] = base_work

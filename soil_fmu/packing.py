@@ -22,11 +22,14 @@ import numpy as np
 from sandframe_common.errors import ConfigError
 
 from . import kernels as K
-from .config import Deposit
+from .config import Deposit, Numerics
 from .system import GrainSystem, pair_tables
 
 PACKING_VERSION = "2"
 SETTLE_LOCAL_DAMPING = 0.3  # Cundall's non-viscous damping coefficient, settling only
+# Settling's own step and skin, fixed (not the run's): a run's dt_fraction ladder must shake the
+# same deposit. Part of the cache key.
+SETTLE_NUMERICS = Numerics(dt_fraction=0.02, skin_ratio=0.3)
 SETTLE_MAX_TIME_S = 30.0
 
 
@@ -37,6 +40,7 @@ def cache_dir() -> Path:
 def deposit_key(deposit: Deposit) -> str:
     fields = dataclasses.asdict(deposit)
     fields["_version"] = PACKING_VERSION
+    fields["_settle"] = dataclasses.asdict(SETTLE_NUMERICS)
     blob = json.dumps(fields, sort_keys=True, default=str).encode()
     return hashlib.sha256(blob).hexdigest()[:20]
 
@@ -88,7 +92,7 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
     mass, inertia = grain_mass(deposit, radius, density)
     tables = pair_tables(deposit.layers, friction_override=deposit.settle_friction)
     tangential = deposit.settle_friction > 0.0
-    skin = 0.3 * float(np.mean(radius))
+    skin = SETTLE_NUMERICS.skin_ratio * float(np.mean(radius))
     sys_ = GrainSystem(
         pos,
         radius,
@@ -102,7 +106,7 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
         tangential=tangential,
         rolling=False,
     )
-    dt = 0.02 * contact_period(mass, tables[0])
+    dt = SETTLE_NUMERICS.dt_fraction * contact_period(mass, tables[0])
     sys_.compute_forces(dt)
     scale = float(np.sum(mass * max(deposit.gravity_m_s2, 1e-3) * radius))
     # About 1e7 grain-steps (a fraction of a second) per kernel call: progress and Ctrl-C are

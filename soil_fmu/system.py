@@ -308,13 +308,15 @@ class GrainSystem:
     def _grow(self, needed: int) -> None:
         """Grow both neighbour buffers, keeping the live list and its history."""
         c = int(self.current[0])
-        start, nbj, hist, cn = (a.copy() for a in (*self.live(), self.nb_cn[c]))
-        self._allocate(int(needed * 1.5) + 16)
+        start, nbj, hist = self.live()
+        m = int(start[-1])  # the live entries (the buffers may be longer)
+        start, nbj, hist, cn = start.copy(), nbj[:m].copy(), hist[:m].copy(), self.nb_cn[c][:m].copy()
+        self._allocate(max(int(needed * 1.5) + 16, m))
         self.current[0] = 0
         self.nb_start[0][:] = start
-        self.nb_j[0][: nbj.size] = nbj
-        self.nb_hist[0][: hist.shape[0]] = hist
-        self.nb_cn[0][: cn.size] = cn
+        self.nb_j[0][:m] = nbj
+        self.nb_hist[0][:m] = hist
+        self.nb_cn[0][:m] = cn
 
     # -- diagnostics -----------------------------------------------------------------------------
     def kinetic_energy(self) -> float:

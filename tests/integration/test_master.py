@@ -44,10 +44,25 @@ def test_cosim_equals_monolithic_to_round_off(fmu_dir, order):
 
 
 def test_jacobi_lags_gauss_seidel_by_one_step(fmu_dir):
+    # The soil does not feel the frame, so both orders see the same surface signal a(t_k); the
+    # frame's input over [t_k, t_k+1] is a(t_k+1) under Gauss-Seidel and a(t_k) under Jacobi.
+    # Drive the frame core directly with each and compare (an independent loop, not the master).
+    from frame_fmu.config import StructureConfig
+    from frame_fmu.model import FrameModel
+
     gs = run_monolithic(scene(soil=SMALL_SOIL, structure={}))
     ja = run_monolithic(
         scene(run={"duration_s": 0.05, "step_s": 1e-3, "order": "jacobi"}, soil=SMALL_SOIL, structure={})
     )
+    surface = gs.signals["surface_acceleration"]
+    np.testing.assert_array_equal(ja.signals["surface_acceleration"], surface)
+    for result, shift in ((gs, 1), (ja, 0)):
+        model = FrameModel(StructureConfig.from_parameters({}))
+        top = [0.0]
+        for k in range(surface.size - 1):
+            model.advance(k * 1e-3, 1e-3, float(surface[k + shift]))
+            top.append(float(model.displacement_m[-1]))
+        np.testing.assert_allclose(result.signals["node4.displacement"], top, rtol=1e-12, atol=1e-15)
     assert not np.allclose(gs.signals["node4.displacement"], ja.signals["node4.displacement"])
 
 

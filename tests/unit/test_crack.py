@@ -14,13 +14,22 @@ SEC = Section()
 E, A, H, NU = SEC.youngs_modulus_pa, SEC.area_m2, SEC.depth_m, SEC.poisson
 
 
-def test_compliance_polynomial_at_known_points():
-    # f(0) = 0; f(1) = sum of the coefficients of eq (9) = 14.571 (hand sum).
+@pytest.mark.parametrize("r", [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9])
+def test_compliance_function_is_the_energy_integral_of_the_edge_crack_factor(r):
+    # Independent source: the crack compliance follows from the stress-intensity factor by
+    # Castigliano, f(a/h) = int_0^(a/h) s F(s)^2 ds, with F the single-edge-cracked strip's
+    # geometry factor in tension (Tada, Paris & Irwin, The Stress Analysis of Cracks Handbook):
+    # F(s) = 1.12 - 0.231 s + 10.55 s^2 - 21.72 s^3 + 30.39 s^4. Expanding s F^2 and integrating
+    # gives 0.6272 r^2 - 0.1725 r^3 + ...: eq (9) is that series with 3-decimal coefficients, so
+    # the two agree to the rounding of its leading coefficient, 0.0005/0.627 = 8e-4 (use 1e-3).
+    from scipy.integrate import quad
+
+    def geometry_factor(s):
+        return 1.12 - 0.231 * s + 10.55 * s**2 - 21.72 * s**3 + 30.39 * s**4
+
+    expected = quad(lambda s: s * geometry_factor(s) ** 2, 0.0, r, epsabs=0.0, epsrel=1e-12)[0]
+    assert compliance_function(r) == pytest.approx(expected, rel=1e-3)
     assert compliance_function(0.0) == 0.0
-    coeffs = [0.627, -0.172, 5.921, -10.700, 31.564, -67.445, 139.048, -146.577, 92.306]
-    r = 0.5
-    expected = sum(c * r ** (i + 2) for i, c in enumerate(coeffs))
-    assert compliance_function(0.5) == pytest.approx(expected, rel=1e-15)
 
 
 def test_intact_section_is_exactly_the_element():

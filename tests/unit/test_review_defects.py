@@ -215,3 +215,28 @@ def test_automatic_threads_is_one_for_any_deposit_size():
     from soil_fmu.model import auto_threads
 
     assert {auto_threads(n) for n in (100, 4000, 200_000)} == {1}
+
+
+# -- A11: a step's statistics cover the whole step, also after a neighbour-buffer overflow -------
+def test_step_statistics_survive_a_neighbour_buffer_overflow():
+    from soil_fmu.config import SoilConfig
+    from soil_fmu.model import SoilModel
+
+    cfg = SoilConfig.from_parameters({**SMALL_SOIL, "amplitude": 2e-3, "frequency_hz": 10.0})
+    plain, tight = SoilModel(cfg), SoilModel(cfg)
+    s = tight.system
+    # The kernel may use only the list entries it has now: the next rebuild that needs more
+    # overflows, the Python layer grows the buffers and the kernel resumes mid-step.
+    s.capacity = int(s.live()[0][-1])
+    for k in range(40):
+        plain.advance(k * 1e-3, 1e-3)
+        cap = s.capacity
+        tight.advance(k * 1e-3, 1e-3)
+        # Same trajectory (the overflow undoes its drift; velocities then differ at 1e-15,
+        # which the granular chaos amplifies later), so the same statistics for this step.
+        assert tight.base_force == pytest.approx(plain.base_force, rel=1e-9)
+        assert tight.max_overlap_ratio == pytest.approx(plain.max_overlap_ratio, rel=1e-9)
+        if s.capacity > cap:
+            break  # the overflow step was checked: it covered all of its sub-steps
+    else:
+        pytest.fail("no neighbour-buffer overflow happened")
