@@ -307,20 +307,20 @@ PARAMETERS = (
         "storey_heights_m",
         "reals",
         (3.0, 3.0, 3.0, 3.0),
-        "frame: storey heights, comma-separated, bottom first [m]",
+        "frame: storey heights, blank-separated, bottom first [m]",
     ),
     Param(
         "floor_masses_kg",
         "reals",
         (95000.0, 90000.0, 90000.0, 90000.0),
-        "frame: lumped floor masses, comma-separated, bottom first [kg]",
+        "frame: lumped floor masses, blank-separated, bottom first [kg]",
     ),
     Param("columns_per_storey", "integer", 2, "frame: columns per storey, acting in parallel [-]"),
     Param(
         "storey_crack_depth_ratios",
         "reals",
         (0.0,),
-        "frame: crack depth ratio a/h of each storey's columns, comma-separated or one for all [-]",
+        "frame: crack depth ratio a/h of each storey's columns, blank-separated or one for all [-]",
     ),
     Param(
         "damping_kind", "string", "modal", "'modal' (ratio on two modes), 'rayleigh' (coefficients) or 'none'"

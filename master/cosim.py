@@ -309,6 +309,10 @@ def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
                 info.setdefault("frequencies_hz", {})[label or "structure"] = frame.get(modes)
                 frames.append((frame, frame_signals_of(plan, label, frame.outputs())))
         except FmuStepError as err:
+            if Interrupt.requested:  # Ctrl-C while an FMU settled: it refused the call
+                return failed(
+                    f"interrupted by the user (Ctrl-C) while the FMUs started: {err}", interrupted=True
+                )
             return failed(str(err))
         except KeyboardInterrupt:
             return failed("interrupted by the user (Ctrl-C) while the FMUs started", interrupted=True)
@@ -343,7 +347,7 @@ def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
                 [make(f, pairs) for f, pairs in frames],
             )
         except FmuStepError as err:
-            complete, message, interrupted = False, str(err), False
+            complete, message, interrupted = False, str(err), Interrupt.requested
         return loop.result(complete, message, interrupted, wall_s=time.perf_counter() - t_wall,
                            instantiated=names, info=info)  # fmt: skip
 

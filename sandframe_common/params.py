@@ -9,7 +9,9 @@ from dataclasses import dataclass
 
 from .errors import ConfigError
 
-KINDS = ("real", "integer", "boolean", "string", "reals")  # reals: a list, or comma-separated text
+# reals: a list, or numbers in text separated by blanks (commas and semicolons are read too, but
+# not written: a CSV writer such as ecos' does not quote them, and a comma shifts every column).
+KINDS = ("real", "integer", "boolean", "string", "reals")
 
 
 @dataclass(frozen=True)
@@ -25,16 +27,21 @@ class Param:
 
     @property
     def fmi_default(self):
-        """The default as the FMU variable holds it (a list as comma-separated text)."""
+        """The default as the FMU variable holds it (a list as blank-separated text)."""
         if self.kind == "reals":
             return format_reals(self.default)
         return self.default
 
 
 def format_reals(values) -> str:
+    """Numbers as the FMU's String variable holds them: blank-separated (no commas, see KINDS)."""
     if isinstance(values, str):
-        return values
-    return ",".join(repr(float(v)) for v in values)
+        values = _split_reals(values)
+    return " ".join(repr(float(v)) for v in values)
+
+
+def _split_reals(text: str) -> tuple[float, ...]:
+    return tuple(float(x) for x in text.replace(";", " ").replace(",", " ").split())
 
 
 def _type_error(path: str, value, what: str) -> ConfigError:
@@ -65,9 +72,9 @@ def coerce(param: Param, value, path: str | None = None):
         return value
     if isinstance(value, str):
         try:
-            return tuple(float(x) for x in value.replace(";", ",").split(",") if x.strip())
+            return _split_reals(value)
         except ValueError:
-            raise _type_error(path, value, "comma-separated numbers") from None
+            raise _type_error(path, value, "numbers separated by blanks") from None
     items = value if isinstance(value, list | tuple) else [value]
     out = []
     for k, x in enumerate(items):

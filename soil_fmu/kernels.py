@@ -537,244 +537,231 @@ def compute_forces_parallel(
 
 # --- time stepping --------------------------------------------------------------------------
 
+# Named slots of ``stats`` (N_STATS,), filled by run_steps.
+STAT_MAX_OVERLAP = 0  # largest overlap / radius seen [-]
+STAT_BASE_FORCE = 1  # mean normal force of the grains on the base over the steps [N]
+STAT_CONTACTS = 2  # contacts at the end (on overflow: the list size needed)
+STAT_REBUILDS = 3  # neighbour-list rebuilds
+STAT_BASE_WORK = 4  # work of the base on the grains [J]
+STAT_KINETIC = 5  # kinetic energy at the end [J]
+STAT_GRAVITY = 6  # gravitational energy at the end [J]
+STAT_SPRINGS = 7  # contact-spring energy at the end [J]
+N_STATS = 8
+# Slots of ``out_status`` (2,).
+STATUS_CODE = 0
+STATUS_STEPS = 1
+# Slots of the force pass's own statistics (compute_forces' ``stats``, 4).
+FORCE_MAX_OVERLAP = 0
+FORCE_BASE_FORCE = 1
+FORCE_CONTACTS = 2
+FORCE_SPRINGS = 3
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _kick_drift(grains, kick, dt, tangential, ref_pos):
+    """v += kick F/m, x += dt v (and the spins' kick); returns the largest squared
+    displacement since the last list build."""
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    disp2 = 0.0
+    for i in range(pos.shape[0]):
+        im = 1.0 / mass[i]
+        vel[i, 0] += kick * force[i, 0] * im
+        vel[i, 1] += kick * force[i, 1] * im
+        pos[i, 0] += dt * vel[i, 0]
+        pos[i, 1] += dt * vel[i, 1]
+        if tangential:
+            omega[i] += kick * torque[i] / inertia[i]
+        ddx = pos[i, 0] - ref_pos[i, 0]
+        ddy = pos[i, 1] - ref_pos[i, 1]
+        disp2 = max(disp2, ddx * ddx + ddy * ddy)
+    return disp2
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _undo_drift(grains, dt, half, tangential):
+    """Take back this step's drift and half a kick: velocities synchronised again, whichever
+    kick the step began with (the caller then grows the list buffers and resumes)."""
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    for i in range(pos.shape[0]):
+        pos[i, 0] -= dt * vel[i, 0]
+        pos[i, 1] -= dt * vel[i, 1]
+        vel[i, 0] -= half * force[i, 0] / mass[i]
+        vel[i, 1] -= half * force[i, 1] / mass[i]
+        if tangential:
+            omega[i] -= half * torque[i] / inertia[i]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rebuild(grains, tables, lists, width, skin, capacity):
+    """Build the other list buffer, carry the contact history and dashpots over and make it
+    live; returns the pair count, or -(pairs needed) if the buffers are too small."""
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    kn_t, ks_t, beta_t, mu_t, mur_t = tables
+    bufs_start, bufs_j, bufs_hist, bufs_cn, current, ref_pos = lists
+    cur = current[0]
+    other = 1 - cur
+    cnt = build_neighbours(pos, radius, width, skin, bufs_start[other], bufs_j[other], capacity)
+    if cnt < 0:
+        return cnt
+    n = pos.shape[0]
+    transfer_history(n, bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_start[other], bufs_j[other],
+                     bufs_hist[other])  # fmt: skip
+    pair_damping(bufs_start[other], bufs_j[other], mass, mat, kn_t, beta_t, bufs_cn[other])
+    current[0] = other
+    for i in range(n):
+        ref_pos[i, 0] = pos[i, 0]
+        ref_pos[i, 1] = pos[i, 1]
+    return cnt
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _advance_base(motion, base, t, dt):
+    """Base state at t + dt into ``base`` (y, v, a); returns (y at t + dt, v at mid-step)."""
+    motion_kind, amp, omega_f = motion
+    half = 0.5 * dt
+    if motion_kind == MOTION_CONSTANT_ACCELERATION:
+        v_half = base[1] + half * base[2]
+        base[0] += dt * v_half
+        base[1] = v_half + half * base[2]
+        return base[0], v_half
+    _, v_half, _ = base_motion(motion_kind, amp, omega_f, t + half, base)
+    yb, vb, ab = base_motion(motion_kind, amp, omega_f, t + dt, base)
+    base[0], base[1], base[2] = yb, vb, ab
+    return yb, v_half
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _force_pass(
+    grains, tables, lists, wall, gravity, width, base_y, base_v, dt, tangential, rolling, scratch
+):
+    """Forces at the new positions, serial or threaded (by the scratch buffers' chunk count)."""
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    kn_t, ks_t, beta_t, mu_t, mur_t = tables
+    bufs_start, bufs_j, bufs_hist, bufs_cn, current, ref_pos = lists
+    wall_hist, wall_cn = wall
+    fbuf, tbuf, cstats, fstats = scratch
+    cur = current[0]
+    if fbuf.shape[0] > 1:
+        compute_forces_parallel(
+            pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
+            bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_cn[cur], wall_hist, wall_cn, dt, tangential,
+            rolling, force, torque, fstats, fbuf, tbuf, cstats,
+        )  # fmt: skip
+    else:
+        compute_forces(
+            pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
+            bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_cn[cur], wall_hist, wall_cn, dt, tangential,
+            rolling, force, torque, fstats,
+        )  # fmt: skip
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _damp_locally(grains, alpha):
+    """Cundall's non-viscous damping, F -= alpha |F| sign(v) per component (settling only)."""
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    for i in range(pos.shape[0]):
+        for c in range(2):
+            if vel[i, c] != 0.0:
+                force[i, c] -= alpha * abs(force[i, c]) * math.copysign(1.0, vel[i, c])
+        if omega[i] != 0.0:
+            torque[i] -= alpha * abs(torque[i]) * math.copysign(1.0, omega[i])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _closing_kick(grains, half, tangential):
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    for i in range(pos.shape[0]):
+        im = 1.0 / mass[i]
+        vel[i, 0] += half * force[i, 0] * im
+        vel[i, 1] += half * force[i, 1] * im
+        if tangential:
+            omega[i] += half * torque[i] / inertia[i]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _energies(grains, gravity):
+    """(kinetic, gravitational) energy of the grains [J]."""
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    ke = 0.0
+    pe = 0.0
+    for i in range(pos.shape[0]):
+        ke += 0.5 * (mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2) + inertia[i] * omega[i] ** 2)
+        pe += mass[i] * gravity * pos[i, 1]
+    return ke, pe
+
 
 @njit(cache=True, error_model="numpy")
-def run_steps(
-    n_steps,
-    t0,
-    dt,
-    pos,
-    vel,
-    omega,
-    force,
-    torque,
-    radius,
-    mass,
-    inertia,
-    mat,
-    kn_t,
-    ks_t,
-    beta_t,
-    mu_t,
-    mur_t,
-    gravity,
-    width,
-    motion_kind,
-    amp,
-    omega_f,
-    base,
-    bufs_start,
-    bufs_j,
-    bufs_hist,
-    bufs_cn,
-    current,
-    wall_hist,
-    wall_cn,
-    ref_pos,
-    skin,
-    capacity,
-    tangential,
-    rolling,
-    local_damping,
-    max_overlap_ratio,
-    stats,
-    out_status,
-    fbuf,
-    tbuf,
-    cstats,
-):
+def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params, stats, out_status, scratch):
     """Advance ``n_steps`` velocity-Verlet steps of size ``dt`` from time ``t0``.
 
-    ``bufs_*`` hold two neighbour-list buffers (index 0/1); ``current`` (1,) says which is
-    live and is updated on rebuilds (rebuilt when a grain has moved more than skin/2 since
-    the last build). ``base`` (3,) is the base (y, v, a), updated. ``local_damping`` (0..1)
-    is Cundall's non-viscous damping, F -= alpha |F| sign(v) per component, used only while a
-    deposit settles. ``stats`` (8,): [0] largest overlap ratio seen, [1] mean base force
-    over the steps [N], [2] contacts at the end (or the list size needed on overflow),
-    [3] rebuild count, [4] work of the base on the grains [J], [5] kinetic, [6]
-    gravitational and [7] contact-spring energy at the end [J]. ``out_status`` (2,):
-    [status code, steps done]. ``fbuf``, ``tbuf``, ``cstats``: per-thread force buffers (see
-    :func:`compute_forces_parallel`); with one chunk the serial force pass runs.
-    Allocates nothing per step.
+    grains : (pos, vel, omega, force, torque, radius, mass, inertia, mat), updated
+    tables : (kn, ks, beta, mu, mu_roll) pair tables
+    lists : (starts, js, hists, cns, current, ref_pos): two neighbour-list buffers (index 0/1),
+        ``current`` (1,) says which is live (a rebuild, when a grain has moved more than
+        skin/2 since the last build, makes the other one live)
+    wall : (wall_hist, wall_cn) contact history and dashpots against the base
+    motion : (kind, amp, omega_f) of the base; ``base`` (3,) its (y, v, a), updated
+    params : (gravity, width, skin, capacity, tangential, rolling, local_damping,
+        max_overlap_ratio); ``local_damping`` (0..1) is used only while a deposit settles
+    stats : (N_STATS,) written at the named STAT_* slots; out_status : (2,) [code, steps done]
+    scratch : (fbuf, tbuf, cstats, fstats) force buffers (see compute_forces_parallel; one
+        chunk runs the serial pass) and the force pass's statistics (4,)
+
+    Kick and drift: the closing half kick of a step and the next one's opening half kick are
+    one kick of dt (the forces did not change between them), so the grains are swept once per
+    step; the call starts and ends with half kicks (synchronised velocities). Allocates nothing.
     """
-    n = pos.shape[0]
-    fstats = np.zeros(4)
-    cur = current[0]
+    gravity, width, skin, capacity, tangential, rolling, local_damping, max_overlap_ratio = params
+    fstats = scratch[3]
     max_ratio_seen = 0.0
     base_force_sum = 0.0
     base_work = 0.0
     rebuilds = 0
     half = 0.5 * dt
     steps_done = n_steps
-    out_status[0] = STATUS_OK
+    out_status[STATUS_CODE] = STATUS_OK
     for step in range(n_steps):
         t = t0 + step * dt
-        # Kick and drift: the closing half kick of the previous step and this step's opening
-        # half kick are one kick of dt (the forces did not change between them), so the grains
-        # are swept once per step; the call starts and ends with half kicks (synchronised v).
-        kick = half if step == 0 else dt
-        disp2 = 0.0
-        for i in range(n):
-            im = 1.0 / mass[i]
-            vel[i, 0] += kick * force[i, 0] * im
-            vel[i, 1] += kick * force[i, 1] * im
-            pos[i, 0] += dt * vel[i, 0]
-            pos[i, 1] += dt * vel[i, 1]
-            if tangential:
-                omega[i] += kick * torque[i] / inertia[i]
-            ddx = pos[i, 0] - ref_pos[i, 0]
-            ddy = pos[i, 1] - ref_pos[i, 1]
-            disp2 = max(disp2, ddx * ddx + ddy * ddy)
-        # Neighbour list.
+        disp2 = _kick_drift(grains, half if step == 0 else dt, dt, tangential, lists[5])
         if disp2 > 0.25 * skin * skin:
-            other = 1 - cur
-            cnt = build_neighbours(pos, radius, width, skin, bufs_start[other], bufs_j[other], capacity)
+            cnt = _rebuild(grains, tables, lists, width, skin, capacity)
             if cnt < 0:
-                # Undo this step's drift so the caller can grow the buffers and resume; taking
-                # half a kick off leaves the velocities synchronised, whichever kick this was.
-                for i in range(n):
-                    pos[i, 0] -= dt * vel[i, 0]
-                    pos[i, 1] -= dt * vel[i, 1]
-                    vel[i, 0] -= half * force[i, 0] / mass[i]
-                    vel[i, 1] -= half * force[i, 1] / mass[i]
-                    if tangential:
-                        omega[i] -= half * torque[i] / inertia[i]
-                out_status[0] = STATUS_NEIGHBOUR_OVERFLOW
-                out_status[1] = step
+                _undo_drift(grains, dt, half, tangential)
+                out_status[STATUS_CODE] = STATUS_NEIGHBOUR_OVERFLOW
+                out_status[STATUS_STEPS] = step
                 # The statistics of the steps done so far: the caller resumes and combines them.
-                stats[0] = max_ratio_seen
-                stats[1] = base_force_sum / max(step, 1)
-                stats[2] = -cnt
-                current[0] = cur
-                stats[4] = base_work
+                stats[STAT_MAX_OVERLAP] = max_ratio_seen
+                stats[STAT_BASE_FORCE] = base_force_sum / max(step, 1)
+                stats[STAT_CONTACTS] = -cnt
+                stats[STAT_BASE_WORK] = base_work
                 return
-            transfer_history(
-                n,
-                bufs_start[cur],
-                bufs_j[cur],
-                bufs_hist[cur],
-                bufs_start[other],
-                bufs_j[other],
-                bufs_hist[other],
-            )
-            pair_damping(bufs_start[other], bufs_j[other], mass, mat, kn_t, beta_t, bufs_cn[other])
-            cur = other
             rebuilds += 1
-            for i in range(n):
-                ref_pos[i, 0] = pos[i, 0]
-                ref_pos[i, 1] = pos[i, 1]
-        # Base at the end of the step and its mid-step velocity.
-        if motion_kind == MOTION_CONSTANT_ACCELERATION:
-            v_half = base[1] + half * base[2]
-            base[0] += dt * v_half
-            base[1] = v_half + half * base[2]
-            base_y = base[0]
-        else:
-            _, v_half, _ = base_motion(motion_kind, amp, omega_f, t + half, base)
-            yb, vb, ab = base_motion(motion_kind, amp, omega_f, t + dt, base)
-            base[0], base[1], base[2] = yb, vb, ab
-            base_y = yb
-        if fbuf.shape[0] > 1:
-            compute_forces_parallel(
-                pos,
-                vel,
-                omega,
-                radius,
-                mass,
-                mat,
-                kn_t,
-                ks_t,
-                mu_t,
-                mur_t,
-                gravity,
-                width,
-                base_y,
-                v_half,
-                bufs_start[cur],
-                bufs_j[cur],
-                bufs_hist[cur],
-                bufs_cn[cur],
-                wall_hist,
-                wall_cn,
-                dt,
-                tangential,
-                rolling,
-                force,
-                torque,
-                fstats,
-                fbuf,
-                tbuf,
-                cstats,
-            )
-        else:
-            compute_forces(
-                pos,
-                vel,
-                omega,
-                radius,
-                mass,
-                mat,
-                kn_t,
-                ks_t,
-                mu_t,
-                mur_t,
-                gravity,
-                width,
-                base_y,
-                v_half,
-                bufs_start[cur],
-                bufs_j[cur],
-                bufs_hist[cur],
-                bufs_cn[cur],
-                wall_hist,
-                wall_cn,
-                dt,
-                tangential,
-                rolling,
-                force,
-                torque,
-                fstats,
-            )
+        base_y, v_half = _advance_base(motion, base, t, dt)
+        _force_pass(
+            grains, tables, lists, wall, gravity, width, base_y, v_half, dt, tangential, rolling, scratch
+        )
         if local_damping > 0.0:
-            for i in range(n):
-                for c in range(2):
-                    if vel[i, c] != 0.0:
-                        force[i, c] -= local_damping * abs(force[i, c]) * math.copysign(1.0, vel[i, c])
-                if omega[i] != 0.0:
-                    torque[i] -= local_damping * abs(torque[i]) * math.copysign(1.0, omega[i])
-        base_force_sum += fstats[1]
-        base_work += fstats[1] * v_half * dt  # the base pushes the grains up with fstats[1]
-        if fstats[0] > max_ratio_seen:
-            max_ratio_seen = fstats[0]
-        if fstats[0] > max_overlap_ratio or not math.isfinite(fstats[1]):
-            out_status[0] = STATUS_OVERLAP if math.isfinite(fstats[1]) else STATUS_NON_FINITE
+            _damp_locally(grains, local_damping)
+        base_force_sum += fstats[FORCE_BASE_FORCE]
+        base_work += fstats[FORCE_BASE_FORCE] * v_half * dt  # the base pushes the grains up
+        if fstats[FORCE_MAX_OVERLAP] > max_ratio_seen:
+            max_ratio_seen = fstats[FORCE_MAX_OVERLAP]
+        if fstats[FORCE_MAX_OVERLAP] > max_overlap_ratio or not math.isfinite(fstats[FORCE_BASE_FORCE]):
+            finite = math.isfinite(fstats[FORCE_BASE_FORCE])
+            out_status[STATUS_CODE] = STATUS_OVERLAP if finite else STATUS_NON_FINITE
             steps_done = step + 1
             break
-    # Closing half kick: velocities at the step end, as the caller and the outputs expect.
-    for i in range(n):
-        im = 1.0 / mass[i]
-        vel[i, 0] += half * force[i, 0] * im
-        vel[i, 1] += half * force[i, 1] * im
-        if tangential:
-            omega[i] += half * torque[i] / inertia[i]
-    if out_status[0] == STATUS_OK:
-        out_status[1] = n_steps
-    else:
-        out_status[1] = steps_done
-    current[0] = cur
-    ke = 0.0
-    pe = 0.0
-    for i in range(n):
-        ke += 0.5 * (mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2) + inertia[i] * omega[i] ** 2)
-        pe += mass[i] * gravity * pos[i, 1]
-    stats[0] = max_ratio_seen
-    stats[1] = base_force_sum / max(steps_done, 1)
-    stats[2] = fstats[2]
-    stats[3] = rebuilds
-    stats[4] = base_work
-    stats[5] = ke
-    stats[6] = pe
-    stats[7] = fstats[3]
+    _closing_kick(grains, half, tangential)  # velocities at the step end, as the outputs expect
+    out_status[STATUS_STEPS] = n_steps if out_status[STATUS_CODE] == STATUS_OK else steps_done
+    ke, pe = _energies(grains, gravity)
+    stats[STAT_MAX_OVERLAP] = max_ratio_seen
+    stats[STAT_BASE_FORCE] = base_force_sum / max(steps_done, 1)
+    stats[STAT_CONTACTS] = fstats[FORCE_CONTACTS]
+    stats[STAT_REBUILDS] = rebuilds
+    stats[STAT_BASE_WORK] = base_work
+    stats[STAT_KINETIC] = ke
+    stats[STAT_GRAVITY] = pe
+    stats[STAT_SPRINGS] = fstats[FORCE_SPRINGS]
 
 
 @njit(cache=True, parallel=True, error_model="numpy")

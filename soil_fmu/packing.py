@@ -28,8 +28,9 @@ from .system import GrainSystem, pair_tables
 PACKING_VERSION = "2"
 SETTLE_LOCAL_DAMPING = 0.3  # Cundall's non-viscous damping coefficient, settling only
 # Settling's own step and skin, fixed (not the run's): a run's dt_fraction ladder must shake the
-# same deposit. Part of the cache key.
+# same deposit. A change here changes every deposit: bump PACKING_VERSION with it.
 SETTLE_NUMERICS = Numerics(dt_fraction=0.02, skin_ratio=0.3)
+SETTLE_CHUNK_GRAIN_STEPS = 5e7  # at most this much work (a few seconds) between progress/Ctrl-C checks
 SETTLE_MAX_TIME_S = 30.0
 
 
@@ -40,7 +41,6 @@ def cache_dir() -> Path:
 def deposit_key(deposit: Deposit) -> str:
     fields = dataclasses.asdict(deposit)
     fields["_version"] = PACKING_VERSION
-    fields["_settle"] = dataclasses.asdict(SETTLE_NUMERICS)
     blob = json.dumps(fields, sort_keys=True, default=str).encode()
     return hashlib.sha256(blob).hexdigest()[:20]
 
@@ -109,9 +109,13 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
     dt = SETTLE_NUMERICS.dt_fraction * contact_period(mass, tables[0])
     sys_.compute_forces(dt)
     scale = float(np.sum(mass * max(deposit.gravity_m_s2, 1e-3) * radius))
-    # About 1e7 grain-steps (a fraction of a second) per kernel call: progress and Ctrl-C are
-    # seen between calls, whatever the deposit size.
-    chunk = max(1, min(int(0.01 / dt), int(1e7 / radius.size)))
+    # 0.01 s of settling per kernel call, fewer steps for very large deposits: progress and
+    # Ctrl-C are seen between calls. (The chunk sets where the kinetic energy is sampled and
+    # where the kernel's half kicks fall, so it changes the settled deposit: keep it unless
+    # PACKING_VERSION changes.)
+    chunk = max(1, int(0.01 / dt))
+    if chunk * radius.size > SETTLE_CHUNK_GRAIN_STEPS:
+        chunk = max(1, int(SETTLE_CHUNK_GRAIN_STEPS / radius.size))
     t = 0.0
     while True:
         sys_.run(chunk, t, dt, K.MOTION_CONSTANT_ACCELERATION, local_damping=SETTLE_LOCAL_DAMPING)

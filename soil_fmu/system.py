@@ -108,7 +108,7 @@ class GrainSystem:
         self.ref_pos = self.pos.copy()
         self.current = np.zeros(1, np.int64)
         self.status = np.zeros(2, np.int64)
-        self.stats = np.zeros(8)
+        self.stats = np.zeros(K.N_STATS)
         self.capacity = 0
         self._energy = None
         self._pe_start = 0.0
@@ -124,6 +124,18 @@ class GrainSystem:
         self._fbuf = np.zeros((k if k > 1 else 1, n if k > 1 else 1, 2))
         self._tbuf = np.zeros((k if k > 1 else 1, n if k > 1 else 1))
         self._cstats = np.zeros((k if k > 1 else 1, 4))
+        self._scratch = (self._fbuf, self._tbuf, self._cstats, np.zeros(4))
+
+    @property
+    def _grains(self):
+        return (self.pos, self.vel, self.omega, self.force, self.torque, self.radius, self.mass, self.inertia,
+                self.mat)  # fmt: skip
+
+    def _tables(self):
+        return (self.kn, self.ks, self.beta, self.mu, self.mur)
+
+    def _lists(self):
+        return (self.nb_start, self.nb_j, self.nb_hist, self.nb_cn, self.current, self.ref_pos)
 
     def set_tables(self, tables):
         self.kn, self.ks, self.beta, self.mu, self.mur = (np.ascontiguousarray(t) for t in tables)
@@ -219,30 +231,29 @@ class GrainSystem:
         self._pe_start = self.potential_energy()
         while done < n_steps:
             K.run_steps(
-                n_steps - done, t0 + done * dt, dt, self.pos, self.vel, self.omega, self.force,
-                self.torque, self.radius, self.mass, self.inertia, self.mat, self.kn, self.ks, self.beta,
-                self.mu, self.mur, self.gravity, self.width, motion_kind, amp, omega_f, self.base,
-                self.nb_start, self.nb_j, self.nb_hist, self.nb_cn, self.current, self.wall_hist,
-                self.wall_cn, self.ref_pos, self.skin,
-                self.capacity, self.tangential, self.rolling, local_damping, max_overlap_ratio, self.stats,
-                self.status, self._fbuf, self._tbuf, self._cstats,
+                n_steps - done, t0 + done * dt, dt, self._grains, self._tables(), self._lists(),
+                (self.wall_hist, self.wall_cn), (motion_kind, amp, omega_f), self.base,
+                (self.gravity, self.width, self.skin, self.capacity, self.tangential, self.rolling,
+                 local_damping, max_overlap_ratio),
+                self.stats, self.status, self._scratch,
             )  # fmt: skip
-            steps = int(self.status[1])
+            steps = int(self.status[K.STATUS_STEPS])
             done += steps
-            work += float(self.stats[4])
-            max_ratio = max(max_ratio, float(self.stats[0]))
-            force_sum += float(self.stats[1]) * steps
-            self._energy = float(self.stats[5] + self.stats[6] + self.stats[7])
-            code = int(self.status[0])
+            work += float(self.stats[K.STAT_BASE_WORK])
+            max_ratio = max(max_ratio, float(self.stats[K.STAT_MAX_OVERLAP]))
+            force_sum += float(self.stats[K.STAT_BASE_FORCE]) * steps
+            e = self.stats
+            self._energy = float(e[K.STAT_KINETIC] + e[K.STAT_GRAVITY] + e[K.STAT_SPRINGS])
+            code = int(self.status[K.STATUS_CODE])
             if code == K.STATUS_NEIGHBOUR_OVERFLOW:
-                self._grow(int(self.stats[2]))
+                self._grow(int(self.stats[K.STAT_CONTACTS]))
                 continue
             if code != K.STATUS_OK:
                 t_fail = t0 + done * dt
                 what = (
                     "a non-finite force"
                     if code == K.STATUS_NON_FINITE
-                    else f"an overlap of {self.stats[0]:.3g} x the grain radius (limit {max_overlap_ratio})"
+                    else f"an overlap of {max_ratio:.3g} x the grain radius (limit {max_overlap_ratio})"
                 )
                 raise SoilInstabilityError(
                     f"DEM integration unstable at t = {t_fail:.6g} s (step {done} of this call, "
@@ -258,11 +269,11 @@ class GrainSystem:
                     f"(dt = {dt:.4g} s): the energy grew by {excess:.3g} J more than the base put in "
                     f"(allowed {tol:.3g} J). Use a smaller numerics.dt_s or the automatic step."
                 )
-        self.stats[4] = work
+        self.stats[K.STAT_BASE_WORK] = work
         # After a buffer overflow the kernel was called more than once: the step's statistics
         # cover all of its calls.
-        self.stats[0] = max_ratio
-        self.stats[1] = force_sum / max(done, 1)
+        self.stats[K.STAT_MAX_OVERLAP] = max_ratio
+        self.stats[K.STAT_BASE_FORCE] = force_sum / max(done, 1)
         return self.stats
 
     # -- state (rollback of a refused step; FMU get/set state) -----------------------------------

@@ -48,7 +48,7 @@ def ours():
 def ecos_binary():
     try:
         import ecospy
-    except ImportError:
+    except (ImportError, OSError):  # OSError: its library needs Debian's libtbb12
         return None
     exe = Path(ecospy.__file__).parent / "binaries" / "ecos"
     if not exe.exists():
@@ -87,12 +87,22 @@ def test_ecos_runs_the_exported_ssp(ours, tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     rows = list(csv.reader(open(tmp_path / "tp.csv")))
     head = [h.strip() for h in rows[0]]
-    col = head.index("frame::node4.acceleration[REAL]")
-    theirs = np.array([float(r[col]) for r in rows[1:]])
-    # ecos logs the state at the start of each step (t = 0 .. 0.049): our samples 0 .. n-1.
-    ref = ours.signals["node4.acceleration"][: theirs.size]
-    np.testing.assert_allclose(theirs, ref, rtol=0, atol=6e-7 + 1e-5 * np.max(np.abs(ref)))
-    assert np.max(np.abs(theirs)) > 1.0
+    # Every row as long as the header: String parameters are written unquoted, so a list
+    # parameter holding commas once shifted every later column (the soil's looked like zeros).
+    assert all(len(r) == len(head) for r in rows[1:])
+    for column, ours_name in (
+        ("frame::node4.acceleration[REAL]", "node4.acceleration"),
+        ("soil::surface_acceleration[REAL]", "surface_acceleration"),
+        ("soil::bedrock_acceleration[REAL]", "bedrock_acceleration"),
+    ):
+        col = head.index(column)
+        theirs = np.array([float(r[col]) for r in rows[1:]])
+        # ecos logs the state at the start of each step (t = 0 .. 0.049): our samples 0 .. n-1.
+        ref = ours.signals[ours_name][: theirs.size]
+        np.testing.assert_allclose(
+            theirs, ref, rtol=0, atol=6e-7 + 1e-5 * np.max(np.abs(ref)), err_msg=column
+        )
+        assert np.max(np.abs(theirs)) > 0.5
 
 
 def test_libcosim_runs_both_fmus(ours):
