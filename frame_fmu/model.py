@@ -65,6 +65,23 @@ class FrameModel:
     def substeps(self, h: float) -> int:
         return self.config.substeps(h)
 
+    def get_state(self) -> dict:
+        """A copy of the Newmark state (x, v, a), the held input and the clock; the matrices
+        and their factorisation follow from the config and the step size."""
+        it = self.integrator
+        return {"x": it.x.copy(), "v": it.v.copy(), "a": it.a.copy(),
+                "base_acceleration_m_s2": self.base_acceleration_m_s2, "time_s": self.time_s}  # fmt: skip
+
+    def set_state(self, state: dict) -> None:
+        it = self.integrator
+        if np.shape(state["x"]) != it.x.shape:
+            raise ConfigError(
+                f"state of {np.size(state['x'])} DOFs is not allowed: this structure has {it.x.size}"
+            )
+        it.x[:], it.v[:], it.a[:] = state["x"], state["v"], state["a"]
+        self.base_acceleration_m_s2 = float(state["base_acceleration_m_s2"])
+        self.time_s = float(state["time_s"])
+
     def advance(self, t: float, h: float, base_acceleration_m_s2: float) -> None:
         """Advance from ``t`` to ``t + h`` [s] under a base acceleration [m/s2] held over the step.
 

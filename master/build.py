@@ -106,7 +106,10 @@ def _build_here(spec: FmuSpec, dest: Path, layout: dict | None = None) -> Path:
         req.write_text(requirements_text())
         extra.append(req)
         try:
-            FmuBuilder.build_FMU(script, dest=dest, project_files=extra)
+            # Both slaves implement the whole state (sandframe_common.fmi_slave): advertise it.
+            FmuBuilder.build_FMU(
+                script, dest=dest, project_files=extra, canGetAndSetFMUstate=True, canSerializeFMUstate=True
+            )
         finally:
             # The builder imports the script by module name; drop it so a rebuild re-reads it.
             sys.modules.pop(spec.module_name, None)

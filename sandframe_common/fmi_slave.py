@@ -24,9 +24,11 @@ garbage collector would later walk into a freed object (seen here as a segfault 
 """
 
 import ctypes
+import io
 import math
 import sys
 
+import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
@@ -195,3 +197,73 @@ class GuardedSlave(Fmi2Slave):
 
     def terminate(self):
         pass
+
+    # -- the whole state (fmi2Get/SetFMUstate, fmi2(De)SerializeFMUstate) -------------------------
+    # The state is a dict of copies: the model's get_state() (grains, contact history, base,
+    # clock, outputs; the frame's Newmark state), the inputs' values and the next expected
+    # communication point. Serialised as an .npz archive (no pickle: a host's bytes are data).
+    def _inputs(self) -> list[str]:
+        return [v.name for v in self.vars.values() if v.causality == Fmi2Causality.input]
+
+    def _get_fmu_state(self):
+        try:
+            return {
+                "model": None if self.model is None else self.model.get_state(),
+                "inputs": {name: float(getattr(self, name)) for name in self._inputs()},
+                "t_next": self._t_next,
+            }
+        except Exception as err:  # noqa: BLE001
+            self._refuse("getFMUstate", f"{self.modelName}: {type(err).__name__}: {err}")
+
+    def _set_fmu_state(self, state):
+        try:
+            if not isinstance(state, dict) or "_invalid" in state:
+                why = state.get("_invalid", "not a state") if isinstance(state, dict) else "not a state"
+                raise ValueError(f"the FMU state cannot be used: {why}")
+            if (state["model"] is None) != (self.model is None):
+                raise ValueError("the FMU state and this instance are not both initialised")
+            if self.model is not None:
+                self.model.set_state(state["model"])
+            for name, value in state["inputs"].items():
+                setattr(self, name, float(value))
+            self._t_next = state["t_next"]
+            if self.model is not None:
+                self.publish()
+        except FmuRefusal:
+            raise
+        except Exception as err:  # noqa: BLE001
+            self._refuse("setFMUstate", f"{self.modelName}: {type(err).__name__}: {err}")
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        flat = {"t_next": np.array(np.nan if state["t_next"] is None else state["t_next"])}
+        for name, value in state["inputs"].items():
+            flat[f"inputs/{name}"] = np.array(value)
+        if state["model"] is not None:
+            for key, value in state["model"].items():
+                flat[f"model/{key}"] = np.asarray(value)
+        buf = io.BytesIO()
+        np.savez(buf, **flat)
+        return buf.getvalue()
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes):
+        # Never raises (a static method has no instance to refuse with): bad bytes become a
+        # state that _set_fmu_state refuses with the reason.
+        try:
+            with np.load(io.BytesIO(bytes(data)), allow_pickle=False) as arc:
+                flat = {k: arc[k] for k in arc.files}
+            model = {k[6:]: _scalar(v) for k, v in flat.items() if k.startswith("model/")}
+            t_next = float(flat["t_next"])
+            return {
+                "model": model or None,
+                "inputs": {k[7:]: float(v) for k, v in flat.items() if k.startswith("inputs/")},
+                "t_next": None if math.isnan(t_next) else t_next,
+            }
+        except Exception as err:  # noqa: BLE001
+            return {"_invalid": f"{type(err).__name__}: {err}"}
+
+
+def _scalar(a: np.ndarray):
+    """0-d arrays back to Python numbers (the models keep scalars as floats and ints)."""
+    return a.item() if a.ndim == 0 else a

@@ -193,6 +193,34 @@ class SoilModel:
     def substeps(self, h: float) -> int:
         return max(1, math.ceil(h / self.dt_s - 1e-9))
 
+    # -- the whole state (FMU get/set/serialize state, checkpoints) --------------------------------
+    def get_state(self) -> dict:
+        """A copy of everything the next step depends on: grains, the live neighbour list with
+        its contact history, the base's state, clock, accumulators and outputs. Restoring it
+        with :meth:`set_state` continues bit-identically."""
+        state = self.system.new_state()
+        self.system.save_state(state)
+        state.update({k: getattr(self, k) for k in self._OUTPUT_NAMES})
+        state.update(
+            time_s=self.time_s,
+            grain_steps=self.grain_steps,
+            probe_acceleration=self.probe_acceleration.copy(),
+        )
+        return state
+
+    def set_state(self, state: dict) -> None:
+        """Back to a state from :meth:`get_state` (of a model of the same deposit)."""
+        if state["pos"].shape != self.system.pos.shape:
+            raise ConfigError(
+                f"state of {state['pos'].shape[0]} grains is not allowed: this deposit has {self.n_grains}"
+            )
+        self.system.restore_state(state)
+        for k in self._OUTPUT_NAMES:
+            setattr(self, k, float(state[k]))
+        self.time_s = float(state["time_s"])
+        self.grain_steps = int(state["grain_steps"])
+        self.probe_acceleration = np.array(state["probe_acceleration"], dtype=float)
+
     _OUTPUT_NAMES = (
         "surface_acceleration",
         "surface_velocity",

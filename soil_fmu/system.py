@@ -300,7 +300,7 @@ class GrainSystem:
         state["nb_j"][:m] = nbj[:m]
         state["nb_hist"][:m] = hist[:m]
         state["nb_cn"][:m] = cn[:m]
-        state["_energy"] = self._energy
+        state["_energy"] = math.nan if self._energy is None else self._energy
 
     def restore_state(self, state: dict) -> None:
         """Back to a state saved by :meth:`save_state` (the list goes into buffer 0)."""
@@ -314,7 +314,8 @@ class GrainSystem:
         self.nb_j[0][:m] = state["nb_j"][:m]
         self.nb_hist[0][:m] = state["nb_hist"][:m]
         self.nb_cn[0][:m] = state["nb_cn"][:m]
-        self._energy = state["_energy"]
+        energy = float(state["_energy"])
+        self._energy = None if math.isnan(energy) else energy
 
     def _grow(self, needed: int) -> None:
         """Grow both neighbour buffers, keeping the live list and its history."""
