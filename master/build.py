@@ -84,6 +84,9 @@ def build_fmu(spec: FmuSpec, dest: Path | None = None, layout: dict | None = Non
     needed = f"binaries/linux64/{spec.model_name}.so"
     if needed not in names or "resources/pythonfmu/fmi2slave.py" not in names:
         raise RuntimeError(f"built {dest} lacks {needed} or the pythonfmu sources")
+    from .fmu_units import add_units
+
+    add_units(dest)  # units the FMI way (pythonfmu 0.7 cannot declare them)
     return dest
 
 

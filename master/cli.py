@@ -50,14 +50,21 @@ def cmd_info(args) -> int:
     if md.description:
         print(md.description)
     rows = [
-        (v.causality, v.name, v.type, "" if v.start is None else str(v.start), v.description or "")
+        (
+            v.causality,
+            v.name,
+            v.type,
+            v.unit or "",
+            "" if v.start is None else str(v.start),
+            v.description or "",
+        )
         for v in md.modelVariables
     ]
     order = {"parameter": 0, "input": 1, "output": 2, "local": 3}
     rows.sort(key=lambda r: order.get(r[0], 9))
     w = max(len(r[1]) for r in rows)
-    for causality, name, typ, start, desc in rows:
-        print(f"  {causality:<10} {name:<{w}} {typ:<8} {start:<14} {desc}")
+    for causality, name, typ, unit, start, desc in rows:
+        print(f"  {causality:<10} {name:<{w}} {typ:<8} {unit:<6} {start:<14} {desc}")
     return 0
 
 

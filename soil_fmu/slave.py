@@ -54,8 +54,10 @@ class SettleProgress:
 
 class SoilDeposit(GuardedSlave):
     author = "sandframe"
-    # The paper's 3 s at a 1 ms communication step.
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=3.0, step_size=1e-3)
+    # 1 s at a 1 ms communication step: fmpy's simulate steps a co-simulation FMU at its output
+    # interval, which it doubles while the run has more than 1000 of them (3 s gave 4 ms), so
+    # a plain `fmpy simulate` gets 1 ms. For the paper's 3 s: --stop-time 3 --output-interval 1e-3.
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
     description = (
         "2D DEM sand deposit (round grains, spring-dashpot contacts, Coulomb friction, gravity, "
         "layers) in a laterally periodic column shaken vertically at its rigid base; outputs the "

@@ -70,3 +70,10 @@ def test_simulate_fmu_runs_the_frame_at_its_step(frame_fmu_path):
     res = simulate_fmu(str(frame_fmu_path), stop_time=0.01, output_interval=1e-3)
     assert len(res) == 11 and np.isfinite(res["node4.displacement"]).all()
     assert read_model_description(str(frame_fmu_path)).defaultExperiment.stepSize == "0.001"
+
+
+def test_plain_fmpy_simulate_steps_at_one_millisecond(frame_fmu_path):
+    # fmpy derives a co-simulation FMU's step from the default experiment (and doubles it while
+    # there would be more than 1000 steps): the FMUs' 1 s / 1 ms experiment gives 1 ms.
+    res = simulate_fmu(str(frame_fmu_path))
+    assert np.allclose(np.diff(res["time"]), 1e-3) and res["time"][-1] == pytest.approx(1.0)

@@ -99,10 +99,25 @@ def test_model_description_has_default_experiment_and_units(frame_fmu_path, soil
 
     for path in (frame_fmu_path, soil_fmu_path):
         md = read_model_description(str(path))
-        assert md.defaultExperiment.stopTime == "3.0" and md.defaultExperiment.stepSize == "0.001"
+        assert md.defaultExperiment.stopTime == "1.0" and md.defaultExperiment.stepSize == "0.001"
         for v in md.modelVariables:
             if v.type == "Real" and v.causality in ("input", "output", "parameter"):
                 assert v.description and "[" in v.description, v.name  # the unit, in brackets
+        # Units the FMI way: declared (SI exponents) and set on the variables, read back by fmpy.
+        units = {u.name: u.baseUnit for u in md.unitDefinitions}
+        by_name = {v.name: v for v in md.modelVariables}
+        if "surface_acceleration" in by_name:
+            assert by_name["surface_acceleration"].unit == "m/s2"
+            assert by_name["base_force"].unit == "N" and (units["N"].kg, units["N"].m, units["N"].s) == (
+                1,
+                1,
+                -2,
+            )
+            assert by_name["amplitude"].unit is None  # m, m/s or m/s2 by kind: no single unit
+        else:
+            assert by_name["node4.displacement"].unit == "m" and by_name["youngs_modulus_pa"].unit == "Pa"
+            assert (units["Pa"].kg, units["Pa"].m, units["Pa"].s) == (1, -1, -2)
+        assert all(v.unit in units for v in md.modelVariables if v.unit)
 
 
 def test_output_node_count_is_set_at_build(tmp_path):
