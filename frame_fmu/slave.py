@@ -16,6 +16,13 @@ import json
 import math
 import os
 
+try:  # inside an FMU: run the packages it carries, from a stable per-user copy (warm numba cache)
+    import sandframe_bootstrap
+
+    sandframe_bootstrap.use_bundle(os.path.dirname(os.path.abspath(__file__)))
+except ImportError:  # in-process or at build time: the installed packages
+    pass
+
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial
 

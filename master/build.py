@@ -2,8 +2,9 @@
 
 Each slave script is copied under a unique module name before building: under
 fmpy both FMUs share one interpreter and ``sys.modules``, and two modules both
-called ``slave`` would collide. The slaves import the installed physics
-packages, so the host Python needs this project installed (see ``sandframe fmu-env``).
+called ``slave`` would collide. Each FMU carries our packages it needs in ``resources/``
+(see sandframe_common/bootstrap.py) and lists only public packages in requirements.txt, so
+a host needs numpy, scipy/numba and pythonfmu's runtime, not this project.
 """
 
 import importlib.util
@@ -25,6 +26,9 @@ class FmuSpec:
 
 
 FRAME = FmuSpec("CrackedFrame", "frame_fmu", "sandframe_frame_slave")
+# What each FMU carries in resources/ (our packages) and asks the host for (requirements.txt).
+BUNDLED = {"frame_fmu": ("sandframe_common", "frame_fmu"), "soil_fmu": ("sandframe_common", "soil_fmu")}
+REQUIRED = {"frame_fmu": ("numpy", "scipy"), "soil_fmu": ("numpy", "numba")}
 SOIL = FmuSpec("SoilDeposit", "soil_fmu", "sandframe_soil_slave")
 SPECS = {spec.model_name: spec for spec in (FRAME, SOIL)}
 
@@ -45,19 +49,21 @@ def is_stale(spec: FmuSpec, fmu_file: Path) -> bool:
     if not fmu_file.exists():
         return True
     built = fmu_file.stat().st_mtime
-    return any(p.stat().st_mtime > built for p in package_dir(spec.package).glob("*.py"))
+    return any(
+        p.stat().st_mtime > built for pkg in BUNDLED[spec.package] for p in package_dir(pkg).glob("*.py")
+    )
 
 
-def requirements_text() -> str:
+def requirements_text(package: str) -> str:
+    """Public packages only: our own code travels inside the FMU (resources/)."""
     from importlib.metadata import PackageNotFoundError, version
 
     lines = []
-    for dist in ("numpy", "scipy", "numba"):
+    for dist in REQUIRED[package]:
         try:
             lines.append(f"{dist}>={version(dist)}")
         except PackageNotFoundError:
             lines.append(dist)
-    lines.append("sandframe  # this project: pip install <checkout of sandframe>")
     return "\n".join(lines) + "\n"
 
 
@@ -106,8 +112,16 @@ def _build_here(spec: FmuSpec, dest: Path, layout: dict | None = None) -> Path:
             layout_file.write_text(json.dumps(layout))
             extra.append(layout_file)
         req = tmp / "requirements.txt"
-        req.write_text(requirements_text())
+        req.write_text(requirements_text(spec.package))
         extra.append(req)
+        bundle = tmp / "bundle"
+        for pkg in BUNDLED[spec.package]:
+            skip = shutil.ignore_patterns("__pycache__", "*.pyc")
+            shutil.copytree(package_dir(pkg), bundle / pkg, ignore=skip)
+            extra.append(bundle / pkg)
+        boot = tmp / "sandframe_bootstrap.py"
+        shutil.copy2(package_dir("sandframe_common") / "bootstrap.py", boot)
+        extra.append(boot)
         try:
             # Both slaves implement the whole state (sandframe_common.fmi_slave): advertise it.
             FmuBuilder.build_FMU(

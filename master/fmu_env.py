@@ -2,9 +2,9 @@
 
 pythonfmu 0.7 binaries do not link libpython: inside a Python host they use the running
 interpreter; any other process must preload the interpreter's shared library, and point
-PYTHONHOME at its installation and PYTHONPATH at the packages the slaves import (numpy,
-scipy, numba, pythonfmu and this project). PYTHONPATH entries are not "site" folders, so
-.pth files (an editable install's hook) are not read: the project root is listed itself.
+PYTHONHOME at its installation and PYTHONPATH at the public packages the slaves import
+(numpy, scipy, numba). Our own packages and pythonfmu's Python side travel inside each FMU
+(resources/), so this project is not on the path: an FMU runs where it was never installed.
 """
 
 import os
@@ -12,8 +12,6 @@ import site
 import sys
 import sysconfig
 from pathlib import Path
-
-import master
 
 
 def environment() -> dict[str, str]:
@@ -25,8 +23,7 @@ def environment() -> dict[str, str]:
             f"this Python ({sys.executable}) has no shared libpython ({libpython}); a non-Python "
             "host cannot run pythonfmu FMUs with it: use a Python built with --enable-shared"
         )
-    paths = [str(Path(master.__file__).resolve().parent.parent)]
-    paths += [p for p in site.getsitepackages() if Path(p).exists()]
+    paths = [p for p in site.getsitepackages() if Path(p).exists()]
     return {
         "LD_PRELOAD": str(libpython),
         "PYTHONHOME": sys.base_prefix,

@@ -7,8 +7,16 @@ the deposit is settled (or loaded from the on-disk cache) in ``exit_initializati
 The build copies this file under a unique module name; imports are absolute.
 """
 
+import os
 import sys
 import time
+
+try:  # inside an FMU: run the packages it carries, from a stable per-user copy (warm numba cache)
+    import sandframe_bootstrap
+
+    sandframe_bootstrap.use_bundle(os.path.dirname(os.path.abspath(__file__)))
+except ImportError:  # in-process or at build time: the installed packages
+    pass
 
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial

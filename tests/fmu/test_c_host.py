@@ -90,6 +90,9 @@ def core(ratio):
 
 def test_two_instances_in_a_c_host_match_the_core(host, frame_fmu_path, tmp_path):
     env = {**os.environ, **environment()}
+    # The project is on no path of this process: the FMU runs the packages it carries.
+    root = str(Path(__file__).resolve().parents[2])
+    assert root not in env["PYTHONPATH"].split(os.pathsep)
     proc = run_host(host, frame_fmu_path, tmp_path, env, 2, [{}, {"storey_crack_depth_ratios": "0.6"}])
     assert proc.returncode == 0, proc.stderr
     data = np.loadtxt(proc.stdout.splitlines(), delimiter=",")

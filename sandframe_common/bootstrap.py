@@ -1,0 +1,57 @@
+"""Inside an FMU: run the Python packages the FMU carries, from a stable per-user folder.
+
+An FMU built by ``sandframe build-fmus`` carries its physics packages in ``resources/``
+(sandframe_common and soil_fmu or frame_fmu), so it runs where this project is not installed.
+Hosts unzip an FMU into a fresh temporary folder each time; numba caches compiled kernels
+beside their sources, so running from there would compile (10+ s) at every instantiation.
+:func:`use_bundle` therefore copies the packages once to
+``<cache>/code/<hash of their files>/`` (cache: $SANDFRAME_CACHE or ~/.cache/sandframe, the
+deposit cache's folder) and puts that folder first on ``sys.path``: every later process, in
+any host, imports the same files and finds numba's cache warm. The copy is atomic (a rename),
+so two processes starting at once are safe. Copied into FMUs as ``sandframe_bootstrap.py``;
+standard library only.
+"""
+
+import hashlib
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+PACKAGES = ("sandframe_common", "soil_fmu", "frame_fmu")
+
+
+def cache_root() -> Path:
+    return Path(os.environ.get("SANDFRAME_CACHE", Path.home() / ".cache" / "sandframe"))
+
+
+def _bundle_hash(resources: Path, packages: list[str]) -> str:
+    h = hashlib.sha256()
+    for pkg in packages:
+        for f in sorted((resources / pkg).rglob("*.py")):
+            h.update(str(f.relative_to(resources)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def use_bundle(resources) -> Path | None:
+    """Put the stable copy of the packages bundled in ``resources`` first on sys.path; returns
+    its folder, or None when ``resources`` holds none (e.g. at build time)."""
+    resources = Path(resources)
+    packages = [p for p in PACKAGES if (resources / p / "__init__.py").is_file()]
+    if not packages:
+        return None
+    dest = cache_root() / "code" / _bundle_hash(resources, packages)
+    if not dest.is_dir():
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".incoming-", dir=dest.parent))
+        for pkg in packages:
+            shutil.copytree(resources / pkg, tmp / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+        try:
+            os.rename(tmp, dest)  # atomic; another process may have won the race
+        except OSError:
+            shutil.rmtree(tmp, ignore_errors=True)
+    if str(dest) not in sys.path:
+        sys.path.insert(0, str(dest))
+    return dest
