@@ -2,10 +2,12 @@
 
     python benchmarks/fmu_instantiation.py
 
-Runs three fresh processes: (1) with the numba cache of soil_fmu removed and an empty
-deposit cache (compile + settle), (2) with both caches warm, and in that process (3) a
-second instance. The numba cache lives in soil_fmu/__pycache__ beside the installed
-sources, and the deposits in $SANDFRAME_CACHE, so every FMU instance shares both.
+    python benchmarks/fmu_instantiation.py --paper   # the paper's 4000-grain deposit
+
+Fresh processes with an empty $SANDFRAME_CACHE: (1) cold (the FMU's packages copied to the
+cache, kernels compiled, the deposit settled), (2) warm, and in each (3) a second instance.
+The FMU runs the packages it carries from <cache>/code/<hash>/, numba caches beside them, and
+the deposits are in the same cache: every host process that uses the FMU shares both.
 """
 
 import json
@@ -14,13 +16,13 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 CHILD = r"""
 import json, os, sys, time
 from master.build import SOIL, ensure_fmu
 from master.component import Component
-params = {"width_m": 0.3, "n_layers": 2, "n_grains": 400, "deposit_height_m": 0.4}
+small = {"width_m": 0.3, "n_layers": 2, "n_grains": 400, "deposit_height_m": 0.4}
+params = {} if sys.argv[1:] == ["--paper"] else small
 path = ensure_fmu(SOIL)
 times = []
 for k in range(2):
@@ -34,16 +36,13 @@ os._exit(0)
 
 
 def main():
-    import soil_fmu
-
-    cache = Path(soil_fmu.__file__).parent / "__pycache__"
     env = {**os.environ, "SANDFRAME_CACHE": tempfile.mkdtemp(prefix="sandframe-inst-")}
-    for f in cache.glob("*.nb[ic]"):
-        f.unlink()
     out = {}
     for label in ("cold (compile + settle)", "warm"):
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, env=env)
+        proc = subprocess.run(
+            [sys.executable, "-c", CHILD, *sys.argv[1:]], capture_output=True, text=True, env=env
+        )
         wall = time.perf_counter() - t0
         inst = json.loads(proc.stdout.strip().splitlines()[-1])
         out[label] = {
