@@ -68,26 +68,19 @@ def cmd_info(args) -> int:
     return 0
 
 
-def cmd_run(args) -> int:
-    from master import scene as scenes
+def _execute(plan, out_dir: Path, args, checkpoint=None, resume=None) -> int:
+    """Run (or resume) a plan into ``out_dir``, write the results, print the summary, exit code."""
     from master.cosim import interruptible, run_cosim
     from master.monolithic import run_monolithic
-    from master.recorder import new_run_dir, summary, write_run
+    from master.recorder import summary, write_run
 
-    plan = scenes.load(args.scene)
     progress = not args.quiet
-    fmus = [n for n, on in (("SoilDeposit", plan.soil), ("CrackedFrame", plan.structure)) if on is not None]
-    print(
-        f"scene {plan.name}: {plan.duration_s} s at h = {plan.step_s} s ({plan.order}), "
-        f"FMUs: {', '.join(fmus)}",
-        file=sys.stderr,
-    )
-    for warning in plan.warnings:
-        print(f"sandframe: warning: {warning}", file=sys.stderr)
-    out_dir = new_run_dir(Path(args.out), plan.name)  # before the work: a bad --out fails now
     try:
         with interruptible():
-            result = run_monolithic(plan, progress) if args.monolithic else run_cosim(plan, progress)
+            if getattr(args, "monolithic", False):
+                result = run_monolithic(plan, progress)
+            else:
+                result = run_cosim(plan, progress, checkpoint=checkpoint, resume=resume)
     except BaseException:
         if not any(out_dir.iterdir()):
             out_dir.rmdir()
@@ -106,6 +99,7 @@ def cmd_run(args) -> int:
         "settled_height_m",
         "frequencies_hz",
         "amplification_peak_surface_over_bedrock",
+        "resumed_from_t_s",
         "wall_s",
     ):
         if key in info:
@@ -116,6 +110,77 @@ def cmd_run(args) -> int:
         print(f"sandframe: run incomplete: {info['message']}", file=sys.stderr)
         return 130 if result.interrupted else 1
     return 0
+
+
+def _announce(plan) -> None:
+    fmus = [n for n, on in (("SoilDeposit", plan.soil), ("CrackedFrame", plan.structure)) if on is not None]
+    print(
+        f"scene {plan.name}: {plan.duration_s} s at h = {plan.step_s} s ({plan.order}), "
+        f"FMUs: {', '.join(fmus)}",
+        file=sys.stderr,
+    )
+    for warning in plan.warnings:
+        print(f"sandframe: warning: {warning}", file=sys.stderr)
+
+
+def cmd_run(args) -> int:
+    import json
+
+    from master import scene as scenes
+    from master.recorder import new_run_dir
+
+    path = scenes.resolve(args.scene)
+    plan = scenes.load(path)
+    checkpoint = None
+    if args.checkpoint_every is not None:
+        if args.monolithic:
+            raise ValueError(
+                "--checkpoint-every needs the co-simulation (the FMUs' states): drop --monolithic"
+            )
+        every = round(args.checkpoint_every / plan.step_s)
+        if not (
+            every >= 1 and abs(every * plan.step_s - args.checkpoint_every) <= 1e-9 * args.checkpoint_every
+        ):
+            raise ValueError(
+                f"--checkpoint-every = {args.checkpoint_every} is not allowed: expected a positive whole "
+                f"number of run.step_s = {plan.step_s} s"
+            )
+    _announce(plan)
+    out_dir = new_run_dir(Path(args.out), plan.name)  # before the work: a bad --out fails now
+    if args.checkpoint_every is not None:
+        # What `sandframe resume` needs: the scene as it was, where its relative paths point.
+        (out_dir / "scene.toml").write_text(path.read_text(encoding="utf-8"), encoding="utf-8")
+        run_info = {
+            "scene_dir": str(path.resolve().parent),
+            "name": plan.name,
+            "checkpoint_every_steps": every,
+        }
+        (out_dir / "run.json").write_text(json.dumps(run_info, indent=2))
+        checkpoint = (every, out_dir)
+    return _execute(plan, out_dir, args, checkpoint=checkpoint)
+
+
+def cmd_resume(args) -> int:
+    import json
+    import tomllib
+
+    from master import checkpoint as ckpt
+    from master.scene import plan_from_dict
+
+    run_dir = Path(args.run_dir)
+    try:
+        run_info = json.loads((run_dir / "run.json").read_text())
+        text = (run_dir / "scene.toml").read_text(encoding="utf-8")
+    except (OSError, ValueError) as err:
+        raise ValueError(f"resume: {str(run_dir)!r} is not a checkpointed run folder ({err})") from None
+    plan = plan_from_dict(tomllib.loads(text), name=run_info["name"], base_dir=Path(run_info["scene_dir"]))
+    state = ckpt.read(run_dir)
+    print(f"sandframe: resuming {run_dir} from t = {state['t_s']:.6g} s", file=sys.stderr)
+    _announce(plan)
+    args.monolithic = False
+    return _execute(
+        plan, run_dir, args, checkpoint=(run_info["checkpoint_every_steps"], run_dir), resume=state
+    )
 
 
 def cmd_reproduce(args) -> int:
@@ -209,7 +274,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--monolithic", action="store_true", help="run the physics in-process, without FMI")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--checkpoint-every",
+        type=float,
+        metavar="S",
+        help="write the FMUs' states and the recording every S simulated seconds (see `resume`)",
+    )
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("resume", help="continue a run stopped after a checkpoint (--checkpoint-every)")
+    p.add_argument("run_dir")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_resume)
 
     p = sub.add_parser("reproduce", help="the paper's examples, as a table against its reported trends")
     p.add_argument("--out", default="runs/reproduce", help="output folder (default: runs/reproduce)")

@@ -197,6 +197,21 @@ class Component:
     def get(self, names) -> list[float]:
         return self.get_real(self.vr(names))
 
+    def state_bytes(self) -> bytes:
+        """The instance's serialized FMI state (fmi2GetFMUstate + fmi2SerializeFMUstate)."""
+        state = self._call("getFMUstate", None, self._fmu.getFMUstate)
+        try:
+            return bytes(self._call("serializeFMUstate", None, lambda: self._fmu.serializeFMUstate(state)))
+        finally:
+            self._fmu.freeFMUstate(state)
+
+    def set_state_bytes(self, blob: bytes) -> None:
+        state = self._call("deSerializeFMUstate", None, lambda: self._fmu.deSerializeFMUstate(blob))
+        try:
+            self._call("setFMUstate", None, lambda: self._fmu.setFMUstate(state))
+        finally:
+            self._fmu.freeFMUstate(state)
+
     def do_step(self, t: float, h: float) -> None:
         self._call(
             "doStep", t, lambda: self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)

@@ -163,28 +163,48 @@ class Loop:
                 return name
         return None
 
-    def run(self, soil_step, soil_get, frames) -> tuple[bool, str, bool]:
+    # -- checkpoints: the loop's own state (the FMUs' states are saved by the caller) ------------
+    def state(self, k: int, values: dict, a_prev: float) -> dict:
+        arrays = {"time": self.time[: self.rec].copy()}
+        arrays.update({f"signal/{s}": v[: self.rec].copy() for s, v in self.data.items()})
+        return {"k": k, "values": dict(values), "a_prev": a_prev, "arrays": arrays}
+
+    def restore(self, state: dict) -> None:
+        n = state["arrays"]["time"].size
+        self.time[:n] = state["arrays"]["time"]
+        for s in self.signals:
+            self.data[s][:n] = state["arrays"][f"signal/{s}"]
+        self.rec = n
+        self._resume = state
+
+    def run(self, soil_step, soil_get, frames, checkpoint=None) -> tuple[bool, str, bool]:
         """soil_step(t, h) advances the soil, soil_get() -> dict of its signals; ``frames`` is a
         list of (step(t, h, a_base), get() -> dict), all driven by the same base signal.
+        ``checkpoint``: (every_steps, save(k, loop_state)) called after every that many steps.
+        After :meth:`restore` the loop continues from the checkpoint's step.
 
         Returns (complete, message, interrupted)."""
         plan, h = self.plan, self.plan.step_s
         self.progress.start()
         t_loop = time.perf_counter()
         bedrock = Bedrock(plan.bedrock) if soil_step is None else None
-        values = {"bedrock_acceleration": 0.0}
-        if soil_get:
-            values.update(soil_get())
-        for _, get in frames:
-            values.update(get())
-        self.record(0.0, values)
-        a_prev = values.get("surface_acceleration", 0.0)
+        resume = getattr(self, "_resume", None)
+        if resume is None:
+            values = {"bedrock_acceleration": 0.0}
+            if soil_get:
+                values.update(soil_get())
+            for _, get in frames:
+                values.update(get())
+            self.record(0.0, values)
+            a_prev, k0 = values.get("surface_acceleration", 0.0), 0
+        else:
+            values, a_prev, k0 = dict(resume["values"]), resume["a_prev"], resume["k"]
         stepping = interruptible.stepping
         if stepping is not None:
             stepping["on"] = True
-        k = 0
+        k = k0
         try:
-            for k in range(self.n):
+            for k in range(k0, self.n):
                 if Interrupt.requested:
                     return False, self._stopped(k, "interrupted by the user (Ctrl-C)"), True
                 t = k * h  # t_k = t0 + k h, t0 = 0
@@ -209,6 +229,8 @@ class Loop:
                 a_prev = a_new
                 if (k + 1) % self.every == 0:
                     self.record((k + 1) * h, values)
+                if checkpoint is not None and (k + 1) % checkpoint[0] == 0 and k + 1 < self.n:
+                    checkpoint[1](k + 1, self.state(k + 1, values, a_prev))
                 self.progress((k + 1) * h)
         except KeyboardInterrupt:
             return False, self._stopped(k, "interrupted by the user (Ctrl-C, inside a step)"), True
@@ -265,10 +287,18 @@ def frame_signals_of(plan: Plan, label: str, outputs: list[str]) -> list[tuple[s
     return pairs
 
 
-def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
+def run_cosim(
+    plan: Plan,
+    progress: bool = False,
+    fmu_dir=None,
+    checkpoint: tuple | None = None,
+    resume: dict | None = None,
+) -> Result:
     """Run the plan through the FMUs with fmpy. Only the FMUs the plan needs are built and
     instantiated; an FMU failure, a non-finite signal or Ctrl-C ends the run with the results
-    so far, marked incomplete."""
+    so far, marked incomplete. ``checkpoint``: (every_steps, run_dir) writes the FMUs' states
+    and the recording there (master.checkpoint); ``resume``: a checkpoint read back, to go on
+    from."""
     t_wall = time.perf_counter()
     soil_sig = [s for s in plan.signals if s in SOIL_SIGNALS] if plan.soil is not None else []
     names, info = [], {}
@@ -340,11 +370,33 @@ def run_cosim(plan: Plan, progress: bool = False, fmu_dir=None) -> Result:
 
             return step, get
 
+        components = ([soil] if soil else []) + [f for f, _ in frames]
+        if resume is not None:
+            for comp in components:
+                blob = resume["fmus"].get(comp.name)
+                if blob is None:
+                    raise ValueError(f"resume: the checkpoint has no state for FMU instance {comp.name!r}")
+                comp.set_state_bytes(blob)
+            loop.restore(resume["loop"])
+            info["resumed_from_t_s"] = resume["t_s"]
+        save = None
+        if checkpoint is not None:
+            from . import checkpoint as ckpt
+
+            every, run_dir = checkpoint
+
+            def save(k, loop_state):
+                ckpt.write(
+                    run_dir, k, k * plan.step_s, loop_state, {c.name: c.state_bytes() for c in components}
+                )
+
+            save = (every, save)
         try:
             complete, message, interrupted = loop.run(
                 soil.do_step if soil else None,
                 soil_get if soil else None,
                 [make(f, pairs) for f, pairs in frames],
+                checkpoint=save,
             )
         except FmuStepError as err:
             complete, message, interrupted = False, str(err), Interrupt.requested

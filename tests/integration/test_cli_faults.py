@@ -89,3 +89,55 @@ def test_info_on_a_bad_file_is_one_line(content, tmp_path, capsys):
 def test_export_ssp_onto_a_folder_is_refused(tmp_path, capsys):
     assert main(["export-ssp", "default", "-o", str(tmp_path)]) == 2
     assert "is a folder; expected the path of the .ssp file" in capsys.readouterr().err
+
+
+CKPT_SCENE = """
+[run]
+duration_s = 1.0
+step_s = 1e-3
+[bedrock]
+amplitude = 1e-4
+[soil]
+width_m = 0.25
+n_layers = 2
+n_grains = 240
+deposit_height_m = 0.3
+[structure]
+storey_crack_depth_ratios = 0.6
+"""
+
+
+def test_sigkill_after_a_checkpoint_then_resume_equals_an_uninterrupted_run(tmp_path):
+    import numpy as np
+
+    scene = tmp_path / "ck.toml"
+    scene.write_text(CKPT_SCENE)
+    cli = [sys.executable, "-m", "master.cli"]
+    quiet = ["--no-plots", "--quiet"]
+    whole = subprocess.run([*cli, "run", str(scene), "--out", str(tmp_path / "whole"), *quiet],
+                           cwd=ROOT, capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert whole.returncode == 0, whole.stderr
+    runs = tmp_path / "killed"
+    proc = subprocess.Popen(
+        [*cli, "run", str(scene), "--out", str(runs), "--no-plots", "--quiet", "--checkpoint-every", "0.1"],
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.time() + 300
+    while time.time() < deadline and not list(runs.glob("*/checkpoint.npz")) and proc.poll() is None:
+        time.sleep(0.02)
+    proc.kill()  # SIGKILL: nothing of the run's own cleanup happens
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL, "the run ended before it could be killed"
+    (run_dir,) = runs.iterdir()
+    assert not (run_dir / "summary.json").exists()
+    resumed = subprocess.run([*cli, "resume", str(run_dir), "--no-plots", "--quiet"], cwd=ROOT,
+                             capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert resumed.returncode == 0, resumed.stderr
+    assert "resuming" in resumed.stderr
+    (whole_dir,) = (tmp_path / "whole").iterdir()
+    a = np.loadtxt(whole_dir / "results.csv", delimiter=",", skiprows=1)
+    b = np.loadtxt(run_dir / "results.csv", delimiter=",", skiprows=1)
+    assert a.shape == b.shape == (1001, a.shape[1])
+    np.testing.assert_array_equal(b, a)  # the same run, to the last printed digit
+    info = json.loads((run_dir / "summary.json").read_text())
+    assert info["complete"] is True and info["resumed_from_t_s"] > 0

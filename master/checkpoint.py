@@ -1,0 +1,50 @@
+"""Checkpoints of a co-simulated run: the FMUs' serialized states and the recorder's state.
+
+``RUN_DIR/checkpoint.npz`` is written atomically (a temporary file, then a rename) at every
+checkpoint: a run killed at any moment leaves the previous complete checkpoint. It holds the
+step index, the loop's last values, every recorded sample so far and each FMU instance's
+serialized FMI state (fmi2SerializeFMUstate). ``sandframe resume RUN_DIR`` instantiates the
+same FMUs with the same parameters (from RUN_DIR/scene.toml), restores their states and
+continues: the results equal an uninterrupted run's.
+"""
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+FILE = "checkpoint.npz"
+
+
+def write(run_dir: Path, k: int, t_s: float, loop_state: dict, fmu_states: dict[str, bytes]) -> Path:
+    path = Path(run_dir) / FILE
+    tmp = path.with_name(f".{FILE}.{os.getpid()}.tmp.npz")
+    meta = {"k": k, "t_s": t_s, "values": loop_state["values"], "a_prev": loop_state["a_prev"]}
+    arrays = {f"loop/{name}": a for name, a in loop_state["arrays"].items()}
+    arrays.update({f"fmu/{name}": np.frombuffer(blob, dtype=np.uint8) for name, blob in fmu_states.items()})
+    try:
+        np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def read(run_dir: Path) -> dict:
+    path = Path(run_dir) / FILE
+    if not path.is_file():
+        raise ValueError(f"resume: {str(run_dir)!r} holds no {FILE}: run it with --checkpoint-every S")
+    try:
+        with np.load(path, allow_pickle=False) as arc:
+            meta = json.loads(str(arc["meta"]))
+            loop = {n[5:]: arc[n] for n in arc.files if n.startswith("loop/")}
+            fmus = {n[4:]: arc[n].tobytes() for n in arc.files if n.startswith("fmu/")}
+    except Exception as err:  # noqa: BLE001 - a damaged file: say which
+        raise ValueError(f"resume: {path} cannot be read ({type(err).__name__}: {err})") from None
+    return {
+        "k": int(meta["k"]),
+        "t_s": float(meta["t_s"]),
+        "loop": {"k": int(meta["k"]), "values": meta["values"], "a_prev": meta["a_prev"], "arrays": loop},
+        "fmus": fmus,
+    }
