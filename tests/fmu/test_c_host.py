@@ -107,3 +107,30 @@ def test_without_the_environment_the_binary_cannot_start(host, frame_fmu_path, t
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
     proc = run_host(host, frame_fmu_path, tmp_path, env, 1, [{}])
     assert proc.returncode != 0
+
+
+def test_the_soil_fmu_runs_in_a_c_host_without_the_project(host, soil_fmu_path, tmp_path):
+    from soil_fmu.config import SoilConfig
+    from soil_fmu.model import SoilModel
+
+    params = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3, "amplitude": 1e-4}
+    md, so, uri = unpack(soil_fmu_path, tmp_path / "soil")
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    kinds = {"real": "r", "integer": "i"}
+    types = {v.name: v.type.lower() for v in md.modelVariables}
+    n = 50
+    args = [str(host), str(so), uri, md.guid, str(n), repr(H), str(vr["bedrock_acceleration_input"]), "none",
+            str(vr["surface_acceleration"]), "1"]  # fmt: skip
+    args += [f"{kinds[types[k]]}:{vr[k]}:{v!r}" for k, v in params.items()]
+    env = {**os.environ, **environment()}
+    assert str(Path(__file__).resolve().parents[2]) not in env["PYTHONPATH"].split(os.pathsep)
+    proc = subprocess.run(args, capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    data = np.loadtxt(proc.stdout.splitlines(), delimiter=",")
+    model = SoilModel(SoilConfig.from_parameters(params))
+    ref = []
+    for k in range(n):
+        model.advance(k * H, H)
+        ref.append(model.surface_acceleration)
+    # The FMU's own copy of the same code on the same cached deposit: round-off only.
+    np.testing.assert_allclose(data[:, 1], ref, rtol=1e-9, atol=1e-9 * np.max(np.abs(ref)))
