@@ -1,7 +1,8 @@
 """Checkpoints of a co-simulated run: the FMUs' serialized states and the recorder's state.
 
-``RUN_DIR/checkpoint.npz`` is written atomically (a temporary file, then a rename) at every
-checkpoint: a run killed at any moment leaves the previous complete checkpoint. It holds the
+``RUN_DIR/checkpoint-k<step>.npz`` is written atomically (a temporary file, then a rename) at
+every checkpoint and kept: a run killed at any moment leaves its earlier checkpoints whole, and
+a scene can fork from any of them (``[run] start_from = "RUN_DIR@t"``). It holds the
 step index, the loop's last values, every recorded sample so far and each FMU instance's
 serialized FMI state (fmi2SerializeFMUstate). ``sandframe resume RUN_DIR`` instantiates the
 same FMUs with the same parameters (from RUN_DIR/scene.toml), restores their states and
@@ -14,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-FILE = "checkpoint.npz"
+PATTERN = "checkpoint-k*.npz"
 
 
 def write(run_dir: Path, k: int, t_s: float, loop_state: dict, fmu_states: dict[str, bytes]) -> Path:
-    path = Path(run_dir) / FILE
-    tmp = path.with_name(f".{FILE}.{os.getpid()}.tmp.npz")
+    path = Path(run_dir) / f"checkpoint-k{k:09d}.npz"
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
     meta = {"k": k, "t_s": t_s, "values": loop_state["values"], "a_prev": loop_state["a_prev"]}
     arrays = {f"loop/{name}": a for name, a in loop_state["arrays"].items()}
     arrays.update({f"fmu/{name}": np.frombuffer(blob, dtype=np.uint8) for name, blob in fmu_states.items()})
@@ -31,10 +32,23 @@ def write(run_dir: Path, k: int, t_s: float, loop_state: dict, fmu_states: dict[
     return path
 
 
-def read(run_dir: Path) -> dict:
-    path = Path(run_dir) / FILE
-    if not path.is_file():
-        raise ValueError(f"resume: {str(run_dir)!r} holds no {FILE}: run it with --checkpoint-every S")
+def find(run_dir: Path, t_s: float | None = None, step_s: float | None = None) -> Path:
+    """The latest checkpoint of a run folder, or the one at ``t_s`` (with its step ``step_s``)."""
+    files = sorted(Path(run_dir).glob(PATTERN))
+    if not files:
+        raise ValueError(f"{str(run_dir)!r} holds no checkpoint: run it with --checkpoint-every S")
+    if t_s is None:
+        return files[-1]
+    k = round(t_s / step_s)
+    path = Path(run_dir) / f"checkpoint-k{k:09d}.npz"
+    if abs(k * step_s - t_s) > 1e-9 * max(1.0, t_s) or not path.is_file():
+        times = ", ".join(f"{int(f.stem.split('-k')[1]) * step_s:g}" for f in files)
+        raise ValueError(f"{str(run_dir)!r} has no checkpoint at t = {t_s:g} s; it has t = {times} s")
+    return path
+
+
+def read(run_dir: Path, t_s: float | None = None, step_s: float | None = None) -> dict:
+    path = find(run_dir, t_s, step_s)
     try:
         with np.load(path, allow_pickle=False) as arc:
             meta = json.loads(str(arc["meta"]))
@@ -43,6 +57,7 @@ def read(run_dir: Path) -> dict:
     except Exception as err:  # noqa: BLE001 - a damaged file: say which
         raise ValueError(f"resume: {path} cannot be read ({type(err).__name__}: {err})") from None
     return {
+        "path": str(path),
         "k": int(meta["k"]),
         "t_s": float(meta["t_s"]),
         "loop": {"k": int(meta["k"]), "values": meta["values"], "a_prev": meta["a_prev"], "arrays": loop},

@@ -65,7 +65,10 @@ class Component:
     parameters : name -> value (float, int, bool or str), set before initialisation
     """
 
-    def __init__(self, fmu_path: Path, instance_name: str, parameters: dict | None = None):
+    def __init__(
+        self, fmu_path: Path, instance_name: str, parameters: dict | None = None, start_time: float = 0.0
+    ):
+        self.start_time = float(start_time)
         self.path = Path(fmu_path)
         self.name = instance_name
         self.parameters = dict(parameters or {})
@@ -78,7 +81,7 @@ class Component:
     # -- lifecycle ---------------------------------------------------------------------------
     def __enter__(self):
         try:
-            self.open()
+            self.open(self.start_time)
         except BaseException:
             self.close()
             raise

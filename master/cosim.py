@@ -138,16 +138,17 @@ def phase(message: str, enabled: bool):
 class Loop:
     """Shared by both modes: the order, the integer time grid, the checks and the recording."""
 
-    def __init__(self, plan: Plan, signals: tuple[str, ...], progress: bool):
+    def __init__(self, plan: Plan, signals: tuple[str, ...], progress: bool, k0: int = 0):
         self.plan = plan
         self.signals = signals
+        self.k0 = k0  # first step (a fork from a saved state starts at its step)
         self.n = plan.n_steps
         self.every = plan.output_interval_steps
         n_rec = self.n // self.every + 1
         self.time = np.zeros(n_rec)
         self.data = {s: np.zeros(n_rec) for s in signals}
         self.rec = 0
-        self.progress = Progress(plan.n_steps * plan.step_s, progress)
+        self.progress = Progress((k0 + plan.n_steps) * plan.step_s, progress)
         self.loop_s = float("nan")
 
     def record(self, t: float, values: dict) -> None:
@@ -195,8 +196,8 @@ class Loop:
                 values.update(soil_get())
             for _, get in frames:
                 values.update(get())
-            self.record(0.0, values)
-            a_prev, k0 = values.get("surface_acceleration", 0.0), 0
+            self.record(self.k0 * h, values)
+            a_prev, k0 = values.get("surface_acceleration", 0.0), self.k0
         else:
             values, a_prev, k0 = dict(resume["values"]), resume["a_prev"], resume["k"]
         stepping = interruptible.stepping
@@ -204,7 +205,7 @@ class Loop:
             stepping["on"] = True
         k = k0
         try:
-            for k in range(k0, self.n):
+            for k in range(k0, self.k0 + self.n):
                 if Interrupt.requested:
                     return False, self._stopped(k, "interrupted by the user (Ctrl-C)"), True
                 t = k * h  # t_k = t0 + k h, t0 = 0
@@ -227,9 +228,9 @@ class Loop:
                         False,
                     )
                 a_prev = a_new
-                if (k + 1) % self.every == 0:
+                if (k + 1 - self.k0) % self.every == 0:
                     self.record((k + 1) * h, values)
-                if checkpoint is not None and (k + 1) % checkpoint[0] == 0 and k + 1 < self.n:
+                if checkpoint is not None and (k + 1) % checkpoint[0] == 0 and k + 1 < self.k0 + self.n:
                     checkpoint[1](k + 1, self.state(k + 1, values, a_prev))
                 self.progress((k + 1) * h)
         except KeyboardInterrupt:
@@ -308,6 +309,7 @@ def run_cosim(
         return Result(plan, np.zeros(0), {}, complete=False, message=message, instantiated=names,
                       wall_s=time.perf_counter() - t_wall, info=info, interrupted=interrupted)  # fmt: skip
 
+    t0 = 0.0 if plan.start_from is None else round(plan.start_from[1] / plan.step_s) * plan.step_s
     with ExitStack() as stack:
         soil, frames = None, []
         try:
@@ -320,7 +322,7 @@ def run_cosim(
             if plan.soil is not None:
                 with phase("starting the soil FMU (deposit from the cache, or settled now)", progress):
                     soil = stack.enter_context(
-                        Component(ensure_fmu(SOIL, **where), "soil", plan.soil_parameters())
+                        Component(ensure_fmu(SOIL, **where), "soil", plan.soil_parameters(), t0)
                     )
                 names.append("SoilDeposit")
                 dem = soil.get(["dt_used_s", "stability_limit_s", "settled_height_m"])
@@ -333,7 +335,7 @@ def run_cosim(
                 )
             for label, params in plan.structures.items():
                 inst = f"frame[{label}]" if label else "frame"
-                frame = stack.enter_context(Component(ensure_fmu(FRAME, **where), inst, params))
+                frame = stack.enter_context(Component(ensure_fmu(FRAME, **where), inst, params, t0))
                 names.append("CrackedFrame")
                 modes = [v for v in frame.variables if v.startswith("frequency_mode")]
                 info.setdefault("frequencies_hz", {})[label or "structure"] = frame.get(modes)
@@ -371,6 +373,17 @@ def run_cosim(
             return step, get
 
         components = ([soil] if soil else []) + [f for f, _ in frames]
+        if plan.start_from is not None:  # a fork: the soil from a saved state, structures from rest
+            from . import checkpoint as ckpt
+
+            run_dir, t_fork = plan.start_from
+            fork = ckpt.read(run_dir, t_fork, plan.step_s)
+            blob = fork["fmus"].get("soil")
+            if soil is None or blob is None:
+                raise ValueError(f"run.start_from: {fork['path']} holds no soil state for this scene's soil")
+            soil.set_state_bytes(blob)
+            loop = Loop(plan, signals, progress, k0=fork["k"])
+            info["start_from"] = {"checkpoint": fork["path"], "t_s": fork["t_s"]}
         if resume is not None:
             for comp in components:
                 blob = resume["fmus"].get(comp.name)

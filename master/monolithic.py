@@ -34,6 +34,8 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
     from soil_fmu.config import SoilConfig
     from soil_fmu.model import SoilModel
 
+    if plan.start_from is not None:
+        raise ValueError("run.start_from forks a saved FMU state: run it co-simulated (without --monolithic)")
     t_wall = time.perf_counter()
     try:
         soil = (

@@ -72,6 +72,7 @@ SCHEMA = {
         "step_s": POS,
         "order": _choice("gauss-seidel", "jacobi"),
         "output_interval_steps": _num(1, integer=True),
+        "start_from": _string,
     },
     "bedrock": {
         "kind": _choice("displacement", "velocity", "acceleration", "record"),
@@ -172,6 +173,7 @@ class Plan:
     signals: tuple[str, ...] = ()
     warnings: list[str] = field(default_factory=list)
     signals_are_default: bool = True  # no [outputs] signals: record all the FMUs' outputs
+    start_from: tuple | None = None  # (run folder, t [s]): fork the soil from a checkpoint
 
     @property
     def structures(self) -> dict[str, dict]:
@@ -229,7 +231,10 @@ def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None
             hint = f" (did you mean '[{near[0]}]'?)" if near else ""
             raise SceneError(f"[{section}] is not a known section{hint}; allowed: {', '.join(SCHEMA)}")
     run = _check_table("run", data.get("run", {}), SCHEMA["run"])
+    start_from = run.pop("start_from", None)
     plan = Plan(name=name, **run)
+    if start_from is not None:
+        plan.start_from = _parse_start_from(start_from, base_dir)
     if "bedrock" in data:
         plan.bedrock = {**plan.bedrock, **_check_table("bedrock", data["bedrock"], SCHEMA["bedrock"])}
     if plan.bedrock.get("kind") == "record" and not plan.bedrock.get("record_file"):
@@ -281,6 +286,23 @@ def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None
     return plan
 
 
+def _parse_start_from(text: str, base_dir) -> tuple:
+    """'RUN_DIR@t' -> (run folder, t [s]); the folder relative to the scene's."""
+    folder, sep, t = text.rpartition("@")
+    try:
+        t_s = float(t)
+    except ValueError:
+        t_s = math.nan
+    if not sep or not folder or not math.isfinite(t_s) or t_s <= 0:
+        raise SceneError(f"run.start_from = {text!r} is not allowed: expected 'RUN_DIR@t' with t > 0 [s]")
+    path = Path(folder)
+    if base_dir is not None and not path.is_absolute():
+        path = Path(base_dir) / path
+    if not (path / "run.json").is_file():
+        raise SceneError(f"run.start_from = {text!r} is not allowed: {path} is not a checkpointed run folder")
+    return (str(path.resolve()), t_s)
+
+
 def _check_run(plan: Plan) -> None:
     """The run as a whole: a whole number of steps, a recording that records, the cores'
     range checks on every FMU's parameters, and warnings a user should read."""
@@ -304,6 +326,15 @@ def _check_run(plan: Plan) -> None:
 
     from .bedrock import Bedrock
 
+    if plan.start_from is not None:
+        if plan.soil is None:
+            raise SceneError("run.start_from forks a saved soil state: the scene needs a [soil]")
+        from .checkpoint import find
+
+        try:
+            find(plan.start_from[0], plan.start_from[1], plan.step_s)
+        except ValueError as err:
+            raise SceneError(f"run.start_from: {err}") from None
     if plan.soil is not None:
         _validate_with_core("soil", SoilConfig.from_parameters, plan.soil_parameters())
     else:

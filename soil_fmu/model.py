@@ -18,7 +18,7 @@ from sandframe_common.records import record_mean_acceleration
 
 from . import kernels as K
 from .config import SoilConfig
-from .packing import contact_period, load_or_settle
+from .packing import contact_period, deposit_key, load_or_settle
 from .system import GrainSystem, SoilInstabilityError, pair_tables
 
 _MOTION = {
@@ -213,6 +213,12 @@ class SoilModel:
         if state["pos"].shape != self.system.pos.shape:
             raise ConfigError(
                 f"state of {state['pos'].shape[0]} grains is not allowed: this deposit has {self.n_grains}"
+            )
+        key = deposit_key(self.config.deposit)
+        if str(state.get("deposit_key", key)) != key:
+            raise ConfigError(
+                f"state of deposit {state['deposit_key']} is not allowed: this is deposit {key} (same grain "
+                "count, other parameters or seed)"
             )
         self.system.restore_state(state)
         for k in self._OUTPUT_NAMES:

@@ -123,7 +123,7 @@ def test_sigkill_after_a_checkpoint_then_resume_equals_an_uninterrupted_run(tmp_
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     deadline = time.time() + 300
-    while time.time() < deadline and not list(runs.glob("*/checkpoint.npz")) and proc.poll() is None:
+    while time.time() < deadline and not list(runs.glob("*/checkpoint-k*.npz")) and proc.poll() is None:
         time.sleep(0.02)
     proc.kill()  # SIGKILL: nothing of the run's own cleanup happens
     proc.wait()
@@ -141,3 +141,71 @@ def test_sigkill_after_a_checkpoint_then_resume_equals_an_uninterrupted_run(tmp_
     np.testing.assert_array_equal(b, a)  # the same run, to the last printed digit
     info = json.loads((run_dir / "summary.json").read_text())
     assert info["complete"] is True and info["resumed_from_t_s"] > 0
+
+
+def test_a_scene_forks_the_soil_from_a_saved_state(tmp_path):
+    import numpy as np
+
+    base = tmp_path / "base.toml"
+    base.write_text(CKPT_SCENE.replace("duration_s = 1.0", "duration_s = 0.3"))
+    assert (
+        main(
+            [
+                "run",
+                str(base),
+                "--out",
+                str(tmp_path / "a"),
+                "--no-plots",
+                "--quiet",
+                "--checkpoint-every",
+                "0.1",
+            ]
+        )
+        == 0
+    )
+    (run_a,) = (tmp_path / "a").iterdir()
+    # Another structure on the same spun-up deposit, from t = 0.2 s for 0.1 s.
+    fork = tmp_path / "fork.toml"
+    fork.write_text(
+        CKPT_SCENE.replace("duration_s = 1.0", f'duration_s = 0.1\nstart_from = "a/{run_a.name}@0.2"').replace(
+            "storey_crack_depth_ratios = 0.6", "storey_crack_depth_ratios = 0.0"
+        )
+    )
+    assert main(["run", str(fork), "--out", str(tmp_path / "a"), "--no-plots", "--quiet"]) == 0
+    (run_b,) = [d for d in (tmp_path / "a").iterdir() if d.name.startswith("fork")]
+    a = np.genfromtxt(run_a / "results.csv", delimiter=",", names=True)
+    b = np.genfromtxt(run_b / "results.csv", delimiter=",", names=True)
+    assert b["time_s"][0] == 0.2 and b["time_s"][-1] == 0.3
+    # The soil continues exactly as it did in the run it was forked from (deterministic).
+    col = "surface_acceleration_ms2"
+    np.testing.assert_array_equal(b[col], a[col][200:301])
+    assert not np.allclose(b["node4displacement_m"], a["node4displacement_m"][200:301])  # another frame
+    info = json.loads((run_b / "summary.json").read_text())
+    assert (
+        info["start_from"]["t_s"] == 0.2 and "checkpoint-k000000200.npz" in info["start_from"]["checkpoint"]
+    )
+
+
+def test_start_from_a_missing_time_names_the_times_there_are(tmp_path):
+    base = tmp_path / "base.toml"
+    base.write_text(CKPT_SCENE.replace("duration_s = 1.0", "duration_s = 0.2"))
+    assert (
+        main(
+            [
+                "run",
+                str(base),
+                "--out",
+                str(tmp_path / "a"),
+                "--no-plots",
+                "--quiet",
+                "--checkpoint-every",
+                "0.1",
+            ]
+        )
+        == 0
+    )
+    (run_a,) = (tmp_path / "a").iterdir()
+    from master.scene import SceneError, plan_from_dict
+
+    with pytest.raises(SceneError, match=r"has no checkpoint at t = 0.15 s; it has t = 0.1 s"):
+        plan_from_dict({"run": {"start_from": f"{run_a}@0.15"}, "soil": {"n_grains": 240}})
