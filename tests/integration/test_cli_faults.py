@@ -166,11 +166,8 @@ def test_a_scene_forks_the_soil_from_a_saved_state(tmp_path):
     (run_a,) = (tmp_path / "a").iterdir()
     # Another structure on the same spun-up deposit, from t = 0.2 s for 0.1 s.
     fork = tmp_path / "fork.toml"
-    fork.write_text(
-        CKPT_SCENE.replace("duration_s = 1.0", f'duration_s = 0.1\nstart_from = "a/{run_a.name}@0.2"').replace(
-            "storey_crack_depth_ratios = 0.6", "storey_crack_depth_ratios = 0.0"
-        )
-    )
+    text = CKPT_SCENE.replace("duration_s = 1.0", f'duration_s = 0.1\nstart_from = "a/{run_a.name}@0.2"')
+    fork.write_text(text.replace("storey_crack_depth_ratios = 0.6", "storey_crack_depth_ratios = 0.0"))
     assert main(["run", str(fork), "--out", str(tmp_path / "a"), "--no-plots", "--quiet"]) == 0
     (run_b,) = [d for d in (tmp_path / "a").iterdir() if d.name.startswith("fork")]
     a = np.genfromtxt(run_a / "results.csv", delimiter=",", names=True)
