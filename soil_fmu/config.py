@@ -362,3 +362,18 @@ PARAMETERS = (
     Param("surface_band_diameters", "real", 2.0, "surface band thickness in mean grain diameters [-]"),
     Param("record_energy", "boolean", False, "compute the kinetic energy output each step"),
 )
+
+
+# The SoilDeposit FMU's outputs, in modelDescription order: SoilModel sets an attribute of each
+# name after every step (and checks them finite); the adapter registers them.
+OUTPUTS = (
+    ("surface_acceleration", "mean vertical acceleration of the surface band over the last step [m/s2]"),
+    ("surface_velocity", "mean vertical velocity of the surface band [m/s]"),
+    ("surface_displacement", "mean vertical displacement of the surface band from its settled height [m]"),
+    ("bedrock_acceleration", "bedrock vertical acceleration, mean over the last step [m/s2]"),
+    ("bedrock_velocity", "bedrock vertical velocity [m/s]"),
+    ("bedrock_displacement", "bedrock vertical displacement [m]"),
+    ("base_force", "mean normal force of the grains on the bedrock over the last step [N]"),
+    ("max_overlap_ratio", "largest contact overlap / grain radius during the last step [-] (health)"),
+    ("kinetic_energy", "kinetic energy of the grains [J] (0 unless record_energy)"),
+)

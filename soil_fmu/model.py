@@ -17,7 +17,7 @@ from sandframe_common.motion import check_input_acceleration
 from sandframe_common.records import record_mean_acceleration
 
 from . import kernels as K
-from .config import SoilConfig
+from .config import OUTPUTS, SoilConfig
 from .packing import contact_period, deposit_key, load_or_settle
 from .system import GrainSystem, SoilInstabilityError, pair_tables
 
@@ -227,17 +227,7 @@ class SoilModel:
         self.grain_steps = int(state["grain_steps"])
         self.probe_acceleration = np.array(state["probe_acceleration"], dtype=float)
 
-    _OUTPUT_NAMES = (
-        "surface_acceleration",
-        "surface_velocity",
-        "surface_displacement",
-        "bedrock_acceleration",
-        "bedrock_velocity",
-        "bedrock_displacement",
-        "base_force",
-        "max_overlap_ratio",
-        "kinetic_energy",
-    )
+    _OUTPUT_NAMES = tuple(name for name, _ in OUTPUTS)
 
     def advance(self, t: float, h: float, bedrock_acceleration: float | None = None) -> None:
         """Advance from ``t`` to ``t + h`` [s]. ``bedrock_acceleration`` [m/s2] is used (held

@@ -22,19 +22,9 @@ from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability, Integer
 from pythonfmu.enums import Fmi2Initial
 
 from sandframe_common.fmi_slave import GuardedSlave
-from soil_fmu.config import PARAMETERS
+from soil_fmu.config import OUTPUTS, PARAMETERS
 
-_OUTPUTS = (
-    ("surface_acceleration", "mean vertical acceleration of the surface band over the last step [m/s2]"),
-    ("surface_velocity", "mean vertical velocity of the surface band [m/s]"),
-    ("surface_displacement", "mean vertical displacement of the surface band from its settled height [m]"),
-    ("bedrock_acceleration", "bedrock vertical acceleration, mean over the last step [m/s2]"),
-    ("bedrock_velocity", "bedrock vertical velocity [m/s]"),
-    ("bedrock_displacement", "bedrock vertical displacement [m]"),
-    ("base_force", "mean normal force of the grains on the bedrock over the last step [N]"),
-    ("max_overlap_ratio", "largest contact overlap / grain radius during the last step [-] (health)"),
-    ("kinetic_energy", "kinetic energy of the grains [J] (0 unless record_energy)"),
-)
+_OUTPUTS = OUTPUTS  # (name, description): the model sets these attributes after each step
 _LOCALS = (
     ("dt_used_s", Real, "DEM time step in use [s]", "dt_s"),
     ("stability_limit_s", Real, "estimated DEM stability limit [s]", "stability_limit_s"),
