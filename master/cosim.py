@@ -44,25 +44,28 @@ class Result:
 
 
 class Interrupt:
-    """Set by the first Ctrl-C while the loop runs (the loop stops at the next step boundary)."""
+    """Ctrl-C state of the current run: ``requested`` after the first Ctrl-C, ``stepping``
+    while the loop steps (then the loop stops at the next step boundary)."""
 
     requested = False
+    stepping = False
 
 
 @contextmanager
 def interruptible(announce=True):
     """SIGINT handling for a run: during set-up Ctrl-C raises KeyboardInterrupt at once (there
-    is nothing to save yet); while stepping, the first Ctrl-C asks the loop to stop at the next
-    step boundary and a second raises KeyboardInterrupt. Only in the main thread."""
+    is nothing to save yet; inside an FMU that settles it comes back as a refused call); while
+    stepping, the first Ctrl-C asks the loop to stop at the next step boundary and a second
+    raises KeyboardInterrupt. Only in the main thread."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    Interrupt.requested = False
-    stepping = {"on": False}
+    Interrupt.requested = Interrupt.stepping = False
 
     def handler(signum, frame):
-        if stepping["on"] and not Interrupt.requested:
-            Interrupt.requested = True
+        first = not Interrupt.requested
+        Interrupt.requested = True
+        if Interrupt.stepping and first:
             if announce:
                 sys.stderr.write(
                     "\nsandframe: stopping at the next step boundary (Ctrl-C again to stop now)\n"
@@ -71,16 +74,12 @@ def interruptible(announce=True):
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGINT, handler)
-    interruptible.stepping = stepping
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
-        interruptible.stepping = None
-        Interrupt.requested = False
+        Interrupt.requested = Interrupt.stepping = False
 
-
-interruptible.stepping = None
 
 
 class Progress:
@@ -200,9 +199,7 @@ class Loop:
             a_prev, k0 = values.get("surface_acceleration", 0.0), self.k0
         else:
             values, a_prev, k0 = dict(resume["values"]), resume["a_prev"], resume["k"]
-        stepping = interruptible.stepping
-        if stepping is not None:
-            stepping["on"] = True
+        Interrupt.stepping = True
         k = k0
         try:
             for k in range(k0, self.k0 + self.n):
@@ -236,8 +233,7 @@ class Loop:
         except KeyboardInterrupt:
             return False, self._stopped(k, "interrupted by the user (Ctrl-C, inside a step)"), True
         finally:
-            if stepping is not None:
-                stepping["on"] = False
+            Interrupt.stepping = False
             self.loop_s = time.perf_counter() - t_loop
         return True, "", False
 

@@ -101,8 +101,3 @@ def parse(table: tuple[Param, ...], mapping: dict, prefix: str = "") -> dict:
         out[key] = coerce(by_name[key], value, prefix + key)
     return out
 
-
-def with_prefix(err: ConfigError, prefix: str) -> ConfigError:
-    """The config's own message, its leading parameter name given the scene's key path."""
-    text = str(err)
-    return ConfigError(text if text.startswith(prefix) else prefix + text)

@@ -143,27 +143,29 @@ def test_sigkill_after_a_checkpoint_then_resume_equals_an_uninterrupted_run(tmp_
     assert info["complete"] is True and info["resumed_from_t_s"] > 0
 
 
+def checkpointed_run(tmp_path, duration_s: float):
+    """A run of CKPT_SCENE for ``duration_s`` with a checkpoint every 0.1 s; its folder."""
+    base = tmp_path / "base.toml"
+    base.write_text(CKPT_SCENE.replace("duration_s = 1.0", f"duration_s = {duration_s}"))
+    args = [
+        "run",
+        str(base),
+        "--out",
+        str(tmp_path / "a"),
+        "--no-plots",
+        "--quiet",
+        "--checkpoint-every",
+        "0.1",
+    ]
+    assert main(args) == 0
+    (run_dir,) = (tmp_path / "a").iterdir()
+    return run_dir
+
+
 def test_a_scene_forks_the_soil_from_a_saved_state(tmp_path):
     import numpy as np
 
-    base = tmp_path / "base.toml"
-    base.write_text(CKPT_SCENE.replace("duration_s = 1.0", "duration_s = 0.3"))
-    assert (
-        main(
-            [
-                "run",
-                str(base),
-                "--out",
-                str(tmp_path / "a"),
-                "--no-plots",
-                "--quiet",
-                "--checkpoint-every",
-                "0.1",
-            ]
-        )
-        == 0
-    )
-    (run_a,) = (tmp_path / "a").iterdir()
+    run_a = checkpointed_run(tmp_path, 0.3)
     # Another structure on the same spun-up deposit, from t = 0.2 s for 0.1 s.
     fork = tmp_path / "fork.toml"
     text = CKPT_SCENE.replace("duration_s = 1.0", f'duration_s = 0.1\nstart_from = "a/{run_a.name}@0.2"')
@@ -184,25 +186,40 @@ def test_a_scene_forks_the_soil_from_a_saved_state(tmp_path):
 
 
 def test_start_from_a_missing_time_names_the_times_there_are(tmp_path):
-    base = tmp_path / "base.toml"
-    base.write_text(CKPT_SCENE.replace("duration_s = 1.0", "duration_s = 0.2"))
-    assert (
-        main(
-            [
-                "run",
-                str(base),
-                "--out",
-                str(tmp_path / "a"),
-                "--no-plots",
-                "--quiet",
-                "--checkpoint-every",
-                "0.1",
-            ]
-        )
-        == 0
-    )
-    (run_a,) = (tmp_path / "a").iterdir()
+    run_a = checkpointed_run(tmp_path, 0.2)
     from master.scene import SceneError, plan_from_dict
 
     with pytest.raises(SceneError, match=r"has no checkpoint at t = 0.15 s; it has t = 0.1 s"):
         plan_from_dict({"run": {"start_from": f"{run_a}@0.15"}, "soil": {"n_grains": 240}})
+
+
+def test_ctrl_c_while_the_deposit_settles_stops_at_once_with_130(tmp_path):
+    # 20 000 grains never settled before (a seed of their own): settling takes minutes; Ctrl-C
+    # must end it within a kernel call (<= 5e7 grain-steps), report an interruption, exit 130.
+    scene = tmp_path / "big.toml"
+    scene.write_text("[run]\nduration_s = 0.01\n[soil]\nn_grains = 20000\nseed = 987654\n[structure]\n")
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    cmd = [
+        sys.executable,
+        "-m",
+        "master.cli",
+        "run",
+        str(scene),
+        "--out",
+        str(tmp_path / "runs"),
+        "--no-plots",
+    ]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen = ""
+    while "starting the soil FMU" not in seen:
+        line = proc.stderr.readline()
+        assert line, seen
+        seen += line
+    time.sleep(3.0)
+    t0 = time.time()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, seen + err
+    assert time.time() - t0 < 30
+    assert "interrupted by the user (Ctrl-C) while the FMUs started" in err
+    assert "Traceback" not in err
