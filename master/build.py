@@ -31,6 +31,7 @@ BUNDLED = {"frame_fmu": ("sandframe_common", "frame_fmu"), "soil_fmu": ("sandfra
 REQUIRED = {"frame_fmu": ("numpy", "scipy"), "soil_fmu": ("numpy", "numba")}
 SOIL = FmuSpec("SoilDeposit", "soil_fmu", "sandframe_soil_slave")
 SPECS = {spec.model_name: spec for spec in (FRAME, SOIL)}
+BUILD_STEPS = ("build.py", "fmu_units.py", "fmu_binary.py")
 
 
 def package_dir(package: str) -> Path:
@@ -49,9 +50,10 @@ def is_stale(spec: FmuSpec, fmu_file: Path) -> bool:
     if not fmu_file.exists():
         return True
     built = fmu_file.stat().st_mtime
-    return any(
-        p.stat().st_mtime > built for pkg in BUNDLED[spec.package] for p in package_dir(pkg).glob("*.py")
-    )
+    sources = [p for pkg in BUNDLED[spec.package] for p in package_dir(pkg).glob("*.py")]
+    here = Path(__file__).resolve().parent
+    sources += [here / name for name in BUILD_STEPS]  # a changed build step rebuilds too
+    return any(p.stat().st_mtime > built for p in sources)
 
 
 def requirements_text(package: str) -> str:
@@ -90,9 +92,11 @@ def build_fmu(spec: FmuSpec, dest: Path | None = None, layout: dict | None = Non
     needed = f"binaries/linux64/{spec.model_name}.so"
     if needed not in names or "resources/pythonfmu/fmi2slave.py" not in names:
         raise RuntimeError(f"built {dest} lacks {needed} or the pythonfmu sources")
+    from .fmu_binary import fix_exit_fault
     from .fmu_units import add_units
 
     add_units(dest)  # units the FMI way (pythonfmu 0.7 cannot declare them)
+    fix_exit_fault(dest)  # pythonfmu 0.7's Linux binary frees its state twice at exit
     return dest
 
 

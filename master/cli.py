@@ -1,7 +1,6 @@
 """The ``sandframe`` command line."""
 
 import argparse
-import os
 import signal
 import sys
 from pathlib import Path
@@ -339,13 +338,6 @@ def main(argv=None) -> int:
     except OSError as err:  # a full disk, a read-only folder: say which file and why
         print(f"sandframe: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
         rc = 1
-    if "fmpy.fmi2" in sys.modules and argv is None:
-        # A pythonfmu 0.7 binary, once loaded, finalises the interpreter again from its own
-        # library destructor at process exit and aborts ("corrupted double-linked list",
-        # cf. PythonFMU#229). Everything is written by now: leave without running destructors.
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(rc)
     return rc
 
 

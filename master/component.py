@@ -22,25 +22,6 @@ from fmpy.fmi2 import (
 FMI_STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 
 
-def _prepare_llvm() -> None:
-    """Initialise LLVM's native target before any FMU binary is loaded into this process.
-
-    Seen here (pythonfmu 0.7, numba 0.68): when numba's LLVM target is first initialised after
-    a pythonfmu binary was loaded, the heap is corrupted and the process aborts at exit
-    ("corrupted double-linked list") in 5 of 6 runs; initialised before the load: 0 of 6.
-    The master touches no physics: llvmlite only, and only if it is installed."""
-    try:
-        import llvmlite.binding as ll
-
-        ll.initialize_native_target()
-        ll.initialize_native_asmprinter()
-    except Exception:  # noqa: BLE001 - no llvmlite, no numba FMU to protect
-        pass
-
-
-_prepare_llvm()
-
-
 class FmuStepError(RuntimeError):
     """An FMU refused a call (fmi2Discard, fmi2Error or fmi2Fatal).
 

@@ -8,11 +8,11 @@ CoSimulation). A description with several units ("[m, m/s or m/s2 by ...]") or n
 """
 
 import re
-import shutil
-import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
+
+from .fmu_binary import replace_members
 
 # unit -> SI base-unit exponents (kg, m, s, rad)
 UNITS = {
@@ -68,11 +68,5 @@ def add_units(fmu: Path) -> list[str]:
         root.insert(after + 1, defs)
     ET.indent(root, "\t")
     xml = b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8")
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / fmu.name
-        with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
-            for item in src.infolist():
-                data = xml if item.filename == "modelDescription.xml" else src.read(item.filename)
-                dst.writestr(item, data)
-        shutil.move(out, fmu)
+    replace_members(fmu, {"modelDescription.xml": xml})
     return used
