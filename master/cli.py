@@ -243,6 +243,45 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    import tomllib
+
+    from master import scene as scenes
+    from master.study import parse_study, run_study, study_dir
+
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers = {args.workers} is not allowed: expected at least 1")
+    if sum(bool(x) for x in (args.serial, args.scheduler, args.workers)) > 1:
+        raise ValueError("--serial, --scheduler and --workers exclude each other: pick one")
+    path = scenes.resolve(args.scene)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as err:
+        raise scenes.SceneError(f"{path}: not valid TOML: {err}") from None
+    study = parse_study(data, name=path.stem, base_dir=path.parent)
+    out = study_dir(Path(args.out), study.name)
+    stats = run_study(
+        study, out, workers=args.workers, scheduler=args.scheduler, serial=args.serial,
+        progress=not args.quiet, retry_failed=args.retry_failed, plots=not args.no_plots,
+    )  # fmt: skip
+    c = stats["members"]
+    print(f"wrote {out}: {c['ok']} ok, {c['failed']} failed, {c['lost']} lost, "
+          f"{c['pending'] + c['interrupted']} not run")  # fmt: skip
+    for p in stats["points"]:
+        label = ", ".join(f"{k}={v}" for k, v in p["point"].items()) or "(base scene)"
+        parts = []
+        for metric in ("amplification_peak", "top_peak_displacement_m"):
+            s = p["metrics"].get(metric)
+            if s and s["mean"] is not None:
+                ci = f" +- {s['half_width']:.3g}" if s["half_width"] is not None else ""
+                parts.append(f"{metric} {s['mean']:.4g}{ci} (n={s['n']})")
+        print(f"  {label}: " + ("; ".join(parts) or "no finished member"))
+    if stats["interrupted"]:
+        print("sandframe: study interrupted; the same command continues it", file=sys.stderr)
+        return 130
+    return 0 if stats["complete"] else 1
+
+
 def cmd_scenes(args) -> int:
     from master.scene import shipped_scenes
 
@@ -287,6 +326,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_resume)
 
+    p = sub.add_parser("study", help="a scene's [study]: members over seeds and parameters, on Dask")
+    p.add_argument("scene", help="a scene file with a [study] section, or a shipped scene's name")
+    p.add_argument("--out", default="runs", help="parent of the study folder <scene>-study (default: runs/)")
+    p.add_argument("--workers", type=int, help="local cluster worker processes (default: one per core)")
+    p.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--serial", action="store_true", help="run the members one after another in this process")
+    p.add_argument("--retry-failed", action="store_true", help="run failed members again too")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=cmd_study)
+
     p = sub.add_parser("reproduce", help="the paper's examples, as a table against its reported trends")
     p.add_argument("--out", default="runs/reproduce", help="output folder (default: runs/reproduce)")
     p.add_argument("--quick", action="store_true", help="a 400-grain deposit and 0.5 s (a smoke run)")
@@ -326,9 +376,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    from master.study import StudyBusyError
+
     args = build_parser().parse_args(argv)
     try:
         rc = args.func(args)
+    except StudyBusyError as err:
+        print(f"sandframe: {err}", file=sys.stderr)
+        rc = 1
     except ValueError as err:  # SceneError and the physics' ConfigError: name, value, range
         print(f"sandframe: {err}", file=sys.stderr)
         rc = 2

@@ -21,6 +21,7 @@ import threading
 import time
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -79,7 +80,6 @@ def interruptible(announce=True):
     finally:
         signal.signal(signal.SIGINT, previous)
         Interrupt.requested = Interrupt.stepping = False
-
 
 
 class Progress:
@@ -290,6 +290,7 @@ def run_cosim(
     fmu_dir=None,
     checkpoint: tuple | None = None,
     resume: dict | None = None,
+    fmus: dict[str, str] | None = None,
 ) -> Result:
     """Run the plan through the FMUs with fmpy. Only the FMUs the plan needs are built and
     instantiated; an FMU failure, a non-finite signal or Ctrl-C ends the run with the results
@@ -301,6 +302,9 @@ def run_cosim(
     names, info = [], {}
     where = {"fmu_dir": fmu_dir} if fmu_dir else {}
 
+    def fmu(spec):
+        return Path(fmus[spec.model_name]) if fmus else ensure_fmu(spec, **where)
+
     def failed(message, interrupted=False):
         return Result(plan, np.zeros(0), {}, complete=False, message=message, instantiated=names,
                       wall_s=time.perf_counter() - t_wall, info=info, interrupted=interrupted)  # fmt: skip
@@ -310,16 +314,14 @@ def run_cosim(
         soil, frames = None, []
         try:
             # Build what is missing before any FMU runs in this process (see master.build.build_fmu).
-            with phase("building FMUs", progress and _needs_build(plan, where)):
+            with phase("building FMUs", progress and not fmus and _needs_build(plan, where)):
                 if plan.soil is not None:
-                    ensure_fmu(SOIL, **where)
+                    fmu(SOIL)
                 if plan.structures:
-                    ensure_fmu(FRAME, **where)
+                    fmu(FRAME)
             if plan.soil is not None:
                 with phase("starting the soil FMU (deposit from the cache, or settled now)", progress):
-                    soil = stack.enter_context(
-                        Component(ensure_fmu(SOIL, **where), "soil", plan.soil_parameters(), t0)
-                    )
+                    soil = stack.enter_context(Component(fmu(SOIL), "soil", plan.soil_parameters(), t0))
                 names.append("SoilDeposit")
                 dem = soil.get(["dt_used_s", "stability_limit_s", "settled_height_m"])
                 info.update(
@@ -331,7 +333,7 @@ def run_cosim(
                 )
             for label, params in plan.structures.items():
                 inst = f"frame[{label}]" if label else "frame"
-                frame = stack.enter_context(Component(ensure_fmu(FRAME, **where), inst, params, t0))
+                frame = stack.enter_context(Component(fmu(FRAME), inst, params, t0))
                 names.append("CrackedFrame")
                 modes = [v for v in frame.variables if v.startswith("frequency_mode")]
                 info.setdefault("frequencies_hz", {})[label or "structure"] = frame.get(modes)

@@ -1,5 +1,7 @@
 """PNG plots of a run (matplotlib, headless)."""
 
+import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -99,4 +101,102 @@ def _plot_sweep(result, labels, out_dir, plt) -> list[Path]:
     files.append(out_dir / "peak_vs_sweep.png")
     fig.savefig(files[-1], dpi=120)
     plt.close(fig)
+    return files
+
+
+def _axis_positions(values):
+    """Numbers stay numbers; anything else (a preset, a list of ratios) becomes a category."""
+    try:
+        return [float(v) for v in values], None
+    except (TypeError, ValueError):
+        return list(range(len(values))), [str(v) for v in values]
+
+
+def plot_study(study, out_dir: Path, records: dict, points: list[dict], metrics: list[str]) -> list[Path]:
+    """Each metric against each axis (mean and 95 % CI band, a line per value of the other
+    axes), and the ensemble of surface accelerograms per point (members, mean, band)."""
+    from .study import read_series
+
+    plt = _plt()
+    files = []
+    for axis in study.axes:
+        others = [a for a in study.axes if a != axis]
+        groups: dict = {}
+        for p in points:
+            groups.setdefault(tuple(str(p["point"][a]) for a in others), []).append(p)
+        n = len(metrics)
+        cols = min(3, n) or 1
+        rows = math.ceil(n / cols) or 1
+        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+        for ax, metric in zip(axes.flat, metrics, strict=False):
+            for other, pts in groups.items():
+                xs, cats = _axis_positions([p["point"][axis] for p in pts])
+                st = [p["metrics"].get(metric, {}) for p in pts]
+                mean = np.array([np.nan if s.get("mean") is None else s["mean"] for s in st])
+                lo = np.array([np.nan if s.get("ci_low") is None else s["ci_low"] for s in st])
+                hi = np.array([np.nan if s.get("ci_high") is None else s["ci_high"] for s in st])
+                label = ", ".join(f"{a}={v}" for a, v in zip(others, other, strict=True)) or None
+                line = ax.plot(xs, mean, "o-", lw=1, label=label)[0]
+                ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.2, lw=0)
+                if cats:
+                    ax.set_xticks(xs, cats, rotation=20)
+            ax.set(xlabel=axis, title=metric)
+            ax.title.set_fontsize(9)
+        for ax in list(axes.flat)[n:]:
+            ax.axis("off")
+        if len(groups) > 1:
+            axes.flat[0].legend(fontsize=7)
+        fig.suptitle(f"{study.name}: mean and 95 % CI over {len(study.seeds)} seeds", fontsize=10)
+        fig.tight_layout()
+        path = out_dir / f"stats-vs-{axis.replace('.', '_')}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+    folder = out_dir / "members"
+    # Structures share their soil run: one panel per soil point (the non-structure axes).
+    shown, seen = [], set()
+    for p in points:
+        soil_point = {k: v for k, v in p["point"].items() if not k.startswith("structure.")}
+        if p["ok"] and json.dumps(soil_point, sort_keys=True, default=str) not in seen:
+            seen.add(json.dumps(soil_point, sort_keys=True, default=str))
+            shown.append({**p, "point": soil_point, "full": p["point"]})
+    shown = shown[:6]
+    if shown:
+        fig, axes = plt.subplots(len(shown), 1, figsize=(8, 2.4 * len(shown)), squeeze=False, sharex=True)
+        drawn = False
+        for ax, p in zip(axes[:, 0], shown, strict=True):
+            series = []
+            for m in study.members:
+                if m.point == p["full"] and records.get(m.key, {}).get("status") == "ok":
+                    s = read_series(folder, m.key)
+                    if s is not None and "surface_acceleration" in s:
+                        series.append((s["time_s"], s["surface_acceleration"]))
+            if not series:
+                continue
+            drawn = True
+            n = min(len(t) for t, _ in series)
+            t = series[0][0][:n]
+            a = np.array([v[:n] for _, v in series])
+            for v in a:
+                ax.plot(t, v, color="0.7", lw=0.5)
+            mean = a.mean(axis=0)
+            ax.plot(t, mean, "k", lw=1, label=f"mean of {len(a)}")
+            if len(a) > 1:
+                from scipy import stats as st
+
+                half = st.t.ppf(0.975, len(a) - 1) * a.std(axis=0, ddof=1) / np.sqrt(len(a))
+                ax.fill_between(
+                    t, mean - half, mean + half, color="C0", alpha=0.3, lw=0, label="95 % CI of the mean"
+                )
+            label = ", ".join(f"{k}={v}" for k, v in p["point"].items()) or "base scene"
+            ax.set(ylabel="surface acc. [m/s2]", title=label)
+            ax.title.set_fontsize(9)
+            ax.legend(fontsize=7, loc="upper right")
+        axes[-1, 0].set_xlabel("time [s]")
+        fig.tight_layout()
+        if drawn:
+            path = out_dir / "surface-ensemble.png"
+            fig.savefig(path, dpi=110)
+            files.append(path)
+        plt.close(fig)
     return files

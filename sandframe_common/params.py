@@ -100,4 +100,3 @@ def parse(table: tuple[Param, ...], mapping: dict, prefix: str = "") -> dict:
             raise unknown_key(prefix, key, by_name)
         out[key] = coerce(by_name[key], value, prefix + key)
     return out
-

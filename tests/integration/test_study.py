@@ -1,0 +1,236 @@
+"""`sandframe study` (issue 10): members over packing seeds and parameters, run on Dask.
+
+Each test's study is small (a 240-grain deposit, 0.05 s) but runs the real thing: the FMUs
+through fmpy inside Dask worker processes.
+"""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from master.scene import SceneError
+from master.study import parse_study, read_series, run_study, study_dir
+
+SCENE = """
+[run]
+duration_s = 0.05
+step_s = 1e-3
+
+[bedrock]
+kind = "displacement"
+amplitude = 4e-4
+frequency_hz = 20.0
+
+[soil]
+width_m = 0.25
+n_layers = 2
+n_grains = 240
+deposit_height_m = 0.3
+
+[structure]
+structure_kind = "frame"
+storey_crack_depth_ratios = "0.6"
+"""
+TWO_BY_TWO = SCENE + '\n[study]\nseeds = 2\ngrid = { "bedrock.amplitude" = [2e-4, 4e-4] }\n'
+CLI = [sys.executable, "-c", "import sys; from master.cli import main; sys.exit(main())"]
+
+
+def _study(tmp_path, text, name="tiny"):
+    import tomllib
+
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return parse_study(tomllib.loads(text), name=name, base_dir=tmp_path), path
+
+
+def _outcomes(folder: Path) -> dict:
+    """Member key -> (status, metrics, series): what must agree between two ways of running."""
+    out = {}
+    for f in sorted((folder / "members").glob("*.json")):
+        rec = json.loads(f.read_text())
+        out[rec["key"]] = (rec["status"], rec["metrics"], read_series(folder / "members", rec["key"]))
+    return out
+
+
+def _assert_same(a: dict, b: dict):
+    assert a.keys() == b.keys() and a
+    for key in a:
+        (sa, ma, xa), (sb, mb, xb) = a[key], b[key]
+        assert sa == sb == "ok" and ma == mb
+        assert xa.keys() == xb.keys()
+        for name in xa:
+            np.testing.assert_array_equal(xa[name], xb[name], err_msg=f"{key} {name}")
+
+
+def _table(path: Path, drop=("wall_s",)):
+    rows = list(csv.DictReader(path.open()))
+    return [{k: v for k, v in r.items() if k not in drop} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def serial_reference(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("serial")
+    study, _ = _study(tmp, TWO_BY_TWO)
+    stats = run_study(study, study_dir(tmp, study.name), serial=True, progress=False)
+    assert stats["complete"] and stats["members"]["ok"] == 4
+    return study_dir(tmp, study.name)
+
+
+def test_local_cluster_gives_member_by_member_the_serial_results(serial_reference, tmp_path):
+    study, _ = _study(tmp_path, TWO_BY_TWO)
+    assert len(study.members) == 4 and len(study.jobs()) == 4  # 2 seeds x 2 amplitudes
+    stats = run_study(study, study_dir(tmp_path, study.name), workers=2, progress=False)
+    assert stats["complete"]
+    _assert_same(_outcomes(serial_reference), _outcomes(study_dir(tmp_path, study.name)))
+    pids = {
+        json.loads(f.read_text())["worker_pid"]
+        for f in (study_dir(tmp_path, "tiny") / "members").glob("*.json")
+    }
+    assert os.getpid() not in pids  # the members ran in the workers, not here
+
+
+def test_a_real_scheduler_and_two_worker_processes(serial_reference, tmp_path):
+    """`dask scheduler` and `dask worker` started as a user would, on localhost."""
+    from distributed import Client
+
+    bindir = Path(sys.executable).parent
+    sched_file = tmp_path / "scheduler.json"
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    procs = [subprocess.Popen([str(bindir / "dask"), "scheduler", "--scheduler-file", str(sched_file),
+                               "--port", "0", "--no-dashboard", "--host", "127.0.0.1"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)]  # fmt: skip
+    try:
+        for _ in range(300):
+            if sched_file.exists() and sched_file.stat().st_size:
+                break
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        worker = [str(bindir / "dask"), "worker", address, "--nworkers", "2", "--nthreads", "1"]
+        worker.append("--no-dashboard")
+        procs.append(subprocess.Popen(worker, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env))
+        with Client(address, timeout=60) as c:
+            c.wait_for_workers(2, timeout=120)
+        study, _ = _study(tmp_path, TWO_BY_TWO)
+        stats = run_study(study, study_dir(tmp_path, study.name), scheduler=address, progress=False)
+        assert stats["complete"]
+        _assert_same(_outcomes(serial_reference), _outcomes(study_dir(tmp_path, study.name)))
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            p.wait(timeout=60)
+
+
+def test_sigkill_of_the_driver_then_the_same_command_runs_only_the_rest(serial_reference, tmp_path):
+    text = TWO_BY_TWO.replace("[2e-4, 4e-4]", "[2e-4, 4e-4, 3e-4]")  # 6 members, 6 soil runs
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(text)
+    folder = study_dir(tmp_path / "out", "tiny")
+    cmd = [*CLI, "study", str(scene), "--out", str(tmp_path / "out"), "--workers", "1", "--no-plots"]
+    driver = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300
+        while len(list((folder / "members").glob("*.json"))) < 1:
+            assert driver.poll() is None, driver.communicate()
+            assert time.monotonic() < deadline, "no member finished in 300 s"
+            time.sleep(0.05)
+        driver.send_signal(signal.SIGKILL)
+        driver.wait(timeout=60)
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+    done_before = len(list((folder / "members").glob("*.json")))
+    assert 1 <= done_before < 6
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert f"{done_before} finished before, {6 - done_before} to run" in again.stderr
+    # The final tables equal an uninterrupted study's: the serial reference covers 4 of the 6.
+    ref = {r["key"]: r for r in _table(serial_reference / "members.csv")}
+    got = {r["key"]: r for r in _table(folder / "members.csv")}
+    assert set(ref) <= set(got) and all(r["status"] == "ok" for r in got.values())
+    for key, row in ref.items():
+        assert got[key] == row
+    _assert_same(_outcomes(serial_reference), {k: v for k, v in _outcomes(folder).items() if k in ref})
+
+
+def test_a_failing_member_is_recorded_and_the_others_finish(tmp_path):
+    # dt_s = 1e-3 s is far above this deposit's stability limit: the soil FMU refuses it at
+    # initialisation, after the deposit is known - a runtime failure, not a scene error.
+    text = SCENE + '\n[study]\nzip = { "soil.dt_s" = [0.0, 1e-3] }\n'
+    study, _ = _study(tmp_path, text)
+    out = study_dir(tmp_path, study.name)
+    stats = run_study(study, out, workers=2, progress=False)
+    assert stats["members"] == {"ok": 1, "failed": 1, "lost": 0, "interrupted": 0, "pending": 0}
+    assert not stats["complete"]
+    rows = {r["soil.dt_s"]: r for r in _table(out / "members.csv")}
+    assert rows["0.0"]["status"] == "ok"
+    assert rows["0.001"]["status"] == "failed" and "stability limit" in rows["0.001"]["message"]
+    # A rerun keeps the recorded failure (it would fail again) unless asked to retry it.
+    again = run_study(study, out, workers=1, progress=False)
+    assert again["members"]["failed"] == 1
+
+
+def test_structures_sharing_a_soil_member_share_its_soil_run(tmp_path):
+    text = SCENE + '\n[study]\nseeds = 2\ngrid = { "structure.storey_crack_depth_ratios" = ["0", "0.6"] }\n'
+    study, _ = _study(tmp_path, text)
+    jobs = study.jobs()
+    assert len(study.members) == 4 and len(jobs) == 2  # one soil run per seed, two frames each
+    assert all(len(j["variants"]) == 2 for j in jobs.values())
+    out = study_dir(tmp_path, study.name)
+    run_study(study, out, serial=True, progress=False)
+    got = _outcomes(out)
+    by_seed = {}
+    for m in study.members:
+        by_seed.setdefault(m.seed, []).append(got[m.key][2])
+    for a, b in by_seed.values():  # same soil signal, different frames
+        np.testing.assert_array_equal(a["surface_acceleration"], b["surface_acceleration"])
+        assert not np.array_equal(a["node4.displacement"], b["node4.displacement"])
+    stats = json.loads((out / "stats.json").read_text())
+    assert {p["point"]["structure.storey_crack_depth_ratios"] for p in stats["points"]} == {"0", "0.6"}
+    assert all(p["metrics"]["top_peak_displacement_m"]["n"] == 2 for p in stats["points"])
+    assert (out / "surface-ensemble.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    ("study_text", "message"),
+    [
+        ("seeds = 0", "study.seeds = 0 is not allowed"),
+        ('grid = { "soil.frcition" = [0.1] }', "did you mean 'soil.friction'"),
+        ('grid = { "soil.seed" = [1, 2] }', "use study.seeds"),
+        ('grid = { "ground.amplitude" = [1] }', "section one of soil, bedrock, structure, run"),
+        ('zip = { "soil.friction" = [0.1, 0.2], "soil.restitution" = [0.5] }', "equally long"),
+        ('grid = { "soil.friction" = [-1.0] }', "friction"),
+        ('grid = { "soil.friction" = [] }', "non-empty list"),
+        ("sedes = 3", "study.sedes is not a known key"),
+    ],
+)
+def test_bad_studies_are_refused_before_anything_runs(tmp_path, study_text, message):
+    with pytest.raises(SceneError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        _study(tmp_path, SCENE + "\n[study]\n" + study_text + "\n")
+
+
+def test_a_structure_only_study_has_no_seeds(tmp_path):
+    text = SCENE.split("[soil]")[0] + '[structure]\nstructure_kind = "frame"\n\n[study]\nseeds = 3\n'
+    with pytest.raises(SceneError, match="without \\[soil\\]"):
+        _study(tmp_path, text)
+
+
+def test_a_second_driver_on_the_same_study_folder_is_refused(tmp_path):
+    from master.study import StudyBusyError, StudyLock
+
+    folder = tmp_path / "s"
+    folder.mkdir()
+    with (
+        StudyLock(folder),
+        pytest.raises(StudyBusyError, match="another `sandframe study`"),
+        StudyLock(folder),
+    ):
+        pass
