@@ -269,3 +269,156 @@ if __name__ == "__main__":
     target = saved.get("recommendation", {}).get("target", 0.01)
     write(score(saved), path.parent, target)
     print((path.parent / "accuracy.md").read_text())
+
+
+# --------------------------------------------------------------------------- over packing seeds
+
+
+def _task(item):
+    """One accuracy run on a worker: ("warm", plan) settles and compiles, ("run", plan) measures."""
+    kind, plan = item
+    if kind == "warm":
+        warm = copy.deepcopy(plan)
+        warm.duration_s = warm.step_s
+        run_monolithic(warm)
+        return {"warm": True}
+    return measure(plan)
+
+
+def _seed_plan(plan: Plan, seed: int) -> Plan:
+    p = copy.deepcopy(plan)
+    p.soil["seed"] = seed
+    return p
+
+
+def _ladder_plans(plan: Plan) -> list[tuple[str, object, Plan]]:
+    out = []
+    for knob, values in ladders(plan).items():
+        out += [(knob, v, variant(plan, knob, v)) for v in values]
+    for k in range(3):  # the joint ladder, as in study()
+        p = plan
+        for kn, vals in ladders(plan).items():
+            p = variant(p, kn, vals[len(vals) - 3 + k])
+        out.append(("joint", k, p))
+    return out
+
+
+def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
+    """The accuracy ladders on ``seeds`` packing samples, each knob's error set against the
+    seed-to-seed spread (``where``: workers / scheduler / serial, master.study.map_tasks).
+
+    For a knob value v and a quantity q: the error of the ensemble mean, |mean_s q_s(v) -
+    mean_s ref_s| / |mean_s ref_s| (ref_s: seed s's reference of that ladder, as in the single
+    study), against the sampling uncertainty of the mean itself, the 95 % CI half-width of
+    mean_s ref_s (relative): an error below it is "within sampling noise". The grain-count
+    ladder changes the packing, so its levels are independent samples: Welch's CI of the
+    difference of the ensemble means says whether a level differs from the finest at all."""
+    from .stats import difference_ci, mean_ci
+    from .study import map_tasks
+
+    if plan.soil is None:
+        raise ValueError("accuracy --seeds needs a scene with [soil]: seeds are packing samples")
+    items, waves, warm_keys = {}, [[], []], {}
+    for seed in range(1, seeds + 1):
+        for knob, value, p in _ladder_plans(_seed_plan(plan, seed)):
+            key = f"{seed}|{knob}|{value}"
+            items[key] = ("run", p)
+            waves[1].append(key)
+            deposit = json.dumps(p.soil, sort_keys=True, default=str)
+            if deposit not in warm_keys:  # each deposit settled once, before the runs that use it
+                warm_keys[deposit] = f"warm|{len(warm_keys)}"
+                items[warm_keys[deposit]] = ("warm", p)
+                waves[0].append(warm_keys[deposit])
+    results = {}
+    done = [0]
+
+    def on_result(key, res):
+        if "error" in res:
+            raise RuntimeError(f"accuracy --seeds: run {key} failed: {res['error']}")
+        if key.startswith("warm|"):
+            return
+        results[key] = res
+        done[0] += 1
+        progress(f"accuracy --seeds: {done[0]}/{len(waves[1])} runs")
+
+    map_tasks(_task, items, on_result, waves=waves, **where)
+    per_seed = {}
+    for seed in range(1, seeds + 1):
+        table = []
+        for knob, value, _ in _ladder_plans(_seed_plan(plan, seed)):
+            table.append({"knob": knob, "value": value, **results[f"{seed}|{knob}|{value}"]})
+        per_seed[seed] = score({"scene": plan.name, "table": table})
+    rows = []
+    knobs = dict.fromkeys(r["knob"] for r in per_seed[1]["table"])
+    for knob in knobs:
+        values = [r["value"] for r in per_seed[1]["table"] if r["knob"] == knob]
+        runs = {s: [r for r in per_seed[s]["table"] if r["knob"] == knob] for s in per_seed}
+        for name in QUANTITIES:
+            if any(name not in r["q"] for rs in runs.values() for r in rs):
+                continue
+            if knob == "n_grains":
+                finest = [rs[-1]["q"][name] for rs in runs.values()]
+                m_f = mean_ci(finest)
+            else:
+                refs = [_reference(values, rs, name)[0] for rs in runs.values()]
+                m_f = mean_ci(refs)
+            scale = max(abs(m_f["mean"]), 1e-300)
+            sampling = None if m_f["half_width"] is None else m_f["half_width"] / scale
+            for i, v in enumerate(values):
+                qv = [rs[i]["q"][name] for rs in runs.values()]
+                m_v = mean_ci(qv)
+                err = abs(m_v["mean"] - m_f["mean"]) / scale
+                single = [r[i]["err"].get(name) for r in runs.values()]
+                row = {"knob": knob, "value": v, "quantity": name, "ensemble_error": err,
+                       "sampling_ci_rel": sampling, "single_sample_errors": single,
+                       "mean": m_v["mean"], "ci_half_width": m_v["half_width"]}  # fmt: skip
+                if knob == "n_grains":
+                    d = difference_ci(finest, qv)
+                    row["difference_resolved"] = d["resolved"]
+                    noise = not d["resolved"]
+                else:
+                    noise = sampling is not None and err <= sampling
+                row["verdict"] = "within sampling noise" if noise else f"{err:.2e}"
+                rows.append(row)
+    walls = [r["wall_s"] for s in per_seed.values() for r in s["table"]]
+    return {"scene": plan.name, "seeds": seeds, "rows": rows, "per_seed": per_seed,
+            "confidence": "95 %, Student t (means), Welch (grain-count levels); master/stats.py",
+            "total_run_wall_s": float(sum(walls))}  # fmt: skip
+
+
+def write_seeds(result: dict, out_dir: Path) -> Path:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "accuracy-seeds.json").write_text(json.dumps(result, indent=2, default=float))
+    n = result["seeds"]
+    lines = [
+        f"Each knob's error of the ensemble mean over {n} packing samples, set against the sampling "
+        "uncertainty of that mean (95 % CI half-width, relative). n_grains: a level is within noise "
+        "when Welch's CI of its difference from the finest level contains zero.",
+        "",
+        "| knob | value | quantities within sampling noise | largest resolved error (quantity) | "
+        "median single-sample error |",
+        "|---|---|---|---|---|",
+    ]
+    groups: dict = {}
+    for r in result["rows"]:
+        groups.setdefault((r["knob"], r["value"]), []).append(r)
+    for (knob, value), rs in groups.items():
+        noise = [r for r in rs if r["verdict"] == "within sampling noise"]
+        resolved = [r for r in rs if r["verdict"] != "within sampling noise"]
+        worst = max(resolved, key=lambda r: r["ensemble_error"]) if resolved else None
+        singles = [e for r in rs for e in r["single_sample_errors"] if e is not None]
+        med = f"{np.median(singles):.2e}" if singles else "-"
+        lines.append(
+            f"| {knob} | {value:.4g} | {len(noise)} of {len(rs)} | "
+            + (f"{worst['ensemble_error']:.2e} ({worst['quantity']})" if worst else "none")
+            + f" | {med} |"
+        )
+    lines.append("")
+    sampling = {r["quantity"]: r["sampling_ci_rel"] for r in result["rows"] if r["knob"] != "n_grains"}
+    lines.append(
+        "Sampling uncertainty of the reference means (95 % CI half-width, relative): "
+        + ", ".join(f"{q} {v:.2%}" if v is not None else f"{q} -" for q, v in sampling.items())
+    )
+    (out_dir / "accuracy-seeds.md").write_text("\n".join(lines) + "\n")
+    return out_dir

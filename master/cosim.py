@@ -402,6 +402,8 @@ def run_cosim(
                 )
 
             save = (every, save)
+        t_loop = time.perf_counter()
+        info["startup_wall_s"] = t_loop - t_wall  # building, instantiation, the deposit
         try:
             complete, message, interrupted = loop.run(
                 soil.do_step if soil else None,
@@ -411,6 +413,7 @@ def run_cosim(
             )
         except FmuStepError as err:
             complete, message, interrupted = False, str(err), Interrupt.requested
+        info["stepping_wall_s"] = time.perf_counter() - t_loop
         return loop.result(complete, message, interrupted, wall_s=time.perf_counter() - t_wall,
                            instantiated=names, info=info)  # fmt: skip
 

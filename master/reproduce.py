@@ -89,10 +89,20 @@ def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duratio
     for name, r in runs.items():
         if not r.complete:
             raise RuntimeError(f"reproduce: run {name!r} failed: {r.message}")
+    rows = trend_rows(runs, duration)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "reproduce.json").write_text(json.dumps(rows, indent=2))
+    (out_dir / "reproduce.md").write_text(table(rows))
+    _plots(runs, [rows["column_tip_peak_displacement_vs_ah_m"][f"{r:.1f}"] for r in COLUMN_RATIOS], out_dir)
+    return rows
+
+
+def trend_rows(runs: dict, duration: float) -> dict:
+    """The trend table's numbers from one bedrock run and one run per preset."""
     d = runs["dense"]
     col_peaks = [peak(d, f"column_ah{r:.1f}/{TOP}.displacement") for r in COLUMN_RATIOS]
     b = runs["bedrock"]
-    rows = {
+    return {
         "amplification_peak_surface_over_bedrock": {
             p: peak(runs[p], "surface_acceleration") / peak(runs[p], "bedrock_acceleration") for p in PRESETS
         },
@@ -125,11 +135,137 @@ def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duratio
         "duration_s": duration,
         "wall_s": {k: r.wall_s for k, r in runs.items()},
     }
+
+
+# --------------------------------------------------------------------------- over packing seeds
+
+# Trend rows and the value their sign is judged against (a ratio against 1, a change against 0).
+SEEDED_ROWS = (
+    ("motion amplifies bedrock -> surface, peak acc. ratio, {p}", "amplification_peak_surface_over_bedrock",
+     PRESETS, 1.0, "> 1"),
+    ("Fourier ratio surface/bedrock at 20 Hz, {p}", "amplification_fourier_at_20hz", PRESETS, 1.0, "> 1"),
+    ("frame damaged vs intact, peak top disp., surface signal [%]", "frame_damaged_vs_intact_surface_pct",
+     None, 0.0, "+32.33 %"),
+    ("damaged frame: surface-driven vs bedrock-driven peak disp. [%]",
+     "surface_vs_bedrock_signal_damaged_frame_pct", None, 0.0, "larger"),
+    ("dense vs loose, damaged frame peak disp. [%]", "dense_vs_loose_pct", None, 0.0, "+30.61 %"),
+)  # fmt: skip
+
+
+def _member_runs(results: dict, key: str):
+    from types import SimpleNamespace
+
+    r = results[key]
+    if r["status"] != "ok":
+        raise RuntimeError(f"reproduce: run {key!r} failed: {r['message']}")
+    return SimpleNamespace(time_s=r["time_s"], signals=r["signals"], info=r.get("info", {}),
+                           wall_s=r.get("wall_s"), complete=True)  # fmt: skip
+
+
+def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: float | None = None,
+                    progress: bool = True, **where) -> dict:  # fmt: skip
+    """The trend table as mean +- 95 % CI over ``seeds`` packing samples per preset.
+
+    Each (preset, seed) is one soil run driving every structure; the structure-only bedrock run
+    has no packing sample and runs once. A row's value is computed within each seed, then its
+    mean and Student-t CI over the seeds; its sign is *resolved* when that CI excludes the
+    reference (1 for a ratio, 0 for a change). ``where``: workers / scheduler / serial, as for
+    ``sandframe study`` (master.study.execute)."""
+    from .stats import mean_ci
+    from .study import Progress, build_fmus_bytes, execute
+
+    out_dir = Path(out_dir)
+    duration = duration_s or (0.5 if quick else 3.0)
+    keep = ["surface_acceleration", "bedrock_acceleration", f"{TOP}.displacement", f"{TOP}.acceleration"]
+    base = {"run": {"duration_s": duration, "step_s": 1e-3}, "outputs": {"signals": keep}}
+    frames = {k: v for k, v in structures().items() if k.startswith("frame")}
+    frame_keep = [f"{TOP}.displacement", f"{TOP}.acceleration"]
+    bedrock = {**base, "outputs": {"signals": [*frame_keep, "bedrock_acceleration"]}}
+    jobs = {"bedrock": {"name": "bedrock", "data": bedrock, "variants": frames, "base_dir": None}}
+    for preset in PRESETS:
+        for seed in range(1, seeds + 1):
+            soil = {**paper_soil(quick), "preset": preset, "seed": seed}
+            jobs[f"{preset}-seed{seed}"] = {"name": preset, "data": {**base, "soil": soil},
+                                            "variants": structures(), "base_dir": None}  # fmt: skip
+    results = {}
+    prog = Progress(len(jobs), 0, progress)
+
+    def on_result(key, res):
+        results[key] = res
+        prog.update([{"key": key, "status": res["status"], "message": res.get("message", ""), "point": {}}])
+
+    execute(jobs, on_result, fmus=build_fmus_bytes(True, True), **where)
+    per_seed = []
+    for seed in range(1, seeds + 1):
+        runs = {"bedrock": _member_runs(results, "bedrock")}
+        runs.update({p: _member_runs(results, f"{p}-seed{seed}") for p in PRESETS})
+        per_seed.append(trend_rows(runs, duration))
+    rows = []
+    for text, key, sub, ref, paper in SEEDED_ROWS:
+        for part in sub or [None]:
+            values = [r[key][part] if part else r[key] for r in per_seed]
+            s = mean_ci(values)
+            resolved = s["ci_low"] is not None and (s["ci_low"] > ref or s["ci_high"] < ref)
+            rows.append({"trend": text.format(p=part), "paper": paper, "reference": ref, **s,
+                         "resolved": bool(resolved), "values": values})  # fmt: skip
+    col = np.array(
+        [[r["column_tip_peak_displacement_vs_ah_m"][f"{a:.1f}"] for a in COLUMN_RATIOS] for r in per_seed]
+    )
+    for i in range(len(COLUMN_RATIOS) - 1):
+        s = mean_ci(col[:, i + 1] - col[:, i])
+        resolved = s["ci_low"] is not None and s["ci_low"] > 0
+        step = f"{COLUMN_RATIOS[i]:.1f} -> {COLUMN_RATIOS[i + 1]:.1f}"
+        rows.append({"trend": f"column tip peak disp. change, a/h {step} [m] (dense)", "paper": "grows",
+                     "reference": 0.0, **s, "resolved": bool(resolved),
+                     "values": list(col[:, i + 1] - col[:, i])})  # fmt: skip
+    b = per_seed[0]
+    out = {
+        "seeds": seeds,
+        "quick": quick,
+        "duration_s": duration,
+        "deposit": paper_soil(quick),
+        "confidence": "95 % CI of the mean over seeds, Student t (master/stats.py)",
+        "rows": rows,
+        "bedrock_only": {
+            k: b[k]
+            for k in ("frame_damaged_vs_intact_bedrock_pct", "frame_acc_damaged_vs_intact_bedrock_pct")
+        },
+        "frequencies_hz": b["frequencies_hz"],
+    }
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "reproduce.json").write_text(json.dumps(rows, indent=2))
-    (out_dir / "reproduce.md").write_text(table(rows))
-    _plots(runs, col_peaks, out_dir)
-    return rows
+    (out_dir / "reproduce-seeds.json").write_text(json.dumps(out, indent=2, default=float))
+    (out_dir / "reproduce-seeds.md").write_text(seeds_table(out))
+    return out
+
+
+def seeds_table(out: dict) -> str:
+    n = out["seeds"]
+    lines = [
+        f"| trend (MODEL.md) | paper | ours: mean +- 95 % CI over {n} seeds | sign resolved |",
+        "|---|---|---|---|",
+    ]
+    for r in out["rows"]:
+        if r["mean"] is None:
+            ours = "(no sample)"
+        elif r["half_width"] is None:
+            ours = f"{r['mean']:.4g} (n = {r['n']}, no interval)"
+        else:
+            ours = f"{r['mean']:.4g} +- {r['half_width']:.2g}"
+        side = ">" if r["mean"] is not None and r["mean"] > r["reference"] else "<"
+        verdict = (
+            f"yes ({side} {r['reference']:g})"
+            if r["resolved"]
+            else "no (CI contains {:g})".format(r["reference"])
+        )
+        lines.append(f"| {r['trend']} | {r['paper']} | {ours} | {verdict} |")
+    bo = out["bedrock_only"]
+    lines.append("")
+    lines.append(
+        "Bedrock-driven (no soil, no packing sample, one run): frame damaged vs intact, peak top disp. "
+        f"{bo['frame_damaged_vs_intact_bedrock_pct']:+.2f} % (paper +34.73 %), peak top acc. "
+        f"{bo['frame_acc_damaged_vs_intact_bedrock_pct']:+.2f} % (paper +28.25 %)."
+    )
+    return "\n".join(lines) + "\n"
 
 
 def _row(text, key, rows):

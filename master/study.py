@@ -300,7 +300,7 @@ def run_job(job: dict, fmus: dict[str, bytes], _settled=None) -> dict:
     from .cosim import run_cosim
     from .recorder import summary
 
-    t0 = time.perf_counter()
+    t0, started = time.perf_counter(), time.time()
     try:
         plan = job_plan(job)
         result = run_cosim(plan, progress=False, fmus=_fmu_files(fmus))
@@ -311,9 +311,14 @@ def run_job(job: dict, fmus: dict[str, bytes], _settled=None) -> dict:
             "message": "" if ok else info["message"],
             "time_s": result.time_s,
             "signals": result.signals,
-            "info": {k: info.get(k) for k in ("n_grains", "dem_dt_s", "settled_height_m")},
+            "info": {
+                k: info.get(k)
+                for k in ("n_grains", "dem_dt_s", "settled_height_m", "startup_wall_s", "stepping_wall_s")
+            },
             "wall_s": time.perf_counter() - t0,
             "worker_pid": os.getpid(),
+            "started_unix_s": started,
+            "ended_unix_s": time.time(),
         }
     except Exception as err:  # noqa: BLE001 - recorded with the member, the study goes on
         last = traceback.format_exception_only(type(err), err)[-1].strip()
@@ -399,6 +404,7 @@ def write_member(folder: Path, member: Member, res: dict) -> dict:
         "message": message,
         "wall_s": res.get("wall_s"),
         "worker_pid": res.get("worker_pid"),
+        "timing_unix_s": {k: res.get(f"{k}_unix_s") for k in ("started", "ended", "received")},
         "info": res.get("info", {}),
         "metrics": member_metrics(signals) if status == "ok" else {},
         "scene": member.data,
@@ -551,6 +557,48 @@ def execute(jobs: dict[str, dict], on_result, *, workers=None, scheduler=None, s
             cluster.close()
 
 
+def map_tasks(fn, items: dict, on_result, *, workers=None, scheduler=None, serial=False, waves=None) -> None:
+    """``on_result(key, fn(item))`` for every item, on Dask (or serially), as each finishes.
+
+    ``waves``: optional list of item-key lists run one after another (e.g. settle deposits
+    first); by default one wave. A task that raises is reported as ``{"error": message}``."""
+    waves = waves or [list(items)]
+
+    def safe(item):
+        try:
+            return fn(item)
+        except Exception as err:  # noqa: BLE001 - reported with its item
+            return {"error": traceback.format_exception_only(type(err), err)[-1].strip()}
+
+    if serial:
+        for wave in waves:
+            for key in wave:
+                on_result(key, safe(items[key]))
+        return
+    from distributed import Client, as_completed
+
+    cluster = None if scheduler else local_cluster(workers)
+    client = Client(scheduler or cluster, set_as_default=False)
+    futures = {}
+    try:
+        for wave in waves:
+            futures = {
+                client.submit(safe, items[k], key=f"task-{_hash(k)}-{k}"[:120], pure=False): k for k in wave
+            }
+            for fut in as_completed(list(futures), loop=client.loop):
+                try:
+                    res = fut.result()
+                except Exception as err:  # noqa: BLE001 - a worker that died twice
+                    res = {"error": traceback.format_exception_only(type(err), err)[-1].strip()}
+                on_result(futures[fut], res)
+    finally:
+        for fut in futures:
+            fut.cancel()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 # --------------------------------------------------------------------------- the command
 
 
@@ -619,6 +667,7 @@ def run_study(study: Study, out_dir: Path, *, workers=None, scheduler=None, seri
         interrupted = False
 
         def on_result(jkey, res):
+            res = {**res, "received_unix_s": time.time()}
             written = [
                 write_member(folder, by_key[k], r) for k, r in split_job_result(jobs[jkey], res).items()
             ]

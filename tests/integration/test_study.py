@@ -234,3 +234,67 @@ def test_a_second_driver_on_the_same_study_folder_is_refused(tmp_path):
         StudyLock(folder),
     ):
         pass
+
+
+def test_reproduce_over_seeds_agrees_with_the_single_run_for_seed_one(tmp_path):
+    """`sandframe reproduce --seeds 2`: seed 1 of each preset is the plain reproduce's run (the
+    same packing, a deterministic run), and each row's mean and CI are those of its values."""
+    from master.reproduce import reproduce, reproduce_seeds
+    from master.stats import mean_ci
+
+    single = reproduce(tmp_path / "one", quick=True, progress=False, duration_s=0.1)
+    seeded = reproduce_seeds(tmp_path / "two", 2, quick=True, duration_s=0.1, progress=False, workers=2)
+    rows = {r["trend"]: r for r in seeded["rows"]}
+    for preset in ("dense", "medium", "loose"):
+        r = rows[f"motion amplifies bedrock -> surface, peak acc. ratio, {preset}"]
+        assert r["values"][0] == single["amplification_peak_surface_over_bedrock"][preset]
+        assert r["n"] == 2 and r["values"][0] != r["values"][1]  # two packings, two answers
+    r = rows["dense vs loose, damaged frame peak disp. [%]"]
+    assert r["values"][0] == pytest.approx(single["dense_vs_loose_pct"], rel=1e-12)
+    for r in seeded["rows"]:
+        s = mean_ci(r["values"])
+        assert (r["mean"], r["ci_low"], r["ci_high"]) == (s["mean"], s["ci_low"], s["ci_high"])
+        assert r["resolved"] == (r["ci_low"] > r["reference"] or r["ci_high"] < r["reference"])
+    table = (tmp_path / "two" / "reproduce-seeds.md").read_text()
+    assert "mean +- 95 % CI over 2 seeds" in table and "sign resolved" in table
+
+
+ACCURACY_SCENE = """
+[run]
+duration_s = 0.02
+step_s = 1e-3
+[bedrock]
+kind = "displacement"
+amplitude = 4e-4
+frequency_hz = 20.0
+[soil]
+width_m = 0.25
+n_layers = 2
+n_grains = 120
+deposit_height_m = 0.3
+"""
+
+
+def test_accuracy_over_seeds_sets_each_error_against_the_sampling_spread(tmp_path):
+    from master.accuracy import seeds_study, study, write_seeds
+    from master.scene import load
+
+    scene = tmp_path / "acc.toml"
+    scene.write_text(ACCURACY_SCENE)
+    plan = load(scene)
+    result = seeds_study(plan, 2, progress=lambda m: None, workers=2)
+    # Seed 1 on the workers is the single study's deposit and runs: the same quantities.
+    single = study(load(scene), progress=lambda m: None)
+    for a, b in zip(single["table"], result["per_seed"][1]["table"], strict=True):
+        assert (a["knob"], a["value"]) == (b["knob"], b["value"]) and a["q"] == b["q"]
+    knobs = {r["knob"] for r in result["rows"]}
+    assert {"comm_step_s", "dem_dt_fraction", "n_grains", "joint"} <= knobs
+    for r in result["rows"]:
+        if r["knob"] == "n_grains":
+            assert (r["verdict"] == "within sampling noise") == (not r["difference_resolved"])
+        else:
+            noise = r["sampling_ci_rel"] is not None and r["ensemble_error"] <= r["sampling_ci_rel"]
+            assert (r["verdict"] == "within sampling noise") == noise
+        assert len(r["single_sample_errors"]) == 2
+    md = (write_seeds(result, tmp_path / "out") / "accuracy-seeds.md").read_text()
+    assert "quantities within sampling noise" in md and "| comm_step_s |" in md
