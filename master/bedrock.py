@@ -18,7 +18,13 @@ class Bedrock:
         self.w = 2.0 * math.pi * freq
         rec_a = ()
         if self.kind == "record":
-            self.t_rec, self.a_rec = read_record(spec.get("record_file", ""), "bedrock.record_file")
+            self.t_rec, self.a_rec = read_record(
+                spec.get("record_file", ""),
+                "bedrock.record_file",
+                scale=float(spec.get("record_scale", 1.0)),
+                start_s=float(spec.get("record_start_s", 0.0)),
+                end_s=float(spec.get("record_end_s", 0.0)),
+            )
             rec_a = self.a_rec
         check_base_motion(self.kind, self.amp, freq, rec_a, prefix="bedrock.")
 

@@ -183,8 +183,19 @@ def cmd_resume(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from master.reproduce import reproduce, table
+    from master.reproduce import reproduce, reproduce_seeds, seeds_table, table
 
+    if args.seeds is not None:
+        if not 2 <= args.seeds <= 1000:
+            raise ValueError(
+                f"--seeds = {args.seeds} is not allowed: expected 2 <= seeds <= 1000 (a CI needs two)"
+            )
+        where = {"workers": args.workers, "scheduler": args.scheduler, "serial": args.serial}
+        out = reproduce_seeds(Path(args.out), args.seeds, quick=args.quick, duration_s=args.duration,
+                              progress=not args.quiet, **where)  # fmt: skip
+        print(seeds_table(out))
+        print(f"wrote {args.out}/reproduce-seeds.md and reproduce-seeds.json")
+        return 0
     rows = reproduce(Path(args.out), quick=args.quick, progress=not args.quiet, duration_s=args.duration)
     print(table(rows))
     print(f"wrote {args.out}/reproduce.md, reproduce.json and PNG plots")
@@ -225,6 +236,20 @@ def cmd_accuracy(args) -> int:
     target = float(args.target.rstrip("%")) / (100.0 if args.target.endswith("%") else 1.0)
     if args.duration:
         plan.duration_s = args.duration
+    if args.seeds is not None:
+        from master.accuracy import seeds_study, write_seeds
+
+        if not 2 <= args.seeds <= 1000:
+            raise ValueError(
+                f"--seeds = {args.seeds} is not allowed: expected 2 <= seeds <= 1000 (a CI needs two)"
+            )
+        where = {"workers": args.workers, "scheduler": args.scheduler, "serial": args.serial}
+        say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
+        result = seeds_study(plan, args.seeds, progress=say, **where)
+        out = write_seeds(result, Path(args.out) / f"accuracy-{plan.name}")
+        print((out / "accuracy-seeds.md").read_text())
+        print(f"wrote {out}/accuracy-seeds.md and accuracy-seeds.json")
+        return 0
     result = study(plan, progress=(lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr)))
     out = write(result, Path(args.out) / f"accuracy-{plan.name}", target)
     print((out / "accuracy.md").read_text())
@@ -282,6 +307,48 @@ def cmd_study(args) -> int:
     return 0 if stats["complete"] else 1
 
 
+def cmd_report(args) -> int:
+    import json
+
+    import numpy as np
+
+    from master.plots import plot_site
+    from master.recorder import _atomic_write, _finite_or_none, site_summary
+
+    run_dir = Path(args.run_dir)
+    try:
+        header = (run_dir / "results.csv").read_text().splitlines()[0].split(",")
+        table = np.loadtxt(run_dir / "results.csv", delimiter=",", skiprows=1, ndmin=2)
+        summary = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError, IndexError) as err:
+        raise ValueError(f"report: {str(run_dir)!r} is not a finished run folder ({err})") from None
+    names = [h.rsplit(" [", 1)[0] for h in header]
+    signals = {n: table[:, k] for k, n in enumerate(names) if k > 0}
+    analysis = {"damping": args.damping} | ({"smoothing_b": args.smoothing_b} if args.smoothing_b else {})
+    site = site_summary(table[:, 0], signals, analysis)
+    if site is None:
+        raise ValueError(
+            f"report: {run_dir} has no finite surface and bedrock accelerations of at least 32 samples "
+            "(a site-response run records both)"
+        )
+    summary["site_response"] = site
+    text = json.dumps(_finite_or_none(summary), indent=2, allow_nan=False)
+    _atomic_write(run_dir / "summary.json", lambda p: p.write_text(text))
+    png = plot_site(table[:, 0], signals, analysis, run_dir, summary.get("scene", run_dir.name))
+    tf, rs, ar = site["transfer_function"], site["response_spectrum"], site["arias"]
+    print(f"{run_dir}:")
+    print(f"  transfer function |H1| peak {tf['peak_amplitude_where_coherence_above_0.8']:.3g} at "
+          f"{tf['peak_frequency_hz_where_coherence_above_0.8']:.3g} Hz (where coherence > 0.8)")  # fmt: skip
+    print(f"  {rs['damping']:.0%}-damped PSA ratio surface/bedrock: peak {rs['peak_psa_ratio']:.3g} at "
+          f"T = {rs['period_of_peak_psa_ratio_s']:.3g} s")  # fmt: skip
+    for where in ("bedrock", "surface"):
+        a = ar[where]
+        print(f"  Arias intensity {where}: {a['arias_m_s']:.4g} m/s, significant duration (5-95 %) "
+              f"{a['significant_duration_s']:.3g} s")  # fmt: skip
+    print(f"wrote {run_dir / 'summary.json'} (site_response) and {png}")
+    return 0
+
+
 def cmd_scenes(args) -> int:
     from master.scene import shipped_scenes
 
@@ -337,10 +404,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=cmd_study)
 
+    p = sub.add_parser("report", help="site-response outputs of a finished run, recomputed from its files")
+    p.add_argument("run_dir")
+    p.add_argument("--damping", type=float, default=0.05, help="damping ratio of the response spectra")
+    p.add_argument("--smoothing-b", type=float, help="Konno-Ohmachi bandwidth for the transfer function")
+    p.set_defaults(func=cmd_report)
+
     p = sub.add_parser("reproduce", help="the paper's examples, as a table against its reported trends")
     p.add_argument("--out", default="runs/reproduce", help="output folder (default: runs/reproduce)")
     p.add_argument("--quick", action="store_true", help="a 400-grain deposit and 0.5 s (a smoke run)")
     p.add_argument("--duration", type=float, help="simulated time [s] (default 3 s, quick 0.5 s)")
+    p.add_argument(
+        "--seeds", type=int, help="mean +- 95 %% CI over this many packing samples per preset, on Dask"
+    )
+    p.add_argument("--workers", type=int, help="with --seeds: local worker processes (default: one per core)")
+    p.add_argument("--scheduler", help="with --seeds: address of an existing Dask scheduler")
+    p.add_argument(
+        "--serial", action="store_true", help="with --seeds: one run after another in this process"
+    )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_reproduce)
 
@@ -358,6 +439,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--target", default="1%", help="error target for the recommendation (e.g. 1%%)")
     p.add_argument("--duration", type=float, help="simulated time [s] instead of the scene's")
     p.add_argument("--out", default="runs")
+    p.add_argument(
+        "--seeds", type=int, help="the ladders on this many packing samples, errors against their spread"
+    )
+    p.add_argument("--workers", type=int, help="with --seeds: local worker processes (default: one per core)")
+    p.add_argument("--scheduler", help="with --seeds: address of an existing Dask scheduler")
+    p.add_argument(
+        "--serial", action="store_true", help="with --seeds: one run after another in this process"
+    )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_accuracy)
 

@@ -47,6 +47,8 @@ def plot_run(result, out_dir: Path) -> list[Path]:
         files.append(out_dir / "amplification.png")
         fig.savefig(files[-1], dpi=120)
         plt.close(fig)
+        site = plot_site(t, sig, getattr(result.plan, "analysis", {}), out_dir, result.plan.name)
+        files += [site] if site else []
     swept = sorted({s.split("/")[0] for s in sig if "/" in s})
     if swept:
         files += _plot_sweep(result, swept, out_dir, plt)
@@ -69,6 +71,43 @@ def plot_run(result, out_dir: Path) -> list[Path]:
         fig.savefig(files[-1], dpi=120)
         plt.close(fig)
     return files
+
+
+def plot_site(t, sig: dict, analysis: dict, out_dir: Path, title: str) -> Path | None:
+    """site_response.png: |H1| with coherence, 5 %-damped PSA of bedrock and surface, their ratio."""
+    from .recorder import site_summary
+
+    site = site_summary(t, sig, analysis)
+    if site is None:
+        return None
+    plt = _plt()
+    tf, rs = site["transfer_function"], site["response_spectrum"]
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    f = np.asarray(tf["frequency_hz"])
+    ax = axes[0]
+    ax.semilogy(f[1:], np.asarray(tf["amplitude"])[1:], lw=1, label="|H1| surface / bedrock")
+    ax.set(xlabel="frequency [Hz]", ylabel="|H1|", title="transfer function (Welch H1)")
+    ax2 = ax.twinx()
+    ax2.plot(f[1:], np.asarray(tf["coherence"])[1:], "C1", lw=0.8, label="coherence")
+    ax2.set(ylabel="coherence", ylim=(0, 1.05))
+    ax.legend(loc="upper right", fontsize=7)
+    ax2.legend(loc="lower right", fontsize=7)
+    T = np.asarray(rs["period_s"])
+    axes[1].loglog(T, rs["psa_bedrock_m_s2"], label="bedrock")
+    axes[1].loglog(T, rs["psa_surface_m_s2"], label="surface")
+    axes[1].set(
+        xlabel="period [s]", ylabel="PSA [m/s2]", title=f"{rs['damping']:.0%}-damped response spectra"
+    )
+    axes[1].legend(fontsize=7)
+    axes[2].semilogx(T, rs["psa_ratio_surface_over_bedrock"])
+    axes[2].axhline(1.0, color="0.6", lw=0.6)
+    axes[2].set(xlabel="period [s]", ylabel="PSA surface / bedrock", title="spectral ratio")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path = Path(out_dir) / "site_response.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def _plot_sweep(result, labels, out_dir, plt) -> list[Path]:

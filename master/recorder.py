@@ -70,7 +70,28 @@ def summary(result) -> dict:
         out["amplification_peak_surface_over_bedrock"] = (
             peaks["surface_acceleration"] / peaks["bedrock_acceleration"]
         )
+    site = site_summary(result.time_s, result.signals, result.plan.analysis)
+    if site is not None:
+        out["site_response"] = site
     return _finite_or_none(out)
+
+
+def site_summary(t_s, signals: dict, analysis: dict) -> dict | None:
+    """Transfer function, response spectra and Arias intensity of a run with soil; None when
+    the run has no surface and bedrock record, or one too short or not finite to analyse."""
+    from .site import MIN_SAMPLES, site_response
+
+    s, b = signals.get("surface_acceleration"), signals.get("bedrock_acceleration")
+    if (
+        s is None
+        or b is None
+        or len(t_s) < MIN_SAMPLES
+        or not (np.isfinite(s).all() and np.isfinite(b).all())
+    ):
+        return None
+    return site_response(
+        t_s, s, b, damping=analysis.get("damping", 0.05), smoothing_b=analysis.get("smoothing_b")
+    )
 
 
 def _atomic_write(path: Path, write) -> None:

@@ -2,12 +2,16 @@
 
     [run]        duration_s, step_s, order ('gauss-seidel' | 'jacobi'), output_interval_steps
     [bedrock]    kind ('displacement' | 'velocity' | 'acceleration' | 'record'), amplitude,
-                 frequency_hz, record_file
+                 frequency_hz, record_file (.AT2 or two columns), record_scale, record_start_s,
+                 record_end_s
     [soil]       SoilDeposit parameters (width_m, n_grains, preset, friction, ...); absent:
                  no soil FMU, the bedrock motion drives the structure directly
     [structure]  CrackedFrame parameters (structure_kind, storey_crack_depth_ratios, ...);
                  absent: a soil-only site-response run
     [outputs]    signals = [...] (default: all the plan's signals)
+    [analysis]   damping (of the response spectra, default 0.05), smoothing_b (Konno-Ohmachi
+                 bandwidth of the transfer function; default none)
+    [study]      seeds, grid, zip: many members of this scene (master/study.py)
 
 Unknown keys, wrong types and out-of-range values are refused with the key path,
 the value and what is allowed ("did you mean" for near misses), before any FMU is built
@@ -79,15 +83,23 @@ SCHEMA = {
         "amplitude": _num(),
         "frequency_hz": POS,
         "record_file": _string,
+        "record_scale": _num(),
+        "record_start_s": NONNEG,
+        "record_end_s": NONNEG,
     },
     "soil": None,  # from soil_fmu.config.PARAMETERS (see _core_tables)
     "structure": None,  # from frame_fmu.config.PARAMETERS
     "sweep": {"key": _string, "values": None},
     "outputs": {"signals": None},
+    "analysis": {"damping": _num(0.0, 0.999), "smoothing_b": _num(0.0, lo_open=True)},
+    "study": None,  # read by master.study (`sandframe study`); a plain run runs the base scene
 }
 
 # Scene keys that the scene sets itself (from [bedrock]), not the user in [soil].
-_SOIL_FROM_BEDROCK = ("excitation_kind", "amplitude", "frequency_hz", "record_file")
+_SOIL_FROM_BEDROCK = (
+    "excitation_kind", "amplitude", "frequency_hz", "record_file", "record_scale", "record_start_s",
+    "record_end_s",
+)  # fmt: skip
 
 
 def _core_tables():
@@ -173,6 +185,7 @@ class Plan:
     signals: tuple[str, ...] = ()
     warnings: list[str] = field(default_factory=list)
     signals_are_default: bool = True  # no [outputs] signals: record all the FMUs' outputs
+    analysis: dict = field(default_factory=dict)  # [analysis]: damping, smoothing_b (master/site.py)
     start_from: tuple | None = None  # (run folder, t [s]): fork the soil from a checkpoint
 
     @property
@@ -199,7 +212,14 @@ class Plan:
         params = dict(self.soil or {})
         b = self.bedrock
         params["excitation_kind"] = b.get("kind", "displacement")
-        for key in ("amplitude", "frequency_hz", "record_file"):
+        for key in (
+            "amplitude",
+            "frequency_hz",
+            "record_file",
+            "record_scale",
+            "record_start_s",
+            "record_end_s",
+        ):
             if key in b:
                 params[key] = b[key]
         return params
@@ -282,6 +302,9 @@ def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None
                 f"available: {', '.join(available)}"
             )
     plan.signals = tuple(signals)
+    plan.analysis = _check_table("analysis", data.get("analysis", {}), SCHEMA["analysis"])
+    if "study" in data:
+        plan.warnings.append("[study] is read by `sandframe study`; this runs the base scene once")
     _check_run(plan)
     return plan
 

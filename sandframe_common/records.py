@@ -1,38 +1,107 @@
 """Acceleration records: one reader (with line numbers in its errors) and one step mean,
 for the soil's base and for a structure driven directly by the bedrock.
 
-A record file has two columns, time [s] and acceleration [m/s2], separated by commas or
-blanks; lines starting with '#' and one leading header line of text are skipped. Times
-must be finite and strictly increasing; at least two samples.
+Two formats:
+
+- **PEER NGA ``.AT2``** (recognised by its header, whatever the file is called): four header
+  lines, the fourth giving NPTS and DT (``NPTS=  3930, DT=   .0100 SEC`` or the older
+  ``3930  .0100  NPTS, DT``), then NPTS accelerations in g, several per line. Sample k is at
+  t = k DT.
+- **Two columns**, time and acceleration, separated by commas or blanks; lines starting with
+  '#' are skipped, and one leading header line of text may name the units in brackets
+  (``time [s], acceleration [g]``; accelerations in m/s2, g, cm/s2 or gal, mm/s2; times in
+  s or ms). Without units: s and m/s2. Times must be finite and strictly increasing.
+
+Then, if asked, a time window [start_s, end_s] is cut out (its first sample becomes t = 0)
+and the accelerations are multiplied by a scale factor. At least two samples remain.
 """
 
 import os
+import re
 
 import numpy as np
 
 from .errors import ConfigError
+
+G = 9.80665  # standard gravity [m/s2]: records in g
+ACC_UNITS = {"m/s2": 1.0, "m/s^2": 1.0, "m/s**2": 1.0, "g": G, "cm/s2": 0.01, "cm/s^2": 0.01, "gal": 0.01,
+             "mm/s2": 0.001, "mm/s^2": 0.001}  # fmt: skip
+TIME_UNITS = {"s": 1.0, "ms": 0.001}
+_NPTS_DT = (
+    re.compile(r"NPTS\s*=\s*(\d+)\s*,?\s*DT\s*=\s*([0-9.eE+-]+)", re.I),
+    re.compile(r"^\s*(\d+)\s+([0-9.eE+-]+)\s+NPTS\s*,\s*DT", re.I),
+)
 
 
 def _bad(name: str, path, why: str) -> ConfigError:
     return ConfigError(f"{name} = {str(path)!r} is not allowed: {why}")
 
 
-def read_record(path, name: str = "record_file") -> tuple[np.ndarray, np.ndarray]:
-    """(time [s], acceleration [m/s2]) arrays of a two-column record file.
-
-    Raises :class:`ConfigError` naming ``name``, the file and, for a bad sample, its line."""
+def _lines(path, name):
     path = os.fspath(path)
     if not path:
-        raise _bad(name, path, "expected the path of a two-column file (time [s], acceleration [m/s2])")
+        raise _bad(name, path, "expected the path of a record file (.AT2, or two columns time, acceleration)")
     if os.path.isdir(path):
-        raise _bad(name, path, "it is a directory; expected a two-column file")
+        raise _bad(name, path, "it is a directory; expected a record file")
     try:
         with open(path, encoding="utf-8", errors="replace") as fh:
-            lines = fh.readlines()
+            return path, fh.readlines()
     except OSError as err:
         raise _bad(name, path, f"cannot be read ({err.strerror or err})") from err
+
+
+def _at2_header(lines) -> tuple[int, float] | None:
+    if len(lines) < 4:
+        return None
+    for pattern in _NPTS_DT:
+        m = pattern.search(lines[3])
+        if m:
+            try:
+                return int(m.group(1)), float(m.group(2))
+            except ValueError:
+                return None
+    return None
+
+
+def _read_at2(path, lines, name, npts: int, dt: float):
+    if not (npts >= 2 and np.isfinite(dt) and dt > 0):
+        raise _bad(name, path, f"line 4: NPTS = {npts}, DT = {dt!r} s: expected NPTS >= 2 and DT > 0")
+    values = []
+    for lineno, raw in enumerate(lines[4:], start=5):
+        for field in raw.replace(",", " ").split():
+            try:
+                v = float(field)
+            except ValueError:
+                raise _bad(
+                    name, path, f"line {lineno} ({raw.strip()[:40]!r}) holds {field!r}, not a number"
+                ) from None
+            if not np.isfinite(v):
+                raise _bad(name, path, f"line {lineno}: acceleration {v!r} g: expected finite numbers")
+            values.append(v)
+    if len(values) != npts:
+        raise _bad(
+            name, path, f"it holds {len(values)} accelerations but its header (line 4) says NPTS = {npts}"
+        )
+    return np.arange(npts) * dt, np.asarray(values) * G
+
+
+def _units(header: str, name, path, lineno):
+    found = re.findall(r"\[([^\]]+)\]", header)
+    if len(found) < 2:
+        return 1.0, 1.0
+    t_unit, a_unit = found[0].strip().lower(), found[1].strip().lower()
+    if t_unit not in TIME_UNITS or a_unit not in ACC_UNITS:
+        raise _bad(
+            name, path, f"line {lineno}: units [{found[0]}], [{found[1]}]: expected time in "
+            f"{', '.join(TIME_UNITS)} and acceleration in {', '.join(ACC_UNITS)}",
+        )  # fmt: skip
+    return TIME_UNITS[t_unit], ACC_UNITS[a_unit]
+
+
+def _read_columns(path, lines, name):
     times, values = [], []
     seen_data = False
+    t_scale = a_scale = 1.0
     for lineno, raw in enumerate(lines, start=1):
         text = raw.split("#", 1)[0].strip()
         if not text:
@@ -42,7 +111,8 @@ def read_record(path, name: str = "record_file") -> tuple[np.ndarray, np.ndarray
             nums = [float(f) for f in fields]
         except ValueError:
             if not seen_data and not times:
-                seen_data = True  # one header line of column names
+                seen_data = True  # one header line of column names (and units)
+                t_scale, a_scale = _units(text, name, path, lineno)
                 continue
             raise _bad(name, path, f"line {lineno} ({text[:40]!r}) is not two numbers") from None
         seen_data = True
@@ -50,7 +120,7 @@ def read_record(path, name: str = "record_file") -> tuple[np.ndarray, np.ndarray
             raise _bad(
                 name, path, f"line {lineno} has {len(nums)} column; expected time [s], acceleration [m/s2]"
             )
-        t, a = nums[0], nums[1]
+        t, a = nums[0] * t_scale, nums[1] * a_scale
         if not (np.isfinite(t) and np.isfinite(a)):
             raise _bad(
                 name, path, f"line {lineno}: time {t!r} s, acceleration {a!r} m/s2: expected finite numbers"
@@ -64,13 +134,42 @@ def read_record(path, name: str = "record_file") -> tuple[np.ndarray, np.ndarray
             )
         times.append(t)
         values.append(a)
-    if len(times) < 2:
+    return np.asarray(times), np.asarray(values)
+
+
+def read_record(path, name: str = "record_file", scale: float = 1.0, start_s: float = 0.0,
+                end_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(time [s], acceleration [m/s2]) arrays of a record file (.AT2 or two columns), its
+    window [start_s, end_s] (end_s = 0: to the end; the window's first sample becomes t = 0)
+    times ``scale``.
+
+    Raises :class:`ConfigError` naming ``name``, the file and, for a bad sample, its line."""
+    if not (np.isfinite(scale) and scale != 0.0):
+        raise ConfigError(f"record_scale = {scale!r} is not allowed: expected a finite, non-zero factor")
+    if not (
+        np.isfinite(start_s) and start_s >= 0.0 and np.isfinite(end_s) and (end_s == 0.0 or end_s > start_s)
+    ):
+        raise ConfigError(
+            f"record window [{start_s!r}, {end_s!r}] s is not allowed: expected 0 <= record_start_s < "
+            "record_end_s (record_end_s = 0: to the end)"
+        )
+    path, lines = _lines(path, name)
+    header = _at2_header(lines)
+    t, a = _read_at2(path, lines, name, *header) if header else _read_columns(path, lines, name)
+    if start_s > 0.0 or end_s > 0.0:
+        keep = (t >= start_s - 1e-12) & ((t <= end_s + 1e-12) if end_s > 0.0 else True)
+        t, a = t[keep], a[keep]
+        if t.size:
+            t = t - t[0]
+    if len(t) < 2:
         raise _bad(
             name,
             path,
-            f"it holds {len(times)} sample(s); expected at least 2 (time [s], acceleration [m/s2])",
+            f"it holds {len(t)} sample(s)"
+            + (" in the window" if start_s > 0.0 or end_s > 0.0 else "")
+            + "; expected at least 2 (time [s], acceleration [m/s2])",
         )
-    return np.asarray(times), np.asarray(values)
+    return t, a * scale
 
 
 def record_mean_acceleration(t_rec: np.ndarray, a_rec: np.ndarray, t0: float, t1: float) -> float:

@@ -272,7 +272,16 @@ class SoilConfig:
         )
         deposit = apply_preset(deposit, p["preset"])
         kind = p["excitation_kind"]
-        rec_t, rec_a = read_record(p["record_file"]) if kind == "record" else ((), ())
+        rec_t, rec_a = (
+            read_record(
+                p["record_file"],
+                scale=p["record_scale"],
+                start_s=p["record_start_s"],
+                end_s=p["record_end_s"],
+            )  # fmt: skip
+            if kind == "record"
+            else ((), ())
+        )
         excitation = Excitation(
             kind=kind,
             amplitude=p["amplitude"],
@@ -348,7 +357,12 @@ PARAMETERS = (
     ),
     Param("amplitude", "real", 4e-4, "harmonic amplitude A [m, m/s or m/s2 by excitation_kind]"),
     Param("frequency_hz", "real", 20.0, "harmonic frequency f [Hz]"),
-    Param("record_file", "string", "", "two-column file (time [s], acceleration [m/s2]) for 'record'"),
+    Param(
+        "record_file", "string", "", "record for 'record': PEER .AT2 (g) or two columns time, acceleration"
+    ),
+    Param("record_scale", "real", 1.0, "factor on the record's accelerations [-]"),
+    Param("record_start_s", "real", 0.0, "start of the record window, its new t = 0 [s]"),
+    Param("record_end_s", "real", 0.0, "end of the record window, 0 = the record's end [s]"),
     Param("dt_fraction", "real", 0.02, "automatic DEM step as a fraction of the shortest contact period [-]"),
     Param("dt_s", "real", 0.0, "explicit DEM step [s], 0 = automatic"),
     Param(

@@ -1,0 +1,204 @@
+"""What a site-response user reads off a run: transfer function, response spectra, Arias.
+
+All functions take uniformly sampled accelerograms (time [s], acceleration [m/s2]).
+
+- :func:`transfer_function`: the surface/bedrock transfer function by the H1 estimator
+  (cross spectrum over the input's auto spectrum, Welch-averaged), with the magnitude-squared
+  coherence, and optional Konno-Ohmachi smoothing (:func:`konno_ohmachi`).
+- :func:`response_spectrum`: the pseudo-spectral acceleration of damped SDOF oscillators by
+  the exact recursion for a piecewise-linear input (Nigam & Jennings 1969), vectorised over
+  the periods.
+- :func:`arias`: Arias intensity pi/(2 g) int a^2 dt and the 5-95 % significant duration.
+"""
+
+import math
+
+import numpy as np
+
+G = 9.80665  # standard gravity [m/s2], for Arias intensity and records in g
+
+
+def _step(t_s) -> float:
+    t_s = np.asarray(t_s, dtype=float)
+    if t_s.size < 3:
+        raise ValueError(f"a record of {t_s.size} samples is too short: expected at least 3")
+    dt = np.diff(t_s)
+    h = float(dt.mean())
+    if not (h > 0 and np.allclose(dt, h, rtol=1e-6, atol=0.0)):
+        raise ValueError("the record is not uniformly sampled: expected a constant time step")
+    return h
+
+
+# --------------------------------------------------------------------------- transfer function
+
+
+def konno_ohmachi(f_hz: np.ndarray, values: np.ndarray, b: float = 40.0) -> np.ndarray:
+    """Konno-Ohmachi (1998) smoothing on a log-frequency window of bandwidth ``b``.
+
+    W(f, fc) = [sin(b log10(f/fc)) / (b log10(f/fc))]^4, normalised per centre frequency; the
+    zero-frequency bin is kept as it is."""
+    if not b > 0:
+        raise ValueError(f"b = {b!r} is not allowed: expected b > 0")
+    f = np.asarray(f_hz, dtype=float)
+    v = np.asarray(values, dtype=float)
+    out = v.copy()
+    pos = f > 0
+    fp, vp = f[pos], v[pos]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = b * np.log10(fp[None, :] / fp[:, None])
+        w = np.where(x == 0.0, 1.0, (np.sin(x) / x) ** 4)
+    w[np.abs(x) > np.pi * 4] = 0.0  # beyond a few side lobes the window is negligible
+    out[pos] = (w @ vp) / w.sum(axis=1)
+    return out
+
+
+def transfer_function(t_s, surface, bedrock, nperseg: int | None = None, smoothing_b: float | None = None):
+    """{'frequency_hz', 'amplitude' (|H1|), 'phase_rad', 'coherence', 'nperseg'}.
+
+    H1 = P_xy / P_xx with x the bedrock and y the surface acceleration (Welch, Hann window,
+    half overlap). The default segment is a quarter of the record (a power of two, >= 16
+    samples): several averages, so the coherence means something."""
+    from scipy import signal
+
+    h = _step(t_s)
+    x, y = np.asarray(bedrock, dtype=float), np.asarray(surface, dtype=float)
+    n = x.size
+    if nperseg is None:
+        nperseg = max(16, 2 ** int(math.floor(math.log2(max(n // 4, 16)))))
+    if not 8 <= nperseg <= n:
+        raise ValueError(f"nperseg = {nperseg} is not allowed: expected 8 <= nperseg <= {n} (the record)")
+    fs = 1.0 / h
+    f, pxy = signal.csd(x, y, fs=fs, nperseg=nperseg)
+    _, pxx = signal.welch(x, fs=fs, nperseg=nperseg)
+    _, pyy = signal.welch(y, fs=fs, nperseg=nperseg)
+    floor = 1e-30 * max(float(pxx.max()), 1e-300)
+    h1 = pxy / np.maximum(pxx, floor)
+    coh = np.abs(pxy) ** 2 / np.maximum(pxx * pyy, floor**2)
+    amp = np.abs(h1)
+    if smoothing_b is not None:
+        amp = konno_ohmachi(f, amp, smoothing_b)
+    return {"frequency_hz": f, "amplitude": amp, "phase_rad": np.angle(h1), "coherence": np.clip(coh, 0, 1),
+            "nperseg": nperseg}  # fmt: skip
+
+
+# --------------------------------------------------------------------------- response spectra
+
+
+def nigam_jennings(period_s, damping: float, dt: float):
+    """Coefficients (A, B) of the exact recursion for x'' + 2 z w x' + w^2 x = -a(t) with a(t)
+    linear over each step: [x, v]_{i+1} = A [x, v]_i + B [a_i, a_{i+1}], one per period.
+
+    Returns arrays A (P, 2, 2) and B (P, 2, 2)."""
+    w = 2.0 * np.pi / np.asarray(period_s, dtype=float)
+    z = float(damping)
+    if not 0.0 <= z < 1.0:
+        raise ValueError(f"damping = {damping!r} is not allowed: expected 0 <= damping < 1")
+    wd = w * math.sqrt(1.0 - z * z)
+    e = np.exp(-z * w * dt)
+    s, c = np.sin(wd * dt), np.cos(wd * dt)
+    r = z / math.sqrt(1.0 - z * z)
+    a = np.empty((w.size, 2, 2))
+    a[:, 0, 0] = e * (r * s + c)
+    a[:, 0, 1] = e * s / wd
+    a[:, 1, 0] = -w / math.sqrt(1.0 - z * z) * e * s
+    a[:, 1, 1] = e * (c - r * s)
+    k1 = (2.0 * z * z - 1.0) / (w * w * dt)
+    k2 = 2.0 * z / (w**3 * dt)
+    b = np.empty((w.size, 2, 2))
+    b[:, 0, 0] = e * ((k1 + z / w) * s / wd + (k2 + 1.0 / (w * w)) * c) - k2
+    b[:, 0, 1] = -e * (k1 * s / wd + k2 * c) - 1.0 / (w * w) + k2
+    q = wd * s + z * w * c
+    b[:, 1, 0] = e * ((k1 + z / w) * (c - r * s) - (k2 + 1.0 / (w * w)) * q) + 1.0 / (w * w * dt)
+    b[:, 1, 1] = -e * (k1 * (c - r * s) - k2 * q) - 1.0 / (w * w * dt)
+    return a, b
+
+
+def sdof_response(t_s, acc, period_s, damping: float = 0.05):
+    """Relative displacement x (P, N) and velocity v (P, N) of oscillators at rest at t[0]."""
+    h = _step(t_s)
+    acc = np.asarray(acc, dtype=float)
+    periods = np.atleast_1d(np.asarray(period_s, dtype=float))
+    if not np.all(periods > 0):
+        raise ValueError("periods must be > 0 s")
+    a, b = nigam_jennings(periods, damping, h)
+    x = np.zeros((periods.size, acc.size))
+    v = np.zeros((periods.size, acc.size))
+    xi = np.zeros(periods.size)
+    vi = np.zeros(periods.size)
+    for i in range(acc.size - 1):  # a loop over time, vectorised over the periods
+        a0, a1 = acc[i], acc[i + 1]
+        xn = a[:, 0, 0] * xi + a[:, 0, 1] * vi + b[:, 0, 0] * a0 + b[:, 0, 1] * a1
+        vi = a[:, 1, 0] * xi + a[:, 1, 1] * vi + b[:, 1, 0] * a0 + b[:, 1, 1] * a1
+        xi = xn
+        x[:, i + 1], v[:, i + 1] = xi, vi
+    return x, v
+
+
+def default_periods(t_s) -> np.ndarray:
+    """60 log-spaced periods from 4 sampling steps (shorter ones the record cannot resolve) to 2 s."""
+    h = _step(t_s)
+    return np.geomspace(max(4.0 * h, 0.005), 2.0, 60)
+
+
+def response_spectrum(t_s, acc, periods_s=None, damping: float = 0.05) -> dict:
+    """{'period_s', 'psa_m_s2' (w^2 max|x|), 'sd_m' (max|x|), 'damping'}."""
+    periods = default_periods(t_s) if periods_s is None else np.asarray(periods_s, dtype=float)
+    x, _ = sdof_response(t_s, acc, periods, damping)
+    sd = np.max(np.abs(x), axis=1)
+    w = 2.0 * np.pi / periods
+    return {"period_s": periods, "psa_m_s2": w * w * sd, "sd_m": sd, "damping": damping}
+
+
+# --------------------------------------------------------------------------- Arias intensity
+
+
+def arias(t_s, acc, g: float = G) -> dict:
+    """{'arias_m_s' (pi/(2g) int a^2 dt, trapezoidal), 'significant_duration_s' (5-95 %),
+    't5_s', 't95_s'}."""
+    t = np.asarray(t_s, dtype=float)
+    a2 = np.asarray(acc, dtype=float) ** 2
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (a2[1:] + a2[:-1]) * np.diff(t))]) * math.pi / (2.0 * g)
+    total = float(cum[-1])
+    if total == 0.0:
+        return {"arias_m_s": 0.0, "significant_duration_s": 0.0, "t5_s": None, "t95_s": None}
+    t5 = float(np.interp(0.05 * total, cum, t))
+    t95 = float(np.interp(0.95 * total, cum, t))
+    return {"arias_m_s": total, "significant_duration_s": t95 - t5, "t5_s": t5, "t95_s": t95}
+
+
+# --------------------------------------------------------------------------- one run's summary
+
+
+MIN_SAMPLES = 32  # shorter records have no meaningful Welch average or spectrum
+
+
+def site_response(t_s, surface, bedrock, damping: float = 0.05, smoothing_b: float | None = None) -> dict:
+    """The numbers summary.json carries for a run with soil (spectra as lists)."""
+    tf = transfer_function(t_s, surface, bedrock, smoothing_b=smoothing_b)
+    sb = response_spectrum(t_s, bedrock, damping=damping)
+    ss = response_spectrum(t_s, surface, periods_s=sb["period_s"], damping=damping)
+    k = int(np.argmax(np.where(tf["coherence"] > 0.8, tf["amplitude"], 0.0)[1:])) + 1
+    ratio = ss["psa_m_s2"] / np.maximum(sb["psa_m_s2"], 1e-300)
+    return {
+        "transfer_function": {
+            "estimator": "H1 (Welch, Hann, half overlap)",
+            "konno_ohmachi_b": smoothing_b,
+            "nperseg": tf["nperseg"],
+            "frequency_hz": tf["frequency_hz"].tolist(),
+            "amplitude": tf["amplitude"].tolist(),
+            "coherence": tf["coherence"].tolist(),
+            "peak_frequency_hz_where_coherence_above_0.8": float(tf["frequency_hz"][k]),
+            "peak_amplitude_where_coherence_above_0.8": float(tf["amplitude"][k]),
+        },
+        "response_spectrum": {
+            "damping": damping,
+            "method": "Nigam-Jennings exact piecewise-linear recursion",
+            "period_s": sb["period_s"].tolist(),
+            "psa_bedrock_m_s2": sb["psa_m_s2"].tolist(),
+            "psa_surface_m_s2": ss["psa_m_s2"].tolist(),
+            "psa_ratio_surface_over_bedrock": ratio.tolist(),
+            "peak_psa_ratio": float(ratio.max()),
+            "period_of_peak_psa_ratio_s": float(sb["period_s"][int(np.argmax(ratio))]),
+        },
+        "arias": {"bedrock": arias(t_s, bedrock), "surface": arias(t_s, surface)},
+    }

@@ -1,0 +1,72 @@
+"""Site-response outputs of a run, a real record format, and `sandframe report` (issue 12)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from master.cli import main
+from sandframe_common.records import G
+
+
+def _at2(path, dt=0.005, n=60, f=20.0, peak_g=0.05):
+    t = np.arange(n) * dt
+    a = peak_g * np.sin(2 * np.pi * f * t) * np.minimum(1.0, t / 0.05)
+    rows = [" ".join(f"{v: .6E}" for v in a[k : k + 5]) for k in range(0, n, 5)]
+    head = [
+        "PEER NGA STRONG MOTION DATABASE RECORD",
+        "synthetic",
+        "UNITS OF G",
+        f"NPTS=  {n}, DT= {dt:.4f} SEC",
+    ]
+    path.write_text("\n".join(head + rows) + "\n")
+    return t, a
+
+
+SOIL = "[soil]\nwidth_m = 0.25\nn_layers = 2\nn_grains = 240\ndeposit_height_m = 0.3\n"
+
+
+def _run(tmp_path, scene_text, name):
+    scene = tmp_path / f"{name}.toml"
+    scene.write_text(scene_text)
+    out = tmp_path / "runs"
+    assert main(["run", str(scene), "--out", str(out), "--quiet"]) == 0
+    return sorted(out.glob(f"{name}-*"))[-1]
+
+
+def test_a_soil_run_driven_by_an_at2_record_reports_its_site_response(tmp_path, capsys):
+    _at2(tmp_path / "rec.AT2")
+    base = '[run]\nduration_s = 0.2\nstep_s = 1e-3\n[bedrock]\nkind = "record"\nrecord_file = "rec.AT2"\n'
+    one = _run(tmp_path, base + SOIL, "one")
+    two = _run(tmp_path, base.replace('"rec.AT2"\n', '"rec.AT2"\nrecord_scale = 2.0\n') + SOIL, "two")
+    b1 = np.loadtxt(one / "results.csv", delimiter=",", skiprows=1)
+    b2 = np.loadtxt(two / "results.csv", delimiter=",", skiprows=1)
+    head = (one / "results.csv").read_text().splitlines()[0].split(",")
+    k = head.index("bedrock_acceleration [m/s2]")
+    np.testing.assert_allclose(b2[:, k], 2.0 * b1[:, k], rtol=1e-9, atol=1e-12)  # the input doubles
+    assert np.max(np.abs(b1[:, k])) == pytest.approx(0.05 * G, rel=0.05)  # the record's peak, in m/s2
+    summary = json.loads((one / "summary.json").read_text())
+    site = summary["site_response"]
+    assert site["response_spectrum"]["damping"] == 0.05
+    assert len(site["response_spectrum"]["psa_surface_m_s2"]) == len(site["response_spectrum"]["period_s"])
+    assert site["arias"]["bedrock"]["arias_m_s"] > 0 and (one / "site_response.png").stat().st_size > 1000
+    # `sandframe report` recomputes the same numbers from the run's files
+    assert main(["report", str(one), "--damping", "0.05"]) == 0
+    again = json.loads((one / "summary.json").read_text())["site_response"]
+    np.testing.assert_allclose(
+        again["response_spectrum"]["psa_surface_m_s2"],
+        site["response_spectrum"]["psa_surface_m_s2"],
+        rtol=1e-6,
+    )
+    assert again["arias"]["surface"]["arias_m_s"] == pytest.approx(
+        site["arias"]["surface"]["arias_m_s"], rel=1e-6
+    )
+    assert "PSA ratio surface/bedrock" in capsys.readouterr().out
+
+
+def test_report_refuses_a_folder_without_a_site_response(tmp_path, capsys):
+    run = _run(tmp_path, "[run]\nduration_s = 0.05\n[structure]\nstorey_crack_depth_ratios = 0.6\n", "frame")
+    assert main(["report", str(run)]) == 2
+    assert "has no finite surface and bedrock accelerations" in capsys.readouterr().err
+    assert main(["report", str(tmp_path / "nowhere")]) == 2
+    assert "is not a finished run folder" in capsys.readouterr().err

@@ -1,0 +1,123 @@
+"""Site-response measures (master/site.py) against closed forms and independent methods."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import linalg, signal
+
+from master.site import (
+    G,
+    arias,
+    konno_ohmachi,
+    nigam_jennings,
+    response_spectrum,
+    sdof_response,
+    transfer_function,
+)
+
+
+def test_nigam_jennings_coefficients_are_the_exact_discretisation():
+    """Against expm of the system augmented with a linear input (an independent derivation)."""
+    dt, z = 2e-3, 0.05
+    periods = np.array([0.02, 0.1, 0.5, 2.0])
+    a, b = nigam_jennings(periods, z, dt)
+    for k, T in enumerate(periods):
+        w = 2 * math.pi / T
+        m = np.array([[0, 1, 0, 0], [-w * w, -2 * z * w, -1, 0], [0, 0, 0, 1], [0, 0, 0, 0]], dtype=float)
+        e = linalg.expm(m * dt)
+        # state [x, v, a, slope]: a_{i+1} = a_i + slope dt -> B = [G0 - G1/dt, G1/dt]
+        g0, g1 = e[:2, 2], e[:2, 3]
+        np.testing.assert_allclose(a[k], e[:2, :2], rtol=1e-9, atol=1e-14)
+        np.testing.assert_allclose(b[k], np.column_stack([g0 - g1 / dt, g1 / dt]), rtol=1e-7, atol=1e-16)
+
+
+def test_step_input_is_reproduced_to_round_off():
+    """A constant input is piecewise linear, so the recursion is exact."""
+    T, z, a0 = 0.25, 0.05, 2.0
+    w = 2 * math.pi / T
+    wd = w * math.sqrt(1 - z * z)
+    t = np.arange(0.0, 2.0, 1e-3)
+    x, _ = sdof_response(t, np.full(t.size, a0), T, z)
+    exact = -(a0 / w**2) * (
+        1 - np.exp(-z * w * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z) * np.sin(wd * t))
+    )
+    np.testing.assert_allclose(x[0], exact, rtol=0, atol=1e-12 * a0 / w**2)
+
+
+def test_harmonic_input_matches_the_closed_form_response():
+    T, z, A, f = 0.2, 0.05, 3.0, 7.0
+    w, om = 2 * math.pi / T, 2 * math.pi * f
+    wd = w * math.sqrt(1 - z * z)
+    t = np.arange(0.0, 3.0, 1e-4)
+    x, _ = sdof_response(t, A * np.sin(om * t), T, z)
+    d = (w * w - om * om) ** 2 + (2 * z * w * om) ** 2
+    xp = -A * ((w * w - om * om) * np.sin(om * t) - 2 * z * w * om * np.cos(om * t)) / d
+    xp0, vp0 = 2 * z * w * om * A / d, -A * (w * w - om * om) * om / d
+    c1 = -xp0
+    c2 = (-vp0 + z * w * c1) / wd
+    exact = xp + np.exp(-z * w * t) * (c1 * np.cos(wd * t) + c2 * np.sin(wd * t))
+    # exact for the piecewise-linear input; the sine's curvature between samples is (om dt)^2 small
+    assert np.max(np.abs(x[0] - exact)) < 1e-5 * np.max(np.abs(exact))
+
+
+def test_psa_agrees_with_scipy_lsim_on_a_random_record():
+    rng = np.random.default_rng(11)
+    t = np.arange(0.0, 4.0, 5e-3)
+    acc = np.convolve(rng.normal(0, 1, t.size), np.ones(5) / 5, mode="same")
+    periods, z = np.array([0.05, 0.2, 1.0]), 0.05
+    spec = response_spectrum(t, acc, periods, z)
+    for k, T in enumerate(periods):
+        w = 2 * math.pi / T
+        sys = signal.StateSpace([[0, 1], [-w * w, -2 * z * w]], [[0], [-1]], [[1, 0]], [[0]])
+        _, y, _ = signal.lsim(sys, acc, t, interp=True)
+        assert spec["sd_m"][k] == pytest.approx(np.max(np.abs(y)), rel=1e-6)
+        assert spec["psa_m_s2"][k] == pytest.approx(w * w * np.max(np.abs(y)), rel=1e-6)
+
+
+def test_h1_recovers_a_known_linear_filter_from_white_noise():
+    """Bedrock: white noise; surface: an SDOF's absolute acceleration (f0 = 12 Hz, 10 %)."""
+    rng = np.random.default_rng(5)
+    dt, f0, z = 1e-3, 12.0, 0.10
+    t = np.arange(2**16) * dt
+    x = rng.normal(0.0, 1.0, t.size)
+    w0 = 2 * math.pi * f0
+    sys = signal.StateSpace([[0, 1], [-w0 * w0, -2 * z * w0]], [[0], [-1]], [[-w0 * w0, -2 * z * w0]], [[0]])
+    _, y, _ = signal.lsim(sys, x, t, interp=True)
+    # Welch's resolution bias is largest at the resonance: segments of 4096 samples resolve
+    # 0.24 Hz against the oscillator's 2.4 Hz half-power band (1024 samples: 15 % there).
+    tf = transfer_function(t, y, x, nperseg=4096)
+    f = tf["frequency_hz"]
+    om = 2 * math.pi * f
+    exact = np.abs((w0 * w0 + 2j * z * w0 * om) / (w0 * w0 - om * om + 2j * z * w0 * om))
+    band = (f > 1.0) & (f < 60.0)
+    err = np.abs(tf["amplitude"][band] - exact[band]) / exact[band]
+    assert err.max() < 0.03  # the H1 estimate within 3 % from 1 to 60 Hz
+    assert tf["coherence"][band].min() > 0.97  # a noiseless linear system is coherent
+
+
+def test_arias_intensity_of_a_sine_in_closed_form():
+    A, f, T = 2.0, 5.0, 4.0  # a whole number of periods
+    t = np.linspace(0.0, T, 40001)
+    res = arias(t, A * np.sin(2 * math.pi * f * t))
+    assert res["arias_m_s"] == pytest.approx(math.pi * A * A * T / (4 * G), rel=1e-6)
+    assert res["significant_duration_s"] == pytest.approx(0.9 * T, abs=1.0 / f)  # stationary: 5-95 %
+
+
+def test_konno_ohmachi_keeps_a_constant_and_smooths_a_spike():
+    f = np.linspace(0.0, 50.0, 501)
+    np.testing.assert_allclose(konno_ohmachi(f, np.full(f.size, 3.0)), 3.0, rtol=1e-12)
+    spike = np.zeros(f.size)
+    spike[200] = 1.0
+    sm = konno_ohmachi(f, spike)
+    assert sm.max() < 0.5 and sm[200] == sm.max()
+
+
+def test_bad_input_is_refused_with_its_name():
+    t = np.array([0.0, 0.1, 0.3, 0.4])
+    with pytest.raises(ValueError, match="not uniformly sampled"):
+        response_spectrum(t, np.zeros(4))
+    with pytest.raises(ValueError, match="damping = 1.0 is not allowed"):
+        nigam_jennings([0.1], 1.0, 1e-3)
+    with pytest.raises(ValueError, match="nperseg = 4 is not allowed"):
+        transfer_function(np.arange(100) * 1e-3, np.zeros(100), np.ones(100), nperseg=4)
