@@ -76,7 +76,7 @@ def member_overheads(folder: Path) -> list[dict]:
         wall = t["ended"] - t["started"]
         start = rec["info"]["startup_wall_s"]
         transfer = t["received"] - t["ended"]
-        out.append({"wall_s": wall, "fmu_start_s": start, "transfer_s": transfer,
+        out.append({"wall_s": wall, "cpu_s": rec["cpu_s"], "fmu_start_s": start, "transfer_s": transfer,
                     "overhead_pct": 100.0 * (start + transfer) / wall})  # fmt: skip
     return out
 

@@ -16,6 +16,7 @@ class Bedrock:
         self.amp = float(spec.get("amplitude", 4e-4))
         freq = float(spec.get("frequency_hz", 20.0))
         self.w = 2.0 * math.pi * freq
+        self.t_ramp = int(spec.get("ramp_cycles", 0)) / freq
         rec_a = ()
         if self.kind == "record":
             self.t_rec, self.a_rec = read_record(
@@ -31,4 +32,4 @@ class Bedrock:
     def mean_acceleration(self, t0: float, t1: float) -> float:
         if self.kind == "record":
             return record_mean_acceleration(self.t_rec, self.a_rec, t0, t1)
-        return harmonic_mean_acceleration(HARMONIC_KINDS[self.kind], self.amp, self.w, t0, t1)
+        return harmonic_mean_acceleration(HARMONIC_KINDS[self.kind], self.amp, self.w, t0, t1, self.t_ramp)

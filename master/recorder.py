@@ -73,7 +73,41 @@ def summary(result) -> dict:
     site = site_summary(result.time_s, result.signals, result.plan.analysis)
     if site is not None:
         out["site_response"] = site
+    out.update(start_and_steady(result))
     return _finite_or_none(out)
+
+
+def start_and_steady(result) -> dict:
+    """How the bedrock motion started, and every metric over the steady window."""
+    from .site import steady_from, window_metrics
+
+    b = result.plan.bedrock
+    kind, cycles = b.get("kind", "displacement"), int(b.get("ramp_cycles", 0))
+    harmonic = kind in ("displacement", "velocity", "acceleration")
+    t_ramp = cycles / float(b.get("frequency_hz", 20.0)) if harmonic else 0.0
+    out = {
+        "bedrock_start": (
+            "record" if not harmonic
+            else f"cosine ramp over {cycles} cycles ({t_ramp:.4g} s)" if cycles
+            else "impulsive (the paper's closed form at t = 0)"
+        )
+    }  # fmt: skip
+    t, sig = result.time_s, result.signals
+    given = result.plan.analysis.get("steady_from_s")
+    if t.size < 2 or not all(np.isfinite(v).all() for v in sig.values()):
+        return out
+    if given is not None:
+        how = {"steady_from_s": float(given), "source": "[analysis] steady_from_s"}
+    elif "surface_acceleration" in sig and "bedrock_acceleration" in sig and t.size >= 32:
+        how = steady_from(t, sig["surface_acceleration"], sig["bedrock_acceleration"], t_ramp)
+        how["source"] = "ramp + 3 / (2 pi f1 zeta1), f1 and zeta1 from this run's transfer function"
+    else:
+        return out
+    if how["steady_from_s"] >= t[-1]:
+        out["steady"] = {**how, "note": "the steady window is empty: the run ends before it starts"}
+        return out
+    out["steady"] = {**how, **window_metrics(t, sig, how["steady_from_s"])}
+    return out
 
 
 def site_summary(t_s, signals: dict, analysis: dict) -> dict | None:

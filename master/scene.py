@@ -2,15 +2,16 @@
 
     [run]        duration_s, step_s, order ('gauss-seidel' | 'jacobi'), output_interval_steps
     [bedrock]    kind ('displacement' | 'velocity' | 'acceleration' | 'record'), amplitude,
-                 frequency_hz, record_file (.AT2 or two columns), record_scale, record_start_s,
-                 record_end_s
+                 frequency_hz, ramp_cycles (0: the paper's impulsive start), record_file (.AT2
+                 or two columns), record_scale, record_start_s, record_end_s
     [soil]       SoilDeposit parameters (width_m, n_grains, preset, friction, ...); absent:
                  no soil FMU, the bedrock motion drives the structure directly
     [structure]  CrackedFrame parameters (structure_kind, storey_crack_depth_ratios, ...);
                  absent: a soil-only site-response run
     [outputs]    signals = [...] (default: all the plan's signals)
     [analysis]   damping (of the response spectra, default 0.05), smoothing_b (Konno-Ohmachi
-                 bandwidth of the transfer function; default none)
+                 bandwidth of the transfer function; default none), steady_from_s (start of the
+                 steady window; default after the ramp and the deposit's first-mode settling)
     [study]      seeds, grid, zip: many members of this scene (master/study.py)
 
 Unknown keys, wrong types and out-of-range values are refused with the key path,
@@ -82,6 +83,7 @@ SCHEMA = {
         "kind": _choice("displacement", "velocity", "acceleration", "record"),
         "amplitude": _num(),
         "frequency_hz": POS,
+        "ramp_cycles": _num(0, 1000, integer=True),
         "record_file": _string,
         "record_scale": _num(),
         "record_start_s": NONNEG,
@@ -91,14 +93,18 @@ SCHEMA = {
     "structure": None,  # from frame_fmu.config.PARAMETERS
     "sweep": {"key": _string, "values": None},
     "outputs": {"signals": None},
-    "analysis": {"damping": _num(0.0, 0.999), "smoothing_b": _num(0.0, lo_open=True)},
+    "analysis": {
+        "damping": _num(0.0, 0.999),
+        "smoothing_b": _num(0.0, lo_open=True),
+        "steady_from_s": NONNEG,
+    },
     "study": None,  # read by master.study (`sandframe study`); a plain run runs the base scene
 }
 
 # Scene keys that the scene sets itself (from [bedrock]), not the user in [soil].
 _SOIL_FROM_BEDROCK = (
-    "excitation_kind", "amplitude", "frequency_hz", "record_file", "record_scale", "record_start_s",
-    "record_end_s",
+    "excitation_kind", "amplitude", "frequency_hz", "ramp_cycles", "record_file", "record_scale",
+    "record_start_s", "record_end_s",
 )  # fmt: skip
 
 
@@ -215,6 +221,7 @@ class Plan:
         for key in (
             "amplitude",
             "frequency_hz",
+            "ramp_cycles",
             "record_file",
             "record_scale",
             "record_start_s",

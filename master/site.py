@@ -202,3 +202,61 @@ def site_response(t_s, surface, bedrock, damping: float = 0.05, smoothing_b: flo
         },
         "arias": {"bedrock": arias(t_s, bedrock), "surface": arias(t_s, surface)},
     }
+
+
+# --------------------------------------------------------------------------- the steady window
+
+
+def first_mode(tf: dict) -> tuple[float | None, float | None]:
+    """(f1 [Hz], damping ratio) of the transfer function's first coherent peak: the largest
+    |H1| where the coherence exceeds 0.8, its damping from the half-power bandwidth
+    (None where the band is not resolved by the frequency grid)."""
+    f, amp, coh = np.asarray(tf["frequency_hz"]), np.asarray(tf["amplitude"]), np.asarray(tf["coherence"])
+    ok = (coh > 0.8) & (f > 0)
+    if not ok.any():
+        return None, None
+    k = int(np.flatnonzero(ok)[np.argmax(amp[ok])])
+    half = amp[k] / math.sqrt(2.0)
+    lo = k
+    while lo > 0 and amp[lo] > half:
+        lo -= 1
+    hi = k
+    while hi < amp.size - 1 and amp[hi] > half:
+        hi += 1
+    if lo == 0 or hi == amp.size - 1 or hi - lo < 3:
+        return float(f[k]), None
+    return float(f[k]), float((f[hi] - f[lo]) / (2.0 * f[k]))
+
+
+def steady_from(t_s, surface, bedrock, t_ramp_s: float = 0.0, assumed_damping: float = 0.05) -> dict:
+    """Default start of the steady window: after the ramp and the deposit's first-mode settling
+    time 3 / (2 pi f1 zeta1) (95 % of a first-mode transient decayed), at most half the run.
+
+    f1 and zeta1 come from the run's own transfer function (:func:`first_mode`); an unresolved
+    damping is taken as ``assumed_damping`` and said so."""
+    t = np.asarray(t_s, dtype=float)
+    tf = transfer_function(t, surface, bedrock)
+    f1, z1 = first_mode(tf)
+    out = {"f1_hz": f1, "zeta1": z1, "zeta1_assumed": z1 is None, "ramp_s": t_ramp_s}
+    zeta = assumed_damping if z1 is None else max(z1, 1e-3)
+    settle = 3.0 / (2.0 * math.pi * f1 * zeta) if f1 else 0.0
+    half = t[0] + 0.5 * (t[-1] - t[0])
+    out["settling_s"] = settle
+    out["steady_from_s"] = float(min(t_ramp_s + settle, half))
+    out["capped_at_half_the_run"] = bool(t_ramp_s + settle > half)
+    return out
+
+
+def window_metrics(t_s, signals: dict, t_from: float) -> dict:
+    """Peak and RMS of every signal over [t_from, end] (the steady window)."""
+    t = np.asarray(t_s, dtype=float)
+    keep = t >= t_from
+    out = {"from_s": float(t_from), "to_s": float(t[-1]), "peak": {}, "rms": {}}
+    for name, v in signals.items():
+        w = np.asarray(v)[keep]
+        out["peak"][name] = float(np.max(np.abs(w))) if w.size else None
+        out["rms"][name] = float(np.sqrt(np.mean(w * w))) if w.size else None
+    pb = out["peak"].get("bedrock_acceleration")
+    if "surface_acceleration" in signals and pb:
+        out["amplification_peak_surface_over_bedrock"] = out["peak"]["surface_acceleration"] / pb
+    return out

@@ -300,7 +300,7 @@ def run_job(job: dict, fmus: dict[str, bytes], _settled=None) -> dict:
     from .cosim import run_cosim
     from .recorder import summary
 
-    t0, started = time.perf_counter(), time.time()
+    t0, started, cpu0 = time.perf_counter(), time.time(), time.process_time()
     try:
         plan = job_plan(job)
         result = run_cosim(plan, progress=False, fmus=_fmu_files(fmus))
@@ -319,6 +319,7 @@ def run_job(job: dict, fmus: dict[str, bytes], _settled=None) -> dict:
             "worker_pid": os.getpid(),
             "started_unix_s": started,
             "ended_unix_s": time.time(),
+            "cpu_s": time.process_time() - cpu0,  # below wall_s: the worker waited for a core
         }
     except Exception as err:  # noqa: BLE001 - recorded with the member, the study goes on
         last = traceback.format_exception_only(type(err), err)[-1].strip()
@@ -403,6 +404,7 @@ def write_member(folder: Path, member: Member, res: dict) -> dict:
         "status": status,
         "message": message,
         "wall_s": res.get("wall_s"),
+        "cpu_s": res.get("cpu_s"),
         "worker_pid": res.get("worker_pid"),
         "timing_unix_s": {k: res.get(f"{k}_unix_s") for k in ("started", "ended", "received")},
         "info": res.get("info", {}),

@@ -4,8 +4,10 @@
 Kinds (int codes, so the numba kernel can take them): a harmonic displacement
 y = A sin(w t), velocity v = A sin(w t) or acceleration a = A sin(w t), each starting at
 rest in the integrated quantities (the displacement form starts with v = A w: the paper's
-impulsive start). MOTION_CONSTANT_ACCELERATION: the acceleration is given step by step
-(a record's step mean, or an FMU input) and integrated by the caller.
+impulsive start), or, with a ramp of N whole cycles (t_ramp = N / f), with the prescribed
+quantity's amplitude rising smoothly from 0: a start at rest in all three.
+MOTION_CONSTANT_ACCELERATION: the acceleration is given step by step (a record's step mean,
+or an FMU input) and integrated by the caller.
 """
 
 import math
@@ -22,25 +24,57 @@ HARMONIC_KINDS = {
 }
 
 
-def harmonic_motion(kind, amp, omega_f, t):
+def harmonic_motion(kind, amp, omega_f, t, t_ramp):
     """(y [m], v [m/s], a [m/s2]) of the base at ``t`` [s] for a harmonic ``kind`` code.
 
+    ``t_ramp`` > 0: the prescribed quantity's amplitude rises as r(t) = (1 - cos(pi t / t_ramp)) / 2
+    up to t_ramp, then stays A; the other two follow by exact differentiation or integration
+    (a consistent triple, at rest at t = 0). t_ramp = 0: the paper's impulsive start.
     Plain Python on floats: numba compiles this same function into the DEM kernel."""
-    s, c = math.sin(omega_f * t), math.cos(omega_f * t)
+    w = omega_f
+    if t_ramp <= 0.0:
+        s, c = math.sin(w * t), math.cos(w * t)
+        if kind == MOTION_HARMONIC_DISPLACEMENT:
+            return amp * s, amp * w * c, -amp * w * w * s
+        if kind == MOTION_HARMONIC_VELOCITY:
+            return amp * (1.0 - c) / w, amp * s, amp * w * c
+        return amp * (t - s / w) / w, amp * (1.0 - c) / w, amp * s
+    b = math.pi / t_ramp
+    tr = min(t, t_ramp)
+    s, c = math.sin(w * tr), math.cos(w * tr)
+    r = 0.5 * (1.0 - math.cos(b * tr))
+    r1 = 0.5 * b * math.sin(b * tr)
+    r2 = 0.5 * b * b * math.cos(b * tr)
     if kind == MOTION_HARMONIC_DISPLACEMENT:
-        return amp * s, amp * omega_f * c, -amp * omega_f * omega_f * s
+        if t >= t_ramp:
+            s, c = math.sin(w * t), math.cos(w * t)
+            return amp * s, amp * w * c, -amp * w * w * s
+        return amp * r * s, amp * (r1 * s + r * w * c), amp * (r2 * s + 2.0 * r1 * w * c - r * w * w * s)
+    # I(t) = int_0^t r sin(w u) du and K(t) = int_0^t I, in closed form (w != b: ramps of whole cycles)
+    p, m = w + b, w - b
+    i_t = 0.5 * (1.0 - c) / w - 0.25 * ((1.0 - math.cos(p * tr)) / p + (1.0 - math.cos(m * tr)) / m)
+    k_t = 0.5 * (tr - s / w) / w - 0.25 * ((tr - math.sin(p * tr) / p) / p + (tr - math.sin(m * tr) / m) / m)
     if kind == MOTION_HARMONIC_VELOCITY:
-        return amp * (1.0 - c) / omega_f, amp * s, amp * omega_f * c
-    return amp * (t - s / omega_f) / omega_f, amp * (1.0 - c) / omega_f, amp * s
+        if t < t_ramp:
+            return amp * i_t, amp * r * s, amp * (r1 * s + r * w * c)
+        st, ct = math.sin(w * t), math.cos(w * t)
+        return amp * (i_t + (c - ct) / w), amp * st, amp * w * ct
+    if t < t_ramp:
+        return amp * k_t, amp * i_t, amp * r * s
+    st, ct = math.sin(w * t), math.cos(w * t)
+    dt = t - t_ramp
+    return (amp * (k_t + i_t * dt + (dt * c - (st - s) / w) / w), amp * (i_t + (c - ct) / w), amp * st)
 
 
-def harmonic_mean_acceleration(kind: int, amp: float, omega_f: float, t0: float, t1: float) -> float:
+def harmonic_mean_acceleration(
+    kind: int, amp: float, omega_f: float, t0: float, t1: float, t_ramp: float = 0.0
+) -> float:
     """Mean acceleration over [t0, t1] [m/s2]: the change of the closed-form velocity / (t1 - t0)."""
-    return (harmonic_motion(kind, amp, omega_f, t1)[1] - harmonic_motion(kind, amp, omega_f, t0)[1]) / (
-        t1 - t0
-    )
+    v1 = harmonic_motion(kind, amp, omega_f, t1, t_ramp)[1]
+    return (v1 - harmonic_motion(kind, amp, omega_f, t0, t_ramp)[1]) / (t1 - t0)
 
 
+MAX_RAMP_CYCLES = 1000
 MAX_BASE_ACCELERATION_M_S2 = 1.0e4  # 1000 g: two orders above any recorded earthquake
 MAX_FREQUENCY_HZ = 1.0e5
 BASE_KINDS = ("displacement", "velocity", "acceleration", "record", "input", "none")

@@ -27,7 +27,7 @@ from sandframe_common.errors import (
     require_positive,
     require_range,
 )
-from sandframe_common.motion import check_base_motion
+from sandframe_common.motion import MAX_RAMP_CYCLES, check_base_motion
 from sandframe_common.params import Param, parse
 from sandframe_common.records import read_record
 
@@ -109,18 +109,23 @@ class Excitation:
     ``record_acceleration_m_s2``, linear between samples, zero after the end), 'input'
     (the acceleration is given each communication step, e.g. by the FMU input), or 'none'.
     Harmonic kinds start from the closed form at t = 0: a displacement A sin starts with
-    the base velocity A 2 pi f (an impulsive start, as the paper's formula implies).
+    the base velocity A 2 pi f (an impulsive start, as the paper's formula implies), unless
+    ``ramp_cycles`` = N > 0: the prescribed quantity's amplitude then rises as
+    (1 - cos(pi t / T)) / 2 over T = N / f, a start at rest in displacement, velocity and
+    acceleration (sandframe_common.motion).
     """
 
     kind: str = "displacement"
     amplitude: float = 4e-4
     frequency_hz: float = 20.0
+    ramp_cycles: int = 0
     record_time_s: tuple[float, ...] = ()
     record_acceleration_m_s2: tuple[float, ...] = ()
 
     def __post_init__(self):
         # Same checks as a structure driven by the bedrock directly (one place).
         check_base_motion(self.kind, self.amplitude, self.frequency_hz, self.record_acceleration_m_s2)
+        require_int_range("ramp_cycles", self.ramp_cycles, 0, MAX_RAMP_CYCLES)
         if self.kind == "record":
             t, a = self.record_time_s, self.record_acceleration_m_s2
             require(
@@ -129,6 +134,12 @@ class Excitation:
                 "at least 2 samples and as many times as values",
                 len(t) >= 2 and len(t) == len(a),
             )
+
+    @property
+    def ramp_s(self) -> float:
+        """Length of the amplitude ramp [s] (0: the paper's impulsive start; records: none)."""
+        harmonic = self.kind in ("displacement", "velocity", "acceleration")
+        return self.ramp_cycles / self.frequency_hz if harmonic and self.ramp_cycles else 0.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -286,6 +297,7 @@ class SoilConfig:
             kind=kind,
             amplitude=p["amplitude"],
             frequency_hz=p["frequency_hz"],
+            ramp_cycles=p["ramp_cycles"],
             record_time_s=tuple(float(x) for x in rec_t),
             record_acceleration_m_s2=tuple(float(x) for x in rec_a),
         )
@@ -357,6 +369,9 @@ PARAMETERS = (
     ),
     Param("amplitude", "real", 4e-4, "harmonic amplitude A [m, m/s or m/s2 by excitation_kind]"),
     Param("frequency_hz", "real", 20.0, "harmonic frequency f [Hz]"),
+    Param(
+        "ramp_cycles", "integer", 0, "cosine ramp of the amplitude over this many cycles, 0 = impulsive start"
+    ),
     Param(
         "record_file", "string", "", "record for 'record': PEER .AT2 (g) or two columns time, acceleration"
     ),

@@ -43,12 +43,13 @@ _harmonic_motion = njit(cache=True, inline="always", error_model="numpy")(_motio
 
 
 @njit(cache=True, error_model="numpy")
-def base_motion(kind, amp, omega_f, t, base):
-    """Base (y, v, a) at time t for the analytic kinds; ``base`` holds the integrated state
-    for MOTION_CONSTANT_ACCELERATION and is returned unchanged for it."""
+def base_motion(kind, amp, omega_f, t_ramp, t, base):
+    """Base (y, v, a) at time t for the analytic kinds (amplitude ramped over ``t_ramp`` [s],
+    0 = none); ``base`` holds the integrated state for MOTION_CONSTANT_ACCELERATION and is
+    returned unchanged for it."""
     if kind == MOTION_CONSTANT_ACCELERATION:
         return base[0], base[1], base[2]
-    return _harmonic_motion(kind, amp, omega_f, t)
+    return _harmonic_motion(kind, amp, omega_f, t, t_ramp)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -617,15 +618,15 @@ def _rebuild(grains, tables, lists, width, skin, capacity):
 @njit(cache=True, inline="always", error_model="numpy")
 def _advance_base(motion, base, t, dt):
     """Base state at t + dt into ``base`` (y, v, a); returns (y at t + dt, v at mid-step)."""
-    motion_kind, amp, omega_f = motion
+    motion_kind, amp, omega_f, t_ramp = motion
     half = 0.5 * dt
     if motion_kind == MOTION_CONSTANT_ACCELERATION:
         v_half = base[1] + half * base[2]
         base[0] += dt * v_half
         base[1] = v_half + half * base[2]
         return base[0], v_half
-    _, v_half, _ = base_motion(motion_kind, amp, omega_f, t + half, base)
-    yb, vb, ab = base_motion(motion_kind, amp, omega_f, t + dt, base)
+    _, v_half, _ = base_motion(motion_kind, amp, omega_f, t_ramp, t + half, base)
+    yb, vb, ab = base_motion(motion_kind, amp, omega_f, t_ramp, t + dt, base)
     base[0], base[1], base[2] = yb, vb, ab
     return yb, v_half
 
@@ -700,7 +701,7 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
         ``current`` (1,) says which is live (a rebuild, when a grain has moved more than
         skin/2 since the last build, makes the other one live)
     wall : (wall_hist, wall_cn) contact history and dashpots against the base
-    motion : (kind, amp, omega_f) of the base; ``base`` (3,) its (y, v, a), updated
+    motion : (kind, amp, omega_f, t_ramp) of the base; ``base`` (3,) its (y, v, a), updated
     params : (gravity, width, skin, capacity, tangential, rolling, local_damping,
         max_overlap_ratio); ``local_damping`` (0..1) is used only while a deposit settles
     stats : (N_STATS,) written at the named STAT_* slots; out_status : (2,) [code, steps done]

@@ -114,6 +114,7 @@ class SoilModel:
         exc = config.excitation
         self._omega_f = 2.0 * math.pi * exc.frequency_hz
         self._amp = exc.amplitude if exc.kind in ("displacement", "velocity", "acceleration") else 0.0
+        self._t_ramp = exc.ramp_s
         self._rec_t = np.asarray(exc.record_time_s, dtype=float)
         self._rec_a = np.asarray(exc.record_acceleration_m_s2, dtype=float)
         # Measurement groups: 0 = surface band, 1.. = layer-interface probes.
@@ -175,7 +176,7 @@ class SoilModel:
         s.refresh_damping()
         s.base[:] = 0.0
         if self._motion != K.MOTION_CONSTANT_ACCELERATION:
-            s.base[:] = K.base_motion(self._motion, self._amp, self._omega_f, 0.0, s.base)
+            s.base[:] = K.base_motion(self._motion, self._amp, self._omega_f, self._t_ramp, 0.0, s.base)
         s.compute_forces(self.dt_s)
         self.time_s = 0.0
         self.grain_steps = 0
@@ -277,6 +278,7 @@ class SoilModel:
             self._amp,
             self._omega_f,
             max_overlap_ratio=self.config.numerics.max_overlap_ratio,
+            t_ramp=self._t_ramp,
         )
         K.group_mean_velocity(s.vel, self.group, self.n_groups, self._gv)
         self.surface_acceleration = (self._gv[0] - self._gv0[0]) / h

@@ -212,6 +212,7 @@ class GrainSystem:
         local_damping: float = 0.0,
         max_overlap_ratio: float = 0.5,
         check_energy: bool = True,
+        t_ramp: float = 0.0,
     ):
         """Advance ``n_steps`` steps of ``dt`` [s] from ``t0``; returns the kernel stats (5,).
 
@@ -232,7 +233,7 @@ class GrainSystem:
         while done < n_steps:
             K.run_steps(
                 n_steps - done, t0 + done * dt, dt, self._grains, self._tables(), self._lists(),
-                (self.wall_hist, self.wall_cn), (motion_kind, amp, omega_f), self.base,
+                (self.wall_hist, self.wall_cn), (motion_kind, amp, omega_f, t_ramp), self.base,
                 (self.gravity, self.width, self.skin, self.capacity, self.tangential, self.rolling,
                  local_damping, max_overlap_ratio),
                 self.stats, self.status, self._scratch,

@@ -70,3 +70,33 @@ def test_report_refuses_a_folder_without_a_site_response(tmp_path, capsys):
     assert "has no finite surface and bedrock accelerations" in capsys.readouterr().err
     assert main(["report", str(tmp_path / "nowhere")]) == 2
     assert "is not a finished run folder" in capsys.readouterr().err
+
+
+def test_a_ramped_start_is_reported_and_metrics_come_over_the_steady_window_too(tmp_path):
+    from sandframe_common.motion import harmonic_mean_acceleration
+
+    scene = (
+        '[run]\nduration_s = 0.3\nstep_s = 1e-3\n[bedrock]\nkind = "displacement"\namplitude = 4e-4\n'
+        "frequency_hz = 20.0\nramp_cycles = 2\n" + SOIL
+    )
+    run = _run(tmp_path, scene, "ramp")
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["bedrock_start"] == "cosine ramp over 2 cycles (0.1 s)"
+    table = np.loadtxt(run / "results.csv", delimiter=",", skiprows=1)
+    head = [h.rsplit(" [", 1)[0] for h in (run / "results.csv").read_text().splitlines()[0].split(",")]
+    t, b = table[:, 0], table[:, head.index("bedrock_acceleration")]
+    # the soil FMU's base follows the ramped closed form: its step means, exactly
+    w = 2 * np.pi * 20.0
+    expected = [harmonic_mean_acceleration(0, 4e-4, w, x - 1e-3, x, 0.1) for x in t[1:]]
+    np.testing.assert_allclose(b[1:], expected, rtol=1e-9, atol=1e-12)
+    steady = summary["steady"]
+    assert 0.1 <= steady["from_s"] <= 0.15  # after the ramp, at most half the run
+    keep = t >= steady["from_s"]
+    s = table[:, head.index("surface_acceleration")]
+    assert steady["peak"]["surface_acceleration"] == pytest.approx(np.max(np.abs(s[keep])), rel=1e-9)
+    assert steady["rms"]["bedrock_acceleration"] == pytest.approx(np.sqrt(np.mean(b[keep] ** 2)), rel=1e-9)
+    assert summary["peak"]["bedrock_acceleration"] >= steady["peak"]["bedrock_acceleration"]
+    impulsive = json.loads(
+        (_run(tmp_path, scene.replace("ramp_cycles = 2\n", ""), "imp") / "summary.json").read_text()
+    )
+    assert impulsive["bedrock_start"].startswith("impulsive")
