@@ -349,6 +349,43 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_identify(args) -> int:
+    import json
+
+    from master import scene as scenes
+    from master.identify import from_run, identify
+
+    structure = {}
+    if args.scene:
+        plan = scenes.load(args.scene)
+        structure = {k: v for k, v in (plan.structure or {}).items() if k != "storey_crack_depth_ratios"}
+    noise = float(args.noise.rstrip("%")) / (100.0 if args.noise.endswith("%") else 1.0)
+    if (args.frequencies is None) == (args.run is None):
+        raise ValueError("identify: give either --frequencies F1 F2 ... [Hz] or --run RUN_DIR")
+    estimate = None
+    if args.run:
+        estimate = from_run(
+            Path(args.run),
+            args.modes,
+            output_only=args.output_only,
+            excitation_hz=args.excitation_hz,
+            nperseg=args.nperseg,
+        )
+        freqs = estimate["frequencies_hz"]
+        how = f"{estimate['method']}, resolution {estimate['resolution_hz']:.3g} Hz"
+        print(f"frequencies from {args.run} ({how}): " + ", ".join(f"{f:.3f}" for f in freqs) + " Hz")
+    else:
+        freqs = args.frequencies
+    result = identify(freqs, structure, noise_rel=noise, uniform=args.uniform)
+    result["estimate"] = estimate
+    for line in result["identifiability"]:
+        print(f"  {line}")
+    if args.out:
+        Path(args.out).write_text(json.dumps(result, indent=2))
+        print(f"wrote {args.out}")
+    return 0
+
+
 def cmd_scenes(args) -> int:
     from master.scene import shipped_scenes
 
@@ -409,6 +446,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--damping", type=float, default=0.05, help="damping ratio of the response spectra")
     p.add_argument("--smoothing-b", type=float, help="Konno-Ohmachi bandwidth for the transfer function")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser(
+        "identify", help="storey crack depth ratios from natural frequencies (given or from a run)"
+    )
+    p.add_argument(
+        "--frequencies", type=float, nargs="+", metavar="F", help="natural frequencies [Hz], lowest first"
+    )
+    p.add_argument("--run", help="a run folder whose floor accelerations give the frequencies")
+    p.add_argument("--modes", type=int, default=2, help="with --run: how many modes to estimate (default 2)")
+    p.add_argument(
+        "--output-only", action="store_true", help="with --run: peak picking without the base signal"
+    )
+    p.add_argument("--excitation-hz", type=float, help="with --output-only: the input frequency to leave out")
+    p.add_argument("--nperseg", type=int, help="with --run: Welch segment length (default: a quarter record)")
+    p.add_argument("--scene", help="a scene whose [structure] is the frame (default: the paper's frame)")
+    p.add_argument("--noise", default="1%", help="frequency uncertainty, relative (default 1%%)")
+    p.add_argument("--uniform", action="store_true", help="one a/h for every storey")
+    p.add_argument("--out", help="write the result as JSON here")
+    p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("reproduce", help="the paper's examples, as a table against its reported trends")
     p.add_argument("--out", default="runs/reproduce", help="output folder (default: runs/reproduce)")

@@ -100,3 +100,25 @@ def test_a_ramped_start_is_reported_and_metrics_come_over_the_steady_window_too(
         (_run(tmp_path, scene.replace("ramp_cycles = 2\n", ""), "imp") / "summary.json").read_text()
     )
     assert impulsive["bedrock_start"].startswith("impulsive")
+
+
+def test_identify_from_a_surface_driven_runs_floor_records(tmp_path, capsys):
+    """A damaged frame (a/h = 0.6 in every storey) on the shaken deposit: its floor records
+    give the first three frequencies, and the uniform a/h comes back."""
+    text = (
+        '[run]\nduration_s = 2.0\nstep_s = 1e-3\n[bedrock]\nkind = "displacement"\namplitude = 4e-4\n'
+        "frequency_hz = 20.0\n"
+        + SOIL
+        + '[structure]\nstructure_kind = "frame"\nstorey_crack_depth_ratios = 0.6\n'
+    )
+    run = _run(tmp_path, text, "ident")
+    out = tmp_path / "ident.json"
+    scene = tmp_path / "ident.toml"
+    # 2 s of record: half-record segments (1.95 Hz) resolve the three modes' peaks
+    assert main(["identify", "--run", str(run), "--modes", "3", "--scene", str(scene), "--uniform",
+                 "--nperseg", "1024", "--out", str(out)]) == 0  # fmt: skip
+    r = json.loads(out.read_text())
+    exact = [10.53, 30.08, 45.98]  # the model's own frequencies for a/h = 0.6 (frame_frequencies)
+    np.testing.assert_allclose(r["estimate"]["frequencies_hz"], exact, rtol=0.1)  # 1.95 Hz bins
+    assert abs(r["crack_depth_ratios"][0] - 0.6) < 0.03
+    assert "a/h" in capsys.readouterr().out

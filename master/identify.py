@@ -1,0 +1,244 @@
+"""``sandframe identify``: the storeys' crack depth ratios back from natural frequencies.
+
+The paper's future work: damage from what a sensor records. Two steps.
+
+1. Natural frequencies, given or estimated from a run's recorded floor accelerations
+   (:func:`estimate_frequencies`): with the base acceleration recorded too, the peaks of the
+   floors' H1 transfer functions from the base (averaged over floors, normalised per floor);
+   output-only, the peaks of the floors' averaged normalised spectra, the excitation's own
+   frequency and harmonics left out. Peaks are refined by a parabola through the log spectrum.
+2. Least squares on the frame model (:func:`identify`): the a/h of each storey (or one for
+   all, ``uniform``) that reproduce the frequencies, residuals weighted by the frequency
+   uncertainty (``noise_rel`` x f), bounded to [0, 0.95], from several starts. The
+   uncertainty is the linearised covariance (J^T J)^-1 of the weighted residuals (a storey is
+   "resolved" when its standard uncertainty is below 0.02); the identifiability statement
+   comes from the singular values of J: a direction along which a change of 0.02 in a/h moves
+   the frequencies by less than one standard uncertainty is not seen by the data, and the
+   storeys that direction mixes cannot be told apart.
+
+The frame model is the CrackedFrame FMU's own core (frame_fmu), evaluated in-process: an
+inversion needs hundreds of eigen-solutions, not a co-simulation.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+RESOLVE_STEP = 0.02  # the a/h change the data must resolve
+PEAK_PROMINENCE = 2.0  # natural-log prominence of a spectral peak taken as a mode
+MAX_RATIO = 0.95
+
+
+def frame_frequencies(ratios, structure: dict | None = None) -> np.ndarray:
+    """Natural frequencies [Hz] of the frame with these storey a/h (frame_fmu core)."""
+    from frame_fmu.config import StructureConfig
+    from frame_fmu.model import FrameModel
+
+    params = {**(structure or {}), "structure_kind": "frame"}
+    params["storey_crack_depth_ratios"] = " ".join(f"{float(r):.12g}" for r in np.atleast_1d(ratios))
+    return np.asarray(FrameModel(StructureConfig.from_parameters(params)).modal.frequency_hz, dtype=float)
+
+
+def n_storeys_of(structure: dict | None) -> int:
+    from frame_fmu.config import StructureConfig
+
+    return len(
+        StructureConfig.from_parameters({**(structure or {}), "structure_kind": "frame"}).frame.storeys
+    )
+
+
+def identify(
+    measured_hz,
+    structure: dict | None = None,
+    noise_rel: float = 0.01,
+    uniform: bool = False,
+    bootstrap: int = 0,
+    seed: int = 0,
+) -> dict:
+    """Storey a/h from the lowest ``len(measured_hz)`` natural frequencies; see the module.
+
+    ``bootstrap`` > 0: also that many re-identifications from the frequencies perturbed by
+    their uncertainty (a parametric bootstrap); its spread replaces the linearised one where
+    larger (the problem is nonlinear where the frequencies hardly see a storey)."""
+    from scipy.optimize import least_squares
+
+    f_meas = np.sort(np.asarray(measured_hz, dtype=float))
+    if f_meas.size == 0 or not np.all(np.isfinite(f_meas)) or np.any(f_meas <= 0):
+        raise ValueError(f"frequencies = {measured_hz!r} are not allowed: expected positive numbers [Hz]")
+    if not 0 < noise_rel < 1:
+        raise ValueError(f"noise_rel = {noise_rel!r} is not allowed: expected 0 < noise_rel < 1")
+    n = n_storeys_of(structure)
+    if f_meas.size > n:
+        raise ValueError(f"{f_meas.size} frequencies given; the frame has only {n} modes")
+    m = f_meas.size
+    sigma = noise_rel * f_meas
+
+    def expand(x):
+        return np.full(n, x[0]) if uniform else x
+
+    def residual(x):
+        return (frame_frequencies(expand(x), structure)[:m] - f_meas) / sigma
+
+    k = 1 if uniform else n
+    best = None
+    for start in (0.05, 0.35, 0.65, 0.85):
+        sol = least_squares(residual, np.full(k, start), bounds=(0.0, MAX_RATIO), diff_step=1e-5, x_scale=0.1)
+        if best is None or sol.cost < best.cost:
+            best = sol
+    x, jac = best.x, best.jac
+    boot = None
+    if bootstrap > 0:
+        rng = np.random.default_rng(seed)
+        draws = []
+        for _ in range(bootstrap):
+            f_b = f_meas * (1.0 + noise_rel * rng.normal(size=m))
+            r_b = least_squares(lambda y, fb=f_b: (frame_frequencies(expand(y), structure)[:m] - fb) / sigma,
+                                x, bounds=(0.0, MAX_RATIO), diff_step=1e-5, x_scale=0.1)  # fmt: skip
+            draws.append(r_b.x)
+        boot = np.std(np.array(draws), axis=0, ddof=1)
+    _, s, vt = np.linalg.svd(jac, full_matrices=True)
+    s_full = np.zeros(k)
+    s_full[: s.size] = s
+    # var_j = sum_i v_ij^2 / s_i^2: a direction the data do not see (s_i = 0) leaves it unbounded
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(np.abs(vt) > 1e-12, vt**2 / (s_full[:, None] ** 2), 0.0)
+    std = np.sqrt(terms.sum(axis=0))
+    if boot is not None:
+        std = np.maximum(std, boot)
+    weak = [vt[i] for i in range(k) if s_full[i] * RESOLVE_STEP < 1.0]
+    groups = [sorted(int(j) + 1 for j in np.flatnonzero(np.abs(v) > 0.3)) for v in weak]
+    groups = [g for g in groups if g]
+    # a storey is resolved when its standard uncertainty is below the step asked for
+    unresolved = [j for j in range(k) if not std[j] < RESOLVE_STEP]
+    labels = ["all storeys"] if uniform else [f"storey {j + 1}" for j in range(n)]
+    statement = []
+    for j in range(k):
+        res = "resolved" if j not in unresolved else "not resolved"
+        spread = "unbounded" if not math.isfinite(std[j]) else f"{std[j]:.3f}"
+        statement.append(f"{labels[j]}: a/h = {x[j]:.3f} +- {spread} ({res})")
+    if groups and not uniform:
+        mixes = [
+            "storey " + str(g[0]) + " alone" if len(g) == 1 else "storeys " + " and ".join(map(str, g))
+            for g in groups
+        ]
+        statement.append(
+            f"{len(groups)} combination(s) of a/h change the frequencies by less than their uncertainty "
+            f"for a step of {RESOLVE_STEP}: " + "; ".join(mixes) + " (the data cannot tell these apart)"
+        )
+    elif groups:
+        statement.append(
+            f"a change of {RESOLVE_STEP} in a/h moves the frequencies by less than their uncertainty"
+        )
+    if m < k:
+        statement.append(
+            f"{m} frequencies for {k} unknown a/h: at most {m} combinations of them are determined "
+            "(use --uniform, or more modes)"
+        )
+    std_out = np.full(n, std[0]) if uniform else std
+    return {
+        "crack_depth_ratios": expand(x).tolist(),
+        "std": [None if not math.isfinite(v) else float(v) for v in std_out],
+        "uniform": uniform,
+        "frequencies_measured_hz": f_meas.tolist(),
+        "frequencies_model_hz": frame_frequencies(expand(x), structure)[:m].tolist(),
+        "noise_rel": noise_rel,
+        "uncertainty": f"max(linearised, bootstrap of {bootstrap})" if bootstrap else "linearised (J^T J)^-1",
+        "singular_values": s.tolist(),
+        "unresolved_storeys": [j + 1 for j in unresolved] if not uniform else ([1] if unresolved else []),
+        "identifiability": statement,
+        "cost": float(best.cost),
+    }
+
+
+# --------------------------------------------------------------------------- frequencies from a run
+
+
+def _refine(f, p, k):
+    if 0 < k < f.size - 1 and p[k - 1] > 0 and p[k] > 0 and p[k + 1] > 0:
+        a, b, c = np.log(p[k - 1]), np.log(p[k]), np.log(p[k + 1])
+        den = a - 2 * b + c
+        if den < 0:
+            return float(f[k] + 0.5 * (a - c) / den * (f[1] - f[0]))
+    return float(f[k])
+
+
+def estimate_frequencies(t_s, floors: list, n_modes: int, base=None, excitation_hz: float | None = None,
+                         nperseg: int | None = None) -> dict:  # fmt: skip
+    """The ``n_modes`` lowest spectral peaks (log prominence > 2) of the floors' accelerations.
+
+    With ``base`` (its acceleration): the floors' |H1| from the base, each normalised by its
+    maximum, averaged. Without: the floors' Welch spectra, each normalised by its total,
+    averaged; then the excitation frequency and its harmonics (+- 2 bins) are left out."""
+    from scipy import signal
+
+    from .site import _step
+
+    h = _step(t_s)
+    n = len(t_s)
+    nperseg = nperseg or max(64, 2 ** int(math.floor(math.log2(max(n // 4, 64)))))
+    nperseg = min(nperseg, n)
+    fs = 1.0 / h
+    spectra = []
+    for acc in floors:
+        acc = np.asarray(acc, dtype=float)
+        if base is not None:
+            f, pxy = signal.csd(np.asarray(base, dtype=float), acc, fs=fs, nperseg=nperseg)
+            _, pxx = signal.welch(np.asarray(base, dtype=float), fs=fs, nperseg=nperseg)
+            v = np.abs(pxy) / np.maximum(pxx, 1e-30 * max(pxx.max(), 1e-300))
+            spectra.append(v / max(v[1:].max(), 1e-300))
+        else:
+            f, p = signal.welch(acc, fs=fs, nperseg=nperseg)
+            spectra.append(p / max(p.sum(), 1e-300))
+    avg = np.mean(spectra, axis=0)
+    mask = f > 0
+    if base is None and excitation_hz:
+        df = f[1] - f[0]
+        for k in range(1, int(f[-1] / excitation_hz) + 1):
+            mask &= np.abs(f - k * excitation_hz) > 2 * df
+    work = np.where(mask, avg, 0.0)
+    # e^2 above its surroundings: with segments of a quarter record, Welch's scatter makes
+    # noise peaks of up to e^1.4 (seen on white noise), a lightly damped mode e^5 and more
+    peaks, _ = signal.find_peaks(np.log(np.maximum(work, 1e-300)), prominence=PEAK_PROMINENCE)
+    peaks = [p for p in peaks if mask[p]]
+    if len(peaks) < n_modes:
+        raise ValueError(
+            f"found {len(peaks)} spectral peak(s), fewer than the {n_modes} modes asked for: a longer record "
+            "or fewer modes"
+        )
+    chosen = sorted(peaks)[:n_modes]  # the lowest modes: what identify() matches them to
+    return {
+        "frequencies_hz": [_refine(f, avg, int(k)) for k in chosen],
+        "method": "H1 floor/base peaks" if base is not None else "output-only peak picking",
+        "resolution_hz": float(f[1] - f[0]),
+        "nperseg": nperseg,
+    }
+
+
+def from_run(
+    run_dir: Path, n_modes: int, output_only: bool = False, excitation_hz: float | None = None, nperseg=None
+) -> dict:
+    """Frequencies estimated from a finished run's recorded floor accelerations."""
+    run_dir = Path(run_dir)
+    header = (run_dir / "results.csv").read_text().splitlines()[0].split(",")
+    table = np.loadtxt(run_dir / "results.csv", delimiter=",", skiprows=1, ndmin=2)
+    names = [h.rsplit(" [", 1)[0] for h in header]
+    floors = [
+        table[:, k] for k, nm in enumerate(names) if nm.startswith("node") and nm.endswith(".acceleration")
+    ]
+    if not floors:
+        raise ValueError(f"identify: {run_dir} recorded no floor accelerations (nodeN.acceleration)")
+    base = None
+    for key in ("surface_acceleration", "bedrock_acceleration"):
+        if key in names and not output_only:
+            base = table[:, names.index(key)]
+            break
+    summary = json.loads((run_dir / "summary.json").read_text())
+    est = estimate_frequencies(
+        table[:, 0], floors, n_modes, base=base, excitation_hz=excitation_hz, nperseg=nperseg
+    )
+    return est | {
+        "run": str(run_dir),
+        "scene": summary.get("scene"),
+    }

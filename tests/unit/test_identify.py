@@ -1,0 +1,65 @@
+"""Crack identification from natural frequencies (issue 12, item 4), on synthetic data."""
+
+import numpy as np
+import pytest
+
+from master.identify import estimate_frequencies, frame_frequencies, identify
+
+
+def test_uniform_damage_is_recovered_within_0_02_from_four_frequencies_with_1_percent_noise():
+    rng = np.random.default_rng(2)
+    for truth in (0.3, 0.5, 0.7):
+        f = frame_frequencies([truth] * 4)
+        for _ in range(4):
+            r = identify(f * (1 + 0.01 * rng.normal(size=4)), uniform=True)
+            assert abs(r["crack_depth_ratios"][0] - truth) < 0.02
+            assert r["std"][0] < 0.02 and "resolved" in r["identifiability"][0]
+
+
+def test_per_storey_damage_and_what_one_percent_noise_cannot_separate():
+    truth = np.array([0.5, 0.3, 0.6, 0.4])
+    f = frame_frequencies(truth)
+    rng = np.random.default_rng(4)
+    # 0.1 % frequency noise: every storey within 0.02
+    r = identify(f * (1 + 0.001 * rng.normal(size=4)), noise_rel=0.001)
+    np.testing.assert_allclose(r["crack_depth_ratios"], truth, atol=0.02)
+    assert r["unresolved_storeys"] == []
+    # 1 %: the storeys are not separately resolved, and the reported uncertainty says so
+    # honestly: over draws, the truth lies within 3 standard uncertainties of the estimate
+    # (the bootstrap's: the linearised one is too small where the problem is nonlinear)
+    for _ in range(5):
+        r = identify(f * (1 + 0.01 * rng.normal(size=4)), bootstrap=30)
+        err = np.abs(np.array(r["crack_depth_ratios"]) - truth)
+        assert np.all(err <= 3 * np.array(r["std"]) + 1e-9)
+        assert r["unresolved_storeys"] and "cannot tell these apart" in r["identifiability"][-1]
+
+
+def test_fewer_frequencies_than_storeys_leave_the_split_undetermined():
+    r = identify(frame_frequencies([0.6] * 4)[:2])
+    assert all(s is None for s in r["std"]) and len(r["unresolved_storeys"]) == 4
+    assert "2 frequencies for 4 unknown a/h" in r["identifiability"][-1]
+
+
+def test_peaks_of_a_known_two_mode_system_are_found():
+    rng = np.random.default_rng(0)
+    dt = 1e-3
+    t = np.arange(2**14) * dt
+    x = rng.normal(size=t.size)
+    from scipy import signal
+
+    out = np.zeros(t.size)
+    for f0 in (12.0, 33.0):  # two well separated lightly damped modes
+        w0 = 2 * np.pi * f0
+        sys = signal.StateSpace([[0, 1], [-w0 * w0, -0.04 * w0]], [[0], [1]], [[w0 * w0, 0]], [[0]])
+        out += signal.lsim(sys, x, t)[1]
+    est = estimate_frequencies(t, [out], 2, base=x)
+    np.testing.assert_allclose(est["frequencies_hz"], [12.0, 33.0], rtol=0.02)
+    alone = estimate_frequencies(t, [out], 2)  # output-only: the same peaks
+    np.testing.assert_allclose(alone["frequencies_hz"], [12.0, 33.0], rtol=0.02)
+
+
+def test_bad_input_is_refused():
+    with pytest.raises(ValueError, match="expected positive numbers"):
+        identify([10.0, -3.0])
+    with pytest.raises(ValueError, match="the frame has only 4 modes"):
+        identify([1, 2, 3, 4, 5])
