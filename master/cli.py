@@ -376,7 +376,9 @@ def cmd_identify(args) -> int:
         print(f"frequencies from {args.run} ({how}): " + ", ".join(f"{f:.3f}" for f in freqs) + " Hz")
     else:
         freqs = args.frequencies
-    result = identify(freqs, structure, noise_rel=noise, uniform=args.uniform)
+    if args.bootstrap < 0:
+        raise ValueError(f"--bootstrap = {args.bootstrap} is not allowed: expected a count >= 0")
+    result = identify(freqs, structure, noise_rel=noise, uniform=args.uniform, bootstrap=args.bootstrap)
     result["estimate"] = estimate
     for line in result["identifiability"]:
         print(f"  {line}")
@@ -463,6 +465,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", help="a scene whose [structure] is the frame (default: the paper's frame)")
     p.add_argument("--noise", default="1%", help="frequency uncertainty, relative (default 1%%)")
     p.add_argument("--uniform", action="store_true", help="one a/h for every storey")
+    p.add_argument("--bootstrap", type=int, default=0, help="also a parametric bootstrap of this many draws")
     p.add_argument("--out", help="write the result as JSON here")
     p.set_defaults(func=cmd_identify)
 
