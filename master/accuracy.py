@@ -308,9 +308,10 @@ def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
     seed-to-seed spread (``where``: workers / scheduler / serial, master.study.map_tasks).
 
     For a knob value v and a quantity q: the error of the ensemble mean, |mean_s q_s(v) -
-    mean_s ref_s| / |mean_s ref_s| (ref_s: seed s's reference of that ladder, as in the single
-    study), against the sampling uncertainty of the mean itself, the 95 % CI half-width of
-    mean_s ref_s (relative): an error below it is "within sampling noise". The grain-count
+    mean_s ref_s| / |mean_s ref_s| (ref_s: seed s's finest run of that ladder; a per-seed
+    Richardson extrapolation is too noisy to average), against the sampling uncertainty of the
+    mean itself, the 95 % CI half-width of mean_s ref_s (relative): an error below it is
+    "within sampling noise". The grain-count
     ladder changes the packing, so its levels are independent samples: Welch's CI of the
     difference of the ensemble means says whether a level differs from the finest at all."""
     from .stats import difference_ci, mean_ci
@@ -356,12 +357,10 @@ def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
         for name in QUANTITIES:
             if any(name not in r["q"] for rs in runs.values() for r in rs):
                 continue
-            if knob == "n_grains":
-                finest = [rs[-1]["q"][name] for rs in runs.values()]
-                m_f = mean_ci(finest)
-            else:
-                refs = [_reference(values, rs, name)[0] for rs in runs.values()]
-                m_f = mean_ci(refs)
+            # Against the finest level of each seed: a per-seed Richardson extrapolation is too
+            # noisy to average (one seed's wild order moves the whole ensemble's reference).
+            finest = [rs[-1]["q"][name] for rs in runs.values()]
+            m_f = mean_ci(finest)
             scale = max(abs(m_f["mean"]), 1e-300)
             sampling = None if m_f["half_width"] is None else m_f["half_width"] / scale
             for i, v in enumerate(values):
@@ -392,9 +391,10 @@ def write_seeds(result: dict, out_dir: Path) -> Path:
     (out_dir / "accuracy-seeds.json").write_text(json.dumps(result, indent=2, default=float))
     n = result["seeds"]
     lines = [
-        f"Each knob's error of the ensemble mean over {n} packing samples, set against the sampling "
-        "uncertainty of that mean (95 % CI half-width, relative). n_grains: a level is within noise "
-        "when Welch's CI of its difference from the finest level contains zero.",
+        f"Each knob's error of the ensemble mean over {n} packing samples against the mean of each "
+        "seed's finest run, set against the sampling uncertainty of that mean (95 % CI half-width, "
+        "relative). n_grains: a level is within noise when Welch's CI of its difference from the "
+        "finest level contains zero.",
         "",
         "| knob | value | quantities within sampling noise | largest resolved error (quantity) | "
         "median single-sample error |",

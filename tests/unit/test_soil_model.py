@@ -146,9 +146,10 @@ def test_master_bedrock_twin_matches_the_soil_base(kind):
 
     name = {0: "displacement", 1: "velocity", 2: "acceleration"}[kind]
     amp, w, h = 4e-4, 2 * math.pi * 20.0, 1e-3
-    bed = Bedrock({"kind": name, "amplitude": amp, "frequency_hz": 20.0})
-    for k in (0, 7, 123):
-        t0, t1 = k * h, (k + 1) * h
-        v0 = K.base_motion(kind, amp, w, t0, np.zeros(3))[1]
-        v1 = K.base_motion(kind, amp, w, t1, np.zeros(3))[1]
-        assert bed.mean_acceleration(t0, t1) == pytest.approx((v1 - v0) / h, rel=1e-12, abs=1e-12)
+    for cycles in (0, 2):  # the paper's impulsive start, and a ramp over two cycles (0.1 s)
+        bed = Bedrock({"kind": name, "amplitude": amp, "frequency_hz": 20.0, "ramp_cycles": cycles})
+        for k in (0, 7, 123):
+            t0, t1 = k * h, (k + 1) * h
+            v0 = K.base_motion(kind, amp, w, cycles / 20.0, t0, np.zeros(3))[1]
+            v1 = K.base_motion(kind, amp, w, cycles / 20.0, t1, np.zeros(3))[1]
+            assert bed.mean_acceleration(t0, t1) == pytest.approx((v1 - v0) / h, rel=1e-12, abs=1e-12)
