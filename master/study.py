@@ -295,6 +295,10 @@ def settle_deposit(job: dict, fmus: dict[str, bytes]) -> str:
         return f"settling failed: {err}"
 
 
+def _fmus_task(fmus: dict[str, bytes]) -> dict[str, bytes]:
+    return fmus
+
+
 def run_job(job: dict, fmus: dict[str, bytes], _settled=None) -> dict:
     """One co-simulation (a soil run and its structures). Never raises: a failure is an outcome."""
     from .cosim import run_cosim
@@ -525,7 +529,10 @@ def execute(jobs: dict[str, dict], on_result, *, workers=None, scheduler=None, s
     client = Client(scheduler or cluster, set_as_default=False)
     futures = {}
     try:
-        blobs = client.scatter(fmus, broadcast=True)  # once per worker, not once per member
+        # The FMUs as a task of their own, not scattered data: scattered data dies with the
+        # workers that hold it (seen: one killed worker cancelled every member, "already
+        # forgotten"); a task's result the scheduler can compute again on a new worker.
+        blobs = client.submit(_fmus_task, fmus, key=f"fmus-{_hash(sorted(fmus))}", pure=False)
         settled = {}
         for jkey, job in jobs.items():
             if "soil" in job["data"]:
@@ -545,9 +552,11 @@ def execute(jobs: dict[str, dict], on_result, *, workers=None, scheduler=None, s
                 res = fut.result()
             except KilledWorker as err:
                 res = {"status": "lost", "message": f"its worker died twice ({err})"}
-            except Exception as err:  # noqa: BLE001 - e.g. a worker that cannot import sandframe
+            except Exception as err:  # noqa: BLE001 - run_job never raises: this is the cluster's
+                # (a cancelled future, a lost connection, a worker that cannot import sandframe):
+                # not an outcome of the member, so 'lost', and the same command runs it again
                 res = {
-                    "status": "failed",
+                    "status": "lost",
                     "message": traceback.format_exception_only(type(err), err)[-1].strip(),
                 }
             on_result(jkey, res)

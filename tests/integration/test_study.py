@@ -298,3 +298,41 @@ def test_accuracy_over_seeds_sets_each_error_against_the_sampling_spread(tmp_pat
         assert len(r["single_sample_errors"]) == 2
     md = (write_seeds(result, tmp_path / "out") / "accuracy-seeds.md").read_text()
     assert "quantities within sampling noise" in md and "| comm_step_s |" in md
+
+
+def test_a_worker_killed_mid_member_costs_a_retry_not_the_study(tmp_path):
+    """SIGKILL of the local cluster's worker process while it runs: the nanny starts a new
+    one, the member runs again there (allowed-failures = 1) and the study completes. (Before:
+    the FMUs were scattered data held by that worker alone, and every member was cancelled.)"""
+    import psutil
+
+    text = SCENE.replace("duration_s = 0.05", "duration_s = 2.0")  # a member outlasts the kill
+    text += '\n[study]\ngrid = { "bedrock.amplitude" = [1.5e-4, 2.5e-4] }\n'
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(text)
+    cmd = [
+        *CLI,
+        "study",
+        str(scene),
+        "--out",
+        str(tmp_path / "out"),
+        "--workers",
+        "1",
+        "--no-plots",
+        "--quiet",
+    ]
+    driver = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    victim = None
+    deadline = time.monotonic() + 120
+    while victim is None and time.monotonic() < deadline:
+        kids = [p for p in psutil.Process(driver.pid).children() if "spawn_main" in " ".join(p.cmdline())]
+        victim = kids[0] if kids else None
+        time.sleep(0.2)
+    assert victim is not None, "no worker process appeared"
+    time.sleep(3.0)  # let it take a member
+    victim.kill()
+    out, err = driver.communicate(timeout=600)
+    assert driver.returncode == 0, err
+    recs = [json.loads(f.read_text()) for f in (tmp_path / "out" / "tiny-study" / "members").glob("*.json")]
+    assert len(recs) == 2 and all(r["status"] == "ok" for r in recs)
+    assert victim.pid not in {r["worker_pid"] for r in recs}
