@@ -182,15 +182,20 @@ def cmd_resume(args) -> int:
     )
 
 
+def _seeds_where(args) -> dict:
+    """--seeds checked; where its runs go (--workers / --scheduler / --serial)."""
+    if not 2 <= args.seeds <= 1000:
+        raise ValueError(
+            f"--seeds = {args.seeds} is not allowed: expected 2 <= seeds <= 1000 (a CI needs two)"
+        )
+    return {"workers": args.workers, "scheduler": args.scheduler, "serial": args.serial}
+
+
 def cmd_reproduce(args) -> int:
     from master.reproduce import reproduce, reproduce_seeds, seeds_table, table
 
     if args.seeds is not None:
-        if not 2 <= args.seeds <= 1000:
-            raise ValueError(
-                f"--seeds = {args.seeds} is not allowed: expected 2 <= seeds <= 1000 (a CI needs two)"
-            )
-        where = {"workers": args.workers, "scheduler": args.scheduler, "serial": args.serial}
+        where = _seeds_where(args)
         out = reproduce_seeds(Path(args.out), args.seeds, quick=args.quick, duration_s=args.duration,
                               progress=not args.quiet, **where)  # fmt: skip
         print(seeds_table(out))
@@ -239,11 +244,7 @@ def cmd_accuracy(args) -> int:
     if args.seeds is not None:
         from master.accuracy import seeds_study, write_seeds
 
-        if not 2 <= args.seeds <= 1000:
-            raise ValueError(
-                f"--seeds = {args.seeds} is not allowed: expected 2 <= seeds <= 1000 (a CI needs two)"
-            )
-        where = {"workers": args.workers, "scheduler": args.scheduler, "serial": args.serial}
+        where = _seeds_where(args)
         say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
         result = seeds_study(plan, args.seeds, progress=say, **where)
         out = write_seeds(result, Path(args.out) / f"accuracy-{plan.name}")

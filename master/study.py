@@ -44,11 +44,13 @@ import os
 import sys
 import time
 import traceback
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .recorder import _atomic_write
 from .scene import SCHEMA, SceneError, plan_from_dict
 
 AXIS_SECTIONS = ("soil", "bedrock", "structure", "run")
@@ -385,15 +387,6 @@ def member_metrics(signals: dict) -> dict:
     return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
 
 
-def _atomic(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 def write_member(folder: Path, member: Member, res: dict) -> dict:
     """The member's series (npz) then its outcome (json, last: its presence means finished)."""
     signals = res.get("signals") or {}
@@ -422,9 +415,9 @@ def write_member(folder: Path, member: Member, res: dict) -> dict:
             with open(p, "wb") as fh:
                 np.savez_compressed(fh, **arrays)
 
-        _atomic(folder / f"{member.key}.npz", save)
+        _atomic_write(folder / f"{member.key}.npz", save)
     text = json.dumps(record, indent=1, allow_nan=False, default=str)
-    _atomic(folder / f"{member.key}.json", lambda p: p.write_text(text))
+    _atomic_write(folder / f"{member.key}.json", lambda p: p.write_text(text))
     return record
 
 
@@ -508,6 +501,24 @@ def local_cluster(workers: int | None):
                             silence_logs=40)  # fmt: skip
 
 
+@contextmanager
+def _client(workers, scheduler, futures: dict):
+    """A Dask client on ``scheduler``, or on a local cluster started (and stopped) here;
+    on the way out, whatever is still in ``futures`` is cancelled."""
+    from distributed import Client
+
+    cluster = None if scheduler else local_cluster(workers)
+    client = Client(scheduler or cluster, set_as_default=False)
+    try:
+        yield client
+    finally:
+        for fut in futures:
+            fut.cancel()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def execute(jobs: dict[str, dict], on_result, *, workers=None, scheduler=None, serial=False,
             fmus: dict[str, bytes]) -> None:  # fmt: skip
     """Run ``jobs`` (job key -> job) and call ``on_result(job_key, result)`` in this process as
@@ -522,13 +533,11 @@ def execute(jobs: dict[str, dict], on_result, *, workers=None, scheduler=None, s
                 if Interrupt.requested:
                     raise KeyboardInterrupt
         return
-    from distributed import Client, as_completed
+    from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
-    cluster = None if scheduler else local_cluster(workers)
-    client = Client(scheduler or cluster, set_as_default=False)
     futures = {}
-    try:
+    with _client(workers, scheduler, futures) as client:
         # The FMUs as a task of their own, not scattered data: scattered data dies with the
         # workers that hold it (seen: one killed worker cancelled every member, "already
         # forgotten"); a task's result the scheduler can compute again on a new worker.
@@ -560,12 +569,6 @@ def execute(jobs: dict[str, dict], on_result, *, workers=None, scheduler=None, s
                     "message": traceback.format_exception_only(type(err), err)[-1].strip(),
                 }
             on_result(jkey, res)
-    finally:
-        for fut in futures:
-            fut.cancel()
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def map_tasks(fn, items: dict, on_result, *, workers=None, scheduler=None, serial=False, waves=None) -> None:
@@ -586,28 +589,20 @@ def map_tasks(fn, items: dict, on_result, *, workers=None, scheduler=None, seria
             for key in wave:
                 on_result(key, safe(items[key]))
         return
-    from distributed import Client, as_completed
+    from distributed import as_completed
 
-    cluster = None if scheduler else local_cluster(workers)
-    client = Client(scheduler or cluster, set_as_default=False)
     futures = {}
-    try:
+    with _client(workers, scheduler, futures) as client:
         for wave in waves:
-            futures = {
-                client.submit(safe, items[k], key=f"task-{_hash(k)}-{k}"[:120], pure=False): k for k in wave
-            }
+            futures.clear()
+            for k in wave:
+                futures[client.submit(safe, items[k], key=f"task-{_hash(k)}-{k}"[:120], pure=False)] = k
             for fut in as_completed(list(futures), loop=client.loop):
                 try:
                     res = fut.result()
                 except Exception as err:  # noqa: BLE001 - a worker that died twice
                     res = {"error": traceback.format_exception_only(type(err), err)[-1].strip()}
                 on_result(futures[fut], res)
-    finally:
-        for fut in futures:
-            fut.cancel()
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 # --------------------------------------------------------------------------- the command
@@ -721,7 +716,7 @@ def write_tables(study: Study, out_dir: Path, records: dict, plots: bool = True)
                 wr.writeheader()
                 wr.writerows([{k: ("" if v is None else v) for k, v in row.items()} for row in rows])
 
-        _atomic(path, w)
+        _atomic_write(path, w)
 
     write_csv(out_dir / "members.csv", header, rows)
     points = []
@@ -752,7 +747,7 @@ def write_tables(study: Study, out_dir: Path, records: dict, plots: bool = True)
         "points": points,
     }
     text = json.dumps(stats, indent=2, allow_nan=False, default=str)
-    _atomic(out_dir / "stats.json", lambda p: p.write_text(text))
+    _atomic_write(out_dir / "stats.json", lambda p: p.write_text(text))
     if plots and recs:
         from .plots import plot_study
 
