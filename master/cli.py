@@ -315,6 +315,7 @@ def cmd_report(args) -> int:
 
     from master.plots import plot_site
     from master.recorder import _atomic_write, _finite_or_none, site_summary
+    from master.site import depth_profile
 
     run_dir = Path(args.run_dir)
     try:
@@ -326,16 +327,21 @@ def cmd_report(args) -> int:
     names = [h.rsplit(" [", 1)[0] for h in header]
     signals = {n: table[:, k] for k, n in enumerate(names) if k > 0}
     analysis = {"damping": args.damping} | ({"smoothing_b": args.smoothing_b} if args.smoothing_b else {})
-    site = site_summary(table[:, 0], signals, analysis)
+    site = site_summary(table[:, 0], signals, analysis, geometry=summary)
     if site is None:
         raise ValueError(
             f"report: {run_dir} has no finite surface and bedrock accelerations of at least 32 samples "
             "(a site-response run records both)"
         )
     summary["site_response"] = site
+    steady = summary.get("steady") or {}
+    t_steady = steady.get("steady_from_s")
+    if t_steady is not None and "depth_profile" in site:
+        steady["depth_profile"] = depth_profile(table[:, 0], signals, summary, t_steady)
     text = json.dumps(_finite_or_none(summary), indent=2, allow_nan=False)
     _atomic_write(run_dir / "summary.json", lambda p: p.write_text(text))
-    png = plot_site(table[:, 0], signals, analysis, run_dir, summary.get("scene", run_dir.name))
+    pngs = plot_site(table[:, 0], signals, analysis, run_dir, summary.get("scene", run_dir.name),
+                     geometry=summary, steady_from_s=t_steady)  # fmt: skip
     tf, rs, ar = site["transfer_function"], site["response_spectrum"], site["arias"]
     print(f"{run_dir}:")
     print(f"  transfer function |H1| peak {tf['peak_amplitude_where_coherence_above_0.8']:.3g} at "
@@ -346,7 +352,15 @@ def cmd_report(args) -> int:
         a = ar[where]
         print(f"  Arias intensity {where}: {a['arias_m_s']:.4g} m/s, significant duration (5-95 %) "
               f"{a['significant_duration_s']:.3g} s")  # fmt: skip
-    print(f"wrote {run_dir / 'summary.json'} (site_response) and {png}")
+    profile = site.get("depth_profile")
+    if profile is not None:
+        print("  depth profile (whole run): " + ", ".join(
+            f"{p['point']} {p['peak_acceleration_m_s2']:.3g} m/s2" for p in profile["points"]
+            if p["peak_acceleration_m_s2"] is not None))  # fmt: skip
+        strains = [f"{L['layer']}: {L['peak_strain']:.3g}" for L in profile["layers"] if "peak_strain" in L]
+        if strains:
+            print("  peak vertical strain per layer (bottom first): " + ", ".join(strains))
+    print(f"wrote {run_dir / 'summary.json'} (site_response) and " + ", ".join(map(str, pngs)))
     return 0
 
 

@@ -28,7 +28,7 @@ import numpy as np
 from .bedrock import Bedrock
 from .build import FRAME, SOIL, ensure_fmu
 from .component import Component, FmuStepError
-from .scene import SOIL_SIGNALS, Plan
+from .scene import Plan, is_soil_signal
 
 
 @dataclass
@@ -259,7 +259,7 @@ def split_signals(label: str, signals) -> list[tuple[str, str]]:
     prefix = f"{label}/" if label else ""
     out = []
     for s in signals:
-        if s in SOIL_SIGNALS or s == "bedrock_acceleration":
+        if is_soil_signal(s) or s == "bedrock_acceleration":
             continue
         if label and s.startswith(prefix):
             out.append((s, s[len(prefix) :]))
@@ -298,7 +298,7 @@ def run_cosim(
     and the recording there (master.checkpoint); ``resume``: a checkpoint read back, to go on
     from."""
     t_wall = time.perf_counter()
-    soil_sig = [s for s in plan.signals if s in SOIL_SIGNALS] if plan.soil is not None else []
+    soil_sig = [s for s in plan.signals if is_soil_signal(s)] if plan.soil is not None else []
     names, info = [], {}
     where = {"fmu_dir": fmu_dir} if fmu_dir else {}
 
@@ -331,6 +331,10 @@ def run_cosim(
                     n_grains=int(soil._fmu.getInteger(soil.vr(["grains_total"]))[0]),
                     mass_model=plan.soil.get("mass_model", "sphere"),
                 )
+                if plan.n_probes:  # where the depth profile's points are
+                    heights = [f"probe{k}_height_m" for k in range(1, plan.n_probes + 1)]
+                    info["probe_heights_m"] = soil.get(heights)
+                    info["surface_band_height_m"] = soil.get(["surface_band_height_m"])[0]
             for label, params in plan.structures.items():
                 inst = f"frame[{label}]" if label else "frame"
                 frame = stack.enter_context(Component(fmu(FRAME), inst, params, t0))

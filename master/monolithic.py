@@ -9,7 +9,7 @@ import math
 import time
 
 from .cosim import Loop, Result, split_signals
-from .scene import SOIL_SIGNALS, Plan
+from .scene import Plan, is_soil_signal
 
 
 def _node_dofs(n_dof: int, n_out: int = 4) -> list[int]:
@@ -44,7 +44,7 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
     except KeyboardInterrupt:
         return Result(plan, [], {}, complete=False, message="interrupted by the user (Ctrl-C) while settling",
                       interrupted=True)  # fmt: skip
-    frames, signals = [], [s for s in plan.signals if s in SOIL_SIGNALS or s == "bedrock_acceleration"]
+    frames, signals = [], [s for s in plan.signals if is_soil_signal(s) or s == "bedrock_acceleration"]
     for label, params in plan.structures.items():
         model = FrameModel(StructureConfig.from_parameters(params))
         getters = _frame_getters(model)
@@ -59,13 +59,16 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
 
         frames.append((step, get))
     if soil is not None:
-        soil_names = [s for s in plan.signals if s in SOIL_SIGNALS]
+        soil_names = [s for s in plan.signals if is_soil_signal(s)]
+
+        def value(name):
+            if name.startswith("probe"):  # probe{k}_{quantity}: the model's per-interface arrays
+                k, q = name[5:].split("_", 1)
+                return float(getattr(soil, f"probe_{q}")[int(k) - 1])
+            return getattr(soil, name)
 
         def soil_get():
-            return {
-                "surface_acceleration": soil.surface_acceleration,
-                **{s: getattr(soil, s) for s in soil_names},
-            }
+            return {"surface_acceleration": soil.surface_acceleration, **{s: value(s) for s in soil_names}}
 
         def soil_step(t, h):
             soil.advance(t, h)
@@ -73,4 +76,8 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
     loop = Loop(plan, tuple(signals), progress)
     complete, message, interrupted = loop.run(soil_step if soil else None, soil_get if soil else None, frames)
     info = {"grain_steps": soil.grain_steps} if soil else {}
+    if soil is not None and plan.n_probes:
+        info.update(
+            probe_heights_m=soil.probe_height_m.tolist(), surface_band_height_m=soil.surface_band_height_m
+        )
     return loop.result(complete, message, interrupted, wall_s=time.perf_counter() - t_wall, info=info)

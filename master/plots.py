@@ -18,7 +18,7 @@ def _plt():
     return plt
 
 
-def plot_run(result, out_dir: Path) -> list[Path]:
+def plot_run(result, out_dir: Path, steady_from_s: float | None = None) -> list[Path]:
     plt = _plt()
     t, sig = result.time_s, result.signals
     files = []
@@ -47,8 +47,10 @@ def plot_run(result, out_dir: Path) -> list[Path]:
         files.append(out_dir / "amplification.png")
         fig.savefig(files[-1], dpi=120)
         plt.close(fig)
-        site = plot_site(t, sig, getattr(result.plan, "analysis", {}), out_dir, result.plan.name)
-        files += [site] if site else []
+        files += plot_site(
+            t, sig, getattr(result.plan, "analysis", {}), out_dir, result.plan.name,
+            geometry=result.info, steady_from_s=steady_from_s,
+        )  # fmt: skip
     swept = sorted({s.split("/")[0] for s in sig if "/" in s})
     if swept:
         files += _plot_sweep(result, swept, out_dir, plt)
@@ -73,38 +75,86 @@ def plot_run(result, out_dir: Path) -> list[Path]:
     return files
 
 
-def plot_site(t, sig: dict, analysis: dict, out_dir: Path, title: str) -> Path | None:
-    """site_response.png: |H1| with coherence, 5 %-damped PSA of bedrock and surface, their ratio."""
+def plot_site(
+    t, sig: dict, analysis: dict, out_dir: Path, title: str, geometry=None, steady_from_s=None
+) -> list[Path]:
+    """site_response.png: |H1| with the coherence below it, 5 %-damped PSA of bedrock and
+    surface, their ratio; depth_profile.png where the run measured probes."""
     from .recorder import site_summary
+    from .site import depth_profile
 
-    site = site_summary(t, sig, analysis)
+    site = site_summary(t, sig, analysis, geometry=geometry)
     if site is None:
-        return None
+        return []
     plt = _plt()
     tf, rs = site["transfer_function"], site["response_spectrum"]
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    fig = plt.figure(figsize=(13, 4.4))
+    grid = fig.add_gridspec(2, 3, height_ratios=(3, 1), hspace=0.08)
     f = np.asarray(tf["frequency_hz"])
-    ax = axes[0]
-    ax.semilogy(f[1:], np.asarray(tf["amplitude"])[1:], lw=1, label="|H1| surface / bedrock")
-    ax.set(xlabel="frequency [Hz]", ylabel="|H1|", title="transfer function (Welch H1)")
-    ax2 = ax.twinx()
-    ax2.plot(f[1:], np.asarray(tf["coherence"])[1:], "C1", lw=0.8, label="coherence")
-    ax2.set(ylabel="coherence", ylim=(0, 1.05))
-    ax.legend(loc="upper right", fontsize=7)
-    ax2.legend(loc="lower right", fontsize=7)
+    ax = fig.add_subplot(grid[0, 0])
+    ax.semilogy(f[1:], np.asarray(tf["amplitude"])[1:], lw=1)
+    ax.set(ylabel="|H1| surface / bedrock", title="transfer function (Welch H1)")
+    ax.tick_params(labelbottom=False)
+    ax2 = fig.add_subplot(grid[1, 0], sharex=ax)
+    ax2.plot(f[1:], np.asarray(tf["coherence"])[1:], "C1", lw=0.8)
+    ax2.axhline(0.8, color="0.6", lw=0.6, ls="--")
+    ax2.set(xlabel="frequency [Hz]", ylabel="coherence", ylim=(0, 1.05))
     T = np.asarray(rs["period_s"])
-    axes[1].loglog(T, rs["psa_bedrock_m_s2"], label="bedrock")
-    axes[1].loglog(T, rs["psa_surface_m_s2"], label="surface")
-    axes[1].set(
-        xlabel="period [s]", ylabel="PSA [m/s2]", title=f"{rs['damping']:.0%}-damped response spectra"
-    )
-    axes[1].legend(fontsize=7)
-    axes[2].semilogx(T, rs["psa_ratio_surface_over_bedrock"])
-    axes[2].axhline(1.0, color="0.6", lw=0.6)
-    axes[2].set(xlabel="period [s]", ylabel="PSA surface / bedrock", title="spectral ratio")
+    ax = fig.add_subplot(grid[:, 1])
+    ax.loglog(T, rs["psa_bedrock_m_s2"], label="bedrock")
+    ax.loglog(T, rs["psa_surface_m_s2"], label="surface")
+    ax.set(xlabel="period [s]", ylabel="PSA [m/s2]", title=f"{rs['damping']:.0%}-damped response spectra")
+    ax.legend(fontsize=7)
+    ax = fig.add_subplot(grid[:, 2])
+    ax.semilogx(T, rs["psa_ratio_surface_over_bedrock"])
+    ax.axhline(1.0, color="0.6", lw=0.6)
+    ax.set(xlabel="period [s]", ylabel="PSA surface / bedrock", title="spectral ratio")
+    fig.suptitle(title, fontsize=10)
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.12, top=0.86, wspace=0.3)
+    path = Path(out_dir) / "site_response.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    files = [path]
+    whole = site.get("depth_profile")
+    if whole is not None:
+        steady = depth_profile(t, sig, geometry, steady_from_s) if steady_from_s is not None else None
+        files.append(plot_depth_profile(whole, steady, Path(out_dir), title))
+    return files
+
+
+def plot_depth_profile(whole: dict, steady: dict | None, out_dir: Path, title: str) -> Path:
+    """depth_profile.png: peak and RMS acceleration at the bedrock, the layer-interface probes
+    and the surface band against depth; each layer's peak vertical strain over its thickness."""
+    plt = _plt()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4.6), sharey=True)
+    for prof, style, label in ((whole, "-", "whole run"), (steady, "--", "steady window")):
+        if prof is None:
+            continue
+        pts = [p for p in prof["points"] if p["peak_acceleration_m_s2"] is not None]
+        d = [p["depth_m"] for p in pts]
+        ax.plot(
+            [p["peak_acceleration_m_s2"] for p in pts], d, "o" + style, color="C0", label=f"peak, {label}"
+        )
+        ax.plot([p["rms_acceleration_m_s2"] for p in pts], d, "s" + style, color="C1", label=f"RMS, {label}")
+        top = prof["points"][-1]["depth_m"] + prof["points"][-1]["height_m"]
+        for layer in prof["layers"]:
+            if "peak_strain" in layer:
+                span = [top - layer["bottom_m"], top - layer["top_m"]]
+                bx.plot([layer["peak_strain"]] * 2, span, style, color="C2", lw=2,
+                        label=f"peak |strain|, {label}" if layer["layer"] == 1 else None)  # fmt: skip
+    for p in whole["points"]:
+        ax.annotate(p["point"], (0, p["depth_m"]), xycoords=("axes fraction", "data"), fontsize=7,
+                    xytext=(3, 3), textcoords="offset points", color="0.4")  # fmt: skip
+    ax.set(xlabel="vertical acceleration [m/s2]", ylabel="depth below the settled surface [m]",
+           title="acceleration with depth")  # fmt: skip
+    ax.invert_yaxis()
+    ax.legend(fontsize=7)
+    bx.set(xlabel="vertical strain [-] (per layer)", title="peak strain of each layer")
+    bx.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))
+    bx.legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    path = Path(out_dir) / "site_response.png"
+    path = Path(out_dir) / "depth_profile.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -70,7 +70,7 @@ def summary(result) -> dict:
         out["amplification_peak_surface_over_bedrock"] = (
             peaks["surface_acceleration"] / peaks["bedrock_acceleration"]
         )
-    site = site_summary(result.time_s, result.signals, result.plan.analysis)
+    site = site_summary(result.time_s, result.signals, result.plan.analysis, geometry=result.info)
     if site is not None:
         out["site_response"] = site
     out.update(start_and_steady(result))
@@ -79,7 +79,7 @@ def summary(result) -> dict:
 
 def start_and_steady(result) -> dict:
     """How the bedrock motion started, and every metric over the steady window."""
-    from .site import steady_from, window_metrics
+    from .site import depth_profile, steady_from, window_metrics
 
     b = result.plan.bedrock
     kind, cycles = b.get("kind", "displacement"), int(b.get("ramp_cycles", 0))
@@ -107,13 +107,17 @@ def start_and_steady(result) -> dict:
         out["steady"] = {**how, "note": "the steady window is empty: the run ends before it starts"}
         return out
     out["steady"] = {**how, **window_metrics(t, sig, how["steady_from_s"])}
+    profile = depth_profile(t, sig, result.info, how["steady_from_s"])
+    if profile is not None:
+        out["steady"]["depth_profile"] = profile
     return out
 
 
-def site_summary(t_s, signals: dict, analysis: dict) -> dict | None:
-    """Transfer function, response spectra and Arias intensity of a run with soil; None when
-    the run has no surface and bedrock record, or one too short or not finite to analyse."""
-    from .site import MIN_SAMPLES, site_response
+def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = None) -> dict | None:
+    """Transfer function, response spectra and Arias intensity of a run with soil, and its
+    depth profile where ``geometry`` (the run's info: probe heights) says it measured one;
+    None when the run has no surface and bedrock record, or one too short or not finite."""
+    from .site import MIN_SAMPLES, depth_profile, site_response
 
     s, b = signals.get("surface_acceleration"), signals.get("bedrock_acceleration")
     if (
@@ -123,9 +127,15 @@ def site_summary(t_s, signals: dict, analysis: dict) -> dict | None:
         or not (np.isfinite(s).all() and np.isfinite(b).all())
     ):
         return None
-    return site_response(
+    site = site_response(
         t_s, s, b, damping=analysis.get("damping", 0.05), smoothing_b=analysis.get("smoothing_b")
     )
+    profile = depth_profile(t_s, signals, geometry or {}) if all(
+        np.isfinite(v).all() for v in signals.values()
+    ) else None  # fmt: skip
+    if profile is not None:
+        site["depth_profile"] = profile
+    return site
 
 
 def _atomic_write(path: Path, write) -> None:
@@ -147,10 +157,11 @@ def write_run(result, out_dir: Path, plots: bool = True) -> Path:
         out_dir / "results.csv",
         lambda p: np.savetxt(p, table, delimiter=",", header=header, comments="", fmt="%.10g"),
     )
-    text = json.dumps(summary(result), indent=2, allow_nan=False)
+    summ = summary(result)
+    text = json.dumps(summ, indent=2, allow_nan=False)
     _atomic_write(out_dir / "summary.json", lambda p: p.write_text(text))
     if plots and result.time_s.size > 1:
         from .plots import plot_run
 
-        plot_run(result, out_dir)
+        plot_run(result, out_dir, steady_from_s=(summ.get("steady") or {}).get("steady_from_s"))
     return out_dir

@@ -158,6 +158,17 @@ SOIL_SIGNALS = (
     "base_force",
     "max_overlap_ratio",
 )
+
+
+def probe_signals(n_probes: int) -> tuple[str, ...]:
+    """The soil FMU's probe outputs of a deposit with ``n_probes`` layer interfaces."""
+    return tuple(f"probe{k}_{q}" for k in range(1, n_probes + 1) for q in ("acceleration", "displacement"))
+
+
+def is_soil_signal(name: str) -> bool:
+    return name in SOIL_SIGNALS or (name.startswith("probe") and "/" not in name)
+
+
 FRAME_SIGNALS = tuple(
     f"node{j}.{q}" for j in range(1, 5) for q in ("displacement", "velocity", "acceleration")
 ) + ("base_reaction_force",)
@@ -231,8 +242,15 @@ class Plan:
                 params[key] = b[key]
         return params
 
+    @property
+    def n_probes(self) -> int:
+        """Layer interfaces the soil FMU measures: n_layers - 1 with [soil] record_probes."""
+        if not (self.soil or {}).get("record_probes", False):
+            return 0
+        return int(self.soil.get("n_layers", 4)) - 1
+
     def available_signals(self) -> tuple[str, ...]:
-        sig = SOIL_SIGNALS if self.soil is not None else BEDROCK_SIGNALS
+        sig = SOIL_SIGNALS + probe_signals(self.n_probes) if self.soil is not None else BEDROCK_SIGNALS
         return sig + self.frame_signals()
 
 

@@ -9,6 +9,8 @@ All functions take uniformly sampled accelerograms (time [s], acceleration [m/s2
   the exact recursion for a piecewise-linear input (Nigam & Jennings 1969), vectorised over
   the periods.
 - :func:`arias`: Arias intensity pi/(2 g) int a^2 dt and the 5-95 % significant duration.
+- :func:`depth_profile`: peak and RMS acceleration at the bedrock, each layer-interface probe
+  and the surface band, and each layer's vertical strain between its neighbouring points.
 """
 
 import math
@@ -260,3 +262,71 @@ def window_metrics(t_s, signals: dict, t_from: float) -> dict:
     if "surface_acceleration" in signals and pb:
         out["amplification_peak_surface_over_bedrock"] = out["peak"]["surface_acceleration"] / pb
     return out
+
+
+# --------------------------------------------------------------------------- depth profile
+
+
+def depth_profile(t_s, signals: dict, geometry: dict, t_from: float = -math.inf) -> dict | None:
+    """Peak and RMS acceleration with depth, and the peak vertical strain of each layer, over
+    [t_from, end].
+
+    The points, bottom up: the bedrock (height 0; signals ``bedrock_*``), the band at each
+    layer interface (``probe{k}_*``, settled mean height ``geometry['probe_heights_m'][k-1]``)
+    and the surface band (``surface_*``, ``geometry['surface_band_height_m']``). Depth is
+    measured from the settled free surface (``geometry['settled_height_m']``). A layer's
+    strain is (u_top - u_bottom) / (z_top - z_bottom) of its two neighbouring points'
+    displacements from the settled state: positive in extension, the gravity state being 0.
+    With probes at every interface, the layers between points are the deposit's layers.
+
+    None when the run measured no probe (``record_probes`` off) or recorded no acceleration."""
+    heights = list(geometry.get("probe_heights_m") or [])
+    if not heights:
+        return None
+    t = np.asarray(t_s, dtype=float)
+    keep = t >= t_from
+    names = ["bedrock"] + [f"probe{k}" for k in range(1, len(heights) + 1)] + ["surface"]
+    z = [0.0] + [float(h) for h in heights] + [float(geometry["surface_band_height_m"])]
+    top = float(geometry.get("settled_height_m") or z[-1])
+
+    def window(name):
+        v = signals.get(name)
+        return None if v is None else np.asarray(v, dtype=float)[keep]
+
+    def peak_rms(w):
+        return (
+            (float(np.max(np.abs(w))), float(np.sqrt(np.mean(w * w))))
+            if w is not None and w.size
+            else (None, None)
+        )
+
+    points = []
+    p_bed = peak_rms(window("bedrock_acceleration"))[0]
+    for name, zk in zip(names, z, strict=True):
+        peak, rms = peak_rms(window(f"{name}_acceleration"))
+        points.append({
+            "point": name, "height_m": zk, "depth_m": top - zk,
+            "peak_acceleration_m_s2": peak, "rms_acceleration_m_s2": rms,
+            "peak_over_bedrock": peak / p_bed if peak is not None and p_bed else None,
+        })  # fmt: skip
+    if all(p["peak_acceleration_m_s2"] is None for p in points):
+        return None
+    layers = []
+    for k in range(len(z) - 1):
+        lo, hi = window(f"{names[k]}_displacement"), window(f"{names[k + 1]}_displacement")
+        row = {"layer": k + 1, "bottom_m": z[k], "top_m": z[k + 1], "between": f"{names[k]}-{names[k + 1]}"}
+        if lo is not None and hi is not None and lo.size:
+            strain = (hi - lo) / (z[k + 1] - z[k])
+            row.update(
+                peak_strain=float(np.max(np.abs(strain))),
+                rms_strain=float(np.sqrt(np.mean(strain * strain))),
+                peak_compression=float(max(0.0, -strain.min())),
+                peak_extension=float(max(0.0, strain.max())),
+            )
+        layers.append(row)
+    return {
+        "from_s": float(t[keep][0]) if keep.any() else None,
+        "strain_convention": "vertical, (u_top - u_bottom) / thickness, positive in extension, 0 = settled",
+        "points": points,
+        "layers": layers,
+    }

@@ -231,8 +231,9 @@ class Numerics:
 class Outputs:
     """What the soil model measures. ``surface_band_diameters``: the surface band is the
     grains whose top lies within this many mean diameters of the free surface after
-    settling. ``probes``: mean acceleration of a band one mean diameter thick at each layer
-    interface. ``energy``: kinetic energy each step (costs an O(N) pass)."""
+    settling. ``probes``: mean acceleration and displacement of a band one mean diameter
+    thick at each layer interface (the depth profile; off, the model keeps no probe group).
+    ``energy``: kinetic energy each step (costs an O(N) pass)."""
 
     surface_band_diameters: float = 2.0
     probes: bool = False
@@ -308,7 +309,16 @@ class SoilConfig:
             threads=p["threads"],
             max_grains=p["max_grains"],
         )
-        outputs = Outputs(surface_band_diameters=p["surface_band_diameters"], energy=p["record_energy"])
+        if p["record_probes"] and p["n_layers"] - 1 > MAX_PROBES:
+            raise ConfigError(
+                f"record_probes = true with n_layers = {p['n_layers']} is not allowed: expected n_layers <= "
+                f"{MAX_PROBES + 1} (the SoilDeposit FMU has probe outputs for {MAX_PROBES} layer interfaces)"
+            )
+        outputs = Outputs(
+            surface_band_diameters=p["surface_band_diameters"],
+            probes=p["record_probes"],
+            energy=p["record_energy"],
+        )
         return cls(deposit=deposit, excitation=excitation, numerics=numerics, outputs=outputs)
 
     @property
@@ -390,7 +400,25 @@ PARAMETERS = (
     Param("max_grains", "integer", 200_000, "largest deposit accepted (work and memory bound) [-]"),
     Param("surface_band_diameters", "real", 2.0, "surface band thickness in mean grain diameters [-]"),
     Param("record_energy", "boolean", False, "compute the kinetic energy output each step"),
+    Param(
+        "record_probes",
+        "boolean",
+        False,
+        "measure a band at each layer interface: the probe outputs (the depth profile)",
+    ),
 )
+
+# Probe outputs of the FMU: FMI 2.0 fixes the variable count, so there are MAX_PROBES of each
+# (interface k = 1 is the lowest); those beyond the deposit's n_layers - 1 interfaces stay 0.
+MAX_PROBES = 9
+PROBE_OUTPUTS = tuple(
+    (f"probe{k}_{q}", text.format(k=k))
+    for k in range(1, MAX_PROBES + 1)
+    for q, text in (
+        ("acceleration", "mean vertical acceleration over the last step of the band at interface {k} [m/s2]"),
+        ("displacement", "mean vertical displacement of the band at interface {k} from settling [m]"),
+    )
+)  # fmt: skip
 
 
 # The SoilDeposit FMU's outputs, in modelDescription order: SoilModel sets an attribute of each

@@ -773,16 +773,18 @@ def probe_parallel(x):
 
 
 @njit(cache=True, error_model="numpy")
-def group_mean_velocity(vel, group, n_groups, out):
-    """Mean vertical velocity of each grain group (group[i] = -1: in none)."""
-    cnt = np.zeros(n_groups)
-    for g in range(n_groups):
-        out[g] = 0.0
+def group_means(vel, pos, group, inv_count, out_v, out_y):
+    """Mean vertical velocity ``out_v`` and mean height ``out_y`` of each grain group
+    (group[i] = -1: in none; ``inv_count``: 1 / the group's grain count). One pass over the
+    grains, nothing allocated: it runs after every communication step."""
+    for g in range(out_v.size):
+        out_v[g] = 0.0
+        out_y[g] = 0.0
     for i in range(vel.shape[0]):
         g = group[i]
         if g >= 0:
-            out[g] += vel[i, 1]
-            cnt[g] += 1.0
-    for g in range(n_groups):
-        if cnt[g] > 0:
-            out[g] /= cnt[g]
+            out_v[g] += vel[i, 1]
+            out_y[g] += pos[i, 1]
+    for g in range(out_v.size):
+        out_v[g] *= inv_count[g]
+        out_y[g] *= inv_count[g]

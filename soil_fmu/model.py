@@ -66,8 +66,15 @@ class SoilModel:
     ``surface_displacement`` [m] (band mean, from its settled position),
     ``bedrock_acceleration`` (mean over the step), ``bedrock_velocity``,
     ``bedrock_displacement``, ``base_force`` (mean normal force of the grains on the base
-    over the step) [N], ``max_overlap_ratio`` [-], ``kinetic_energy`` [J] (if asked for),
-    ``probe_acceleration`` (n_interfaces,) [m/s2] (if asked for).
+    over the step) [N], ``max_overlap_ratio`` [-], ``kinetic_energy`` [J] (if asked for).
+
+    Probes (``config.outputs.probes``): a band one mean diameter thick at each layer
+    interface, its grains fixed at settling (they move with the soil). After each step
+    ``probe_acceleration`` (mean over the step) [m/s2] and ``probe_displacement`` (band mean
+    from its settled height) [m], one per interface, bottom first; ``probe_height_m`` is
+    each band's settled mean height above the base [m], ``surface_band_height_m`` the
+    surface band's. With the bedrock (height 0) and the surface band they make the depth
+    profile of a run (master.site.depth_profile).
     """
 
     def __init__(self, config: SoilConfig, use_cache: bool = True, progress=None):
@@ -124,7 +131,7 @@ class SoilModel:
         )
         self.group = np.where(band, 0, -1).astype(np.int64)
         self.interface_height_m = np.zeros(0)
-        if config.outputs.probes and len(dep.layers) > 1:
+        if config.outputs.probes:
             heights = []
             for k in range(len(dep.layers) - 1):
                 below, above = s.pos[s.mat == k, 1], s.pos[s.mat == k + 1, 1]
@@ -134,10 +141,23 @@ class SoilModel:
                 self.group[sel] = k + 1
             self.interface_height_m = np.array(heights)
         self.n_groups = 1 + self.interface_height_m.size
-        self._gv = np.zeros(self.n_groups)
-        self._gv0 = np.zeros(self.n_groups)
-        self.n_surface_grains = int(np.sum(band))
-        self._band_y0 = float(np.mean(s.pos[band, 1]))
+        counts = np.bincount(self.group[self.group >= 0], minlength=self.n_groups).astype(float)
+        if not (counts > 0).all():  # a layer interface with no grain centre within half a diameter
+            raise ConfigError(
+                f"outputs.probes: the probe band at interface {int(np.argmin(counts))} holds no grain; "
+                "expected layers thick enough to hold a band one mean diameter thick"
+            )
+        self._inv_count = 1.0 / counts
+        self._gv, self._gv0 = np.zeros(self.n_groups), np.zeros(self.n_groups)
+        self._gy, self._gy0 = np.zeros(self.n_groups), np.zeros(self.n_groups)
+        K.group_means(s.vel, s.pos, self.group, self._inv_count, self._gv, self._gy0)
+        self.n_surface_grains = int(counts[0])
+        self._band_y0 = float(self._gy0[0])
+        self.surface_band_height_m = self._band_y0
+        self.probe_height_m = self._gy0[1:].copy()
+        n_probes = self.n_groups - 1
+        self.probe_acceleration, self.probe_displacement = np.zeros(n_probes), np.zeros(n_probes)
+        self._probes_before = np.zeros((2, n_probes))
         self._snapshot = s.new_state()
         self._initial = (
             s.pos.copy(),
@@ -152,6 +172,10 @@ class SoilModel:
     @property
     def n_grains(self) -> int:
         return self.system.n
+
+    @property
+    def n_probes(self) -> int:
+        return self.n_groups - 1
 
     @property
     def mass_model(self) -> str:
@@ -189,7 +213,8 @@ class SoilModel:
         self.base_force = float(np.sum(s.mass) * self.config.deposit.gravity_m_s2)
         self.max_overlap_ratio = 0.0
         self.kinetic_energy = s.kinetic_energy() if self.config.outputs.energy else 0.0
-        self.probe_acceleration = np.zeros(self.n_groups - 1)
+        self.probe_acceleration[:] = 0.0
+        self.probe_displacement[:] = 0.0
 
     def substeps(self, h: float) -> int:
         return max(1, math.ceil(h / self.dt_s - 1e-9))
@@ -206,6 +231,7 @@ class SoilModel:
             time_s=self.time_s,
             grain_steps=self.grain_steps,
             probe_acceleration=self.probe_acceleration.copy(),
+            probe_displacement=self.probe_displacement.copy(),
         )
         return state
 
@@ -226,7 +252,8 @@ class SoilModel:
             setattr(self, k, float(state[k]))
         self.time_s = float(state["time_s"])
         self.grain_steps = int(state["grain_steps"])
-        self.probe_acceleration = np.array(state["probe_acceleration"], dtype=float)
+        self.probe_acceleration[:] = state["probe_acceleration"]
+        self.probe_displacement[:] = state.get("probe_displacement", 0.0)
 
     _OUTPUT_NAMES = tuple(name for name, _ in OUTPUTS)
 
@@ -243,9 +270,16 @@ class SoilModel:
             check_input_acceleration("bedrock_acceleration_input", a, t)
         self.system.save_state(self._snapshot)
         before = tuple(getattr(self, k) for k in self._OUTPUT_NAMES)
+        clock = self.time_s, self.grain_steps
+        self._probes_before[0] = self.probe_acceleration
+        self._probes_before[1] = self.probe_displacement
         try:
             self._advance(t, h, bedrock_acceleration)
             bad = [k for k in self._OUTPUT_NAMES if not math.isfinite(getattr(self, k))]
+            if self.n_groups > 1 and not (
+                np.isfinite(self.probe_acceleration).all() and np.isfinite(self.probe_displacement).all()
+            ):
+                bad.append("probe_acceleration")
             if bad:
                 raise SoilInstabilityError(
                     f"non-finite output {bad[0]} = {getattr(self, bad[0])!r} at t = {t + h:.6g} s "
@@ -255,6 +289,9 @@ class SoilModel:
             self.system.restore_state(self._snapshot)
             for k, v in zip(self._OUTPUT_NAMES, before, strict=True):
                 setattr(self, k, v)
+            self.time_s, self.grain_steps = clock
+            self.probe_acceleration[:] = self._probes_before[0]
+            self.probe_displacement[:] = self._probes_before[1]
             raise
 
     def _advance(self, t: float, h: float, bedrock_acceleration: float | None) -> None:
@@ -268,7 +305,7 @@ class SoilModel:
             s.base[2] = 0.0
         n_sub = self.substeps(h)
         dt = h / n_sub
-        K.group_mean_velocity(s.vel, self.group, self.n_groups, self._gv0)
+        K.group_means(s.vel, s.pos, self.group, self._inv_count, self._gv0, self._gy)
         vb0 = float(s.base[1])
         stats = s.run(
             n_sub,
@@ -280,13 +317,14 @@ class SoilModel:
             max_overlap_ratio=self.config.numerics.max_overlap_ratio,
             t_ramp=self._t_ramp,
         )
-        K.group_mean_velocity(s.vel, self.group, self.n_groups, self._gv)
+        K.group_means(s.vel, s.pos, self.group, self._inv_count, self._gv, self._gy)
         self.surface_acceleration = (self._gv[0] - self._gv0[0]) / h
         self.surface_velocity = float(self._gv[0])
-        band = self.group == 0
-        self.surface_displacement = float(np.mean(s.pos[band, 1])) - self._band_y0
+        self.surface_displacement = float(self._gy[0]) - self._band_y0
         if self.n_groups > 1:
-            self.probe_acceleration = (self._gv[1:] - self._gv0[1:]) / h
+            np.subtract(self._gv[1:], self._gv0[1:], out=self.probe_acceleration)
+            self.probe_acceleration /= h
+            np.subtract(self._gy[1:], self._gy0[1:], out=self.probe_displacement)
         self.bedrock_acceleration = (float(s.base[1]) - vb0) / h
         self.bedrock_velocity = float(s.base[1])
         self.bedrock_displacement = float(s.base[0])

@@ -22,7 +22,7 @@ from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability, Integer
 from pythonfmu.enums import Fmi2Initial
 
 from sandframe_common.fmi_slave import GuardedSlave
-from soil_fmu.config import OUTPUTS, PARAMETERS
+from soil_fmu.config import MAX_PROBES, OUTPUTS, PARAMETERS, PROBE_OUTPUTS
 
 _OUTPUTS = OUTPUTS  # (name, description): the model sets these attributes after each step
 _LOCALS = (
@@ -30,6 +30,13 @@ _LOCALS = (
     ("stability_limit_s", Real, "estimated DEM stability limit [s]", "stability_limit_s"),
     ("settled_height_m", Real, "free-surface height after settling [m]", "deposit_height_m"),
     ("grains_total", Integer, "number of grains [-]", "n_grains"),
+    ("surface_band_height_m", Real, "settled mean height of the surface band above the base [m]",
+     "surface_band_height_m"),
+    ("probes_total", Integer, "layer-interface probes measured (0 unless record_probes) [-]", "n_probes"),
+)  # fmt: skip
+_PROBE_HEIGHTS = tuple(
+    (f"probe{k}_height_m", f"settled mean height of the band at layer interface {k} above the base [m]")
+    for k in range(1, MAX_PROBES + 1)
 )
 
 
@@ -80,13 +87,18 @@ class SoilDeposit(GuardedSlave):
         out = dict(
             causality=Fmi2Causality.output, variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact
         )
-        for name, desc in _OUTPUTS:
+        for name, desc in _OUTPUTS + PROBE_OUTPUTS:
+            setattr(self, name, 0.0)
             self.register_variable(Real(name, description=desc, **out))
         local = dict(
             causality=Fmi2Causality.local, variability=Fmi2Variability.fixed, initial=Fmi2Initial.calculated
         )
         for name, kind, desc, _ in _LOCALS:
             self.register_variable(kind(name, description=desc, **local))
+        for name, desc in _PROBE_HEIGHTS:
+            setattr(self, name, 0.0)
+            self.register_variable(Real(name, description=desc + " (0 beyond probes_total)", **local))
+        self._probe_names = ()
 
     def build_model(self, values: dict):
         from soil_fmu.config import SoilConfig
@@ -95,6 +107,10 @@ class SoilDeposit(GuardedSlave):
         m = SoilModel(SoilConfig.from_parameters(values), progress=SettleProgress(self.instance_name))
         for name, kind, _, attr in _LOCALS:
             setattr(self, name, (float if kind == Real else int)(getattr(m, attr)))
+        for k, height in enumerate(m.probe_height_m):
+            setattr(self, _PROBE_HEIGHTS[k][0], float(height))
+        self._probe_names = tuple((f"probe{k}_acceleration", f"probe{k}_displacement")
+                                  for k in range(1, m.n_probes + 1))  # fmt: skip
         self.log(
             f"SoilDeposit: {m.n_grains} grains, {m.mass_model} mass, dt = {m.dt_s:.4g} s, "
             f"surface at {m.deposit_height_m:.4g} m ({'cached' if m.from_cache else 'settled now'})"
@@ -105,5 +121,9 @@ class SoilDeposit(GuardedSlave):
         self.model.advance(t, h, float(self.bedrock_acceleration_input))
 
     def publish(self) -> None:
+        m = self.model
         for name, _ in _OUTPUTS:
-            setattr(self, name, float(getattr(self.model, name)))
+            setattr(self, name, float(getattr(m, name)))
+        for k, (acc, disp) in enumerate(self._probe_names):  # none unless record_probes
+            setattr(self, acc, float(m.probe_acceleration[k]))
+            setattr(self, disp, float(m.probe_displacement[k]))

@@ -53,3 +53,38 @@ def test_nan_input_discards_step_with_message(soil_fmu_path):
         with pytest.raises(FmuStepError, match=r"bedrock_acceleration_input = nan at t = 0 s") as info:
             comp.do_step(0.0, H)
         assert info.value.status == "discard"
+
+
+def test_probe_outputs_match_the_core_and_stay_zero_unless_asked(soil_fmu_path):
+    params = {**PARAMS, "n_layers": 4, "excitation_kind": "acceleration", "amplitude": 1.0,
+              "frequency_hz": 120.0, "record_probes": True}  # fmt: skip
+    names = [f"probe{k}_{q}" for k in (1, 2, 3) for q in ("acceleration", "displacement")]
+    with Component(soil_fmu_path, "probes", params) as comp:
+        assert comp._fmu.getInteger(comp.vr(["probes_total"]))[0] == 3
+        heights = comp.get([f"probe{k}_height_m" for k in range(1, 10)])
+        assert comp.get(["probe4_acceleration", "probe9_displacement"]) == [0.0, 0.0]
+        fmu = []
+        for k in range(50):
+            comp.do_step(k * H, H)
+            fmu.append(comp.get(names))
+        assert comp.get(["probe4_acceleration", "probe9_displacement"]) == [0.0, 0.0]
+    model = SoilModel(SoilConfig.from_parameters(params))
+    assert heights == [*model.probe_height_m.tolist(), *[0.0] * 6]
+    core = []
+    for k in range(50):
+        model.advance(k * H, H)
+        core.append(
+            [x for pair in zip(model.probe_acceleration, model.probe_displacement, strict=True) for x in pair]
+        )
+    np.testing.assert_array_equal(np.array(fmu), np.array(core))
+    assert np.abs(np.array(core)).max() > 0.1  # they measure something
+    with Component(soil_fmu_path, "off", {**params, "record_probes": False}) as comp:
+        assert comp._fmu.getInteger(comp.vr(["probes_total"]))[0] == 0
+        comp.do_step(0.0, H)
+        assert comp.get(names) == [0.0] * 6
+
+
+def test_too_many_layers_for_the_probe_outputs_fails_initialisation_by_name(soil_fmu_path):
+    with pytest.raises(FmuStepError, match=r"record_probes = true with n_layers = 11 .* n_layers <= 10"):
+        with Component(soil_fmu_path, "many", {**PARAMS, "n_layers": 11, "record_probes": True}):
+            pass

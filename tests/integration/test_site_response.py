@@ -122,3 +122,45 @@ def test_identify_from_a_surface_driven_runs_floor_records(tmp_path, capsys):
     np.testing.assert_allclose(r["estimate"]["frequencies_hz"], exact, rtol=0.1)  # 1.95 Hz bins
     assert abs(r["crack_depth_ratios"][0] - 0.6) < 0.03
     assert "a/h" in capsys.readouterr().out
+
+
+def test_a_run_with_probes_reports_its_depth_profile_and_report_recomputes_it(tmp_path, capsys):
+    soil = SOIL.replace("n_layers = 2", "n_layers = 4") + "record_probes = true\n"
+    scene = ('[run]\nduration_s = 0.3\nstep_s = 1e-3\n[bedrock]\nkind = "acceleration"\namplitude = 1.0\n'
+             "frequency_hz = 120.0\nramp_cycles = 2\n" + soil)  # fmt: skip
+    run = _run(tmp_path, scene, "probes")
+    head = (run / "results.csv").read_text().splitlines()[0]
+    assert "probe3_displacement [m]" in head and "probe4" not in head
+    table = np.loadtxt(run / "results.csv", delimiter=",", skiprows=1)
+    cols = head.split(",")
+    summary = json.loads((run / "summary.json").read_text())
+    assert len(summary["probe_heights_m"]) == 3
+    prof = summary["site_response"]["depth_profile"]
+    assert [p["point"] for p in prof["points"]] == ["bedrock", "probe1", "probe2", "probe3", "surface"]
+    assert [L["layer"] for L in prof["layers"]] == [1, 2, 3, 4]
+    # the summary's numbers are the recorded columns' (peak |a| of probe 2; layer 2's strain)
+    a2 = table[:, cols.index("probe2_acceleration [m/s2]")]
+    assert prof["points"][2]["peak_acceleration_m_s2"] == pytest.approx(np.abs(a2).max(), rel=1e-9)
+    u1, u2 = (table[:, cols.index(f"probe{k}_displacement [m]")] for k in (1, 2))
+    dz = summary["probe_heights_m"][1] - summary["probe_heights_m"][0]
+    assert prof["layers"][1]["peak_strain"] == pytest.approx(np.abs((u2 - u1) / dz).max(), rel=1e-6)
+    # below the first mode the amplitude rises from the base up (each layer amplifies)
+    peaks = [p["peak_acceleration_m_s2"] for p in prof["points"]]
+    assert all(b > a for a, b in zip(peaks, peaks[1:], strict=False))
+    steady = summary["steady"]["depth_profile"]
+    assert steady["from_s"] >= summary["steady"]["steady_from_s"] - 1e-9
+    assert (run / "depth_profile.png").stat().st_size > 1000
+    assert main(["report", str(run)]) == 0
+    again = json.loads((run / "summary.json").read_text())
+    for new, old in zip(again["site_response"]["depth_profile"]["layers"], prof["layers"], strict=True):
+        assert new["peak_strain"] == pytest.approx(old["peak_strain"], rel=1e-6)  # from the CSV's 10 digits
+    out = capsys.readouterr().out
+    assert "peak vertical strain per layer" in out and "depth_profile.png" in out
+
+
+def test_a_run_without_probes_records_none_and_reports_no_profile(tmp_path):
+    run = _run(tmp_path, "[run]\nduration_s = 0.05\n" + SOIL, "plain")
+    assert "probe" not in (run / "results.csv").read_text().splitlines()[0]
+    summary = json.loads((run / "summary.json").read_text())
+    assert "depth_profile" not in summary["site_response"] and "probe_heights_m" not in summary
+    assert not (run / "depth_profile.png").exists()

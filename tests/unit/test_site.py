@@ -9,6 +9,7 @@ from scipy import linalg, signal
 from master.site import (
     G,
     arias,
+    depth_profile,
     konno_ohmachi,
     nigam_jennings,
     response_spectrum,
@@ -121,3 +122,58 @@ def test_bad_input_is_refused_with_its_name():
         nigam_jennings([0.1], 1.0, 1e-3)
     with pytest.raises(ValueError, match="nperseg = 4 is not allowed"):
         transfer_function(np.arange(100) * 1e-3, np.zeros(100), np.ones(100), nperseg=4)
+
+
+def _standing_wave(heights, t, top=1.0, c=200.0, f=30.0, u0=1e-5):
+    """A 1D elastic column on a moving base, steady state: u(z, t) = U(z) sin wt with
+    U(z) = u0 cos(k (H - z)) / cos(k H) (free top, stress-free), k = w / c."""
+    w, k = 2 * math.pi * f, 2 * math.pi * f / c
+    shape = u0 * np.cos(k * (top - np.asarray(heights))) / math.cos(k * top)
+    return shape[:, None] * np.sin(w * t)[None, :], w, k, shape
+
+
+def test_depth_profile_of_an_elastic_column_in_closed_form():
+    t = np.arange(0, 1.0, 1e-4)
+    z = np.array([0.0, 0.25, 0.5, 0.75, 0.98])  # bedrock, 3 probes, the surface band
+    u, w, k, shape = _standing_wave(z, t)
+    names = ["bedrock", "probe1", "probe2", "probe3", "surface"]
+    sig = {}
+    for j, name in enumerate(names):
+        sig[f"{name}_displacement"] = u[j]
+        sig[f"{name}_acceleration"] = -w * w * u[j]
+    geometry = {"probe_heights_m": z[1:4].tolist(), "surface_band_height_m": z[4], "settled_height_m": 1.0}
+    prof = depth_profile(t, sig, geometry)
+    peaks = [p["peak_acceleration_m_s2"] for p in prof["points"]]
+    np.testing.assert_allclose(peaks, w * w * np.abs(shape), rtol=1e-6)
+    rms = [p["rms_acceleration_m_s2"] for p in prof["points"]]
+    np.testing.assert_allclose(rms, w * w * np.abs(shape) / math.sqrt(2), rtol=1e-3)
+    assert [p["depth_m"] for p in prof["points"]] == pytest.approx(1.0 - z)
+    assert prof["points"][-1]["peak_over_bedrock"] == pytest.approx(abs(shape[-1] / shape[0]), rel=1e-6)
+    # each layer's strain is its mean strain: (U(z2) - U(z1)) / (z2 - z1), exactly
+    exact = np.abs(np.diff(shape) / np.diff(z))
+    np.testing.assert_allclose([L["peak_strain"] for L in prof["layers"]], exact, rtol=1e-6)
+    # ... which the continuum strain dU/dz = u0 k sin(k (H - z)) / cos(kH) at the layer middle
+    # approaches for thin layers (a second-order check of the convention)
+    mid = 0.5 * (z[1:] + z[:-1])
+    cont = 1e-5 * k * np.sin(k * (1.0 - mid)) / math.cos(k)
+    np.testing.assert_allclose(exact, np.abs(cont), rtol=0.05)
+    # the steady window: from 0.5 s the same steady state
+    late = depth_profile(t, sig, geometry, t_from=0.5)
+    assert late["from_s"] == pytest.approx(0.5)
+    assert late["layers"][0]["peak_strain"] == pytest.approx(prof["layers"][0]["peak_strain"], rel=1e-3)
+
+
+def test_depth_profile_strain_sign_is_extension_positive():
+    t = np.linspace(0, 1, 101)
+    sig = {"bedrock_displacement": np.zeros_like(t), "surface_displacement": 1e-4 * t,  # the top rises
+           "bedrock_acceleration": np.zeros_like(t), "surface_acceleration": np.zeros_like(t),
+           "probe1_displacement": 0.5e-4 * t, "probe1_acceleration": np.zeros_like(t)}  # fmt: skip
+    prof = depth_profile(t, sig, {"probe_heights_m": [0.5], "surface_band_height_m": 1.0})
+    assert prof["layers"][0]["peak_extension"] == pytest.approx(1e-4)
+    assert prof["layers"][0]["peak_compression"] == 0.0
+
+
+def test_no_probes_no_depth_profile():
+    t = np.linspace(0, 1, 101)
+    assert depth_profile(t, {"surface_acceleration": t}, {}) is None
+    assert depth_profile(t, {"surface_acceleration": t}, {"probe_heights_m": []}) is None

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sandframe_common.errors import ConfigError
-from soil_fmu.config import Deposit, Excitation, Layer, Numerics, Outputs, apply_preset
+from soil_fmu.config import Deposit, Excitation, Layer, Numerics, apply_preset
 from soil_fmu.model import SoilModel
 from tests.soil_scenes import small_config, small_deposit
 
@@ -124,16 +124,6 @@ def test_nan_fmu_input_is_refused():
     pattern = r"bedrock_acceleration_input = nan at t = 0 s .* \|a\| <= 10000 m/s2"
     with pytest.raises(ConfigError, match=pattern):
         model.advance(0.0, 1e-3, float("nan"))
-
-
-def test_probes_at_layer_interfaces_see_the_motion():
-    model = SoilModel(small_config(outputs=Outputs(probes=True), n_layers=2))
-    assert model.interface_height_m.size == 1
-    peak = 0.0
-    for k in range(100):
-        model.advance(k * 1e-3, 1e-3)
-        peak = max(peak, abs(model.probe_acceleration[0]))
-    assert peak > 1.0  # the 20 Hz, 4e-4 m default drives ~6 m/s2 at the base
 
 
 @pytest.mark.parametrize("kind", [0, 1, 2])
