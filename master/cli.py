@@ -368,12 +368,16 @@ def cmd_identify(args) -> int:
     import json
 
     from master import scene as scenes
-    from master.identify import from_run, identify
+    from master.identify import from_run, identify, reference_ratios
 
-    structure = {}
+    structure, reference = {}, None
     if args.scene:
         plan = scenes.load(args.scene)
         structure = {k: v for k, v in (plan.structure or {}).items() if k != "storey_crack_depth_ratios"}
+        if "storey_crack_depth_ratios" in (plan.structure or {}):  # the run's own a/h: shown for comparison
+            reference = ("the scene's a/h", plan.structure["storey_crack_depth_ratios"])
+    if args.true is not None:
+        reference = ("true a/h (--true)", args.true)
     noise = float(args.noise.rstrip("%")) / (100.0 if args.noise.endswith("%") else 1.0)
     if (args.frequencies is None) == (args.run is None):
         raise ValueError("identify: give either --frequencies F1 F2 ... [Hz] or --run RUN_DIR")
@@ -395,11 +399,20 @@ def cmd_identify(args) -> int:
         raise ValueError(f"--bootstrap = {args.bootstrap} is not allowed: expected a count >= 0")
     result = identify(freqs, structure, noise_rel=noise, uniform=args.uniform, bootstrap=args.bootstrap)
     result["estimate"] = estimate
+    if reference is not None:
+        result["reference"] = {
+            "label": reference[0],
+            "crack_depth_ratios": reference_ratios(reference[1], result),
+        }
     for line in result["identifiability"]:
         print(f"  {line}")
     if args.out:
-        Path(args.out).write_text(json.dumps(result, indent=2))
-        print(f"wrote {args.out}")
+        from master.plots import plot_identification
+
+        out = Path(args.out)
+        out.write_text(json.dumps(result, indent=2))
+        png = plot_identification(result, out.with_suffix(".png"))
+        print(f"wrote {out} and {png}")
     return 0
 
 
@@ -481,7 +494,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--noise", default="1%", help="frequency uncertainty, relative (default 1%%)")
     p.add_argument("--uniform", action="store_true", help="one a/h for every storey")
     p.add_argument("--bootstrap", type=int, default=0, help="also a parametric bootstrap of this many draws")
-    p.add_argument("--out", help="write the result as JSON here")
+    p.add_argument(
+        "--true", type=float, nargs="+", metavar="A_H", help="known storey a/h, bottom first, to compare with"
+    )
+    p.add_argument("--out", help="write the result as JSON here, and the plot beside it (.png)")
     p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("reproduce", help="the paper's examples, as a table against its reported trends")

@@ -289,3 +289,46 @@ def plot_study(study, out_dir: Path, records: dict, points: list[dict], metrics:
             files.append(path)
         plt.close(fig)
     return files
+
+
+def plot_identification(result: dict, path: Path) -> Path:
+    """identify.png: identified a/h per storey with its uncertainty (and the known a/h where
+    given); measured against the identified model's frequencies."""
+    plt = _plt()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 3.8))
+    x = np.asarray(result["crack_depth_ratios"], dtype=float)
+    std = np.array([np.nan if v is None else v for v in result["std"]], dtype=float)
+    storeys = np.arange(1, x.size + 1)
+    unresolved = set(result["unresolved_storeys"])
+    colors = ["C3" if j in unresolved else "C0" for j in storeys]
+    ax.bar(storeys, x, color=colors, alpha=0.7, label="identified (red: not resolved)")
+    finite = np.isfinite(std)
+    ax.errorbar(storeys[finite], x[finite], yerr=2 * std[finite], fmt="none", ecolor="k", capsize=4,
+                label="+- 2 std")  # fmt: skip
+    ref = result.get("reference")
+    if ref is not None:
+        ax.plot(storeys, ref["crack_depth_ratios"], "D", color="C2", label=ref["label"])
+    ax.set(xlabel="storey", ylabel="crack depth ratio a/h", ylim=(0, 1), xticks=storeys,
+           title="identified crack depth ratios")  # fmt: skip
+    ax.legend(fontsize=7, loc="upper right")
+    for j in storeys[~finite]:
+        ax.annotate("unbounded", (j, x[j - 1]), ha="center", va="bottom", fontsize=7, xytext=(0, 2),
+                    textcoords="offset points")  # fmt: skip
+    fm, fmod = np.asarray(result["frequencies_measured_hz"]), np.asarray(result["frequencies_model_hz"])
+    modes = np.arange(1, fm.size + 1)
+    noise = 100 * result["noise_rel"]
+    bx.axhspan(-noise, noise, color="0.85", label=f"+- the frequency uncertainty ({noise:.2g} %)")
+    bx.plot(modes, 100 * (fmod - fm) / fm, "o", color="C0", label="identified model - measured")
+    for k, f in zip(modes, fm, strict=True):
+        bx.annotate(
+            f"{f:.2f} Hz", (k, 0), ha="center", fontsize=7, xytext=(0, -14), textcoords="offset points"
+        )
+    lim = max(2 * noise, 1.2 * float(np.max(np.abs(100 * (fmod - fm) / fm))))
+    bx.set(xlabel="mode", ylabel="frequency residual [%]", xticks=modes, ylim=(-lim, lim),
+           title="frequencies: model against measured")  # fmt: skip
+    bx.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

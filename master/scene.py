@@ -4,8 +4,8 @@
     [bedrock]    kind ('displacement' | 'velocity' | 'acceleration' | 'record'), amplitude,
                  frequency_hz, ramp_cycles (0: the paper's impulsive start), record_file (.AT2
                  or two columns), record_scale, record_start_s, record_end_s
-    [soil]       SoilDeposit parameters (width_m, n_grains, preset, friction, ...); absent:
-                 no soil FMU, the bedrock motion drives the structure directly
+    [soil]       SoilDeposit parameters (width_m, n_grains, preset, friction, record_probes, ...);
+                 absent: no soil FMU, the bedrock motion drives the structure directly
     [structure]  CrackedFrame parameters (structure_kind, storey_crack_depth_ratios, ...);
                  absent: a soil-only site-response run
     [outputs]    signals = [...] (default: all the plan's signals)

@@ -122,6 +122,9 @@ def test_identify_from_a_surface_driven_runs_floor_records(tmp_path, capsys):
     np.testing.assert_allclose(r["estimate"]["frequencies_hz"], exact, rtol=0.1)  # 1.95 Hz bins
     assert abs(r["crack_depth_ratios"][0] - 0.6) < 0.03
     assert "a/h" in capsys.readouterr().out
+    # the scene's own a/h is the reference the plot compares with
+    assert r["reference"] == {"label": "the scene's a/h", "crack_depth_ratios": [0.6] * 4}
+    assert out.with_suffix(".png").stat().st_size > 1000
 
 
 def test_a_run_with_probes_reports_its_depth_profile_and_report_recomputes_it(tmp_path, capsys):

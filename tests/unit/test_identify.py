@@ -63,3 +63,20 @@ def test_bad_input_is_refused():
         identify([10.0, -3.0])
     with pytest.raises(ValueError, match="the frame has only 4 modes"):
         identify([1, 2, 3, 4, 5])
+
+
+def test_the_cli_writes_the_result_and_a_plot_against_the_true_a_h(tmp_path, capsys):
+    from master.cli import main
+
+    out = tmp_path / "id.json"
+    f = frame_frequencies([0.5, 0.3, 0.6, 0.4])
+    args = ["identify", "--frequencies", *map(str, f), "--noise", "0.1%", "--out", str(out)]
+    assert main([*args, "--true", "0.5", "0.3", "0.6", "0.4"]) == 0
+    import json
+
+    r = json.loads(out.read_text())
+    assert r["reference"]["crack_depth_ratios"] == [0.5, 0.3, 0.6, 0.4]
+    np.testing.assert_allclose(r["crack_depth_ratios"], r["reference"]["crack_depth_ratios"], atol=0.02)
+    assert out.with_suffix(".png").stat().st_size > 1000
+    assert main([*args, "--true", "0.5", "0.3"]) == 2  # neither one value nor one per storey
+    assert "true a/h = [0.5, 0.3] is not allowed: expected 1 or 4 values in [0, 1)" in capsys.readouterr().err

@@ -76,6 +76,23 @@ def test_psa_agrees_with_scipy_lsim_on_a_random_record():
         assert spec["psa_m_s2"][k] == pytest.approx(w * w * np.max(np.abs(y)), rel=1e-6)
 
 
+def test_psa_agrees_with_eqsig_on_an_at2_like_record():
+    """eqsig (a test-only dependency): an independent Nigam-Jennings implementation. It takes
+    2 pi as 6.2831853 (1e-9 relative) and puts the PGA below six sampling steps, so the
+    comparison starts there."""
+    from eqsig import sdof as eqsig_sdof
+    rng = np.random.default_rng(3)
+    dt = 0.005
+    t = np.arange(0.0, 10.0, dt)
+    envelope = (t / 2.0) ** 2 * np.exp(-t / 1.5)
+    acc = 2.0 * envelope * np.convolve(rng.normal(size=t.size), np.ones(3) / 3, mode="same")
+    periods = np.geomspace(6 * dt, 3.0, 25)
+    ours = response_spectrum(t, acc, periods, 0.05)
+    sd, _, sa = eqsig_sdof.pseudo_response_spectra(acc, dt, periods, 0.05)
+    np.testing.assert_allclose(ours["sd_m"], sd, rtol=1e-6)
+    np.testing.assert_allclose(ours["psa_m_s2"], sa, rtol=1e-6)
+
+
 def test_h1_recovers_a_known_linear_filter_from_white_noise():
     """Bedrock: white noise; surface: an SDOF's absolute acceleration (f0 = 12 Hz, 10 %)."""
     rng = np.random.default_rng(5)
