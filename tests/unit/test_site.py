@@ -81,6 +81,7 @@ def test_psa_agrees_with_eqsig_on_an_at2_like_record():
     2 pi as 6.2831853 (1e-9 relative) and puts the PGA below six sampling steps, so the
     comparison starts there."""
     from eqsig import sdof as eqsig_sdof
+
     rng = np.random.default_rng(3)
     dt = 0.005
     t = np.arange(0.0, 10.0, dt)
