@@ -34,16 +34,28 @@ def test_communication_step_ten_times_a_structure_period(which, tmp_path):
 
 
 def test_dem_1000x_stiffer_and_100x_softer_adapt_the_step():
-    base = SoilModel(small_config())
-    stiff = SoilModel(small_config(k_n=1.2e9, k_s=9.6e8))
-    soft = SoilModel(small_config(k_n=1.2e4, k_s=9.6e3))
+    # The stiffness is the hard part, not the grain count: 60 grains (7 across, 8 high) settle
+    # the 1000x stiffer column's 31x more steps in about 8 s (240 grains took 3 minutes).
+    base = SoilModel(small_config(n_grains=60))
+    stiff = SoilModel(small_config(n_grains=60, k_n=1.2e9, k_s=9.6e8))
+    soft = SoilModel(small_config(n_grains=60, k_n=1.2e4, k_s=9.6e3))
     # dt ~ 1/sqrt(k) from the contact period: sqrt(1000) and sqrt(100).
     assert stiff.dt_s == pytest.approx(base.dt_s / math.sqrt(1000), rel=1e-6)
     assert soft.dt_s == pytest.approx(base.dt_s * 10, rel=1e-6)
-    for model in (stiff, soft):
+    peak_overlap = {}
+    for name, model in (("base", base), ("stiff", stiff), ("soft", soft)):
+        weight = float(np.sum(model.system.mass)) * 9.81
+        assert model.base_force == pytest.approx(weight, rel=1e-3)  # settled: the base carries it
+        overlaps = []
         for k in range(20):
             model.advance(k * 1e-3, 1e-3)
+            overlaps.append(model.max_overlap_ratio)
         assert np.all(np.isfinite(model.system.pos))
+        peak_overlap[name] = max(overlaps)
+    # The impulsive start's impacts set the overlaps: about v / omega_contact, so ~ 1/sqrt(k)
+    # (measured 36x less and 34x more). Bounded well inside the 0.5 guard either way.
+    assert peak_overlap["stiff"] < peak_overlap["base"] / 10 < peak_overlap["soft"] / 100
+    assert peak_overlap["soft"] < 0.2
 
 
 def test_record_with_a_spike_runs_and_nan_is_refused_with_its_index():

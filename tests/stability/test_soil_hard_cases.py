@@ -29,10 +29,12 @@ def test_two_g_base_lifts_grains_off_and_stays_bounded():
 
 
 def test_hundred_times_stiffer_grains_get_a_smaller_step():
-    soft = SoilModel(small_config())
-    stiff, _ = shake(small_config(k_n=1.2e8, k_s=9.6e7), steps=20)
+    # 60 grains: the stiffness is the hard case; its 10x more settling steps stay cheap.
+    soft = SoilModel(small_config(n_grains=60))
+    stiff, peak = shake(small_config(n_grains=60, k_n=1.2e8, k_s=9.6e7), steps=20)
     # dt ~ 1/sqrt(k): 100x stiffer -> 10x smaller step.
     assert stiff.dt_s == pytest.approx(soft.dt_s / 10, rel=1e-6)
+    assert np.isfinite(peak) and np.all(np.isfinite(stiff.system.pos))
 
 
 def test_two_hundred_hz_input_is_bounded():
