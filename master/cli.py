@@ -201,7 +201,8 @@ def cmd_reproduce(args) -> int:
         print(seeds_table(out))
         print(f"wrote {args.out}/reproduce-seeds.md and reproduce-seeds.json")
         return 0
-    rows = reproduce(Path(args.out), quick=args.quick, progress=not args.quiet, duration_s=args.duration)
+    rows = reproduce(Path(args.out), quick=args.quick, progress=not args.quiet, duration_s=args.duration,
+                     ramp_cycles=args.ramp_cycles, steady_from_s=args.steady_from)  # fmt: skip
     print(table(rows))
     print(f"wrote {args.out}/reproduce.md, reproduce.json and PNG plots")
     return 0
@@ -504,6 +505,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/reproduce", help="output folder (default: runs/reproduce)")
     p.add_argument("--quick", action="store_true", help="a 400-grain deposit and 0.5 s (a smoke run)")
     p.add_argument("--duration", type=float, help="simulated time [s] (default 3 s, quick 0.5 s)")
+    p.add_argument(
+        "--ramp-cycles",
+        type=int,
+        default=0,
+        help="cosine ramp of the bedrock over N cycles (default 0: the paper's)",
+    )
+    p.add_argument("--steady-from", type=float, help="start of the steady window [s] (default: half the run)")
     p.add_argument(
         "--seeds", type=int, help="mean +- 95 %% CI over this many packing samples per preset, on Dask"
     )

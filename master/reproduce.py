@@ -4,6 +4,11 @@ One soil run per sand preset drives, through the same surface signal, the four-s
 intact and damaged (a/h = 0.6) and the 3 m column over an a/h sweep; one run without soil
 drives the frames with the bedrock motion (accelerogram 1). What our physics gives is
 reported as it is, with the natural frequencies next to the 20 Hz excitation that explain it.
+
+Every row twice: over the whole run (what the paper's peaks are) and over the steady window
+[steady_from_s, end] (default: the second half of the run), where the start's transient - the
+paper's impulsive start launches the surface grains - has decayed. ``ramp_cycles`` > 0 starts
+the bedrock with a cosine ramp instead (issue 12).
 """
 
 import json
@@ -47,7 +52,7 @@ def structures() -> dict[str, dict]:
     return out
 
 
-def plan(name, soil, duration_s, variants) -> Plan:
+def plan(name, soil, duration_s, variants, ramp_cycles: int = 0) -> Plan:
     p = Plan(
         name=name,
         duration_s=duration_s,
@@ -56,6 +61,7 @@ def plan(name, soil, duration_s, variants) -> Plan:
         variants=variants,
         structure=next(iter(variants.values())) if variants else None,
     )
+    p.bedrock = {**p.bedrock, "ramp_cycles": ramp_cycles}
     keep = ("surface_acceleration", "bedrock_acceleration")
     p.signals = tuple(
         s
@@ -65,31 +71,52 @@ def plan(name, soil, duration_s, variants) -> Plan:
     return p
 
 
-def peak(result, key):
-    return float(np.max(np.abs(result.signals[key])))
+def _window(result, t_from):
+    t = np.asarray(result.time_s)
+    return slice(None) if t_from is None else slice(int(np.searchsorted(t, t_from - 1e-12)), None)
 
 
-def spectral_ratio_at(result, f_hz):
-    sig = result.signals
-    return fourier_ratio_at(result.time_s, sig["surface_acceleration"], sig["bedrock_acceleration"], f_hz)
+def peak(result, key, t_from=None):
+    return float(np.max(np.abs(np.asarray(result.signals[key])[_window(result, t_from)])))
+
+
+def spectral_ratio_at(result, f_hz, t_from=None):
+    sig, w = result.signals, _window(result, t_from)
+    return fourier_ratio_at(
+        np.asarray(result.time_s)[w],
+        np.asarray(sig["surface_acceleration"])[w],
+        np.asarray(sig["bedrock_acceleration"])[w],
+        f_hz,
+    )
 
 
 def pct(a, b):
     return 100.0 * (a - b) / b
 
 
-def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duration_s: float | None = None):
+def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duration_s: float | None = None,
+              ramp_cycles: int = 0, steady_from_s: float | None = None):  # fmt: skip
     out_dir = Path(out_dir)
     duration = duration_s or (0.5 if quick else 3.0)
+    steady_from = 0.5 * duration if steady_from_s is None else float(steady_from_s)
+    if not 0.0 <= steady_from < duration:
+        raise ValueError(
+            f"steady_from_s = {steady_from!r} s is not allowed: expected 0 <= steady_from_s < {duration} s"
+        )
     frames = {k: v for k, v in structures().items() if k.startswith("frame")}
-    runs = {"bedrock": run_cosim(plan("bedrock", None, duration, frames), progress)}
+    runs = {"bedrock": run_cosim(plan("bedrock", None, duration, frames, ramp_cycles), progress)}
     for preset in PRESETS:
         soil = {**paper_soil(quick), "preset": preset}
-        runs[preset] = run_cosim(plan(preset, soil, duration, structures()), progress)
+        runs[preset] = run_cosim(plan(preset, soil, duration, structures(), ramp_cycles), progress)
     for name, r in runs.items():
         if not r.complete:
             raise RuntimeError(f"reproduce: run {name!r} failed: {r.message}")
     rows = trend_rows(runs, duration)
+    rows["bedrock_start"] = (
+        f"cosine ramp over {ramp_cycles} cycles" if ramp_cycles else "impulsive (the paper's)"
+    )
+    rows["steady_from_s"] = steady_from
+    rows["steady"] = {k: v for k, v in trend_rows(runs, duration, steady_from).items() if k in STEADY_KEYS}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "reproduce.json").write_text(json.dumps(rows, indent=2))
     (out_dir / "reproduce.md").write_text(table(rows))
@@ -97,35 +124,40 @@ def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duratio
     return rows
 
 
-def trend_rows(runs: dict, duration: float) -> dict:
-    """The trend table's numbers from one bedrock run and one run per preset."""
+def trend_rows(runs: dict, duration: float, t_from: float | None = None) -> dict:
+    """The trend table's numbers from one bedrock run and one run per preset; peaks over
+    [t_from, end] (None: the whole run)."""
     d = runs["dense"]
-    col_peaks = [peak(d, f"column_ah{r:.1f}/{TOP}.displacement") for r in COLUMN_RATIOS]
+
+    def pk(result, key):
+        return peak(result, key, t_from)
+
+    col_peaks = [pk(d, f"column_ah{r:.1f}/{TOP}.displacement") for r in COLUMN_RATIOS]
     b = runs["bedrock"]
     return {
         "amplification_peak_surface_over_bedrock": {
-            p: peak(runs[p], "surface_acceleration") / peak(runs[p], "bedrock_acceleration") for p in PRESETS
+            p: pk(runs[p], "surface_acceleration") / pk(runs[p], "bedrock_acceleration") for p in PRESETS
         },
-        "amplification_fourier_at_20hz": {p: spectral_ratio_at(runs[p], 20.0) for p in PRESETS},
+        "amplification_fourier_at_20hz": {p: spectral_ratio_at(runs[p], 20.0, t_from) for p in PRESETS},
         "column_tip_peak_displacement_vs_ah_m": dict(
             zip([f"{r:.1f}" for r in COLUMN_RATIOS], col_peaks, strict=True)
         ),
         "column_displacement_grows_with_ah": bool(np.all(np.diff(col_peaks) > 0)),
         "frame_damaged_vs_intact_bedrock_pct": pct(
-            peak(b, f"frame_damaged/{TOP}.displacement"), peak(b, f"frame_intact/{TOP}.displacement")
+            pk(b, f"frame_damaged/{TOP}.displacement"), pk(b, f"frame_intact/{TOP}.displacement")
         ),
         "frame_acc_damaged_vs_intact_bedrock_pct": pct(
-            peak(b, f"frame_damaged/{TOP}.acceleration"), peak(b, f"frame_intact/{TOP}.acceleration")
+            pk(b, f"frame_damaged/{TOP}.acceleration"), pk(b, f"frame_intact/{TOP}.acceleration")
         ),
         "frame_damaged_vs_intact_surface_pct": pct(
-            peak(d, f"frame_damaged/{TOP}.displacement"), peak(d, f"frame_intact/{TOP}.displacement")
+            pk(d, f"frame_damaged/{TOP}.displacement"), pk(d, f"frame_intact/{TOP}.displacement")
         ),
         "surface_vs_bedrock_signal_damaged_frame_pct": pct(
-            peak(d, f"frame_damaged/{TOP}.displacement"), peak(b, f"frame_damaged/{TOP}.displacement")
+            pk(d, f"frame_damaged/{TOP}.displacement"), pk(b, f"frame_damaged/{TOP}.displacement")
         ),
         "dense_vs_loose_pct": pct(
-            peak(d, f"frame_damaged/{TOP}.displacement"),
-            peak(runs["loose"], f"frame_damaged/{TOP}.displacement"),
+            pk(d, f"frame_damaged/{TOP}.displacement"),
+            pk(runs["loose"], f"frame_damaged/{TOP}.displacement"),
         ),
         "frequencies_hz": d.info.get("frequencies_hz", {}),
         "deposit": {
@@ -136,6 +168,14 @@ def trend_rows(runs: dict, duration: float) -> dict:
         "wall_s": {k: r.wall_s for k, r in runs.items()},
     }
 
+
+STEADY_KEYS = (
+    "amplification_peak_surface_over_bedrock", "amplification_fourier_at_20hz",
+    "column_tip_peak_displacement_vs_ah_m", "column_displacement_grows_with_ah",
+    "frame_damaged_vs_intact_bedrock_pct", "frame_acc_damaged_vs_intact_bedrock_pct",
+    "frame_damaged_vs_intact_surface_pct", "surface_vs_bedrock_signal_damaged_frame_pct",
+    "dense_vs_loose_pct",
+)  # fmt: skip
 
 # --------------------------------------------------------------------------- over packing seeds
 
@@ -268,48 +308,50 @@ def seeds_table(out: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _row(text, key, rows):
-    return f"| {text} | +{PAPER[key]} % | {rows[key]:+.2f} % |"
+def _cells(rows) -> list[tuple[str, str, callable]]:
+    """(trend, paper, how one set of rows shows it)."""
+
+    def pct_of(key):
+        return lambda r: f"{r[key]:+.2f} %"
+
+    return [
+        ("motion amplifies bedrock -> surface (peak acc. ratio; dense / medium / loose)", "> 1",
+         lambda r: " / ".join(f"{r['amplification_peak_surface_over_bedrock'][p]:.2f}" for p in PRESETS)),
+        ("Fourier ratio surface/bedrock at 20 Hz (dense / medium / loose)", "> 1",
+         lambda r: " / ".join(f"{r['amplification_fourier_at_20hz'][p]:.2f}" for p in PRESETS)),
+        ("column tip displacement grows with a/h (0 .. 0.8, dense)", "yes",
+         lambda r: ("yes" if r["column_displacement_grows_with_ah"] else "no") + ": "
+         + ", ".join(f"{v * 1e6:.2f}" for v in r["column_tip_peak_displacement_vs_ah_m"].values()) + " um"),
+        ("frame damaged vs intact, peak top disp., bedrock signal",
+         f"+{PAPER['frame_damaged_vs_intact_bedrock_pct']} %", pct_of("frame_damaged_vs_intact_bedrock_pct")),
+        ("frame damaged vs intact, peak top acc., bedrock signal",
+         f"+{PAPER['frame_acc_damaged_vs_intact_bedrock_pct']} %",
+         pct_of("frame_acc_damaged_vs_intact_bedrock_pct")),
+        ("frame damaged vs intact, peak top disp., surface signal",
+         f"+{PAPER['frame_damaged_vs_intact_surface_pct']} %", pct_of("frame_damaged_vs_intact_surface_pct")),
+        ("damaged frame: surface-driven vs bedrock-driven peak disp.", "larger",
+         pct_of("surface_vs_bedrock_signal_damaged_frame_pct")),
+        ("dense vs loose, damaged frame peak disp.", f"+{PAPER['dense_vs_loose_pct']} %",
+         pct_of("dense_vs_loose_pct")),
+    ]  # fmt: skip
 
 
 def table(rows) -> str:
-    amp = rows["amplification_peak_surface_over_bedrock"]
-    four = rows["amplification_fourier_at_20hz"]
     f = rows["frequencies_hz"]
-    lines = [
-        "| trend (MODEL.md) | paper | ours |",
-        "|---|---|---|",
-        "| motion amplifies bedrock -> surface (peak acc. ratio; dense / medium / loose) | > 1 | "
-        + " / ".join(f"{amp[p]:.2f}" for p in PRESETS)
-        + " |",
-        "| Fourier ratio surface/bedrock at 20 Hz (dense / medium / loose) | > 1 | "
-        + " / ".join(f"{four[p]:.2f}" for p in PRESETS)
-        + " |",
-        "| column tip displacement grows with a/h (0 .. 0.8, dense) | yes | "
-        + ("yes" if rows["column_displacement_grows_with_ah"] else "no")
-        + ": "
-        + ", ".join(f"{v * 1e6:.2f}" for v in rows["column_tip_peak_displacement_vs_ah_m"].values())
-        + " um |",
-        _row(
-            "frame damaged vs intact, peak top disp., bedrock signal",
-            "frame_damaged_vs_intact_bedrock_pct",
-            rows,
-        ),
-        _row(
-            "frame damaged vs intact, peak top acc., bedrock signal",
-            "frame_acc_damaged_vs_intact_bedrock_pct",
-            rows,
-        ),
-        _row(
-            "frame damaged vs intact, peak top disp., surface signal",
-            "frame_damaged_vs_intact_surface_pct",
-            rows,
-        ),
-        "| damaged frame: surface-driven vs bedrock-driven peak disp. | larger | "
-        f"{rows['surface_vs_bedrock_signal_damaged_frame_pct']:+.2f} % |",
-        f"| dense vs loose, damaged frame peak disp. | +{PAPER['dense_vs_loose_pct']} % | "
-        f"{rows['dense_vs_loose_pct']:+.2f} % |",
-    ]
+    steady = rows.get("steady")
+    head = "| trend (MODEL.md) | paper | ours, whole run |"
+    rule = "|---|---|---|"
+    if steady is not None:
+        head += f" ours, steady window ({rows['steady_from_s']:.3g} s to the end) |"
+        rule += "---|"
+    lines = [head, rule]
+    for text, paper, show in _cells(rows):
+        lines.append(
+            f"| {text} | {paper} | {show(rows)} |" + (f" {show(steady)} |" if steady is not None else "")
+        )
+    if "bedrock_start" in rows:
+        lines.append("")
+        lines.append(f"Bedrock start: {rows['bedrock_start']}; {rows['duration_s']:g} s per run.")
     if f:
         lines.append("")
         lines.append(

@@ -48,6 +48,27 @@ def test_reproduce_quick_writes_the_trend_table(tmp_path, capsys):
     assert peaks[-1] > peaks[0]
     for png in ("peak_vs_ah.png", "accelerograms.png", "frame_presets.png"):
         assert (out / png).stat().st_size > 1000
+    # every row again over the steady window (default: the second half); a window's peak is
+    # never above the whole run's
+    assert rows["steady_from_s"] == 0.05 and "steady window (0.05 s to the end)" in table
+    whole, steady = (
+        rows["column_tip_peak_displacement_vs_ah_m"],
+        rows["steady"]["column_tip_peak_displacement_vs_ah_m"],
+    )
+    assert all(0 < steady[k] <= whole[k] for k in whole)
+    assert rows["bedrock_start"].startswith("impulsive")
+
+
+def test_reproduce_with_a_ramped_start_and_a_bad_window(tmp_path, capsys):
+    out = tmp_path / "ramp"
+    args = ["reproduce", "--quick", "--duration", "0.1", "--quiet", "--out", str(out), "--ramp-cycles", "1"]
+    assert main([*args, "--steady-from", "0.1"]) == 2
+    assert (
+        "steady_from_s = 0.1 s is not allowed: expected 0 <= steady_from_s < 0.1 s" in capsys.readouterr().err
+    )
+    assert main([*args, "--steady-from", "0.06"]) == 0
+    rows = json.loads((out / "reproduce.json").read_text())
+    assert rows["bedrock_start"] == "cosine ramp over 1 cycles" and rows["steady_from_s"] == 0.06
 
 
 def test_fmu_env_and_export_ssp(tmp_path, capsys):
