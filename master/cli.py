@@ -196,8 +196,10 @@ def cmd_reproduce(args) -> int:
 
     if args.seeds is not None:
         where = _seeds_where(args)
+        if args.ramp_cycles:
+            raise ValueError("reproduce: --ramp-cycles is for the single run; --seeds runs the paper's start")
         out = reproduce_seeds(Path(args.out), args.seeds, quick=args.quick, duration_s=args.duration,
-                              progress=not args.quiet, **where)  # fmt: skip
+                              progress=not args.quiet, steady_from_s=args.steady_from, **where)  # fmt: skip
         print(seeds_table(out))
         print(f"wrote {args.out}/reproduce-seeds.md and reproduce-seeds.json")
         return 0

@@ -203,19 +203,20 @@ def _member_runs(results: dict, key: str):
 
 
 def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: float | None = None,
-                    progress: bool = True, **where) -> dict:  # fmt: skip
+                    progress: bool = True, steady_from_s: float | None = None, **where) -> dict:  # fmt: skip
     """The trend table as mean +- 95 % CI over ``seeds`` packing samples per preset.
 
     Each (preset, seed) is one soil run driving every structure; the structure-only bedrock run
     has no packing sample and runs once. A row's value is computed within each seed, then its
     mean and Student-t CI over the seeds; its sign is *resolved* when that CI excludes the
-    reference (1 for a ratio, 0 for a change). ``where``: workers / scheduler / serial, as for
-    ``sandframe study`` (master.study.execute)."""
-    from .stats import mean_ci
+    reference (1 for a ratio, 0 for a change). Every row twice: over the whole run and over the
+    steady window [steady_from_s, end] (default: the second half). ``where``: workers /
+    scheduler / serial, as for ``sandframe study`` (master.study.execute)."""
     from .study import Progress, build_fmus_bytes, execute
 
     out_dir = Path(out_dir)
     duration = duration_s or (0.5 if quick else 3.0)
+    steady_from = 0.5 * duration if steady_from_s is None else float(steady_from_s)
     keep = ["surface_acceleration", "bedrock_acceleration", f"{TOP}.displacement", f"{TOP}.acceleration"]
     base = {"run": {"duration_s": duration, "step_s": 1e-3}, "outputs": {"signals": keep}}
     frames = {k: v for k, v in structures().items() if k.startswith("frame")}
@@ -228,36 +229,20 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
             jobs[f"{preset}-seed{seed}"] = {"name": preset, "data": {**base, "soil": soil},
                                             "variants": structures(), "base_dir": None}  # fmt: skip
     results = {}
-    prog = Progress(len(jobs), 0, progress)
+    prog = Progress(len(jobs), 0, progress, what="reproduce", unit="runs")
 
     def on_result(key, res):
         results[key] = res
         prog.update([{"key": key, "status": res["status"], "message": res.get("message", ""), "point": {}}])
 
     execute(jobs, on_result, fmus=build_fmus_bytes(True, True), **where)
-    per_seed = []
+    per_seed, per_seed_steady = [], []
     for seed in range(1, seeds + 1):
         runs = {"bedrock": _member_runs(results, "bedrock")}
         runs.update({p: _member_runs(results, f"{p}-seed{seed}") for p in PRESETS})
         per_seed.append(trend_rows(runs, duration))
-    rows = []
-    for text, key, sub, ref, paper in SEEDED_ROWS:
-        for part in sub or [None]:
-            values = [r[key][part] if part else r[key] for r in per_seed]
-            s = mean_ci(values)
-            resolved = s["ci_low"] is not None and (s["ci_low"] > ref or s["ci_high"] < ref)
-            rows.append({"trend": text.format(p=part), "paper": paper, "reference": ref, **s,
-                         "resolved": bool(resolved), "values": values})  # fmt: skip
-    col = np.array(
-        [[r["column_tip_peak_displacement_vs_ah_m"][f"{a:.1f}"] for a in COLUMN_RATIOS] for r in per_seed]
-    )
-    for i in range(len(COLUMN_RATIOS) - 1):
-        s = mean_ci(col[:, i + 1] - col[:, i])
-        resolved = s["ci_low"] is not None and s["ci_low"] > 0
-        step = f"{COLUMN_RATIOS[i]:.1f} -> {COLUMN_RATIOS[i + 1]:.1f}"
-        rows.append({"trend": f"column tip peak disp. change, a/h {step} [m] (dense)", "paper": "grows",
-                     "reference": 0.0, **s, "resolved": bool(resolved),
-                     "values": list(col[:, i + 1] - col[:, i])})  # fmt: skip
+        per_seed_steady.append(trend_rows(runs, duration, steady_from))
+    rows = _seeded_rows(per_seed, "") + _seeded_rows(per_seed_steady, f" [steady, from {steady_from:.3g} s]")
     b = per_seed[0]
     out = {
         "seeds": seeds,
@@ -265,6 +250,7 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
         "duration_s": duration,
         "deposit": paper_soil(quick),
         "confidence": "95 % CI of the mean over seeds, Student t (master/stats.py)",
+        "steady_from_s": steady_from,
         "rows": rows,
         "bedrock_only": {
             k: b[k]
@@ -276,6 +262,31 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
     (out_dir / "reproduce-seeds.json").write_text(json.dumps(out, indent=2, default=float))
     (out_dir / "reproduce-seeds.md").write_text(seeds_table(out))
     return out
+
+
+def _seeded_rows(per_seed: list[dict], suffix: str) -> list[dict]:
+    """Mean +- CI over seeds of each trend row, and whether its sign is resolved."""
+    from .stats import mean_ci
+
+    rows = []
+    for text, key, sub, ref, paper in SEEDED_ROWS:
+        for part in sub or [None]:
+            values = [r[key][part] if part else r[key] for r in per_seed]
+            s = mean_ci(values)
+            resolved = s["ci_low"] is not None and (s["ci_low"] > ref or s["ci_high"] < ref)
+            rows.append({"trend": text.format(p=part) + suffix, "paper": paper, "reference": ref, **s,
+                         "resolved": bool(resolved), "values": values})  # fmt: skip
+    col = np.array(
+        [[r["column_tip_peak_displacement_vs_ah_m"][f"{a:.1f}"] for a in COLUMN_RATIOS] for r in per_seed]
+    )
+    for i in range(len(COLUMN_RATIOS) - 1):
+        s = mean_ci(col[:, i + 1] - col[:, i])
+        resolved = s["ci_low"] is not None and s["ci_low"] > 0
+        step = f"{COLUMN_RATIOS[i]:.1f} -> {COLUMN_RATIOS[i + 1]:.1f}"
+        rows.append({"trend": f"column tip peak disp. change, a/h {step} [m] (dense){suffix}",
+                     "paper": "grows", "reference": 0.0, **s, "resolved": bool(resolved),
+                     "values": list(col[:, i + 1] - col[:, i])})  # fmt: skip
+    return rows
 
 
 def seeds_table(out: dict) -> str:

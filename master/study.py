@@ -453,25 +453,26 @@ def read_series(folder: Path, key: str) -> dict[str, np.ndarray] | None:
 class Progress:
     """Members done / total with failures and an ETA, one line per finished job."""
 
-    def __init__(self, total: int, done: int, enabled: bool):
+    def __init__(self, total: int, done: int, enabled: bool, what: str = "study", unit: str = "members"):
         self.total, self.done, self.failed, self.enabled = total, done, 0, enabled
         self.start, self.done0 = time.perf_counter(), done
+        self.what, self.unit = what, unit
 
     def update(self, records: list[dict]) -> None:
         for rec in records:
             self.done += 1
             if rec["status"] != "ok":
                 self.failed += 1
-                print(f"sandframe: member {rec['key']} ({_label(rec)}) {rec['status']}: {rec['message']}",
-                      file=sys.stderr)  # fmt: skip
+                print(f"sandframe: {self.unit[:-1]} {rec['key']} ({_label(rec)}) {rec['status']}: "
+                      f"{rec['message']}", file=sys.stderr)  # fmt: skip
         if not self.enabled:
             return
         elapsed = time.perf_counter() - self.start
         new = self.done - self.done0
         eta = elapsed / new * (self.total - self.done) if new else float("nan")
         eta_text = f", ETA {eta:.0f} s" if math.isfinite(eta) and self.done < self.total else ""
-        print(f"study: {self.done}/{self.total} members ({self.failed} not ok), {elapsed:.0f} s{eta_text}",
-              file=sys.stderr, flush=True)  # fmt: skip
+        print(f"{self.what}: {self.done}/{self.total} {self.unit} ({self.failed} not ok), {elapsed:.0f} s"
+              f"{eta_text}", file=sys.stderr, flush=True)  # fmt: skip
 
 
 def _label(rec: dict) -> str:

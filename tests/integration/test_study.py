@@ -257,6 +257,10 @@ def test_reproduce_over_seeds_agrees_with_the_single_run_for_seed_one(tmp_path):
         assert r["resolved"] == (r["ci_low"] > r["reference"] or r["ci_high"] < r["reference"])
     table = (tmp_path / "two" / "reproduce-seeds.md").read_text()
     assert "mean +- 95 % CI over 2 seeds" in table and "sign resolved" in table
+    # every row again over the steady window: seed 1's is the single run's steady value
+    r = rows["dense vs loose, damaged frame peak disp. [%] [steady, from 0.05 s]"]
+    assert r["values"][0] == pytest.approx(single["steady"]["dense_vs_loose_pct"], rel=1e-12)
+    assert len(seeded["rows"]) == 2 * len({t.split(" [steady")[0] for t in rows})
 
 
 ACCURACY_SCENE = """
