@@ -144,7 +144,7 @@ class SoilModel:
         counts = np.bincount(self.group[self.group >= 0], minlength=self.n_groups).astype(float)
         if not (counts > 0).all():  # a layer interface with no grain centre within half a diameter
             raise ConfigError(
-                f"outputs.probes: the probe band at interface {int(np.argmin(counts))} holds no grain; "
+                f"record_probes: the probe band at layer interface {int(np.argmin(counts))} holds no grain; "
                 "expected layers thick enough to hold a band one mean diameter thick"
             )
         self._inv_count = 1.0 / counts
