@@ -139,11 +139,15 @@ def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = Non
 
 
 def _atomic_write(path: Path, write) -> None:
-    """``write(tmp_path)`` then rename: a reader never sees half a file."""
+    """``write(tmp_path)`` then rename: a reader never sees half a file. A failure (a full
+    disk, a read-only folder) leaves no file behind and is raised naming ``path``, not the
+    temporary file the user never asked for."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         write(tmp)
         os.replace(tmp, path)
+    except OSError as err:
+        raise OSError(err.errno, f"{err.strerror or err} (nothing written)", str(path)) from err
     finally:
         tmp.unlink(missing_ok=True)
 

@@ -223,3 +223,32 @@ def test_ctrl_c_while_the_deposit_settles_stops_at_once_with_130(tmp_path):
     assert time.time() - t0 < 30
     assert "interrupted by the user (Ctrl-C) while the FMUs started" in err
     assert "Traceback" not in err
+
+
+def test_a_full_disk_while_writing_the_results_leaves_nothing_mislabeled(tmp_path, monkeypatch, capsys):
+    """ENOSPC half-way through results.csv: exit 1 naming the file, no results.csv, no
+    summary.json claiming anything, no temporary file left; the same command then succeeds."""
+    import errno
+
+    import numpy as np
+
+    scene = tmp_path / "s.toml"
+    scene.write_text("[run]\nduration_s = 0.02\n[structure]\nstorey_crack_depth_ratios = 0.6\n")
+    out = tmp_path / "runs"
+    real_savetxt = np.savetxt
+
+    def full_disk(fname, *args, **kwargs):
+        with open(fname, "w") as fh:
+            fh.write("time [s],node1")  # half a header, then the disk is full
+        raise OSError(errno.ENOSPC, "No space left on device", str(fname))
+
+    monkeypatch.setattr(np, "savetxt", full_disk)
+    assert main(["run", str(scene), "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    run_dir = next(out.iterdir())
+    assert f"{run_dir / 'results.csv'}: No space left on device (nothing written)" in err
+    assert list(run_dir.iterdir()) == []  # neither a half file nor a summary
+    monkeypatch.setattr(np, "savetxt", real_savetxt)
+    assert main(["run", str(scene), "--out", str(out), "--quiet"]) == 0
+    done = [d for d in out.iterdir() if (d / "summary.json").exists()]
+    assert len(done) == 1 and json.loads((done[0] / "summary.json").read_text())["complete"] is True
