@@ -319,7 +319,16 @@ def run_job(job: dict, fmus: dict[str, bytes], _settled=None) -> dict:
             "signals": result.signals,
             "info": {
                 k: info.get(k)
-                for k in ("n_grains", "dem_dt_s", "settled_height_m", "startup_wall_s", "stepping_wall_s")
+                for k in (
+                    "n_grains",
+                    "dem_dt_s",
+                    "settled_height_m",
+                    "startup_wall_s",
+                    "stepping_wall_s",
+                    "probe_heights_m",
+                    "surface_band_height_m",
+                )  # fmt: skip
+                if k in info
             },
             "wall_s": time.perf_counter() - t0,
             "worker_pid": os.getpid(),
@@ -359,8 +368,9 @@ def split_job_result(job: dict, res: dict) -> dict[str, dict]:
 # --------------------------------------------------------------------------- metrics and files
 
 
-def member_metrics(signals: dict) -> dict:
-    """The summary numbers a study compares (units in the names)."""
+def member_metrics(signals: dict, time_s=None, geometry: dict | None = None) -> dict:
+    """The summary numbers a study compares (units in the names); with probes (``geometry``:
+    the run's probe heights) also the depth profile's peak accelerations and layer strains."""
 
     def peak(s):
         return float(np.max(np.abs(signals[s]))) if s in signals and len(signals[s]) else None
@@ -384,6 +394,14 @@ def member_metrics(signals: dict) -> dict:
         out["top_rms_acceleration_m_s2"] = rms(f"{top}.acceleration")
     if "base_reaction_force" in signals:
         out["base_reaction_peak_N"] = peak("base_reaction_force")
+    if geometry and geometry.get("probe_heights_m") and time_s is not None and len(time_s):
+        from .site import depth_profile
+
+        profile = depth_profile(time_s, signals, geometry)
+        for p in (profile or {}).get("points", [])[1:-1]:  # bedrock and surface are above
+            out[f"{p['point']}_peak_acceleration_m_s2"] = p["peak_acceleration_m_s2"]
+        for layer in (profile or {}).get("layers", []):
+            out[f"layer{layer['layer']}_peak_strain"] = layer.get("peak_strain")
     return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
 
 
@@ -405,7 +423,7 @@ def write_member(folder: Path, member: Member, res: dict) -> dict:
         "worker_pid": res.get("worker_pid"),
         "timing_unix_s": {k: res.get(f"{k}_unix_s") for k in ("started", "ended", "received")},
         "info": res.get("info", {}),
-        "metrics": member_metrics(signals) if status == "ok" else {},
+        "metrics": member_metrics(signals, res.get("time_s"), res.get("info")) if status == "ok" else {},
         "scene": member.data,
     }
     if signals:

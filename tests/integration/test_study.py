@@ -340,3 +340,31 @@ def test_a_worker_killed_mid_member_costs_a_retry_not_the_study(tmp_path):
     recs = [json.loads(f.read_text()) for f in (tmp_path / "out" / "tiny-study" / "members").glob("*.json")]
     assert len(recs) == 2 and all(r["status"] == "ok" for r in recs)
     assert victim.pid not in {r["worker_pid"] for r in recs}
+
+
+def test_a_study_with_probes_reports_the_depth_profile_over_seeds(tmp_path):
+    """Each member's probe metrics are its own series' depth profile; stats.csv carries their
+    mean and CI over the seeds like any other metric."""
+    from master.site import depth_profile
+
+    soil = SCENE.replace("n_layers = 2", "n_layers = 4").replace("= 0.3\n", "= 0.3\nrecord_probes = true\n")
+    text = soil + "[study]\nseeds = 2\n"
+    study, _ = _study(tmp_path, text, name="probes")
+    folder = study_dir(tmp_path, study.name)
+    assert run_study(study, folder, serial=True, progress=False)["complete"]
+    for f in (folder / "members").glob("*.json"):
+        rec = json.loads(f.read_text())
+        series = read_series(folder / "members", rec["key"])
+        assert len(rec["info"]["probe_heights_m"]) == 3
+        prof = depth_profile(series["time_s"], series, rec["info"])
+        for k in (1, 2, 3):
+            assert (
+                rec["metrics"][f"probe{k}_peak_acceleration_m_s2"]
+                == prof["points"][k]["peak_acceleration_m_s2"]
+            )
+        assert [rec["metrics"][f"layer{k}_peak_strain"] for k in (1, 2, 3, 4)] == [
+            L["peak_strain"] for L in prof["layers"]
+        ]
+    with open(folder / "stats.csv") as fh:
+        rows = {r["metric"]: r for r in csv.DictReader(fh)}
+    assert rows["layer1_peak_strain"]["n"] == "2" and float(rows["layer1_peak_strain"]["mean"]) > 0
