@@ -43,6 +43,20 @@ def test_cosim_equals_monolithic_to_round_off(fmu_dir, order):
     assert np.max(np.abs(co.signals["node4.displacement"])) > 0
 
 
+def test_probe_signals_cosim_equal_monolithic_and_carry_their_heights(fmu_dir):
+    plan = scene(soil={**SMALL_SOIL, "n_layers": 3, "record_probes": True})
+    assert plan.n_probes == 2 and "probe2_displacement" in plan.signals
+    co, mono = run_cosim(plan, fmu_dir=fmu_dir), run_monolithic(plan)
+    assert co.complete, co.message
+    for s in ("probe1_acceleration", "probe2_displacement"):
+        np.testing.assert_array_equal(co.signals[s], mono.signals[s])
+        assert np.max(np.abs(co.signals[s])) > 0
+    assert co.info["probe_heights_m"] == mono.info["probe_heights_m"]
+    assert (
+        0 < co.info["probe_heights_m"][0] < co.info["probe_heights_m"][1] < co.info["surface_band_height_m"]
+    )
+
+
 def test_jacobi_lags_gauss_seidel_by_one_step(fmu_dir):
     # The soil does not feel the frame, so both orders see the same surface signal a(t_k); the
     # frame's input over [t_k, t_k+1] is a(t_k+1) under Gauss-Seidel and a(t_k) under Jacobi.
