@@ -371,7 +371,7 @@ def cmd_identify(args) -> int:
     import json
 
     from master import scene as scenes
-    from master.identify import from_run, identify, reference_ratios
+    from master.identify import from_run, identify, n_storeys_of, reference_ratios
 
     structure, reference = {}, None
     if args.scene:
@@ -381,6 +381,8 @@ def cmd_identify(args) -> int:
             reference = ("the scene's a/h", plan.structure["storey_crack_depth_ratios"])
     if args.true is not None:
         reference = ("true a/h (--true)", args.true)
+    if reference is not None:  # checked before the inversion runs
+        reference = (reference[0], reference_ratios(reference[1], n_storeys_of(structure)))
     noise = float(args.noise.rstrip("%")) / (100.0 if args.noise.endswith("%") else 1.0)
     if (args.frequencies is None) == (args.run is None):
         raise ValueError("identify: give either --frequencies F1 F2 ... [Hz] or --run RUN_DIR")
@@ -403,10 +405,7 @@ def cmd_identify(args) -> int:
     result = identify(freqs, structure, noise_rel=noise, uniform=args.uniform, bootstrap=args.bootstrap)
     result["estimate"] = estimate
     if reference is not None:
-        result["reference"] = {
-            "label": reference[0],
-            "crack_depth_ratios": reference_ratios(reference[1], result),
-        }
+        result["reference"] = {"label": reference[0], "crack_depth_ratios": reference[1]}
     for line in result["identifiability"]:
         print(f"  {line}")
     if args.out:

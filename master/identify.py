@@ -152,11 +152,10 @@ def identify(
     }
 
 
-def reference_ratios(values, result: dict) -> list[float]:
-    """A known a/h to compare with: one value (every storey) or one per storey, bottom first,
-    as a list or the frame parameter's space-separated text."""
+def reference_ratios(values, n: int) -> list[float]:
+    """A known a/h to compare with: one value (every storey) or one per storey of the ``n``,
+    bottom first, as a list or the frame parameter's space-separated text."""
     vals = [float(v) for v in (values.split() if isinstance(values, str) else np.atleast_1d(values))]
-    n = len(result["crack_depth_ratios"])
     if len(vals) == 1:
         vals = vals * n
     if len(vals) != n or not all(0.0 <= v < 1.0 for v in vals):
