@@ -146,9 +146,10 @@ def cmd_run(args) -> int:
             )
     _announce(plan)
     out_dir = new_run_dir(Path(args.out), plan.name)  # before the work: a bad --out fails now
+    # The scene as it was (what the results came from; `resume` and `identify --run` read it).
+    (out_dir / "scene.toml").write_text(path.read_text(encoding="utf-8"), encoding="utf-8")
     if args.checkpoint_every is not None:
-        # What `sandframe resume` needs: the scene as it was, where its relative paths point.
-        (out_dir / "scene.toml").write_text(path.read_text(encoding="utf-8"), encoding="utf-8")
+        # What `sandframe resume` needs besides: where the scene's relative paths point.
         run_info = {
             "scene_dir": str(path.resolve().parent),
             "name": plan.name,
@@ -374,11 +375,18 @@ def cmd_identify(args) -> int:
     from master.identify import from_run, identify, n_storeys_of, reference_ratios
 
     structure, reference = {}, None
-    if args.scene:
-        plan = scenes.load(args.scene)
-        structure = {k: v for k, v in (plan.structure or {}).items() if k != "storey_crack_depth_ratios"}
-        if "storey_crack_depth_ratios" in (plan.structure or {}):  # the run's own a/h: shown for comparison
-            reference = ("the scene's a/h", plan.structure["storey_crack_depth_ratios"])
+    scene_file, label = args.scene, "the scene's a/h"
+    if scene_file is None and args.run and (Path(args.run) / "scene.toml").is_file():
+        scene_file, label = Path(args.run) / "scene.toml", "the run's a/h (its scene.toml)"
+    if scene_file:
+        plan = scenes.load(scene_file) if args.scene else _structure_of_run_scene(Path(scene_file))
+        if len(plan.structures) > 1:
+            raise ValueError(f"identify: {scene_file} sweeps {len(plan.structures)} structures; give --scene "
+                             "with the one whose frame to invert")  # fmt: skip
+        frame = next(iter(plan.structures.values()), {})
+        structure = {k: v for k, v in frame.items() if k != "storey_crack_depth_ratios"}
+        if "storey_crack_depth_ratios" in frame:  # the run's own a/h: shown for comparison
+            reference = (label, frame["storey_crack_depth_ratios"])
     if args.true is not None:
         reference = ("true a/h (--true)", args.true)
     if reference is not None:  # checked before the inversion runs
@@ -416,6 +424,19 @@ def cmd_identify(args) -> int:
         png = plot_identification(result, out.with_suffix(".png"))
         print(f"wrote {out} and {png}")
     return 0
+
+
+def _structure_of_run_scene(path: Path):
+    """The [structure] (and [sweep]) of a run folder's scene.toml, as a plan: the rest (records,
+    soil) may point at files relative to a folder the run no longer knows."""
+    import tomllib
+
+    from master.scene import plan_from_dict
+
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    if "structure" not in data:
+        raise ValueError(f"identify: {path} has no [structure]: the run had no frame to identify")
+    return plan_from_dict({k: data[k] for k in ("structure", "sweep") if k in data}, name="run")
 
 
 def cmd_scenes(args) -> int:

@@ -247,7 +247,7 @@ def test_a_full_disk_while_writing_the_results_leaves_nothing_mislabeled(tmp_pat
     err = capsys.readouterr().err
     run_dir = next(out.iterdir())
     assert f"{run_dir / 'results.csv'}: No space left on device (nothing written)" in err
-    assert list(run_dir.iterdir()) == []  # neither a half file nor a summary
+    assert [p.name for p in run_dir.iterdir()] == ["scene.toml"]  # the scene; no half file, no summary
     monkeypatch.setattr(np, "savetxt", real_savetxt)
     assert main(["run", str(scene), "--out", str(out), "--quiet"]) == 0
     done = [d for d in out.iterdir() if (d / "summary.json").exists()]

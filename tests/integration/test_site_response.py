@@ -125,6 +125,13 @@ def test_identify_from_a_surface_driven_runs_floor_records(tmp_path, capsys):
     # the scene's own a/h is the reference the plot compares with
     assert r["reference"] == {"label": "the scene's a/h", "crack_depth_ratios": [0.6] * 4}
     assert out.with_suffix(".png").stat().st_size > 1000
+    # the run folder keeps its scene: without --scene, identify takes the frame and its a/h from it
+    assert (run / "scene.toml").read_text() == scene.read_text()
+    assert main(["identify", "--run", str(run), "--modes", "3", "--uniform", "--nperseg", "1024",
+                 "--out", str(out)]) == 0  # fmt: skip
+    again = json.loads(out.read_text())
+    assert again["crack_depth_ratios"] == r["crack_depth_ratios"]
+    assert again["reference"]["label"] == "the run's a/h (its scene.toml)"
 
 
 def test_a_run_with_probes_reports_its_depth_profile_and_report_recomputes_it(tmp_path, capsys):
