@@ -6,7 +6,12 @@ structure driven directly sees the bedrock exactly as the soil's base moves.
 
 import math
 
-from sandframe_common.motion import HARMONIC_KINDS, check_base_motion, harmonic_mean_acceleration
+from sandframe_common.motion import (
+    HARMONIC_KINDS,
+    check_base_motion,
+    harmonic_mean_acceleration,
+    ramp_seconds,
+)
 from sandframe_common.records import read_record, record_mean_acceleration
 
 
@@ -16,7 +21,7 @@ class Bedrock:
         self.amp = float(spec.get("amplitude", 4e-4))
         freq = float(spec.get("frequency_hz", 20.0))
         self.w = 2.0 * math.pi * freq
-        self.t_ramp = int(spec.get("ramp_cycles", 0)) / freq
+        self.t_ramp = ramp_seconds(self.kind, int(spec.get("ramp_cycles", 0)), freq)
         rec_a = ()
         if self.kind == "record":
             self.t_rec, self.a_rec = read_record(

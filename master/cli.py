@@ -330,8 +330,9 @@ def cmd_report(args) -> int:
         raise ValueError(f"report: {str(run_dir)!r} is not a finished run folder ({err})") from None
     names = [h.rsplit(" [", 1)[0] for h in header]
     signals = {n: table[:, k] for k, n in enumerate(names) if k > 0}
+    t_s = table[:, 0]
     analysis = {"damping": args.damping} | ({"smoothing_b": args.smoothing_b} if args.smoothing_b else {})
-    site = site_summary(table[:, 0], signals, analysis, geometry=summary)
+    site = site_summary(t_s, signals, analysis, geometry=summary)
     if site is None:
         raise ValueError(
             f"report: {run_dir} has no finite surface and bedrock accelerations of at least 32 samples "
@@ -341,11 +342,12 @@ def cmd_report(args) -> int:
     steady = summary.get("steady") or {}
     t_steady = steady.get("steady_from_s")
     if t_steady is not None and "depth_profile" in site:
-        steady["depth_profile"] = depth_profile(table[:, 0], signals, summary, t_steady)
+        steady["depth_profile"] = depth_profile(t_s, signals, summary, t_steady)
     text = json.dumps(_finite_or_none(summary), indent=2, allow_nan=False)
     _atomic_write(run_dir / "summary.json", lambda p: p.write_text(text))
-    pngs = plot_site(table[:, 0], signals, analysis, run_dir, summary.get("scene", run_dir.name),
-                     geometry=summary, steady_from_s=t_steady)  # fmt: skip
+    pngs = plot_site(
+        site, run_dir, summary.get("scene", run_dir.name), steady_profile=steady.get("depth_profile")
+    )
     tf, rs, ar = site["transfer_function"], site["response_spectrum"], site["arias"]
     print(f"{run_dir}:")
     print(f"  transfer function |H1| peak {tf['peak_amplitude_where_coherence_above_0.8']:.3g} at "

@@ -18,7 +18,9 @@ def _plt():
     return plt
 
 
-def plot_run(result, out_dir: Path, steady_from_s: float | None = None) -> list[Path]:
+def plot_run(result, out_dir: Path, summary: dict | None = None) -> list[Path]:
+    """The run's PNGs; ``summary`` (recorder.summary) brings the site response and the steady
+    depth profile it computed, so they are drawn, not computed again."""
     plt = _plt()
     t, sig = result.time_s, result.signals
     files = []
@@ -47,10 +49,10 @@ def plot_run(result, out_dir: Path, steady_from_s: float | None = None) -> list[
         files.append(out_dir / "amplification.png")
         fig.savefig(files[-1], dpi=120)
         plt.close(fig)
-        files += plot_site(
-            t, sig, getattr(result.plan, "analysis", {}), out_dir, result.plan.name,
-            geometry=result.info, steady_from_s=steady_from_s,
-        )  # fmt: skip
+        site = (summary or {}).get("site_response")
+        if site is not None:
+            steady = ((summary or {}).get("steady") or {}).get("depth_profile")
+            files += plot_site(site, out_dir, result.plan.name, steady_profile=steady)
     swept = sorted({s.split("/")[0] for s in sig if "/" in s})
     if swept:
         files += _plot_sweep(result, swept, out_dir, plt)
@@ -75,38 +77,36 @@ def plot_run(result, out_dir: Path, steady_from_s: float | None = None) -> list[
     return files
 
 
-def plot_site(
-    t, sig: dict, analysis: dict, out_dir: Path, title: str, geometry=None, steady_from_s=None
-) -> list[Path]:
-    """site_response.png: |H1| with the coherence below it, 5 %-damped PSA of bedrock and
-    surface, their ratio; depth_profile.png where the run measured probes."""
-    from .recorder import site_summary
-    from .site import depth_profile
-
-    site = site_summary(t, sig, analysis, geometry=geometry)
-    if site is None:
-        return []
+def plot_site(site: dict, out_dir: Path, title: str, steady_profile: dict | None = None) -> list[Path]:
+    """site_response.png from a site response (recorder.site_summary): |H1| with the coherence
+    below it, 5 %-damped PSA of bedrock and surface, their ratio; depth_profile.png where the
+    run measured probes (with the steady window's profile where given). Values read back from
+    summary.json may be null where they were not finite: drawn as gaps."""
     plt = _plt()
+
+    def arr(x):
+        return np.asarray(x, dtype=float)  # null -> nan
+
     tf, rs = site["transfer_function"], site["response_spectrum"]
     fig = plt.figure(figsize=(13, 4.4))
     grid = fig.add_gridspec(2, 3, height_ratios=(3, 1), hspace=0.08)
-    f = np.asarray(tf["frequency_hz"])
+    f = arr(tf["frequency_hz"])
     ax = fig.add_subplot(grid[0, 0])
-    ax.semilogy(f[1:], np.asarray(tf["amplitude"])[1:], lw=1)
+    ax.semilogy(f[1:], arr(tf["amplitude"])[1:], lw=1)
     ax.set(ylabel="|H1| surface / bedrock", title="transfer function (Welch H1)")
     ax.tick_params(labelbottom=False)
     ax2 = fig.add_subplot(grid[1, 0], sharex=ax)
-    ax2.plot(f[1:], np.asarray(tf["coherence"])[1:], "C1", lw=0.8)
+    ax2.plot(f[1:], arr(tf["coherence"])[1:], "C1", lw=0.8)
     ax2.axhline(0.8, color="0.6", lw=0.6, ls="--")
     ax2.set(xlabel="frequency [Hz]", ylabel="coherence", ylim=(0, 1.05))
-    T = np.asarray(rs["period_s"])
+    T = arr(rs["period_s"])
     ax = fig.add_subplot(grid[:, 1])
-    ax.loglog(T, rs["psa_bedrock_m_s2"], label="bedrock")
-    ax.loglog(T, rs["psa_surface_m_s2"], label="surface")
+    ax.loglog(T, arr(rs["psa_bedrock_m_s2"]), label="bedrock")
+    ax.loglog(T, arr(rs["psa_surface_m_s2"]), label="surface")
     ax.set(xlabel="period [s]", ylabel="PSA [m/s2]", title=f"{rs['damping']:.0%}-damped response spectra")
     ax.legend(fontsize=7)
     ax = fig.add_subplot(grid[:, 2])
-    ax.semilogx(T, rs["psa_ratio_surface_over_bedrock"])
+    ax.semilogx(T, arr(rs["psa_ratio_surface_over_bedrock"]))
     ax.axhline(1.0, color="0.6", lw=0.6)
     ax.set(xlabel="period [s]", ylabel="PSA surface / bedrock", title="spectral ratio")
     fig.suptitle(title, fontsize=10)
@@ -117,8 +117,7 @@ def plot_site(
     files = [path]
     whole = site.get("depth_profile")
     if whole is not None:
-        steady = depth_profile(t, sig, geometry, steady_from_s) if steady_from_s is not None else None
-        files.append(plot_depth_profile(whole, steady, Path(out_dir), title))
+        files.append(plot_depth_profile(whole, steady_profile, Path(out_dir), title))
     return files
 
 

@@ -79,15 +79,16 @@ def summary(result) -> dict:
 
 def start_and_steady(result) -> dict:
     """How the bedrock motion started, and every metric over the steady window."""
+    from sandframe_common.motion import ramp_seconds
+
     from .site import depth_profile, steady_from, window_metrics
 
     b = result.plan.bedrock
     kind, cycles = b.get("kind", "displacement"), int(b.get("ramp_cycles", 0))
-    harmonic = kind in ("displacement", "velocity", "acceleration")
-    t_ramp = cycles / float(b.get("frequency_hz", 20.0)) if harmonic else 0.0
+    t_ramp = ramp_seconds(kind, cycles, float(b.get("frequency_hz", 20.0)))
     out = {
         "bedrock_start": (
-            "record" if not harmonic
+            "record" if kind == "record"
             else f"cosine ramp over {cycles} cycles ({t_ramp:.4g} s)" if cycles
             else "impulsive (the paper's closed form at t = 0)"
         )
@@ -167,5 +168,5 @@ def write_run(result, out_dir: Path, plots: bool = True) -> Path:
     if plots and result.time_s.size > 1:
         from .plots import plot_run
 
-        plot_run(result, out_dir, steady_from_s=(summ.get("steady") or {}).get("steady_from_s"))
+        plot_run(result, out_dir, summary=summ)
     return out_dir

@@ -66,6 +66,13 @@ def harmonic_motion(kind, amp, omega_f, t, t_ramp):
     return (amp * (k_t + i_t * dt + (dt * c - (st - s) / w) / w), amp * (i_t + (c - ct) / w), amp * st)
 
 
+def ramp_seconds(kind: str, ramp_cycles: int, frequency_hz: float) -> float:
+    """Length of the amplitude ramp [s] of a base motion: ``ramp_cycles`` / f for the harmonic
+    kinds, 0 for the paper's impulsive start and for everything else (records, inputs)."""
+    harmonic = kind in ("displacement", "velocity", "acceleration")
+    return ramp_cycles / frequency_hz if harmonic and ramp_cycles else 0.0
+
+
 def harmonic_mean_acceleration(
     kind: int, amp: float, omega_f: float, t0: float, t1: float, t_ramp: float = 0.0
 ) -> float:

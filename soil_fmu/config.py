@@ -27,7 +27,7 @@ from sandframe_common.errors import (
     require_positive,
     require_range,
 )
-from sandframe_common.motion import MAX_RAMP_CYCLES, check_base_motion
+from sandframe_common.motion import MAX_RAMP_CYCLES, check_base_motion, ramp_seconds
 from sandframe_common.params import Param, parse
 from sandframe_common.records import read_record
 
@@ -138,8 +138,7 @@ class Excitation:
     @property
     def ramp_s(self) -> float:
         """Length of the amplitude ramp [s] (0: the paper's impulsive start; records: none)."""
-        harmonic = self.kind in ("displacement", "velocity", "acceleration")
-        return self.ramp_cycles / self.frequency_hz if harmonic and self.ramp_cycles else 0.0
+        return ramp_seconds(self.kind, self.ramp_cycles, self.frequency_hz)
 
 
 @dataclass(frozen=True, kw_only=True)
