@@ -315,22 +315,15 @@ def cmd_study(args) -> int:
 def cmd_report(args) -> int:
     import json
 
-    import numpy as np
-
     from master.plots import plot_site
-    from master.recorder import _atomic_write, _finite_or_none, site_summary
+    from master.recorder import _atomic_write, _finite_or_none, read_run, site_summary
     from master.site import depth_profile
 
     run_dir = Path(args.run_dir)
     try:
-        header = (run_dir / "results.csv").read_text().splitlines()[0].split(",")
-        table = np.loadtxt(run_dir / "results.csv", delimiter=",", skiprows=1, ndmin=2)
-        summary = json.loads((run_dir / "summary.json").read_text())
-    except (OSError, ValueError, IndexError) as err:
-        raise ValueError(f"report: {str(run_dir)!r} is not a finished run folder ({err})") from None
-    names = [h.rsplit(" [", 1)[0] for h in header]
-    signals = {n: table[:, k] for k, n in enumerate(names) if k > 0}
-    t_s = table[:, 0]
+        t_s, signals, summary = read_run(run_dir)
+    except ValueError as err:
+        raise ValueError(f"report: {err}") from None
     analysis = {"damping": args.damping} | ({"smoothing_b": args.smoothing_b} if args.smoothing_b else {})
     site = site_summary(t_s, signals, analysis, geometry=summary)
     if site is None:
@@ -435,7 +428,10 @@ def _structure_of_run_scene(path: Path):
 
     from master.scene import plan_from_dict
 
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+        raise ValueError(f"identify: {path} cannot be read as a scene ({err}); give --scene") from None
     if "structure" not in data:
         raise ValueError(f"identify: {path} has no [structure]: the run had no frame to identify")
     return plan_from_dict({k: data[k] for k in ("structure", "sweep") if k in data}, name="run")

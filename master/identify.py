@@ -20,7 +20,6 @@ The frame model is the CrackedFrame FMU's own core (frame_fmu), evaluated in-pro
 inversion needs hundreds of eigen-solutions, not a co-simulation.
 """
 
-import json
 import math
 from pathlib import Path
 
@@ -231,24 +230,22 @@ def from_run(
     run_dir: Path, n_modes: int, output_only: bool = False, excitation_hz: float | None = None, nperseg=None
 ) -> dict:
     """Frequencies estimated from a finished run's recorded floor accelerations."""
+    from .recorder import read_run
+
     run_dir = Path(run_dir)
-    header = (run_dir / "results.csv").read_text().splitlines()[0].split(",")
-    table = np.loadtxt(run_dir / "results.csv", delimiter=",", skiprows=1, ndmin=2)
-    names = [h.rsplit(" [", 1)[0] for h in header]
-    floors = [
-        table[:, k] for k, nm in enumerate(names) if nm.startswith("node") and nm.endswith(".acceleration")
-    ]
+    try:
+        t_s, signals, summary = read_run(run_dir)
+    except ValueError as err:
+        raise ValueError(f"identify: {err}") from None
+    floors = [v for name, v in signals.items() if name.startswith("node") and name.endswith(".acceleration")]
     if not floors:
         raise ValueError(f"identify: {run_dir} recorded no floor accelerations (nodeN.acceleration)")
     base = None
     for key in ("surface_acceleration", "bedrock_acceleration"):
-        if key in names and not output_only:
-            base = table[:, names.index(key)]
+        if key in signals and not output_only:
+            base = signals[key]
             break
-    summary = json.loads((run_dir / "summary.json").read_text())
-    est = estimate_frequencies(
-        table[:, 0], floors, n_modes, base=base, excitation_hz=excitation_hz, nperseg=nperseg
-    )
+    est = estimate_frequencies(t_s, floors, n_modes, base=base, excitation_hz=excitation_hz, nperseg=nperseg)
     return est | {
         "run": str(run_dir),
         "scene": summary.get("scene"),

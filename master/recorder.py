@@ -139,6 +139,31 @@ def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = Non
     return site
 
 
+def read_run(run_dir: Path) -> tuple[np.ndarray, dict[str, np.ndarray], dict]:
+    """A finished run folder read back: (time [s], signals by name, summary). Refused with the
+    folder and the reason when a file is missing, damaged, or results.csv does not reach the
+    end summary.json records (a truncated or foreign file must not pass for the run)."""
+    run_dir = Path(run_dir)
+
+    def refuse(why):
+        raise ValueError(f"{str(run_dir)!r} is not a finished run folder ({why})")
+
+    try:
+        header = (run_dir / "results.csv").read_text().splitlines()[0].split(",")
+        table = np.loadtxt(run_dir / "results.csv", delimiter=",", skiprows=1, ndmin=2)
+        summ = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError, IndexError) as err:
+        refuse(err)
+    if table.shape[1] != len(header):
+        refuse(f"results.csv has {table.shape[1]} columns under a header of {len(header)}")
+    end, step = summ.get("duration_s"), summ.get("step_s")
+    if table.shape[0] == 0 or end is None or step is None or abs(table[-1, 0] - end) > 0.5 * step:
+        last = table[-1, 0] if table.shape[0] else None
+        refuse(f"results.csv ends at t = {last} s, but summary.json says the run reached {end} s")
+    names = [h.rsplit(" [", 1)[0] for h in header]
+    return table[:, 0], {n: table[:, k] for k, n in enumerate(names) if k > 0}, summ
+
+
 def _atomic_write(path: Path, write) -> None:
     """``write(tmp_path)`` then rename: a reader never sees half a file. A failure (a full
     disk, a read-only folder) leaves no file behind and is raised naming ``path``, not the

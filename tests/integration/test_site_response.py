@@ -72,6 +72,17 @@ def test_report_refuses_a_folder_without_a_site_response(tmp_path, capsys):
     assert "is not a finished run folder" in capsys.readouterr().err
 
 
+def test_report_refuses_a_truncated_results_file_instead_of_analysing_part_of_it(tmp_path, capsys):
+    run = _run(tmp_path, "[run]\nduration_s = 0.1\n" + SOIL, "cut")
+    lines = (run / "results.csv").read_text().splitlines(keepends=True)
+    (run / "results.csv").write_text("".join(lines[:40]))  # 39 of 101 rows: a copy cut short
+    before = (run / "summary.json").read_text()
+    assert main(["report", str(run)]) == 2
+    err = capsys.readouterr().err
+    assert "results.csv ends at t = 0.038 s, but summary.json says the run reached 0.1 s" in err
+    assert (run / "summary.json").read_text() == before  # nothing rewritten from the partial file
+
+
 def test_a_ramped_start_is_reported_and_metrics_come_over_the_steady_window_too(tmp_path):
     from sandframe_common.motion import harmonic_mean_acceleration
 
@@ -132,6 +143,9 @@ def test_identify_from_a_surface_driven_runs_floor_records(tmp_path, capsys):
     again = json.loads(out.read_text())
     assert again["crack_depth_ratios"] == r["crack_depth_ratios"]
     assert again["reference"]["label"] == "the run's a/h (its scene.toml)"
+    (run / "scene.toml").write_text("[structure\n")  # a damaged copy: named, not a traceback
+    assert main(["identify", "--run", str(run), "--modes", "3", "--uniform"]) == 2
+    assert "scene.toml cannot be read as a scene" in capsys.readouterr().err
 
 
 def test_a_run_with_probes_reports_its_depth_profile_and_report_recomputes_it(tmp_path, capsys):
