@@ -13,8 +13,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from frame_fmu.config import ColumnConfig, StructureConfig  # noqa: E402
 from frame_fmu.model import FrameModel  # noqa: E402
-from master.build import FRAME, build_fmu  # noqa: E402
-from master.component import Component  # noqa: E402
+from master.cosim.component import Component  # noqa: E402
+from master.fmu.build import FRAME, build_fmu  # noqa: E402
 
 N = 20000
 H = 1e-3

@@ -22,7 +22,9 @@ import time
 import tomllib
 from pathlib import Path
 
-from master.study import local_cluster, parse_study, run_study, study_dir
+from master.studies.executor import local_cluster
+from master.studies.members import parse_study
+from master.studies.study import run_study, study_dir
 
 SCENE = """
 [run]

@@ -19,8 +19,8 @@ import time
 
 CHILD = r"""
 import json, os, sys, time
-from master.build import SOIL, ensure_fmu
-from master.component import Component
+from master.fmu.build import SOIL, ensure_fmu
+from master.cosim.component import Component
 small = {"width_m": 0.3, "n_layers": 2, "n_grains": 400, "deposit_height_m": 0.4}
 params = {} if sys.argv[1:] == ["--paper"] else small
 path = ensure_fmu(SOIL)

@@ -1,1 +1,1 @@
-"""The sandframe co-simulation master: scenes, FMU building, the fmpy stepping loop, CLI."""
+"""The sandframe master: the CLI (master.cli) over cosim, fmu, output, analysis and studies."""

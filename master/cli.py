@@ -7,7 +7,7 @@ from pathlib import Path
 
 
 def cmd_build_fmus(args) -> int:
-    from master.build import FMU_DIR, SPECS, build_fmu, fmu_path
+    from master.fmu.build import FMU_DIR, SPECS, build_fmu, fmu_path
 
     out_dir = Path(args.out) if args.out else FMU_DIR
     unknown = [w for w in args.which if w not in SPECS]
@@ -32,35 +32,10 @@ def cmd_build_fmus(args) -> int:
 
 
 def cmd_info(args) -> int:
-    import zipfile
+    from master.fmu.info import describe
 
-    from fmpy import read_model_description
-
-    path = Path(args.fmu)
-    if not path.is_file():
-        raise ValueError(f"info: {args.fmu!r} is not a file; expected an .fmu")
-    if not zipfile.is_zipfile(path):
-        raise ValueError(f"info: {args.fmu!r} is not an FMU (an FMU is a zip archive)")
-    try:
-        md = read_model_description(str(path))
-    except Exception as err:  # noqa: BLE001 - fmpy raises plain exceptions for bad archives
-        raise ValueError(f"info: {args.fmu!r} has no readable modelDescription.xml: {err}") from None
-    print(f"{md.modelName}  (FMI {md.fmiVersion}, {md.generationTool})")
-    if md.description:
-        print(md.description)
-    rows = [
-        (
-            v.causality,
-            v.name,
-            v.type,
-            v.unit or "",
-            "" if v.start is None else str(v.start),
-            v.description or "",
-        )
-        for v in md.modelVariables
-    ]
-    order = {"parameter": 0, "input": 1, "output": 2, "local": 3}
-    rows.sort(key=lambda r: order.get(r[0], 9))
+    header, rows = describe(Path(args.fmu))
+    print(header)
     w = max(len(r[1]) for r in rows)
     for causality, name, typ, unit, start, desc in rows:
         print(f"  {causality:<10} {name:<{w}} {typ:<8} {unit:<6} {start:<14} {desc}")
@@ -69,9 +44,10 @@ def cmd_info(args) -> int:
 
 def _execute(plan, out_dir: Path, args, checkpoint=None, resume=None) -> int:
     """Run (or resume) a plan into ``out_dir``, write the results, print the summary, exit code."""
-    from master.cosim import interruptible, run_cosim
-    from master.monolithic import run_monolithic
-    from master.recorder import summary, write_run
+    from master.cosim.interrupt import interruptible
+    from master.cosim.monolithic import run_monolithic
+    from master.cosim.run import run_cosim
+    from master.output.rundir import summary, write_run
 
     progress = not args.quiet
     try:
@@ -125,8 +101,8 @@ def _announce(plan) -> None:
 def cmd_run(args) -> int:
     import json
 
-    from master import scene as scenes
-    from master.recorder import new_run_dir
+    from master.cosim import scene as scenes
+    from master.output.rundir import new_run_dir
 
     path = scenes.resolve(args.scene)
     plan = scenes.load(path)
@@ -164,8 +140,8 @@ def cmd_resume(args) -> int:
     import json
     import tomllib
 
-    from master import checkpoint as ckpt
-    from master.scene import plan_from_dict
+    from master.cosim import checkpoint as ckpt
+    from master.cosim.scene import plan_from_dict
 
     run_dir = Path(args.run_dir)
     try:
@@ -193,7 +169,7 @@ def _seeds_where(args) -> dict:
 
 
 def cmd_reproduce(args) -> int:
-    from master.reproduce import reproduce, reproduce_seeds, seeds_table, table
+    from master.studies.reproduce import reproduce, reproduce_seeds, seeds_table, table
 
     if args.seeds is not None:
         where = _seeds_where(args)
@@ -212,7 +188,7 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_fmu_env(args) -> int:
-    from master.fmu_env import environment, shell_lines
+    from master.fmu.env import environment, shell_lines
 
     env = environment()
     if args.shell:
@@ -226,8 +202,8 @@ def cmd_fmu_env(args) -> int:
 
 
 def cmd_export_ssp(args) -> int:
-    from master import scene as scenes
-    from master.ssp import export_ssp
+    from master.cosim import scene as scenes
+    from master.cosim.ssp import export_ssp
 
     out = Path(args.output)
     if out.is_dir():
@@ -238,15 +214,15 @@ def cmd_export_ssp(args) -> int:
 
 
 def cmd_accuracy(args) -> int:
-    from master import scene as scenes
-    from master.accuracy import study, write
+    from master.cosim import scene as scenes
+    from master.studies.accuracy import study, write
 
     plan = scenes.load(args.scene)
     target = float(args.target.rstrip("%")) / (100.0 if args.target.endswith("%") else 1.0)
     if args.duration:
         plan.duration_s = args.duration
     if args.seeds is not None:
-        from master.accuracy import seeds_study, write_seeds
+        from master.studies.accuracy import seeds_study, write_seeds
 
         where = _seeds_where(args)
         say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
@@ -263,7 +239,7 @@ def cmd_accuracy(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from master.bench import run_all, table
+    from master.studies.bench import run_all, table
 
     out = run_all(
         Path(args.out), progress=(lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
@@ -276,8 +252,9 @@ def cmd_bench(args) -> int:
 def cmd_study(args) -> int:
     import tomllib
 
-    from master import scene as scenes
-    from master.study import parse_study, run_study, study_dir
+    from master.cosim import scene as scenes
+    from master.studies.members import parse_study
+    from master.studies.study import run_study, study_dir
 
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers = {args.workers} is not allowed: expected at least 1")
@@ -313,38 +290,16 @@ def cmd_study(args) -> int:
 
 
 def cmd_report(args) -> int:
-    import json
-
-    from master.plots import plot_site
-    from master.recorder import _atomic_write, _finite_or_none, read_run, site_summary
-    from master.site import depth_profile
+    from master.analysis.site import COHERENCE_MIN, PEAK_KEY
+    from master.output.rundir import recompute_site_response
 
     run_dir = Path(args.run_dir)
-    try:
-        t_s, signals, summary = read_run(run_dir)
-    except ValueError as err:
-        raise ValueError(f"report: {err}") from None
     analysis = {"damping": args.damping} | ({"smoothing_b": args.smoothing_b} if args.smoothing_b else {})
-    site = site_summary(t_s, signals, analysis, geometry=summary)
-    if site is None:
-        raise ValueError(
-            f"report: {run_dir} has no finite surface and bedrock accelerations of at least 32 samples "
-            "(a site-response run records both)"
-        )
-    summary["site_response"] = site
-    steady = summary.get("steady") or {}
-    t_steady = steady.get("steady_from_s")
-    if t_steady is not None and "depth_profile" in site:
-        steady["depth_profile"] = depth_profile(t_s, signals, summary, t_steady)
-    text = json.dumps(_finite_or_none(summary), indent=2, allow_nan=False)
-    _atomic_write(run_dir / "summary.json", lambda p: p.write_text(text))
-    pngs = plot_site(
-        site, run_dir, summary.get("scene", run_dir.name), steady_profile=steady.get("depth_profile")
-    )
+    site, pngs = recompute_site_response(run_dir, analysis)
     tf, rs, ar = site["transfer_function"], site["response_spectrum"], site["arias"]
     print(f"{run_dir}:")
-    print(f"  transfer function |H1| peak {tf['peak_amplitude_where_coherence_above_0.8']:.3g} at "
-          f"{tf['peak_frequency_hz_where_coherence_above_0.8']:.3g} Hz (where coherence > 0.8)")  # fmt: skip
+    print(f"  transfer function |H1| peak {tf[f'peak_amplitude_{PEAK_KEY}']:.3g} at "
+          f"{tf[f'peak_frequency_hz_{PEAK_KEY}']:.3g} Hz (where coherence > {COHERENCE_MIN})")  # fmt: skip
     print(f"  {rs['damping']:.0%}-damped PSA ratio surface/bedrock: peak {rs['peak_psa_ratio']:.3g} at "
           f"T = {rs['period_of_peak_psa_ratio_s']:.3g} s")  # fmt: skip
     for where in ("bedrock", "surface"):
@@ -366,8 +321,9 @@ def cmd_report(args) -> int:
 def cmd_identify(args) -> int:
     import json
 
-    from master import scene as scenes
-    from master.identify import from_run, identify, n_storeys_of, reference_ratios
+    from master.analysis.identify import frequencies_from_run, identify, n_storeys_of, reference_ratios
+    from master.cosim import scene as scenes
+    from master.output.rundir import read_run
 
     structure, reference = {}, None
     scene_file, label = args.scene, "the scene's a/h"
@@ -391,13 +347,19 @@ def cmd_identify(args) -> int:
         raise ValueError("identify: give either --frequencies F1 F2 ... [Hz] or --run RUN_DIR")
     estimate = None
     if args.run:
-        estimate = from_run(
-            Path(args.run),
+        try:
+            t_s, signals, summary = read_run(Path(args.run))
+        except ValueError as err:
+            raise ValueError(f"identify: {err}") from None
+        estimate = frequencies_from_run(
+            t_s,
+            signals,
             args.modes,
             output_only=args.output_only,
             excitation_hz=args.excitation_hz,
             nperseg=args.nperseg,
-        )
+            where=str(args.run),
+        ) | {"run": str(args.run), "scene": summary.get("scene")}
         freqs = estimate["frequencies_hz"]
         how = f"{estimate['method']}, resolution {estimate['resolution_hz']:.3g} Hz"
         print(f"frequencies from {args.run} ({how}): " + ", ".join(f"{f:.3f}" for f in freqs) + " Hz")
@@ -412,7 +374,7 @@ def cmd_identify(args) -> int:
     for line in result["identifiability"]:
         print(f"  {line}")
     if args.out:
-        from master.plots import plot_identification
+        from master.output.plots import plot_identification
 
         out = Path(args.out)
         out.write_text(json.dumps(result, indent=2))
@@ -426,7 +388,7 @@ def _structure_of_run_scene(path: Path):
     soil) may point at files relative to a folder the run no longer knows."""
     import tomllib
 
-    from master.scene import plan_from_dict
+    from master.cosim.scene import plan_from_dict
 
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -438,7 +400,7 @@ def _structure_of_run_scene(path: Path):
 
 
 def cmd_scenes(args) -> int:
-    from master.scene import shipped_scenes
+    from master.cosim.scene import shipped_scenes
 
     for name, text in shipped_scenes():
         print(f"  {name:<24} {text}")
@@ -583,7 +545,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from master.study import StudyBusyError
+    from master.studies.study import StudyBusyError
 
     args = build_parser().parse_args(argv)
     try:

@@ -13,12 +13,13 @@ import dataclasses
 import hashlib
 import json
 import math
-import os
 import warnings
 from pathlib import Path
 
 import numpy as np
 
+from sandframe_common.atomic import atomic_write
+from sandframe_common.bootstrap import cache_root
 from sandframe_common.errors import ConfigError
 
 from . import kernels as K
@@ -35,7 +36,8 @@ SETTLE_MAX_TIME_S = 30.0
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("SANDFRAME_CACHE", Path.home() / ".cache" / "sandframe"))
+    """The deposit cache: $SANDFRAME_CACHE or ~/.cache/sandframe (the bootstrap's folder)."""
+    return cache_root()
 
 
 def deposit_key(deposit: Deposit) -> str:
@@ -198,14 +200,9 @@ def _read_cached(path: Path, n_grains: int):
 
 
 def _write_cached(path: Path, state: dict) -> None:
-    """Atomic: written to a temporary file beside it, then renamed (two runs at once, a killed
-    run or a full disk never leave a half-written entry under the real name)."""
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
+    """Atomic (sandframe_common.atomic): two runs at once, a killed run or a full disk never
+    leave a half-written entry under the real name; a failure is a warning, the run goes on."""
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(tmp, **state)
-        os.replace(tmp, path)
+        atomic_write(path, lambda tmp: np.savez(tmp, **state), make_parents=True)
     except OSError as err:
         warnings.warn(f"deposit cache entry {path} not written ({err}); the run goes on", stacklevel=3)
-    finally:
-        tmp.unlink(missing_ok=True)

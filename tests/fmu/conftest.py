@@ -2,7 +2,7 @@
 
 import pytest
 
-from master.build import FRAME, SOIL, build_fmu
+from master.fmu.build import FRAME, SOIL, build_fmu
 
 
 @pytest.fixture(scope="session")

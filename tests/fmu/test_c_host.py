@@ -18,7 +18,7 @@ from fmpy import read_model_description
 
 from frame_fmu.config import FrameConfig, Storey, StructureConfig
 from frame_fmu.model import FrameModel
-from master.fmu_env import environment
+from master.fmu.env import environment
 
 HOST_SRC = Path(__file__).parent / "c_host" / "host.c"
 N, H = 300, 1e-3

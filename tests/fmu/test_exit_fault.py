@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import pythonfmu
 
-from master.fmu_binary import SYMBOL, is_patched, patch_exit_fault, symbol_file_offset
+from master.fmu.binary import SYMBOL, is_patched, patch_exit_fault, symbol_file_offset
 
 SHIPPED = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
 SMALL_DEPOSIT = ["n_grains", "240", "width_m", "0.25", "n_layers", "2", "deposit_height_m", "0.3"]

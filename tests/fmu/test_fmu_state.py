@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from master.component import Component, FmuStepError
+from master.cosim.component import Component, FmuStepError
 
 SOIL = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3}
 SOIL_OUT = [
@@ -65,7 +65,7 @@ def test_serialized_soil_state_continues_in_another_process(soil_fmu_path, tmp_p
 import json, sys
 import numpy as np
 sys.path.insert(0, {str(ROOT)!r})
-from master.component import Component
+from master.cosim.component import Component
 from tests.fmu.test_fmu_state import SOIL, SOIL_OUT, steps
 with Component({str(soil_fmu_path)!r}, "other", SOIL) as comp:
     fmu = comp._fmu

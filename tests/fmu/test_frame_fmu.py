@@ -9,7 +9,7 @@ from fmpy.validation import validate_fmu
 
 from frame_fmu.config import ColumnConfig, Crack, FrameConfig, Storey, StructureConfig
 from frame_fmu.model import FrameModel
-from master.component import Component, FmuStepError
+from master.cosim.component import Component, FmuStepError
 
 H = 1e-3
 
@@ -123,7 +123,7 @@ def test_model_description_has_default_experiment_and_units(frame_fmu_path, soil
 def test_output_node_count_is_set_at_build(tmp_path):
     from fmpy import read_model_description
 
-    from master.build import FRAME, build_fmu
+    from master.fmu.build import FRAME, build_fmu
 
     path = build_fmu(FRAME, tmp_path / "CrackedFrame.fmu", {"output_nodes": 2})
     names = {v.name for v in read_model_description(str(path)).modelVariables}

@@ -11,7 +11,7 @@ from importlib.metadata import version
 import numpy as np
 import pytest
 
-from master.component import Component
+from master.cosim.component import Component
 
 pytestmark = pytest.mark.slow
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from master.component import Component, FmuStepError
+from master.cosim.component import Component, FmuStepError
 from soil_fmu.config import Deposit, Excitation, SoilConfig, apply_preset, default_layers
 from soil_fmu.model import SoilModel
 

@@ -20,10 +20,10 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from master.cosim import run_cosim
-from master.fmu_env import environment
-from master.scene import plan_from_dict
-from master.ssp import export_ssp
+from master.cosim.run import run_cosim
+from master.cosim.scene import plan_from_dict
+from master.cosim.ssp import export_ssp
+from master.fmu.env import environment
 
 SOIL = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3}
 # Peak bedrock acceleration 1.6 m/s2 < g: no grain leaves the deposit. With lift-off and
@@ -112,8 +112,8 @@ def test_libcosim_runs_both_fmus(ours):
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
-    from master.build import FRAME, ensure_fmu
-    from master.build import SOIL as SOIL_SPEC
+    from master.fmu.build import FRAME, ensure_fmu
+    from master.fmu.build import SOIL as SOIL_SPEC
 
     soil_p, frame_p = str(ensure_fmu(SOIL_SPEC)), str(ensure_fmu(FRAME))
     vs = {v.name: v.valueReference for v in read_model_description(soil_p).modelVariables}
@@ -145,7 +145,7 @@ def test_libcosim_runs_both_fmus(ours):
 
 
 def test_export_refuses_a_scene_without_soil():
-    from master.scene import SceneError
+    from master.cosim.scene import SceneError
 
     with pytest.raises(SceneError, match="export-ssp needs a scene with \\[soil\\]"):
         export_ssp(plan_from_dict({"structure": {}}), Path("/tmp/never.ssp"))

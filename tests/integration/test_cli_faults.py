@@ -69,7 +69,7 @@ def test_out_pointing_at_a_file_fails_before_any_work(tmp_path, capsys):
 def test_a_local_folder_named_like_a_shipped_scene_does_not_shadow_it(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "default").mkdir()
-    from master.scene import SCENE_DIR, resolve
+    from master.cosim.scene import SCENE_DIR, resolve
 
     assert resolve("default") == SCENE_DIR / "default.toml"
     assert main(["run", str(tmp_path / "default"), "--out", str(tmp_path)]) == 2
@@ -187,7 +187,7 @@ def test_a_scene_forks_the_soil_from_a_saved_state(tmp_path):
 
 def test_start_from_a_missing_time_names_the_times_there_are(tmp_path):
     run_a = checkpointed_run(tmp_path, 0.2)
-    from master.scene import SceneError, plan_from_dict
+    from master.cosim.scene import SceneError, plan_from_dict
 
     with pytest.raises(SceneError, match=r"has no checkpoint at t = 0.15 s; it has t = 0.1 s"):
         plan_from_dict({"run": {"start_from": f"{run_a}@0.15"}, "soil": {"n_grains": 240}})

@@ -3,8 +3,9 @@
 import io
 import math
 
-from master.cosim import Loop, Progress
-from master.scene import plan_from_dict
+from master.cosim.loop import Loop
+from master.cosim.progress import Progress
+from master.cosim.scene import plan_from_dict
 
 
 def test_a_non_finite_signal_stops_the_run_and_names_itself():

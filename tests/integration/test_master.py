@@ -7,9 +7,9 @@ import tempfile
 import numpy as np
 import pytest
 
-from master.cosim import run_cosim
-from master.monolithic import run_monolithic
-from master.scene import SceneError, plan_from_dict
+from master.cosim.monolithic import run_monolithic
+from master.cosim.run import run_cosim
+from master.cosim.scene import SceneError, plan_from_dict
 
 SMALL_SOIL = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3}
 
@@ -160,7 +160,7 @@ def test_sweep_drives_several_frames_from_one_soil_run(fmu_dir):
 
 
 def test_accuracy_study_finds_newmark_second_order_and_recommends():
-    from master.accuracy import recommend, study
+    from master.studies.accuracy import recommend, study
 
     plan = scene(run={"duration_s": 0.1, "step_s": 2e-3}, structure={"storey_crack_depth_ratios": 0.6})
     res = study(plan, progress=lambda m: None)
@@ -174,7 +174,7 @@ def test_accuracy_study_finds_newmark_second_order_and_recommends():
 
 def test_frame_fmu_with_two_output_nodes_runs_through_the_master(tmp_path):
     # The master reads the frame's outputs from its modelDescription (it once assumed four).
-    from master.build import FRAME, build_fmu
+    from master.fmu.build import FRAME, build_fmu
 
     build_fmu(FRAME, tmp_path / "CrackedFrame.fmu", {"output_nodes": 2})
     res = run_cosim(scene(structure={}), fmu_dir=tmp_path)

@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from master.scene import SceneError
-from master.study import parse_study, read_series, run_study, study_dir
+from master.cosim.scene import SceneError
+from master.studies.members import parse_study, read_series
+from master.studies.study import run_study, study_dir
 
 SCENE = """
 [run]
@@ -224,7 +225,7 @@ def test_a_structure_only_study_has_no_seeds(tmp_path):
 
 
 def test_a_second_driver_on_the_same_study_folder_is_refused(tmp_path):
-    from master.study import StudyBusyError, StudyLock
+    from master.studies.study import StudyBusyError, StudyLock
 
     folder = tmp_path / "s"
     folder.mkdir()
@@ -239,8 +240,8 @@ def test_a_second_driver_on_the_same_study_folder_is_refused(tmp_path):
 def test_reproduce_over_seeds_agrees_with_the_single_run_for_seed_one(tmp_path):
     """`sandframe reproduce --seeds 2`: seed 1 of each preset is the plain reproduce's run (the
     same packing, a deterministic run), and each row's mean and CI are those of its values."""
-    from master.reproduce import reproduce, reproduce_seeds
-    from master.stats import mean_ci
+    from master.analysis.stats import mean_ci
+    from master.studies.reproduce import reproduce, reproduce_seeds
 
     single = reproduce(tmp_path / "one", quick=True, progress=False, duration_s=0.1)
     seeded = reproduce_seeds(tmp_path / "two", 2, quick=True, duration_s=0.1, progress=False, workers=2)
@@ -280,8 +281,8 @@ deposit_height_m = 0.3
 
 
 def test_accuracy_over_seeds_sets_each_error_against_the_sampling_spread(tmp_path):
-    from master.accuracy import seeds_study, study, write_seeds
-    from master.scene import load
+    from master.cosim.scene import load
+    from master.studies.accuracy import seeds_study, study, write_seeds
 
     scene = tmp_path / "acc.toml"
     scene.write_text(ACCURACY_SCENE)
@@ -345,7 +346,7 @@ def test_a_worker_killed_mid_member_costs_a_retry_not_the_study(tmp_path):
 def test_a_study_with_probes_reports_the_depth_profile_over_seeds(tmp_path):
     """Each member's probe metrics are its own series' depth profile; stats.csv carries their
     mean and CI over the seeds like any other metric."""
-    from master.site import depth_profile
+    from master.analysis.site import depth_profile
 
     soil = SCENE.replace("n_layers = 2", "n_layers = 4").replace("= 0.3\n", "= 0.3\nrecord_probes = true\n")
     text = soil + "[study]\nseeds = 2\n"

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from master.cosim import run_cosim
-from master.monolithic import run_monolithic
-from master.scene import plan_from_dict
+from master.cosim.monolithic import run_monolithic
+from master.cosim.run import run_cosim
+from master.cosim.scene import plan_from_dict
 from soil_fmu.config import ConfigError, Excitation
 from soil_fmu.model import SoilModel
 from tests.soil_scenes import small_config

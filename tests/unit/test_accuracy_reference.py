@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from master.accuracy import _reference
+from master.studies.accuracy import _reference
 
 
 @pytest.mark.parametrize(("c", "p"), [(0.1, 2.0), (-0.3, 2.0), (0.05, 1.0), (2.0, 3.0)])

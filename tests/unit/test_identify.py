@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from master.identify import estimate_frequencies, frame_frequencies, identify
+from master.analysis.identify import estimate_frequencies, frame_frequencies, identify
 
 
 def test_uniform_damage_is_recovered_within_0_02_from_four_frequencies_with_1_percent_noise():

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from master.cli import build_parser
-from master.recorder import summary
-from master.scene import SceneError, plan_from_dict
+from master.cosim.scene import SceneError, plan_from_dict
+from master.output.rundir import summary
 from sandframe_common.errors import ConfigError
 from sandframe_common.records import read_record
 
@@ -52,7 +52,7 @@ def test_absurd_bedrock_amplitude_is_refused_before_running():
 
 
 def test_summary_of_a_result_with_nan_is_incomplete_and_valid_json():
-    from master.cosim import Result
+    from master.cosim.loop import Result
 
     plan = plan_from_dict({"run": {"duration_s": 0.003}, "structure": {}})
     t = np.array([0.0, 0.001, 0.002, 0.003])

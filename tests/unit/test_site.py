@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import linalg, signal
 
-from master.site import (
+from master.analysis.site import (
     G,
     arias,
     depth_profile,

@@ -131,7 +131,7 @@ def test_master_bedrock_twin_matches_the_soil_base(kind):
     # master/bedrock.py restates the soil base's closed forms so that a scene without soil
     # needs no physics package; both must give the same step-mean acceleration
     # (change of the base velocity over the step / h).
-    from master.bedrock import Bedrock
+    from master.cosim.bedrock import Bedrock
     from soil_fmu import kernels as K
 
     name = {0: "displacement", 1: "velocity", 2: "acceleration"}[kind]

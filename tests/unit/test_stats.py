@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import stats as st
 
-from master.stats import difference_ci, mean_ci
+from master.analysis.stats import difference_ci, mean_ci
 
 
 def test_the_95_percent_interval_covers_the_true_mean_95_percent_of_the_time():

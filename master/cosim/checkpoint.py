@@ -10,26 +10,22 @@ continues: the results equal an uninterrupted run's.
 """
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
+
+from sandframe_common.atomic import atomic_write
 
 PATTERN = "checkpoint-k*.npz"
 
 
 def write(run_dir: Path, k: int, t_s: float, loop_state: dict, fmu_states: dict[str, bytes]) -> Path:
+    """Write checkpoint ``k`` (time ``t_s``) of a run into ``run_dir``, atomically."""
     path = Path(run_dir) / f"checkpoint-k{k:09d}.npz"
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
     meta = {"k": k, "t_s": t_s, "values": loop_state["values"], "a_prev": loop_state["a_prev"]}
     arrays = {f"loop/{name}": a for name, a in loop_state["arrays"].items()}
     arrays.update({f"fmu/{name}": np.frombuffer(blob, dtype=np.uint8) for name, blob in fmu_states.items()})
-    try:
-        np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return atomic_write(path, lambda tmp: np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays))
 
 
 def find(run_dir: Path, t_s: float | None = None, step_s: float | None = None) -> Path:

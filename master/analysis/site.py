@@ -17,10 +17,14 @@ import math
 
 import numpy as np
 
-G = 9.80665  # standard gravity [m/s2], for Arias intensity and records in g
+from sandframe_common.records import G  # standard gravity [m/s2]
+
+COHERENCE_MIN = 0.8  # coherence above which |H1| is read as a result (peak, first mode)
+PEAK_KEY = f"where_coherence_above_{COHERENCE_MIN}"  # summary.json: peak_frequency_hz_<this>, ...
 
 
-def _step(t_s) -> float:
+def sample_step(t_s) -> float:
+    """The constant sampling step of a time grid [s]; refused if too short or not uniform."""
     t_s = np.asarray(t_s, dtype=float)
     if t_s.size < 3:
         raise ValueError(f"a record of {t_s.size} samples is too short: expected at least 3")
@@ -54,6 +58,16 @@ def konno_ohmachi(f_hz: np.ndarray, values: np.ndarray, b: float = 40.0) -> np.n
     return out
 
 
+def h1_estimate(x, y, fs_hz: float, nperseg: int):
+    """(frequency [Hz], H1 = P_xy / P_xx, P_xx, P_xy) of output ``y`` over input ``x`` (Welch,
+    Hann window, half overlap); P_xx is floored at 1e-30 of its peak (no division by zero)."""
+    from scipy import signal
+
+    f, pxy = signal.csd(x, y, fs=fs_hz, nperseg=nperseg)
+    _, pxx = signal.welch(x, fs=fs_hz, nperseg=nperseg)
+    return f, pxy / np.maximum(pxx, 1e-30 * max(float(pxx.max()), 1e-300)), pxx, pxy
+
+
 def transfer_function(t_s, surface, bedrock, nperseg: int | None = None, smoothing_b: float | None = None):
     """{'frequency_hz', 'amplitude' (|H1|), 'phase_rad', 'coherence', 'nperseg'}.
 
@@ -62,19 +76,16 @@ def transfer_function(t_s, surface, bedrock, nperseg: int | None = None, smoothi
     samples): several averages, so the coherence means something."""
     from scipy import signal
 
-    h = _step(t_s)
+    h = sample_step(t_s)
     x, y = np.asarray(bedrock, dtype=float), np.asarray(surface, dtype=float)
     n = x.size
     if nperseg is None:
         nperseg = max(16, 2 ** int(math.floor(math.log2(max(n // 4, 16)))))
     if not 8 <= nperseg <= n:
         raise ValueError(f"nperseg = {nperseg} is not allowed: expected 8 <= nperseg <= {n} (the record)")
-    fs = 1.0 / h
-    f, pxy = signal.csd(x, y, fs=fs, nperseg=nperseg)
-    _, pxx = signal.welch(x, fs=fs, nperseg=nperseg)
-    _, pyy = signal.welch(y, fs=fs, nperseg=nperseg)
+    f, h1, pxx, pxy = h1_estimate(x, y, 1.0 / h, nperseg)
     floor = 1e-30 * max(float(pxx.max()), 1e-300)
-    h1 = pxy / np.maximum(pxx, floor)
+    _, pyy = signal.welch(y, fs=1.0 / h, nperseg=nperseg)
     coh = np.abs(pxy) ** 2 / np.maximum(pxx * pyy, floor**2)
     amp = np.abs(h1)
     if smoothing_b is not None:
@@ -117,7 +128,7 @@ def nigam_jennings(period_s, damping: float, dt: float):
 
 def sdof_response(t_s, acc, period_s, damping: float = 0.05):
     """Relative displacement x (P, N) and velocity v (P, N) of oscillators at rest at t[0]."""
-    h = _step(t_s)
+    h = sample_step(t_s)
     acc = np.asarray(acc, dtype=float)
     periods = np.atleast_1d(np.asarray(period_s, dtype=float))
     if not np.all(periods > 0):
@@ -138,7 +149,7 @@ def sdof_response(t_s, acc, period_s, damping: float = 0.05):
 
 def default_periods(t_s) -> np.ndarray:
     """60 log-spaced periods from 4 sampling steps (shorter ones the record cannot resolve) to 2 s."""
-    h = _step(t_s)
+    h = sample_step(t_s)
     return np.geomspace(max(4.0 * h, 0.005), 2.0, 60)
 
 
@@ -179,7 +190,7 @@ def site_response(t_s, surface, bedrock, damping: float = 0.05, smoothing_b: flo
     tf = transfer_function(t_s, surface, bedrock, smoothing_b=smoothing_b)
     sb = response_spectrum(t_s, bedrock, damping=damping)
     ss = response_spectrum(t_s, surface, periods_s=sb["period_s"], damping=damping)
-    k = int(np.argmax(np.where(tf["coherence"] > 0.8, tf["amplitude"], 0.0)[1:])) + 1
+    k = int(np.argmax(np.where(tf["coherence"] > COHERENCE_MIN, tf["amplitude"], 0.0)[1:])) + 1
     ratio = ss["psa_m_s2"] / np.maximum(sb["psa_m_s2"], 1e-300)
     return {
         "transfer_function": {
@@ -189,8 +200,8 @@ def site_response(t_s, surface, bedrock, damping: float = 0.05, smoothing_b: flo
             "frequency_hz": tf["frequency_hz"].tolist(),
             "amplitude": tf["amplitude"].tolist(),
             "coherence": tf["coherence"].tolist(),
-            "peak_frequency_hz_where_coherence_above_0.8": float(tf["frequency_hz"][k]),
-            "peak_amplitude_where_coherence_above_0.8": float(tf["amplitude"][k]),
+            f"peak_frequency_hz_{PEAK_KEY}": float(tf["frequency_hz"][k]),
+            f"peak_amplitude_{PEAK_KEY}": float(tf["amplitude"][k]),
         },
         "response_spectrum": {
             "damping": damping,
@@ -211,10 +222,10 @@ def site_response(t_s, surface, bedrock, damping: float = 0.05, smoothing_b: flo
 
 def first_mode(tf: dict) -> tuple[float | None, float | None]:
     """(f1 [Hz], damping ratio) of the transfer function's first coherent peak: the largest
-    |H1| where the coherence exceeds 0.8, its damping from the half-power bandwidth
+    |H1| where the coherence exceeds COHERENCE_MIN, its damping from the half-power bandwidth
     (None where the band is not resolved by the frequency grid)."""
     f, amp, coh = np.asarray(tf["frequency_hz"]), np.asarray(tf["amplitude"]), np.asarray(tf["coherence"])
-    ok = (coh > 0.8) & (f > 0)
+    ok = (coh > COHERENCE_MIN) & (f > 0)
     if not ok.any():
         return None, None
     k = int(np.flatnonzero(ok)[np.argmax(amp[ok])])

@@ -22,9 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .monolithic import run_monolithic
-from .scene import Plan
-from .signals import fourier_ratio_at
+from master.analysis.signals import fourier_ratio_at
+from master.analysis.stats import difference_ci, mean_ci
+from master.cosim.monolithic import run_monolithic
+from master.cosim.scene import Plan
+from master.output.plots import plot_accuracy_pareto
+
+from .executor import map_tasks
 
 QUANTITIES = (
     "top_disp_peak",
@@ -148,7 +152,7 @@ def study(plan: Plan, progress=print) -> dict:
 
 def score(result: dict) -> dict:
     """Errors and observed orders of every ladder from its runs' quantities (``q``): run after
-    a study, or again on a saved accuracy.json (``python -m master.accuracy FILE``)."""
+    a study, or again on a saved accuracy.json (``python -m master.studies.accuracy FILE``)."""
     orders = {}
     knobs = dict.fromkeys(r["knob"] for r in result["table"])
     for knob in knobs:
@@ -230,34 +234,8 @@ def write(result: dict, out_dir: Path, target: float) -> Path:
         )
     )
     (out_dir / "accuracy.md").write_text("\n".join(lines) + "\n")
-    _pareto(result, out_dir / "pareto.png")
+    plot_accuracy_pareto(result, out_dir / "pareto.png")
     return out_dir
-
-
-def _pareto(result, path):
-    from .plots import _plt
-
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    knobs = dict.fromkeys(r["knob"] for r in result["table"])
-    for knob in knobs:
-        # The reference run of each ladder has error 0 by construction: it is not a point.
-        rows = [
-            r for r in result["table"] if r["knob"] == knob and r.get("err") and max(r["err"].values()) > 0
-        ]
-        x = [r["wall_s"] for r in rows]
-        y = [max(r["err"].values()) for r in rows]
-        ax.loglog(x, y, "o-", label=knob)
-    ax.set(
-        xlabel="wall time per run [s]",
-        ylabel="largest relative error [-]",
-        title=f"{result['scene']}: error against cost",
-    )
-    ax.legend(fontsize=8)
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 if __name__ == "__main__":
@@ -305,7 +283,7 @@ def _ladder_plans(plan: Plan) -> list[tuple[str, object, Plan]]:
 
 def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
     """The accuracy ladders on ``seeds`` packing samples, each knob's error set against the
-    seed-to-seed spread (``where``: workers / scheduler / serial, master.study.map_tasks).
+    seed-to-seed spread (``where``: workers / scheduler / serial, master.studies.executor.map_tasks).
 
     For a knob value v and a quantity q: the error of the ensemble mean, |mean_s q_s(v) -
     mean_s ref_s| / |mean_s ref_s| (ref_s: seed s's finest run of that ladder; a per-seed
@@ -314,9 +292,6 @@ def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
     "within sampling noise". The grain-count
     ladder changes the packing, so its levels are independent samples: Welch's CI of the
     difference of the ensemble means says whether a level differs from the finest at all."""
-    from .stats import difference_ci, mean_ci
-    from .study import map_tasks
-
     if plan.soil is None:
         raise ValueError("accuracy --seeds needs a scene with [soil]: seeds are packing samples")
     items, waves, warm_keys = {}, [[], []], {}

@@ -16,9 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .cosim import run_cosim
-from .scene import Plan
-from .signals import fourier_ratio_at
+from master.analysis.signals import fourier_ratio_at
+from master.analysis.stats import mean_ci
+from master.cosim.run import run_cosim
+from master.cosim.scene import Plan
+from master.output.plots import plot_reproduce
+
+from .executor import Progress, build_fmus_bytes, execute
 
 PAPER = {
     "frame_damaged_vs_intact_bedrock_pct": 34.73,
@@ -120,7 +124,14 @@ def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duratio
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "reproduce.json").write_text(json.dumps(rows, indent=2))
     (out_dir / "reproduce.md").write_text(table(rows))
-    _plots(runs, [rows["column_tip_peak_displacement_vs_ah_m"][f"{r:.1f}"] for r in COLUMN_RATIOS], out_dir)
+    plot_reproduce(
+        runs,
+        COLUMN_RATIOS,
+        PRESETS,
+        TOP,
+        [rows["column_tip_peak_displacement_vs_ah_m"][f"{r:.1f}"] for r in COLUMN_RATIOS],
+        out_dir,
+    )
     return rows
 
 
@@ -211,9 +222,7 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
     mean and Student-t CI over the seeds; its sign is *resolved* when that CI excludes the
     reference (1 for a ratio, 0 for a change). Every row twice: over the whole run and over the
     steady window [steady_from_s, end] (default: the second half). ``where``: workers /
-    scheduler / serial, as for ``sandframe study`` (master.study.execute)."""
-    from .study import Progress, build_fmus_bytes, execute
-
+    scheduler / serial, as for ``sandframe study`` (master.studies.executor.execute)."""
     out_dir = Path(out_dir)
     duration = duration_s or (0.5 if quick else 3.0)
     steady_from = 0.5 * duration if steady_from_s is None else float(steady_from_s)
@@ -266,8 +275,6 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
 
 def _seeded_rows(per_seed: list[dict], suffix: str) -> list[dict]:
     """Mean +- CI over seeds of each trend row, and whether its sign is resolved."""
-    from .stats import mean_ci
-
     rows = []
     for text, key, sub, ref, paper in SEEDED_ROWS:
         for part in sub or [None]:
@@ -374,38 +381,3 @@ def table(rows) -> str:
             )
         )
     return "\n".join(lines) + "\n"
-
-
-def _plots(runs, col_peaks, out_dir):
-    from .plots import _plt
-
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.plot(COLUMN_RATIOS, np.array(col_peaks) * 1e6, "o-")
-    ax.set(
-        xlabel="crack depth ratio a/h",
-        ylabel="peak tip displacement [um]",
-        title="Column on dense sand (Fig. 5)",
-    )
-    fig.tight_layout()
-    fig.savefig(out_dir / "peak_vs_ah.png", dpi=120)
-    plt.close(fig)
-    d = runs["dense"]
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    ax.plot(d.time_s, d.signals["surface_acceleration"], lw=0.6, label="surface (accelerogram 2)")
-    ax.plot(d.time_s, d.signals["bedrock_acceleration"], lw=0.8, label="bedrock (accelerogram 1)")
-    ax.set(xlabel="time [s]", ylabel="acceleration [m/s2]", title="Dense deposit (Fig. 4)")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out_dir / "accelerograms.png", dpi=120)
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    for p in PRESETS:
-        ax.plot(runs[p].time_s, runs[p].signals[f"frame_damaged/{TOP}.displacement"] * 1e3, lw=0.7, label=p)
-    b = runs["bedrock"]
-    ax.plot(b.time_s, b.signals[f"frame_damaged/{TOP}.displacement"] * 1e3, "k", lw=0.7, label="bedrock only")
-    ax.set(xlabel="time [s]", ylabel="top floor displacement [mm]", title="Damaged frame (Figs 7, 10, 11)")
-    ax.legend(ncol=4, fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out_dir / "frame_presets.png", dpi=120)
-    plt.close(fig)

@@ -13,6 +13,13 @@ import numpy as np
 from scipy import stats as _st
 
 
+def t_half_width(std, n: int, level: float = 0.95):
+    """Half-width of the Student-t interval of a mean: t(1 - alpha/2, n - 1) std / sqrt(n).
+
+    ``std`` (ddof = 1) may be an array (a band over time); ``n`` >= 2 samples."""
+    return float(_st.t.ppf(0.5 + level / 2.0, n - 1)) * std / math.sqrt(n)
+
+
 def mean_ci(values, level: float = 0.95) -> dict:
     """{'n', 'mean', 'std', 'ci_low', 'ci_high', 'half_width'} over the finite ``values``."""
     if not 0.0 < level < 1.0:
@@ -28,7 +35,7 @@ def mean_ci(values, level: float = 0.95) -> dict:
     if n < 2:
         return out
     std = float(x.std(ddof=1))
-    half = float(_st.t.ppf(0.5 + level / 2.0, n - 1)) * std / math.sqrt(n)
+    half = t_half_width(std, n, level)
     out.update(std=std, ci_low=mean - half, ci_high=mean + half, half_width=half)
     return out
 

@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
-from .fmu_binary import replace_members
+from .binary import replace_members
 
 # unit -> SI base-unit exponents (kg, m, s, rad)
 UNITS = {

@@ -27,7 +27,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-SCENE_DIR = Path(__file__).resolve().parent / "scenes"
+SCENE_DIR = Path(__file__).resolve().parents[1] / "scenes"  # master/scenes, shipped as package data
 
 
 class SceneError(ValueError):
@@ -89,7 +89,7 @@ SCHEMA = {
         "record_start_s": NONNEG,
         "record_end_s": NONNEG,
     },
-    "soil": None,  # from soil_fmu.config.PARAMETERS (see _core_tables)
+    "soil": None,  # from soil_fmu.config.PARAMETERS (see core_tables)
     "structure": None,  # from frame_fmu.config.PARAMETERS
     "sweep": {"key": _string, "values": None},
     "outputs": {"signals": None},
@@ -108,7 +108,7 @@ _SOIL_FROM_BEDROCK = (
 )  # fmt: skip
 
 
-def _core_tables():
+def core_tables():
     """The FMUs' parameter tables (imported lazily: the cores load numba)."""
     from frame_fmu.config import PARAMETERS as FRAME_PARAMETERS
     from soil_fmu.config import PARAMETERS as SOIL_PARAMETERS
@@ -173,14 +173,6 @@ FRAME_SIGNALS = tuple(
     f"node{j}.{q}" for j in range(1, 5) for q in ("displacement", "velocity", "acceleration")
 ) + ("base_reaction_force",)
 BEDROCK_SIGNALS = ("bedrock_acceleration",)
-UNITS = {"acceleration": "m/s2", "velocity": "m/s", "displacement": "m", "force": "N", "ratio": "-"}
-
-
-def unit_of(signal: str) -> str:
-    for key, unit in UNITS.items():
-        if signal.endswith(key):
-            return unit
-    return "-"
 
 
 @dataclass
@@ -287,7 +279,7 @@ def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None
     rec = plan.bedrock.get("record_file")
     if rec and base_dir is not None and not Path(rec).is_absolute():
         plan.bedrock["record_file"] = str((Path(base_dir) / rec).resolve())
-    soil_table, frame_table = _core_tables()
+    soil_table, frame_table = core_tables()
     if "soil" in data:
         plan.soil = _check_params("soil", soil_table, data["soil"])
     if "structure" in data:

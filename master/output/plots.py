@@ -1,12 +1,12 @@
 """PNG plots of a run (matplotlib, headless)."""
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
-from .signals import fourier_ratio
+from master.analysis.signals import fourier_ratio
+from master.analysis.stats import t_half_width
 
 
 def _plt():
@@ -200,11 +200,10 @@ def _axis_positions(values):
         return list(range(len(values))), [str(v) for v in values]
 
 
-def plot_study(study, out_dir: Path, records: dict, points: list[dict], metrics: list[str]) -> list[Path]:
+def plot_study(study, out_dir: Path, points: list[dict], metrics: list[str], ensembles: list) -> list[Path]:
     """Each metric against each axis (mean and 95 % CI band, a line per value of the other
-    axes), and the ensemble of surface accelerograms per point (members, mean, band)."""
-    from .study import read_series
-
+    axes), and the ensembles of surface accelerograms (members, mean, band): ``ensembles`` is
+    a list of (title, [(time [s], surface acceleration [m/s2]), ...]), at most 6 drawn."""
     plt = _plt()
     files = []
     for axis in study.axes:
@@ -240,25 +239,11 @@ def plot_study(study, out_dir: Path, records: dict, points: list[dict], metrics:
         fig.savefig(path, dpi=110)
         plt.close(fig)
         files.append(path)
-    folder = out_dir / "members"
-    # Structures share their soil run: one panel per soil point (the non-structure axes).
-    shown, seen = [], set()
-    for p in points:
-        soil_point = {k: v for k, v in p["point"].items() if not k.startswith("structure.")}
-        if p["ok"] and json.dumps(soil_point, sort_keys=True, default=str) not in seen:
-            seen.add(json.dumps(soil_point, sort_keys=True, default=str))
-            shown.append({**p, "point": soil_point, "full": p["point"]})
-    shown = shown[:6]
+    shown = ensembles[:6]
     if shown:
         fig, axes = plt.subplots(len(shown), 1, figsize=(8, 2.4 * len(shown)), squeeze=False, sharex=True)
         drawn = False
-        for ax, p in zip(axes[:, 0], shown, strict=True):
-            series = []
-            for m in study.members:
-                if m.point == p["full"] and records.get(m.key, {}).get("status") == "ok":
-                    s = read_series(folder, m.key)
-                    if s is not None and "surface_acceleration" in s:
-                        series.append((s["time_s"], s["surface_acceleration"]))
+        for ax, (label, series) in zip(axes[:, 0], shown, strict=True):
             if not series:
                 continue
             drawn = True
@@ -270,13 +255,10 @@ def plot_study(study, out_dir: Path, records: dict, points: list[dict], metrics:
             mean = a.mean(axis=0)
             ax.plot(t, mean, "k", lw=1, label=f"mean of {len(a)}")
             if len(a) > 1:
-                from scipy import stats as st
-
-                half = st.t.ppf(0.975, len(a) - 1) * a.std(axis=0, ddof=1) / np.sqrt(len(a))
+                half = t_half_width(a.std(axis=0, ddof=1), len(a))
                 ax.fill_between(
                     t, mean - half, mean + half, color="C0", alpha=0.3, lw=0, label="95 % CI of the mean"
                 )
-            label = ", ".join(f"{k}={v}" for k, v in p["point"].items()) or "base scene"
             ax.set(ylabel="surface acc. [m/s2]", title=label)
             ax.title.set_fontsize(9)
             ax.legend(fontsize=7, loc="upper right")
@@ -331,3 +313,63 @@ def plot_identification(result: dict, path: Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_accuracy_pareto(result: dict, path: Path) -> Path:
+    """Error against cost: each accuracy knob's largest relative error against its wall time."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    knobs = dict.fromkeys(r["knob"] for r in result["table"])
+    for knob in knobs:
+        # The reference run of each ladder has error 0 by construction: it is not a point.
+        rows = [
+            r for r in result["table"] if r["knob"] == knob and r.get("err") and max(r["err"].values()) > 0
+        ]
+        x = [r["wall_s"] for r in rows]
+        y = [max(r["err"].values()) for r in rows]
+        ax.loglog(x, y, "o-", label=knob)
+    ax.set(
+        xlabel="wall time per run [s]",
+        ylabel="largest relative error [-]",
+        title=f"{result['scene']}: error against cost",
+    )
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_reproduce(runs: dict, column_ratios, presets, top: str, col_peaks, out_dir: Path) -> None:
+    """The paper reproduction's figures: column peak against a/h, accelerograms, frame per preset."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    ax.plot(column_ratios, np.array(col_peaks) * 1e6, "o-")
+    ax.set(
+        xlabel="crack depth ratio a/h",
+        ylabel="peak tip displacement [um]",
+        title="Column on dense sand (Fig. 5)",
+    )
+    fig.tight_layout()
+    fig.savefig(out_dir / "peak_vs_ah.png", dpi=120)
+    plt.close(fig)
+    d = runs["dense"]
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(d.time_s, d.signals["surface_acceleration"], lw=0.6, label="surface (accelerogram 2)")
+    ax.plot(d.time_s, d.signals["bedrock_acceleration"], lw=0.8, label="bedrock (accelerogram 1)")
+    ax.set(xlabel="time [s]", ylabel="acceleration [m/s2]", title="Dense deposit (Fig. 4)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out_dir / "accelerograms.png", dpi=120)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for p in presets:
+        ax.plot(runs[p].time_s, runs[p].signals[f"frame_damaged/{top}.displacement"] * 1e3, lw=0.7, label=p)
+    b = runs["bedrock"]
+    ax.plot(b.time_s, b.signals[f"frame_damaged/{top}.displacement"] * 1e3, "k", lw=0.7, label="bedrock only")
+    ax.set(xlabel="time [s]", ylabel="top floor displacement [mm]", title="Damaged frame (Figs 7, 10, 11)")
+    ax.legend(ncol=4, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_dir / "frame_presets.png", dpi=120)
+    plt.close(fig)

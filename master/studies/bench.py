@@ -113,9 +113,9 @@ def _arrays_mb(sys_) -> float:
 
 
 def fmu_overhead(scene="default", duration_s: float | None = None) -> dict:
-    from master import scene as scenes
-    from master.cosim import run_cosim
-    from master.monolithic import run_monolithic
+    from master.cosim import scene as scenes
+    from master.cosim.monolithic import run_monolithic
+    from master.cosim.run import run_cosim
 
     plan = scenes.load(scene)
     if duration_s:

@@ -15,7 +15,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-FMU_DIR = Path(__file__).resolve().parent.parent / "fmus"
+FMU_DIR = Path(__file__).resolve().parents[2] / "fmus"  # the checkout's fmus/
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,7 @@ BUNDLED = {"frame_fmu": ("sandframe_common", "frame_fmu"), "soil_fmu": ("sandfra
 REQUIRED = {"frame_fmu": ("numpy", "scipy"), "soil_fmu": ("numpy", "numba")}
 SOIL = FmuSpec("SoilDeposit", "soil_fmu", "sandframe_soil_slave")
 SPECS = {spec.model_name: spec for spec in (FRAME, SOIL)}
-BUILD_STEPS = ("build.py", "fmu_units.py", "fmu_binary.py")
+BUILD_STEPS = ("build.py", "units.py", "binary.py")
 
 
 def package_dir(package: str) -> Path:
@@ -81,7 +81,7 @@ def build_fmu(spec: FmuSpec, dest: Path | None = None, layout: dict | None = Non
 
     dest = Path(dest) if dest is not None else fmu_path(spec)
     proc = subprocess.run(
-        [sys.executable, "-m", "master.build", spec.model_name, str(dest), json.dumps(layout or {})],
+        [sys.executable, "-m", "master.fmu.build", spec.model_name, str(dest), json.dumps(layout or {})],
         capture_output=True,
         text=True,
     )
@@ -92,8 +92,8 @@ def build_fmu(spec: FmuSpec, dest: Path | None = None, layout: dict | None = Non
     needed = f"binaries/linux64/{spec.model_name}.so"
     if needed not in names or "resources/pythonfmu/fmi2slave.py" not in names:
         raise RuntimeError(f"built {dest} lacks {needed} or the pythonfmu sources")
-    from .fmu_binary import fix_exit_fault
-    from .fmu_units import add_units
+    from .binary import fix_exit_fault
+    from .units import add_units
 
     add_units(dest)  # units the FMI way (pythonfmu 0.7 cannot declare them)
     fix_exit_fault(dest)  # pythonfmu 0.7's Linux binary frees its state twice at exit

@@ -1,13 +1,17 @@
-"""A run's folder: results.csv (units in the header), summary.json, plots."""
+"""A run's folder: results.csv (units in the header), summary.json, plots; and read back."""
 
 import json
-import os
 from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 
-from .scene import unit_of
+from master.analysis.signals import unit_of
+from master.analysis.site import MIN_SAMPLES, depth_profile, site_response, steady_from, window_metrics
+from sandframe_common.atomic import atomic_write
+from sandframe_common.motion import ramp_seconds
+
+from .plots import plot_run, plot_site
 
 
 def new_run_dir(root: Path, name: str) -> Path:
@@ -27,14 +31,14 @@ def new_run_dir(root: Path, name: str) -> Path:
             k += 1
 
 
-def _finite_or_none(x):
+def finite_or_none(x):
     """JSON has no NaN or infinity: a non-finite number is written as null."""
     if isinstance(x, float | np.floating):
         return float(x) if np.isfinite(x) else None
     if isinstance(x, dict):
-        return {k: _finite_or_none(v) for k, v in x.items()}
+        return {k: finite_or_none(v) for k, v in x.items()}
     if isinstance(x, list | tuple | np.ndarray):
-        return [_finite_or_none(v) for v in x]
+        return [finite_or_none(v) for v in x]
     return x
 
 
@@ -74,15 +78,11 @@ def summary(result) -> dict:
     if site is not None:
         out["site_response"] = site
     out.update(start_and_steady(result))
-    return _finite_or_none(out)
+    return finite_or_none(out)
 
 
 def start_and_steady(result) -> dict:
     """How the bedrock motion started, and every metric over the steady window."""
-    from sandframe_common.motion import ramp_seconds
-
-    from .site import depth_profile, steady_from, window_metrics
-
     b = result.plan.bedrock
     kind, cycles = b.get("kind", "displacement"), int(b.get("ramp_cycles", 0))
     t_ramp = ramp_seconds(kind, cycles, float(b.get("frequency_hz", 20.0)))
@@ -118,8 +118,6 @@ def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = Non
     """Transfer function, response spectra and Arias intensity of a run with soil, and its
     depth profile where ``geometry`` (the run's info: probe heights) says it measured one;
     None when the run has no surface and bedrock record, or one too short or not finite."""
-    from .site import MIN_SAMPLES, depth_profile, site_response
-
     s, b = signals.get("surface_acceleration"), signals.get("bedrock_acceleration")
     if (
         s is None
@@ -164,34 +162,46 @@ def read_run(run_dir: Path) -> tuple[np.ndarray, dict[str, np.ndarray], dict]:
     return table[:, 0], {n: table[:, k] for k, n in enumerate(names) if k > 0}, summ
 
 
-def _atomic_write(path: Path, write) -> None:
-    """``write(tmp_path)`` then rename: a reader never sees half a file. A failure (a full
-    disk, a read-only folder) leaves no file behind and is raised naming ``path``, not the
-    temporary file the user never asked for."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except OSError as err:
-        raise OSError(err.errno, f"{err.strerror or err} (nothing written)", str(path)) from err
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 def write_run(result, out_dir: Path, plots: bool = True) -> Path:
     out_dir = Path(out_dir)
     names = list(result.signals)
     header = ",".join(["time [s]"] + [f"{s} [{unit_of(s)}]" for s in names])
     table = np.column_stack([result.time_s] + [result.signals[s] for s in names])
-    _atomic_write(
+    atomic_write(
         out_dir / "results.csv",
         lambda p: np.savetxt(p, table, delimiter=",", header=header, comments="", fmt="%.10g"),
     )
     summ = summary(result)
     text = json.dumps(summ, indent=2, allow_nan=False)
-    _atomic_write(out_dir / "summary.json", lambda p: p.write_text(text))
+    atomic_write(out_dir / "summary.json", lambda p: p.write_text(text))
     if plots and result.time_s.size > 1:
-        from .plots import plot_run
-
         plot_run(result, out_dir, summary=summ)
     return out_dir
+
+
+def recompute_site_response(run_dir: Path, analysis: dict) -> tuple[dict, list[Path]]:
+    """``sandframe report``: a finished run's site response (and depth profiles) computed again
+    from its results.csv with ``analysis`` (damping, smoothing_b); summary.json and the site
+    plots updated. Returns (site_response, the PNGs written)."""
+    run_dir = Path(run_dir)
+    try:
+        t_s, signals, summ = read_run(run_dir)
+    except ValueError as err:
+        raise ValueError(f"report: {err}") from None
+    site = site_summary(t_s, signals, analysis, geometry=summ)
+    if site is None:
+        raise ValueError(
+            f"report: {run_dir} has no finite surface and bedrock accelerations of at least {MIN_SAMPLES} "
+            "samples (a site-response run records both)"
+        )
+    summ["site_response"] = site
+    steady = summ.get("steady") or {}
+    t_steady = steady.get("steady_from_s")
+    if t_steady is not None and "depth_profile" in site:
+        steady["depth_profile"] = depth_profile(t_s, signals, summ, t_steady)
+    text = json.dumps(finite_or_none(summ), indent=2, allow_nan=False)
+    atomic_write(run_dir / "summary.json", lambda p: p.write_text(text))
+    pngs = plot_site(
+        site, run_dir, summ.get("scene", run_dir.name), steady_profile=steady.get("depth_profile")
+    )
+    return site, pngs

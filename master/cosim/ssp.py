@@ -12,7 +12,8 @@ from xml.sax.saxutils import quoteattr
 
 from fmpy import read_model_description
 
-from .build import FRAME, SOIL, ensure_fmu
+from master.fmu.build import FRAME, SOIL, ensure_fmu
+
 from .scene import Plan, SceneError
 
 SSD_NS = (

@@ -21,9 +21,10 @@ inversion needs hundreds of eigen-solutions, not a co-simulation.
 """
 
 import math
-from pathlib import Path
 
 import numpy as np
+
+from .site import h1_estimate, sample_step
 
 RESOLVE_STEP = 0.02  # the a/h change the data must resolve
 PEAK_PROMINENCE = 2.0  # natural-log prominence of a spectral peak taken as a mode
@@ -183,9 +184,7 @@ def estimate_frequencies(t_s, floors: list, n_modes: int, base=None, excitation_
     averaged; then the excitation frequency and its harmonics (+- 2 bins) are left out."""
     from scipy import signal
 
-    from .site import _step
-
-    h = _step(t_s)
+    h = sample_step(t_s)
     n = len(t_s)
     nperseg = nperseg or max(64, 2 ** int(math.floor(math.log2(max(n // 4, 64)))))
     nperseg = min(nperseg, n)
@@ -194,9 +193,8 @@ def estimate_frequencies(t_s, floors: list, n_modes: int, base=None, excitation_
     for acc in floors:
         acc = np.asarray(acc, dtype=float)
         if base is not None:
-            f, pxy = signal.csd(np.asarray(base, dtype=float), acc, fs=fs, nperseg=nperseg)
-            _, pxx = signal.welch(np.asarray(base, dtype=float), fs=fs, nperseg=nperseg)
-            v = np.abs(pxy) / np.maximum(pxx, 1e-30 * max(pxx.max(), 1e-300))
+            f, h1, _, _ = h1_estimate(np.asarray(base, dtype=float), acc, fs, nperseg)
+            v = np.abs(h1)
             spectra.append(v / max(v[1:].max(), 1e-300))
         else:
             f, p = signal.welch(acc, fs=fs, nperseg=nperseg)
@@ -226,27 +224,23 @@ def estimate_frequencies(t_s, floors: list, n_modes: int, base=None, excitation_
     }
 
 
-def from_run(
-    run_dir: Path, n_modes: int, output_only: bool = False, excitation_hz: float | None = None, nperseg=None
+def frequencies_from_run(
+    t_s,
+    signals: dict,
+    n_modes: int,
+    output_only: bool = False,
+    excitation_hz: float | None = None,
+    nperseg=None,
+    where: str = "the run",
 ) -> dict:
-    """Frequencies estimated from a finished run's recorded floor accelerations."""
-    from .recorder import read_run
-
-    run_dir = Path(run_dir)
-    try:
-        t_s, signals, summary = read_run(run_dir)
-    except ValueError as err:
-        raise ValueError(f"identify: {err}") from None
+    """Frequencies estimated from a run's recorded floor accelerations (``signals`` by name):
+    floor/base H1 peaks with the surface (or bedrock) record as the base, or output-only."""
     floors = [v for name, v in signals.items() if name.startswith("node") and name.endswith(".acceleration")]
     if not floors:
-        raise ValueError(f"identify: {run_dir} recorded no floor accelerations (nodeN.acceleration)")
+        raise ValueError(f"identify: {where} recorded no floor accelerations (nodeN.acceleration)")
     base = None
     for key in ("surface_acceleration", "bedrock_acceleration"):
         if key in signals and not output_only:
             base = signals[key]
             break
-    est = estimate_frequencies(t_s, floors, n_modes, base=base, excitation_hz=excitation_hz, nperseg=nperseg)
-    return est | {
-        "run": str(run_dir),
-        "scene": summary.get("scene"),
-    }
+    return estimate_frequencies(t_s, floors, n_modes, base=base, excitation_hz=excitation_hz, nperseg=nperseg)

@@ -8,7 +8,7 @@ with ``run_cosim`` measures what the co-simulation layer costs and changes.
 import math
 import time
 
-from .cosim import Loop, Result, split_signals
+from .loop import Loop, Result, split_signals
 from .scene import Plan, is_soil_signal
 
 

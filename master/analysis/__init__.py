@@ -1,0 +1,1 @@
+"""Pure functions on recorded signals: measures, site response, statistics, identification."""

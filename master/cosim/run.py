@@ -1,0 +1,159 @@
+"""``run_cosim``: a plan through the FMUs with fmpy, soil surface acceleration -> frame base.
+
+It knows the FMUs only through FMI (:mod:`master.cosim.component`) and steps them with the
+loop the monolithic reference (:mod:`master.cosim.monolithic`) shares (:mod:`master.cosim.loop`).
+"""
+
+import time
+from contextlib import ExitStack
+from pathlib import Path
+
+import numpy as np
+
+from master.fmu.build import FRAME, SOIL, ensure_fmu, fmu_path, is_stale
+
+from . import checkpoint as ckpt
+from .component import Component, FmuStepError
+from .interrupt import Interrupt
+from .loop import Loop, Result, frame_signals_of
+from .progress import phase
+from .scene import Plan, is_soil_signal
+
+
+def run_cosim(
+    plan: Plan,
+    progress: bool = False,
+    fmu_dir=None,
+    checkpoint: tuple | None = None,
+    resume: dict | None = None,
+    fmus: dict[str, str] | None = None,
+) -> Result:
+    """Run the plan through the FMUs with fmpy. Only the FMUs the plan needs are built and
+    instantiated; an FMU failure, a non-finite signal or Ctrl-C ends the run with the results
+    so far, marked incomplete. ``checkpoint``: (every_steps, run_dir) writes the FMUs' states
+    and the recording there (master.cosim.checkpoint); ``resume``: a checkpoint read back, to go on
+    from."""
+    t_wall = time.perf_counter()
+    soil_sig = [s for s in plan.signals if is_soil_signal(s)] if plan.soil is not None else []
+    names, info = [], {}
+    where = {"fmu_dir": fmu_dir} if fmu_dir else {}
+
+    def fmu(spec):
+        return Path(fmus[spec.model_name]) if fmus else ensure_fmu(spec, **where)
+
+    def failed(message, interrupted=False):
+        return Result(plan, np.zeros(0), {}, complete=False, message=message, instantiated=names,
+                      wall_s=time.perf_counter() - t_wall, info=info, interrupted=interrupted)  # fmt: skip
+
+    t0 = 0.0 if plan.start_from is None else round(plan.start_from[1] / plan.step_s) * plan.step_s
+    with ExitStack() as stack:
+        soil, frames = None, []
+        try:
+            # Build what is missing before any FMU runs in this process (see master.fmu.build.build_fmu).
+            with phase("building FMUs", progress and not fmus and _needs_build(plan, where)):
+                if plan.soil is not None:
+                    fmu(SOIL)
+                if plan.structures:
+                    fmu(FRAME)
+            if plan.soil is not None:
+                with phase("starting the soil FMU (deposit from the cache, or settled now)", progress):
+                    soil = stack.enter_context(Component(fmu(SOIL), "soil", plan.soil_parameters(), t0))
+                names.append("SoilDeposit")
+                dem = soil.get(["dt_used_s", "stability_limit_s", "settled_height_m"])
+                info.update(
+                    dem_dt_s=dem[0],
+                    dem_stability_limit_s=dem[1],
+                    settled_height_m=dem[2],
+                    n_grains=int(soil._fmu.getInteger(soil.vr(["grains_total"]))[0]),
+                    mass_model=plan.soil.get("mass_model", "sphere"),
+                )
+                if plan.n_probes:  # where the depth profile's points are
+                    heights = [f"probe{k}_height_m" for k in range(1, plan.n_probes + 1)]
+                    info["probe_heights_m"] = soil.get(heights)
+                    info["surface_band_height_m"] = soil.get(["surface_band_height_m"])[0]
+            for label, params in plan.structures.items():
+                inst = f"frame[{label}]" if label else "frame"
+                frame = stack.enter_context(Component(fmu(FRAME), inst, params, t0))
+                names.append("CrackedFrame")
+                modes = [v for v in frame.variables if v.startswith("frequency_mode")]
+                info.setdefault("frequencies_hz", {})[label or "structure"] = frame.get(modes)
+                frames.append((frame, frame_signals_of(plan, label, frame.outputs())))
+        except FmuStepError as err:
+            if Interrupt.requested:  # Ctrl-C while an FMU settled: it refused the call
+                return failed(
+                    f"interrupted by the user (Ctrl-C) while the FMUs started: {err}", interrupted=True
+                )
+            return failed(str(err))
+        except KeyboardInterrupt:
+            return failed("interrupted by the user (Ctrl-C) while the FMUs started", interrupted=True)
+        signals = tuple(soil_sig) + (("bedrock_acceleration",) if plan.soil is None and
+                                      "bedrock_acceleration" in plan.signals else ())  # fmt: skip
+        signals += tuple(k for _, pairs in frames for k, _ in pairs)
+        loop = Loop(plan, signals, progress)
+        soil_keys = soil_sig + ["surface_acceleration"]
+        soil_vr = soil.vr(soil_keys) if soil else None
+
+        def soil_get():
+            return dict(zip(soil_keys, soil.get_real(soil_vr), strict=True))
+
+        def make(frame, pairs):
+            vr_out = frame.vr([v for _, v in pairs])
+            vr_in = frame.vr(["base_acceleration"])
+            keys = [k for k, _ in pairs]
+
+            def step(t, h, a):
+                frame.set_real(vr_in, [a], t)
+                frame.do_step(t, h)
+
+            def get():
+                return dict(zip(keys, frame.get_real(vr_out), strict=True))
+
+            return step, get
+
+        components = ([soil] if soil else []) + [f for f, _ in frames]
+        if plan.start_from is not None:  # a fork: the soil from a saved state, structures from rest
+            run_dir, t_fork = plan.start_from
+            fork = ckpt.read(run_dir, t_fork, plan.step_s)
+            blob = fork["fmus"].get("soil")
+            if soil is None or blob is None:
+                raise ValueError(f"run.start_from: {fork['path']} holds no soil state for this scene's soil")
+            soil.set_state_bytes(blob)
+            loop = Loop(plan, signals, progress, k0=fork["k"])
+            info["start_from"] = {"checkpoint": fork["path"], "t_s": fork["t_s"]}
+        if resume is not None:
+            for comp in components:
+                blob = resume["fmus"].get(comp.name)
+                if blob is None:
+                    raise ValueError(f"resume: the checkpoint has no state for FMU instance {comp.name!r}")
+                comp.set_state_bytes(blob)
+            loop.restore(resume["loop"])
+            info["resumed_from_t_s"] = resume["t_s"]
+        save = None
+        if checkpoint is not None:
+            every, run_dir = checkpoint
+
+            def save(k, loop_state):
+                ckpt.write(
+                    run_dir, k, k * plan.step_s, loop_state, {c.name: c.state_bytes() for c in components}
+                )
+
+            save = (every, save)
+        t_loop = time.perf_counter()
+        info["startup_wall_s"] = t_loop - t_wall  # building, instantiation, the deposit
+        try:
+            complete, message, interrupted = loop.run(
+                soil.do_step if soil else None,
+                soil_get if soil else None,
+                [make(f, pairs) for f, pairs in frames],
+                checkpoint=save,
+            )
+        except FmuStepError as err:
+            complete, message, interrupted = False, str(err), Interrupt.requested
+        info["stepping_wall_s"] = time.perf_counter() - t_loop
+        return loop.result(complete, message, interrupted, wall_s=time.perf_counter() - t_wall,
+                           instantiated=names, info=info)  # fmt: skip
+
+
+def _needs_build(plan: Plan, where: dict) -> bool:
+    specs = ([SOIL] if plan.soil is not None else []) + ([FRAME] if plan.structures else [])
+    return any(is_stale(s, fmu_path(s, **({"fmu_dir": where["fmu_dir"]} if where else {}))) for s in specs)

@@ -1,0 +1,1 @@
+"""What a run leaves: the run folder (written and read back) and the plots (data in, PNG out)."""

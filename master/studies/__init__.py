@@ -1,0 +1,1 @@
+"""Many runs: study members and their executor (Dask), accuracy ladders, the paper's tables, bench."""

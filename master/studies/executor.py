@@ -1,0 +1,255 @@
+"""Running a study's jobs: serially, on a local Dask cluster, or on any cluster by its address.
+
+Members run as normal co-simulations through the FMUs, each inside a Dask worker: by default a
+LocalCluster of processes, one per core, one thread each (the soil FMU then runs single
+threaded: OpenMP-threaded runs side by side collapse on a small machine); ``scheduler`` any
+existing cluster; ``serial`` in this process. The driver builds the FMUs once and sends their
+bytes to the workers as a task's result, so a worker on another machine needs the installed
+package, not this checkout, and never builds. Each distinct deposit is settled once (a task of
+its own) before the members that use it start.
+"""
+
+import hashlib
+import math
+import os
+import sys
+import time
+import traceback
+from contextlib import contextmanager
+from pathlib import Path
+
+from master.cosim.component import Component
+from master.cosim.interrupt import Interrupt, interruptible
+from master.cosim.run import run_cosim
+from master.fmu.build import FRAME, SOIL, ensure_fmu
+from master.output.rundir import summary
+from sandframe_common.bootstrap import cache_root
+
+from .members import Member, job_plan, key_hash
+
+
+def _fmu_files(fmus: dict[str, bytes]) -> dict[str, str]:
+    """The driver's FMUs as files in this machine's cache (written once, atomically)."""
+    out = {}
+    for model, blob in fmus.items():
+        folder = cache_root() / "fmus" / hashlib.sha256(blob).hexdigest()[:16]
+        path = folder / f"{model}.fmu"
+        if not path.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            tmp = folder / f".{model}.{os.getpid()}.tmp"
+            tmp.write_bytes(blob)
+            os.replace(tmp, path)
+        out[model] = str(path)
+    return out
+
+
+def settle_deposit(job: dict, fmus: dict[str, bytes]) -> str:
+    """Settle (or find in the cache) the deposit of a job's soil, through the soil FMU."""
+    try:
+        plan = job_plan(job)
+        if plan.soil is None:
+            return "no soil"
+        path = _fmu_files({"SoilDeposit": fmus["SoilDeposit"]})["SoilDeposit"]
+        with Component(Path(path), "soil", plan.soil_parameters()):
+            pass
+        return "settled"
+    except Exception as err:  # noqa: BLE001 - the job reports it with the member
+        return f"settling failed: {err}"
+
+
+def _fmus_task(fmus: dict[str, bytes]) -> dict[str, bytes]:
+    return fmus
+
+
+def run_job(job: dict, fmus: dict[str, bytes], _settled=None) -> dict:
+    """One co-simulation (a soil run and its structures). Never raises: a failure is an outcome."""
+    t0, started, cpu0 = time.perf_counter(), time.time(), time.process_time()
+    try:
+        plan = job_plan(job)
+        result = run_cosim(plan, progress=False, fmus=_fmu_files(fmus))
+        info = summary(result)
+        ok = bool(info["complete"])
+        return {
+            "status": "ok" if ok else ("interrupted" if result.interrupted else "failed"),
+            "message": "" if ok else info["message"],
+            "time_s": result.time_s,
+            "signals": result.signals,
+            "info": {
+                k: info.get(k)
+                for k in (
+                    "n_grains",
+                    "dem_dt_s",
+                    "settled_height_m",
+                    "startup_wall_s",
+                    "stepping_wall_s",
+                    "probe_heights_m",
+                    "surface_band_height_m",
+                )  # fmt: skip
+                if k in info
+            },
+            "wall_s": time.perf_counter() - t0,
+            "worker_pid": os.getpid(),
+            "started_unix_s": started,
+            "ended_unix_s": time.time(),
+            "cpu_s": time.process_time() - cpu0,  # below wall_s: the worker waited for a core
+        }
+    except Exception as err:  # noqa: BLE001 - recorded with the member, the study goes on
+        last = traceback.format_exception_only(type(err), err)[-1].strip()
+        return {
+            "status": "failed",
+            "message": last,
+            "wall_s": time.perf_counter() - t0,
+            "worker_pid": os.getpid(),
+        }
+
+
+class Progress:
+    """Members done / total with failures and an ETA, one line per finished job."""
+
+    def __init__(self, total: int, done: int, enabled: bool, what: str = "study", unit: str = "members"):
+        self.total, self.done, self.failed, self.enabled = total, done, 0, enabled
+        self.start, self.done0 = time.perf_counter(), done
+        self.what, self.unit = what, unit
+
+    def update(self, records: list[dict]) -> None:
+        for rec in records:
+            self.done += 1
+            if rec["status"] != "ok":
+                self.failed += 1
+                print(f"sandframe: {self.unit[:-1]} {rec['key']} ({_label(rec)}) {rec['status']}: "
+                      f"{rec['message']}", file=sys.stderr)  # fmt: skip
+        if not self.enabled:
+            return
+        elapsed = time.perf_counter() - self.start
+        new = self.done - self.done0
+        eta = elapsed / new * (self.total - self.done) if new else float("nan")
+        eta_text = f", ETA {eta:.0f} s" if math.isfinite(eta) and self.done < self.total else ""
+        print(f"{self.what}: {self.done}/{self.total} {self.unit} ({self.failed} not ok), {elapsed:.0f} s"
+              f"{eta_text}", file=sys.stderr, flush=True)  # fmt: skip
+
+
+def _label(rec: dict) -> str:
+    m = Member(rec["key"], rec.get("point") or {}, rec.get("seed"), {})
+    return m.label() + (f", seed {m.seed}" if m.seed is not None else "")
+
+
+def build_fmus_bytes(needs_soil: bool, needs_frame: bool) -> dict[str, bytes]:
+    out = {}
+    if needs_soil:
+        out["SoilDeposit"] = ensure_fmu(SOIL).read_bytes()
+    if needs_frame:
+        out["CrackedFrame"] = ensure_fmu(FRAME).read_bytes()
+    return out
+
+
+def local_cluster(workers: int | None):
+    """Processes, one thread each; a worker that dies takes its task with it once, not twice."""
+    import dask
+    from distributed import LocalCluster
+
+    n = workers or os.cpu_count() or 1
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1, "distributed.worker.daemon": False}):
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                            silence_logs=40)  # fmt: skip
+
+
+@contextmanager
+def _client(workers, scheduler, futures: dict):
+    """A Dask client on ``scheduler``, or on a local cluster started (and stopped) here;
+    on the way out, whatever is still in ``futures`` is cancelled."""
+    from distributed import Client
+
+    cluster = None if scheduler else local_cluster(workers)
+    client = Client(scheduler or cluster, set_as_default=False)
+    try:
+        yield client
+    finally:
+        for fut in futures:
+            fut.cancel()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def execute(jobs: dict[str, dict], on_result, *, workers=None, scheduler=None, serial=False,
+            fmus: dict[str, bytes]) -> None:  # fmt: skip
+    """Run ``jobs`` (job key -> job) and call ``on_result(job_key, result)`` in this process as
+    each one finishes. Ctrl-C cancels what is running and raises KeyboardInterrupt."""
+    if serial:
+        with interruptible(announce=False):
+            for jkey, job in jobs.items():
+                res = run_job(job, fmus)
+                on_result(jkey, res)
+                if Interrupt.requested:
+                    raise KeyboardInterrupt
+        return
+    from distributed import as_completed
+    from distributed.scheduler import KilledWorker
+
+    futures = {}
+    with _client(workers, scheduler, futures) as client:
+        # The FMUs as a task of their own, not scattered data: scattered data dies with the
+        # workers that hold it (seen: one killed worker cancelled every member, "already
+        # forgotten"); a task's result the scheduler can compute again on a new worker.
+        blobs = client.submit(_fmus_task, fmus, key=f"fmus-{key_hash(sorted(fmus))}", pure=False)
+        settled = {}
+        for jkey, job in jobs.items():
+            if "soil" in job["data"]:
+                dkey = key_hash(job["data"]["soil"])
+                if dkey not in settled:
+                    settled[dkey] = client.submit(
+                        settle_deposit, job, blobs, key=f"settle-{dkey}", pure=False
+                    )
+                dep = settled[dkey]
+            else:
+                dep = None
+            fut = client.submit(run_job, job, blobs, dep, key=f"member-{jkey}", pure=False, retries=0)
+            futures[fut] = jkey
+        for fut in as_completed(list(futures), loop=client.loop):
+            jkey = futures[fut]
+            try:
+                res = fut.result()
+            except KilledWorker as err:
+                res = {"status": "lost", "message": f"its worker died twice ({err})"}
+            except Exception as err:  # noqa: BLE001 - run_job never raises: this is the cluster's
+                # (a cancelled future, a lost connection, a worker that cannot import sandframe):
+                # not an outcome of the member, so 'lost', and the same command runs it again
+                res = {
+                    "status": "lost",
+                    "message": traceback.format_exception_only(type(err), err)[-1].strip(),
+                }
+            on_result(jkey, res)
+
+
+def map_tasks(fn, items: dict, on_result, *, workers=None, scheduler=None, serial=False, waves=None) -> None:
+    """``on_result(key, fn(item))`` for every item, on Dask (or serially), as each finishes.
+
+    ``waves``: optional list of item-key lists run one after another (e.g. settle deposits
+    first); by default one wave. A task that raises is reported as ``{"error": message}``."""
+    waves = waves or [list(items)]
+
+    def safe(item):
+        try:
+            return fn(item)
+        except Exception as err:  # noqa: BLE001 - reported with its item
+            return {"error": traceback.format_exception_only(type(err), err)[-1].strip()}
+
+    if serial:
+        for wave in waves:
+            for key in wave:
+                on_result(key, safe(items[key]))
+        return
+    from distributed import as_completed
+
+    futures = {}
+    with _client(workers, scheduler, futures) as client:
+        for wave in waves:
+            futures.clear()
+            for k in wave:
+                futures[client.submit(safe, items[k], key=f"task-{key_hash(k)}-{k}"[:120], pure=False)] = k
+            for fut in as_completed(list(futures), loop=client.loop):
+                try:
+                    res = fut.result()
+                except Exception as err:  # noqa: BLE001 - a worker that died twice
+                    res = {"error": traceback.format_exception_only(type(err), err)[-1].strip()}
+                on_result(futures[fut], res)
