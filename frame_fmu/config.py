@@ -7,6 +7,7 @@ h = 3 m, two columns per storey). What the paper leaves open follows
 5 % damping on modes 1 and 2.
 """
 
+import math
 from dataclasses import dataclass, field
 
 from sandframe_common.errors import (
@@ -347,3 +348,31 @@ PARAMETERS = (
         "largest Newmark step inside a doStep, 0 = one step per doStep [s]",
     ),
 )
+
+# The CrackedFrame FMU's outputs. Output node j (1-based) of ``n_nodes`` is the chain DOF
+# ceil(j n_dof / n_nodes) - 1 (:func:`node_dofs`), so the last node is always the top. The
+# FMU has OUTPUT_NODES of them unless its build chose another count (its modelDescription
+# says); the adapter registers them from these tables and the monolithic reference reads the
+# same model attributes.
+OUTPUT_NODES = 4
+NODE_OUTPUTS = (  # (quantity, description, FrameModel array)
+    ("displacement", "vertical displacement relative to the base [m]", "displacement_m"),
+    ("velocity", "vertical velocity relative to the base [m/s]", "velocity_m_s"),
+    ("acceleration", "absolute vertical acceleration [m/s2]", "acceleration_m_s2"),
+)
+BASE_REACTION = (
+    "base_reaction_force",
+    "dynamic vertical force of the base on the structure, sum m_i a_i (gravity excluded) [N]",
+    "base_reaction_n",
+)
+
+
+def output_names(n_nodes: int = OUTPUT_NODES) -> tuple[str, ...]:
+    """The FMU's output variables, in modelDescription order: nodeJ.<quantity>, then the base force."""
+    nodes = tuple(f"node{j}.{q}" for j in range(1, n_nodes + 1) for q, _, _ in NODE_OUTPUTS)
+    return nodes + (BASE_REACTION[0],)
+
+
+def node_dofs(n_dof: int, n_nodes: int = OUTPUT_NODES) -> list[int]:
+    """Chain DOF (0-based) of each output node; the last one is the top."""
+    return [max(0, math.ceil((j + 1) * n_dof / n_nodes) - 1) for j in range(n_nodes)]

@@ -7,13 +7,13 @@ at every instantiate and at reset: it only registers variables. The model is bui
 ``exit_initialization_mode``. The build copies this file under a unique module name (several
 FMUs share one interpreter under fmpy), so imports here are absolute.
 
-Output nodes: the FMU has ``N_OUTPUT_NODES`` output nodes (fixed when it is built,
-default 4). Node j (1-based) is the chain DOF ceil(j n_dof / N_OUTPUT_NODES), so
-the last node is always the top; ``nodeJ.height_m`` (local) says where it is.
+Output nodes: the FMU has ``frame_fmu.config.OUTPUT_NODES`` output nodes unless its build
+chose another count (resources/frame_layout.json); their quantities come from
+``NODE_OUTPUTS`` and their DOFs from ``node_dofs`` (the last node is always the top);
+``nodeJ.height_m`` (local) says where each is.
 """
 
 import json
-import math
 import os
 
 try:  # inside an FMU: run the packages it carries, from a stable per-user copy (warm numba cache)
@@ -26,22 +26,21 @@ except ImportError:  # in-process or at build time: the installed packages
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial
 
-from frame_fmu.config import PARAMETERS
+from frame_fmu.config import BASE_REACTION, NODE_OUTPUTS, OUTPUT_NODES, PARAMETERS, node_dofs
 from sandframe_common.fmi_slave import GuardedSlave
 
 LAYOUT_FILE = "frame_layout.json"
-DEFAULT_OUTPUT_NODES = 4
 
 
 def _read_layout(resources) -> int:
     """Output-node count from the FMU's resources (the default without a resources folder)."""
     if not resources:
-        return DEFAULT_OUTPUT_NODES
+        return OUTPUT_NODES
     try:
         with open(os.path.join(resources, LAYOUT_FILE)) as fh:
             return int(json.load(fh)["output_nodes"])
     except (OSError, ValueError, KeyError, TypeError):
-        return DEFAULT_OUTPUT_NODES
+        return OUTPUT_NODES
 
 
 class CrackedFrame(GuardedSlave):
@@ -62,13 +61,11 @@ class CrackedFrame(GuardedSlave):
         self.n_out = _read_layout(self.resources)
         self.base_acceleration = 0.0
         self.base_reaction_force = 0.0
-        self._disp = [0.0] * self.n_out
-        self._vel = [0.0] * self.n_out
-        self._acc = [0.0] * self.n_out
+        # node values by quantity (NODE_OUTPUTS), heights and frequencies: one slot per node
+        self._node = {q: [0.0] * self.n_out for q, _, _ in NODE_OUTPUTS}
         self._height = [0.0] * self.n_out
         self._freq = [0.0] * self.n_out
         self._node_dof = list(range(self.n_out))
-
         self.register_variable(
             Real(
                 "base_acceleration",
@@ -79,68 +76,34 @@ class CrackedFrame(GuardedSlave):
         out = dict(
             causality=Fmi2Causality.output, variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact
         )
-        for j in range(self.n_out):
-            tag = f"node{j + 1}"
-            self.register_variable(
-                Real(
-                    f"{tag}.displacement",
-                    description=(f"output node {j + 1}: vertical displacement relative to the base [m]"),
-                    getter=lambda j=j: self._disp[j],
-                    **out,
-                ),
-                nested=False,
-            )
-            self.register_variable(
-                Real(
-                    f"{tag}.velocity",
-                    description=(f"output node {j + 1}: vertical velocity relative to the base [m/s]"),
-                    getter=lambda j=j: self._vel[j],
-                    **out,
-                ),
-                nested=False,
-            )
-            self.register_variable(
-                Real(
-                    f"{tag}.acceleration",
-                    description=(f"output node {j + 1}: absolute vertical acceleration [m/s2]"),
-                    getter=lambda j=j: self._acc[j],
-                    **out,
-                ),
-                nested=False,
-            )
-        self.register_variable(
-            Real(
-                "base_reaction_force",
-                description=(
-                    "dynamic vertical force of the base on the structure, sum m_i a_i (gravity excluded) [N]"
-                ),
-                **out,
-            )
-        )
         local = dict(
             causality=Fmi2Causality.local, variability=Fmi2Variability.fixed, initial=Fmi2Initial.calculated
         )
         for j in range(self.n_out):
-            self.register_variable(
-                Real(
-                    f"node{j + 1}.height_m",
-                    description=(f"output node {j + 1}: height above the base [m]"),
-                    getter=lambda j=j: self._height[j],
-                    **local,
-                ),
-                nested=False,
-            )
-            self.register_variable(
-                Real(
-                    f"frequency_mode{j + 1}_hz",
-                    description=(
-                        f"natural frequency of mode {j + 1} (0 if the structure has fewer modes) [Hz]"
+            for q, desc, _ in NODE_OUTPUTS:
+                getter = lambda j=j, v=self._node[q]: v[j]  # noqa: E731
+                self.register_variable(
+                    Real(
+                        f"node{j + 1}.{q}", description=f"output node {j + 1}: {desc}", getter=getter, **out
                     ),
-                    getter=lambda j=j: self._freq[j],
-                    **local,
-                ),
-                nested=False,
+                    nested=False,
+                )
+        self.register_variable(Real(BASE_REACTION[0], description=BASE_REACTION[1], **out))
+        for j in range(self.n_out):
+            height = (
+                f"node{j + 1}.height_m",
+                f"output node {j + 1}: height above the base [m]",
+                self._height,
             )
+            freq = (
+                f"frequency_mode{j + 1}_hz",
+                f"natural frequency of mode {j + 1} (0 if the structure has fewer modes) [Hz]",
+                self._freq,
+            )
+            for name, desc, values in (height, freq):
+                self.register_variable(
+                    Real(name, description=desc, getter=lambda j=j, v=values: v[j], **local), nested=False
+                )
 
     # -- lifecycle -------------------------------------------------------------------------
     def build_model(self, values: dict):
@@ -148,8 +111,7 @@ class CrackedFrame(GuardedSlave):
         from frame_fmu.model import FrameModel
 
         model = FrameModel(StructureConfig.from_parameters(values))
-        n = model.n_dof
-        self._node_dof = [max(0, math.ceil((j + 1) * n / self.n_out) - 1) for j in range(self.n_out)]
+        self._node_dof = node_dofs(model.n_dof, self.n_out)
         freq = model.modal.frequency_hz
         for j in range(self.n_out):
             self._height[j] = float(model.chain.height_m[self._node_dof[j]])
@@ -158,12 +120,11 @@ class CrackedFrame(GuardedSlave):
 
     def publish(self):
         m = self.model
-        x, v, a = m.displacement_m, m.velocity_m_s, m.acceleration_m_s2
-        for j, dof in enumerate(self._node_dof):
-            self._disp[j] = float(x[dof])
-            self._vel[j] = float(v[dof])
-            self._acc[j] = float(a[dof])
-        self.base_reaction_force = m.base_reaction_n
+        for q, _, attr in NODE_OUTPUTS:
+            values, slots = getattr(m, attr), self._node[q]
+            for j, dof in enumerate(self._node_dof):
+                slots[j] = float(values[dof])
+        self.base_reaction_force = getattr(m, BASE_REACTION[2])
 
     def step(self, t: float, h: float) -> None:
         self.model.advance(t, h, float(self.base_acceleration))

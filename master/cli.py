@@ -220,7 +220,7 @@ def cmd_accuracy(args) -> int:
     plan = scenes.load(args.scene)
     target = float(args.target.rstrip("%")) / (100.0 if args.target.endswith("%") else 1.0)
     if args.duration:
-        plan.duration_s = args.duration
+        plan = plan.with_changes(duration_s=args.duration)
     if args.seeds is not None:
         from master.studies.accuracy import seeds_study, write_seeds
 

@@ -82,6 +82,10 @@ def harmonic_mean_acceleration(
 
 
 MAX_RAMP_CYCLES = 1000
+# The paper's bedrock motion, the default of the soil FMU and of a scene: A sin(2 pi f t) in
+# displacement with A = 4e-4 m at f = 20 Hz (peak acceleration 6.3 m/s2).
+DEFAULT_AMPLITUDE = 4e-4  # [m]
+DEFAULT_FREQUENCY_HZ = 20.0
 MAX_BASE_ACCELERATION_M_S2 = 1.0e4  # 1000 g: two orders above any recorded earthquake
 MAX_FREQUENCY_HZ = 1.0e5
 BASE_KINDS = ("displacement", "velocity", "acceleration", "record", "input", "none")

@@ -84,10 +84,18 @@ def coerce(param: Param, value, path: str | None = None):
     return tuple(out)
 
 
+def did_you_mean(given, names, form: str = "'{}'") -> str:
+    """' (did you mean 'x'?)' for the closest of ``names`` to ``given``, or '' when none is
+    close; ``form`` shapes the suggestion (e.g. "'[{}]'" for a section, "'soil.{}'")."""
+    near = difflib.get_close_matches(str(given), [str(n) for n in names], n=1)
+    return f" (did you mean {form.format(near[0])}?)" if near else ""
+
+
 def unknown_key(path: str, key: str, names) -> ConfigError:
-    near = difflib.get_close_matches(str(key), list(names), n=1)
-    hint = f" (did you mean '{near[0]}'?)" if near else ""
-    return ConfigError(f"{path}{key} is not a known key{hint}; allowed: {', '.join(names)}")
+    """The error for a key that is not in a parameter table, with the nearest name."""
+    return ConfigError(
+        f"{path}{key} is not a known key{did_you_mean(key, names)}; allowed: {', '.join(names)}"
+    )
 
 
 def parse(table: tuple[Param, ...], mapping: dict, prefix: str = "") -> dict:

@@ -27,7 +27,13 @@ from sandframe_common.errors import (
     require_positive,
     require_range,
 )
-from sandframe_common.motion import MAX_RAMP_CYCLES, check_base_motion, ramp_seconds
+from sandframe_common.motion import (
+    DEFAULT_AMPLITUDE,
+    DEFAULT_FREQUENCY_HZ,
+    MAX_RAMP_CYCLES,
+    check_base_motion,
+    ramp_seconds,
+)
 from sandframe_common.params import Param, parse
 from sandframe_common.records import read_record
 
@@ -116,8 +122,8 @@ class Excitation:
     """
 
     kind: str = "displacement"
-    amplitude: float = 4e-4
-    frequency_hz: float = 20.0
+    amplitude: float = DEFAULT_AMPLITUDE
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ
     ramp_cycles: int = 0
     record_time_s: tuple[float, ...] = ()
     record_acceleration_m_s2: tuple[float, ...] = ()
@@ -376,8 +382,8 @@ PARAMETERS = (
         "displacement",
         "'displacement' | 'velocity' | 'acceleration' (A sin 2 pi f t), 'record', 'input', 'none'",
     ),
-    Param("amplitude", "real", 4e-4, "harmonic amplitude A [m, m/s or m/s2 by excitation_kind]"),
-    Param("frequency_hz", "real", 20.0, "harmonic frequency f [Hz]"),
+    Param("amplitude", "real", DEFAULT_AMPLITUDE, "harmonic amplitude A [m, m/s or m/s2 by excitation_kind]"),
+    Param("frequency_hz", "real", DEFAULT_FREQUENCY_HZ, "harmonic frequency f [Hz]"),
     Param(
         "ramp_cycles", "integer", 0, "cosine ramp of the amplitude over this many cycles, 0 = impulsive start"
     ),

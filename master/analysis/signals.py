@@ -14,6 +14,18 @@ def unit_of(signal: str) -> str:
     return "-"
 
 
+def top_node(names) -> str | None:
+    """'nodeN' with the largest N among signal names like '[label/]nodeN.quantity': the top of
+    the structure (the frame FMU's last output node), whatever its node count; None if none."""
+    nodes = set()
+    for name in names:
+        tail = str(name).rsplit("/", 1)[-1]
+        head = tail.split(".", 1)[0]
+        if head.startswith("node") and head[4:].isdigit() and "." in tail:
+            nodes.add(int(head[4:]))
+    return f"node{max(nodes)}" if nodes else None
+
+
 def peak(values) -> float | None:
     """Largest absolute value of a signal; None for an empty one."""
     v = np.asarray(values)

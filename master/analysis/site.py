@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from master.analysis.signals import peak, rms
 from sandframe_common.records import G  # standard gravity [m/s2]
 
 COHERENCE_MIN = 0.8  # coherence above which |H1| is read as a result (peak, first mode)
@@ -267,8 +268,8 @@ def window_metrics(t_s, signals: dict, t_from: float) -> dict:
     out = {"from_s": float(t_from), "to_s": float(t[-1]), "peak": {}, "rms": {}}
     for name, v in signals.items():
         w = np.asarray(v)[keep]
-        out["peak"][name] = float(np.max(np.abs(w))) if w.size else None
-        out["rms"][name] = float(np.sqrt(np.mean(w * w))) if w.size else None
+        out["peak"][name] = peak(w)
+        out["rms"][name] = rms(w)
     pb = out["peak"].get("bedrock_acceleration")
     if "surface_acceleration" in signals and pb:
         out["amplification_peak_surface_over_bedrock"] = out["peak"]["surface_acceleration"] / pb
@@ -305,20 +306,16 @@ def depth_profile(t_s, signals: dict, geometry: dict, t_from: float = -math.inf)
         return None if v is None else np.asarray(v, dtype=float)[keep]
 
     def peak_rms(w):
-        return (
-            (float(np.max(np.abs(w))), float(np.sqrt(np.mean(w * w))))
-            if w is not None and w.size
-            else (None, None)
-        )
+        return (peak(w), rms(w)) if w is not None and w.size else (None, None)
 
     points = []
     p_bed = peak_rms(window("bedrock_acceleration"))[0]
     for name, zk in zip(names, z, strict=True):
-        peak, rms = peak_rms(window(f"{name}_acceleration"))
+        p_acc, r_acc = peak_rms(window(f"{name}_acceleration"))
         points.append({
             "point": name, "height_m": zk, "depth_m": top - zk,
-            "peak_acceleration_m_s2": peak, "rms_acceleration_m_s2": rms,
-            "peak_over_bedrock": peak / p_bed if peak is not None and p_bed else None,
+            "peak_acceleration_m_s2": p_acc, "rms_acceleration_m_s2": r_acc,
+            "peak_over_bedrock": p_acc / p_bed if p_acc is not None and p_bed else None,
         })  # fmt: skip
     if all(p["peak_acceleration_m_s2"] is None for p in points):
         return None
@@ -329,8 +326,8 @@ def depth_profile(t_s, signals: dict, geometry: dict, t_from: float = -math.inf)
         if lo is not None and hi is not None and lo.size:
             strain = (hi - lo) / (z[k + 1] - z[k])
             row.update(
-                peak_strain=float(np.max(np.abs(strain))),
-                rms_strain=float(np.sqrt(np.mean(strain * strain))),
+                peak_strain=peak(strain),
+                rms_strain=rms(strain),
                 peak_compression=float(max(0.0, -strain.min())),
                 peak_extension=float(max(0.0, strain.max())),
             )

@@ -16,10 +16,12 @@ from sandframe_common.records import read_record, record_mean_acceleration
 
 
 class Bedrock:
+    """The base motion of a plan's [bedrock] (a plan fills in kind, amplitude and frequency)."""
+
     def __init__(self, spec: dict):
-        self.kind = spec.get("kind", "displacement")
-        self.amp = float(spec.get("amplitude", 4e-4))
-        freq = float(spec.get("frequency_hz", 20.0))
+        self.kind = spec["kind"]
+        self.amp = float(spec["amplitude"])
+        freq = float(spec["frequency_hz"])
         self.w = 2.0 * math.pi * freq
         self.t_ramp = ramp_seconds(self.kind, int(spec.get("ramp_cycles", 0)), freq)
         rec_a = ()
@@ -35,6 +37,7 @@ class Bedrock:
         check_base_motion(self.kind, self.amp, freq, rec_a, prefix="bedrock.")
 
     def mean_acceleration(self, t0: float, t1: float) -> float:
+        """Mean acceleration of the base over [t0, t1] [m/s2]: what the soil base integrates."""
         if self.kind == "record":
             return record_mean_acceleration(self.t_rec, self.a_rec, t0, t1)
         return harmonic_mean_acceleration(HARMONIC_KINDS[self.kind], self.amp, self.w, t0, t1, self.t_ramp)

@@ -5,25 +5,20 @@ FMUs, and stepped by the same loop (master.cosim.Loop) on the same h and order: 
 with ``run_cosim`` measures what the co-simulation layer costs and changes.
 """
 
-import math
 import time
 
 from .loop import Loop, Result, split_signals
 from .scene import Plan, is_soil_signal
 
 
-def _node_dofs(n_dof: int, n_out: int = 4) -> list[int]:
-    """Chain DOF of each output node, as the frame FMU picks them (last = top)."""
-    return [max(0, math.ceil((j + 1) * n_dof / n_out) - 1) for j in range(n_out)]
-
-
 def _frame_getters(model):
-    dofs = _node_dofs(model.n_dof)
-    get = {"base_reaction_force": lambda: model.base_reaction_n}
-    for j, dof in enumerate(dofs, start=1):
-        get[f"node{j}.displacement"] = lambda d=dof: float(model.displacement_m[d])
-        get[f"node{j}.velocity"] = lambda d=dof: float(model.velocity_m_s[d])
-        get[f"node{j}.acceleration"] = lambda d=dof: float(model.acceleration_m_s2[d])
+    """Recorded name -> getter of the frame model's outputs, as the FMU publishes them."""
+    from frame_fmu.config import BASE_REACTION, NODE_OUTPUTS, OUTPUT_NODES, node_dofs
+
+    get = {BASE_REACTION[0]: lambda: getattr(model, BASE_REACTION[2])}
+    for j, dof in enumerate(node_dofs(model.n_dof, OUTPUT_NODES), start=1):
+        for q, _, attr in NODE_OUTPUTS:
+            get[f"node{j}.{q}"] = lambda d=dof, a=attr: float(getattr(model, a)[d])
     return get
 
 

@@ -21,11 +21,14 @@ or started. Keys and types of [soil] and [structure] come from the FMUs' paramet
 cores' own configs (``from_parameters``), whose messages are reported with the key path.
 """
 
-import difflib
+import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from sandframe_common.motion import DEFAULT_AMPLITUDE, DEFAULT_FREQUENCY_HZ
+from sandframe_common.params import did_you_mean
 
 SCENE_DIR = Path(__file__).resolve().parents[1] / "scenes"  # master/scenes, shipped as package data
 
@@ -148,54 +151,77 @@ def _validate_with_core(section: str, build, params: dict) -> None:
         raise SceneError(f"{section}: {err}") from None
 
 
-SOIL_SIGNALS = (
-    "surface_acceleration",
-    "surface_velocity",
-    "surface_displacement",
-    "bedrock_acceleration",
-    "bedrock_velocity",
-    "bedrock_displacement",
-    "base_force",
-    "max_overlap_ratio",
-)
+def soil_outputs(record_energy: bool = False) -> tuple[str, ...]:
+    """The SoilDeposit FMU's outputs a run records by default (soil_fmu.config.OUTPUTS; the
+    kinetic energy only with record_energy, it is 0 otherwise), probes apart."""
+    from soil_fmu.config import OUTPUTS
+
+    return tuple(name for name, _ in OUTPUTS if record_energy or name != "kinetic_energy")
 
 
 def probe_signals(n_probes: int) -> tuple[str, ...]:
     """The soil FMU's probe outputs of a deposit with ``n_probes`` layer interfaces."""
-    return tuple(f"probe{k}_{q}" for k in range(1, n_probes + 1) for q in ("acceleration", "displacement"))
+    from soil_fmu.config import PROBE_OUTPUTS
+
+    wanted = {f"probe{k}_" for k in range(1, n_probes + 1)}
+    return tuple(name for name, _ in PROBE_OUTPUTS if name[: name.index("_") + 1] in wanted)
 
 
 def is_soil_signal(name: str) -> bool:
-    return name in SOIL_SIGNALS or (name.startswith("probe") and "/" not in name)
+    """Whether a recorded signal comes from the soil FMU (not a frame's, not the bedrock twin's)."""
+    from soil_fmu.config import OUTPUTS, PROBE_OUTPUTS
+
+    return name in {n for n, _ in OUTPUTS + PROBE_OUTPUTS}
 
 
-FRAME_SIGNALS = tuple(
-    f"node{j}.{q}" for j in range(1, 5) for q in ("displacement", "velocity", "acceleration")
-) + ("base_reaction_force",)
+def frame_outputs() -> tuple[str, ...]:
+    """The CrackedFrame FMU's outputs as built by default (frame_fmu.config.output_names); a
+    run records what the built FMU's modelDescription lists (master.cosim.loop.frame_signals_of)."""
+    from frame_fmu.config import output_names
+
+    return output_names()
+
+
 BEDROCK_SIGNALS = ("bedrock_acceleration",)
 
 
-@dataclass
+def _default_bedrock() -> dict:
+    return {"kind": "displacement", "amplitude": DEFAULT_AMPLITUDE, "frequency_hz": DEFAULT_FREQUENCY_HZ}
+
+
+@dataclass(frozen=True)
 class Plan:
-    """What a scene asks for: which FMUs run, their parameters, the step and the signals."""
+    """What a scene asks for: which FMUs run, their parameters, the step and the signals.
+
+    Frozen: a changed scene is a new plan, validated again (:meth:`with_changes`). Build one
+    from a scene with :func:`load` or :func:`plan_from_dict`."""
 
     name: str
     duration_s: float = 0.5
     step_s: float = 1e-3
     order: str = "gauss-seidel"
     output_interval_steps: int = 1
-    bedrock: dict = field(
-        default_factory=lambda: {"kind": "displacement", "amplitude": 4e-4, "frequency_hz": 20.0}
-    )
+    bedrock: dict = field(default_factory=_default_bedrock)
     soil: dict | None = None
     structure: dict | None = None
     sweep: dict | None = None
     variants: dict[str, dict] | None = None  # label -> parameters, set by programs (reproduce)
     signals: tuple[str, ...] = ()
-    warnings: list[str] = field(default_factory=list)
+    warnings: tuple[str, ...] = ()
     signals_are_default: bool = True  # no [outputs] signals: record all the FMUs' outputs
-    analysis: dict = field(default_factory=dict)  # [analysis]: damping, smoothing_b (master/site.py)
+    analysis: dict = field(default_factory=dict)  # [analysis]: damping, smoothing_b (analysis.site)
     start_from: tuple | None = None  # (run folder, t [s]): fork the soil from a checkpoint
+
+    def with_changes(self, **changes) -> "Plan":
+        """A new plan with ``changes`` (dataclass fields), checked as a whole again; its
+        warnings are the new plan's own. ``signals=None`` picks every available signal."""
+        pick_all = "signals" in changes and changes["signals"] is None
+        if pick_all:
+            changes = {**changes, "signals": (), "signals_are_default": True}
+        plan = dataclasses.replace(self, warnings=(), **changes)
+        if pick_all:
+            plan = dataclasses.replace(plan, signals=plan.available_signals())
+        return dataclasses.replace(plan, warnings=_check_run(plan))
 
     @property
     def structures(self) -> dict[str, dict]:
@@ -211,25 +237,21 @@ class Plan:
         return {f"{key}={v}": {**self.structure, key: v} for v in self.sweep["values"]}
 
     def frame_signals(self) -> tuple[str, ...]:
-        return tuple(s if not label else f"{label}/{s}" for label in self.structures for s in FRAME_SIGNALS)
+        """Every structure's default outputs, prefixed with its label where there are several."""
+        outputs = frame_outputs() if self.structures else ()
+        return tuple(s if not label else f"{label}/{s}" for label in self.structures for s in outputs)
 
     @property
     def n_steps(self) -> int:
+        """Communication steps of the run."""
         return max(1, round(self.duration_s / self.step_s))
 
     def soil_parameters(self) -> dict:
+        """The SoilDeposit FMU's parameters: [soil] plus the base motion from [bedrock]."""
         params = dict(self.soil or {})
         b = self.bedrock
         params["excitation_kind"] = b.get("kind", "displacement")
-        for key in (
-            "amplitude",
-            "frequency_hz",
-            "ramp_cycles",
-            "record_file",
-            "record_scale",
-            "record_start_s",
-            "record_end_s",
-        ):
+        for key in _SOIL_FROM_BEDROCK[1:]:
             if key in b:
                 params[key] = b[key]
         return params
@@ -242,7 +264,11 @@ class Plan:
         return int(self.soil.get("n_layers", 4)) - 1
 
     def available_signals(self) -> tuple[str, ...]:
-        sig = SOIL_SIGNALS + probe_signals(self.n_probes) if self.soil is not None else BEDROCK_SIGNALS
+        """Every signal this plan's FMUs (or the bedrock twin) can record."""
+        if self.soil is not None:
+            sig = soil_outputs(bool(self.soil.get("record_energy", False))) + probe_signals(self.n_probes)
+        else:
+            sig = BEDROCK_SIGNALS
         return sig + self.frame_signals()
 
 
@@ -252,9 +278,9 @@ def _check_table(path: str, table, schema: dict) -> dict:
     out = {}
     for key, value in table.items():
         if key not in schema:
-            near = difflib.get_close_matches(key, schema, n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
-            raise SceneError(f"{path}.{key} is not a known key{hint}; allowed: {', '.join(schema)}")
+            raise SceneError(
+                f"{path}.{key} is not a known key{did_you_mean(key, schema)}; allowed: {', '.join(schema)}"
+            )
         check = schema[key]
         out[key] = value if check is None else check(f"{path}.{key}", value)
     return out
@@ -264,66 +290,61 @@ def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None
     """A validated plan; a relative record_file is taken from ``base_dir`` (the scene's folder)."""
     for section in data:
         if section not in SCHEMA:
-            near = difflib.get_close_matches(section, SCHEMA, n=1)
-            hint = f" (did you mean '[{near[0]}]'?)" if near else ""
+            hint = did_you_mean(section, SCHEMA, "'[{}]'")
             raise SceneError(f"[{section}] is not a known section{hint}; allowed: {', '.join(SCHEMA)}")
     run = _check_table("run", data.get("run", {}), SCHEMA["run"])
     start_from = run.pop("start_from", None)
-    plan = Plan(name=name, **run)
+    f: dict = {"name": name, **run}
     if start_from is not None:
-        plan.start_from = _parse_start_from(start_from, base_dir)
-    if "bedrock" in data:
-        plan.bedrock = {**plan.bedrock, **_check_table("bedrock", data["bedrock"], SCHEMA["bedrock"])}
-    if plan.bedrock.get("kind") == "record" and not plan.bedrock.get("record_file"):
+        f["start_from"] = _parse_start_from(start_from, base_dir)
+    bedrock = {**_default_bedrock(), **_check_table("bedrock", data.get("bedrock", {}), SCHEMA["bedrock"])}
+    if bedrock.get("kind") == "record" and not bedrock.get("record_file"):
         raise SceneError("bedrock.record_file is missing: expected a file path for kind = 'record'")
-    rec = plan.bedrock.get("record_file")
+    rec = bedrock.get("record_file")
     if rec and base_dir is not None and not Path(rec).is_absolute():
-        plan.bedrock["record_file"] = str((Path(base_dir) / rec).resolve())
+        bedrock["record_file"] = str((Path(base_dir) / rec).resolve())
+    f["bedrock"] = bedrock
     soil_table, frame_table = core_tables()
     if "soil" in data:
-        plan.soil = _check_params("soil", soil_table, data["soil"])
+        f["soil"] = _check_params("soil", soil_table, data["soil"])
     if "structure" in data:
-        plan.structure = _check_params("structure", frame_table, data["structure"])
+        f["structure"] = _check_params("structure", frame_table, data["structure"])
     if "sweep" in data:
-        if plan.structure is None:
+        if "structure" not in f:
             raise SceneError("[sweep] needs a [structure]: it varies one structure parameter")
         sweep = _check_table("sweep", data["sweep"], SCHEMA["sweep"])
         key, values = sweep.get("key"), sweep.get("values")
         names = [p.name for p in frame_table]
         if key not in names:
-            near = difflib.get_close_matches(str(key), names, n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
-            raise SceneError(f"sweep.key = {key!r} is not a structure parameter{hint}")
+            raise SceneError(f"sweep.key = {key!r} is not a structure parameter{did_you_mean(key, names)}")
         if not isinstance(values, list) or not values:
             raise SceneError(f"sweep.values = {values!r} is not allowed: expected a non-empty list")
-        plan.sweep = {
+        f["sweep"] = {
             "key": key,
             "values": [
                 _check_params(f"sweep.values[{k}]", frame_table, {key: v})[key] for k, v in enumerate(values)
             ],
         }
-    if plan.soil is None and plan.structure is None:
+    if "soil" not in f and "structure" not in f:
         raise SceneError("a scene needs [soil], [structure] or both: it has neither")
-    available = plan.available_signals()
+    available = Plan(**f).available_signals()
     outputs = _check_table("outputs", data.get("outputs", {}), SCHEMA["outputs"])
     signals = outputs.get("signals", list(available))
-    plan.signals_are_default = "signals" not in outputs
     if not isinstance(signals, list):
         raise SceneError(f"outputs.signals = {signals!r} is not allowed: expected a list of names")
     for s in signals:
         if s not in available:
-            near = difflib.get_close_matches(str(s), available, n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
             raise SceneError(
-                f"outputs.signals: {s!r} is not produced by this scene{hint}; "
+                f"outputs.signals: {s!r} is not produced by this scene{did_you_mean(s, available)}; "
                 f"available: {', '.join(available)}"
             )
-    plan.signals = tuple(signals)
-    plan.analysis = _check_table("analysis", data.get("analysis", {}), SCHEMA["analysis"])
-    if "study" in data:
-        plan.warnings.append("[study] is read by `sandframe study`; this runs the base scene once")
-    _check_run(plan)
-    return plan
+    f.update(signals=tuple(signals), signals_are_default="signals" not in outputs)
+    f["analysis"] = _check_table("analysis", data.get("analysis", {}), SCHEMA["analysis"])
+    plan = Plan(**f)
+    notes = (
+        ("[study] is read by `sandframe study`; this runs the base scene once",) if "study" in data else ()
+    )
+    return dataclasses.replace(plan, warnings=notes + _check_run(plan))
 
 
 def _parse_start_from(text: str, base_dir) -> tuple:
@@ -343,9 +364,9 @@ def _parse_start_from(text: str, base_dir) -> tuple:
     return (str(path.resolve()), t_s)
 
 
-def _check_run(plan: Plan) -> None:
+def _check_run(plan: Plan) -> tuple[str, ...]:
     """The run as a whole: a whole number of steps, a recording that records, the cores'
-    range checks on every FMU's parameters, and warnings a user should read."""
+    range checks on every FMU's parameters; returns the warnings a user should read."""
     if plan.duration_s < plan.step_s:
         raise SceneError(
             f"run.duration_s = {plan.duration_s} is not allowed: expected >= run.step_s = {plan.step_s}"
@@ -389,14 +410,16 @@ def _check_run(plan: Plan) -> None:
         )
     b = plan.bedrock
     nyquist = 0.5 / plan.step_s
-    if b.get("kind", "displacement") in ("displacement", "velocity", "acceleration"):
-        f = float(b.get("frequency_hz", 20.0))
+    warnings = []
+    if b["kind"] in ("displacement", "velocity", "acceleration"):
+        f = float(b["frequency_hz"])
         if f > nyquist:
-            plan.warnings.append(
+            warnings.append(
                 f"bedrock.frequency_hz = {f:g} Hz is above the Nyquist frequency 1/(2 h) = {nyquist:g} Hz of "
                 f"run.step_s = {plan.step_s} s: the step-mean signals alias or vanish; "
                 f"use step_s < {0.5 / f:.3g} s"
             )
+    return tuple(warnings)
 
 
 def resolve(scene: str | Path | None) -> Path:

@@ -5,7 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
-from master.analysis.signals import fourier_ratio
+from master.analysis.signals import fourier_ratio, peak, top_node
+from master.analysis.site import COHERENCE_MIN
 from master.analysis.stats import t_half_width
 
 
@@ -97,7 +98,7 @@ def plot_site(site: dict, out_dir: Path, title: str, steady_profile: dict | None
     ax.tick_params(labelbottom=False)
     ax2 = fig.add_subplot(grid[1, 0], sharex=ax)
     ax2.plot(f[1:], arr(tf["coherence"])[1:], "C1", lw=0.8)
-    ax2.axhline(0.8, color="0.6", lw=0.6, ls="--")
+    ax2.axhline(COHERENCE_MIN, color="0.6", lw=0.6, ls="--")
     ax2.set(xlabel="frequency [Hz]", ylabel="coherence", ylim=(0, 1.05))
     T = arr(rs["period_s"])
     ax = fig.add_subplot(grid[:, 1])
@@ -166,10 +167,10 @@ def _plot_sweep(result, labels, out_dir, plt) -> list[Path]:
     fig, ax = plt.subplots(figsize=(8, 3.5))
     peaks = []
     for label in labels:
-        key = f"{label}/node4.displacement"
+        key = f"{label}/{top_node(s for s in sig if s.startswith(label + '/'))}.displacement"
         if key in sig:
             ax.plot(t, sig[key], lw=0.7, label=label)
-            peaks.append((label, float(np.max(np.abs(sig[key])))))
+            peaks.append((label, peak(sig[key])))
     ax.set(xlabel="time [s]", ylabel="top displacement (relative) [m]", title=f"{result.plan.name}: sweep")
     ax.legend(fontsize=7)
     fig.tight_layout()

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from master.analysis.signals import unit_of
+from master.analysis.signals import peak, rms, unit_of
 from master.analysis.site import MIN_SAMPLES, depth_profile, site_response, steady_from, window_metrics
 from sandframe_common.atomic import atomic_write
 from sandframe_common.motion import ramp_seconds
@@ -43,8 +43,8 @@ def finite_or_none(x):
 
 
 def summary(result) -> dict:
-    peaks = {s: float(np.max(np.abs(v))) if v.size else 0.0 for s, v in result.signals.items()}
-    rms = {s: float(np.sqrt(np.mean(v**2))) if v.size else 0.0 for s, v in result.signals.items()}
+    peaks = {s: peak(v) or 0.0 for s, v in result.signals.items()}
+    rms_ = {s: rms(v) or 0.0 for s, v in result.signals.items()}
     bad = [s for s, v in result.signals.items() if not np.isfinite(v).all()]
     complete, message = result.complete, result.message
     if complete and bad:  # never "complete" with a NaN in it, whoever produced it
@@ -67,7 +67,7 @@ def summary(result) -> dict:
         "wall_s": result.wall_s,
         "fmus": result.instantiated,
         "peak": peaks,
-        "rms": rms,
+        "rms": rms_,
         **result.info,
     }
     if "surface_acceleration" in peaks and peaks.get("bedrock_acceleration"):
@@ -84,8 +84,8 @@ def summary(result) -> dict:
 def start_and_steady(result) -> dict:
     """How the bedrock motion started, and every metric over the steady window."""
     b = result.plan.bedrock
-    kind, cycles = b.get("kind", "displacement"), int(b.get("ramp_cycles", 0))
-    t_ramp = ramp_seconds(kind, cycles, float(b.get("frequency_hz", 20.0)))
+    kind, cycles = b["kind"], int(b.get("ramp_cycles", 0))
+    t_ramp = ramp_seconds(kind, cycles, float(b["frequency_hz"]))
     out = {
         "bedrock_start": (
             "record" if kind == "record"

@@ -13,7 +13,6 @@ Knobs: comm_step_s (h), dem_dt_fraction (of the contact period), frame_substep
 same deposit height with smaller grains).
 """
 
-import copy
 import json
 import math
 import time
@@ -22,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from master.analysis.signals import fourier_ratio_at
+from master.analysis.signals import fourier_ratio_at, peak, rms, top_node
 from master.analysis.stats import difference_ci, mean_ci
 from master.cosim.monolithic import run_monolithic
 from master.cosim.scene import Plan
@@ -57,54 +56,55 @@ def ladders(plan: Plan) -> dict[str, list]:
 
 
 def variant(plan: Plan, knob: str, value) -> Plan:
-    p = copy.deepcopy(plan)
+    """The plan with one accuracy knob at ``value``: a new plan, validated again."""
     if knob == "comm_step_s":
-        p.step_s = float(value)
-    elif knob == "dem_dt_fraction":
-        p.soil["dt_fraction"] = float(value)
-    elif knob == "n_grains":
-        p.soil["n_grains"] = int(value)
-    elif knob == "frame_substep":
-        p.structure["max_internal_step_s"] = p.step_s / int(value) * (1 + 1e-9)
-    elif knob == "column_elements":
-        p.structure["column_elements"] = int(value)
-    return p
+        return plan.with_changes(step_s=float(value))
+    if knob == "dem_dt_fraction":
+        return plan.with_changes(soil={**plan.soil, "dt_fraction": float(value)})
+    if knob == "n_grains":
+        return plan.with_changes(soil={**plan.soil, "n_grains": int(value)})
+    if knob == "frame_substep":
+        return plan.with_changes(
+            structure={**plan.structure, "max_internal_step_s": plan.step_s / int(value) * (1 + 1e-9)}
+        )
+    if knob == "column_elements":
+        return plan.with_changes(structure={**plan.structure, "column_elements": int(value)})
+    raise ValueError(
+        f"accuracy knob {knob!r} is not known: expected comm_step_s, dem_dt_fraction, n_grains, "
+        "frame_substep or column_elements"
+    )
 
 
 def quantities(result) -> dict[str, float]:
+    """The accuracy quantities of a run: the top node's peak and RMS displacement and
+    acceleration, the surface peak and the amplification at the excitation frequency."""
     sig, t = result.signals, result.time_s
     q = {}
-    if "node4.displacement" in sig:
-        d, a = sig["node4.displacement"], sig["node4.acceleration"]
-        q.update(
-            top_disp_peak=float(np.max(np.abs(d))),
-            top_disp_rms=float(np.sqrt(np.mean(d**2))),
-            top_acc_peak=float(np.max(np.abs(a))),
-            top_acc_rms=float(np.sqrt(np.mean(a**2))),
-        )
+    top = top_node(sig)
+    if top is not None and f"{top}.displacement" in sig:
+        d, a = sig[f"{top}.displacement"], sig[f"{top}.acceleration"]
+        q.update(top_disp_peak=peak(d), top_disp_rms=rms(d), top_acc_peak=peak(a), top_acc_rms=rms(a))
     if "surface_acceleration" in sig:
         s, b = sig["surface_acceleration"], sig["bedrock_acceleration"]
-        q["surface_acc_peak"] = float(np.max(np.abs(s)))
-        q["amplification_at_f"] = fourier_ratio_at(t, s, b, result.plan.bedrock.get("frequency_hz", 20.0))
+        q["surface_acc_peak"] = peak(s)
+        q["amplification_at_f"] = fourier_ratio_at(t, s, b, result.plan.bedrock["frequency_hz"])
     return q
 
 
 def measure(plan: Plan) -> dict:
     # One untimed step first: a new deposit is settled (and cached) and kernels compiled
     # here, so the timed run is the simulation alone.
-    warm = copy.deepcopy(plan)
-    warm.duration_s = warm.step_s
-    run_monolithic(warm)
+    run_monolithic(plan.with_changes(duration_s=plan.step_s, output_interval_steps=1))
     tracemalloc.start()
     t0 = time.perf_counter()
     res = run_monolithic(plan)
     wall = time.perf_counter() - t0
-    _, peak = tracemalloc.get_traced_memory()
+    _, mem_peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     grain_steps = 0
     if plan.soil is not None:
         grain_steps = int(res.info.get("grain_steps", 0))
-    return {"wall_s": wall, "peak_mem_mb": peak / 2**20, "grain_steps": grain_steps, "q": quantities(res)}
+    return {"wall_s": wall, "peak_mem_mb": mem_peak / 2**20, "grain_steps": grain_steps, "q": quantities(res)}
 
 
 def _reference(values, runs, name):
@@ -126,9 +126,29 @@ def _reference(values, runs, name):
     return qs[-1], None
 
 
+def ladder_base(plan: Plan, progress=print) -> Plan:
+    """The plan every ladder level runs: its duration a whole number of the coarsest
+    communication step (4 h), so that each level covers the same time (said when shortened)."""
+    coarse = 4 * plan.step_s
+    n = math.floor(plan.duration_s / coarse + 1e-9)
+    if n < 1:
+        raise ValueError(
+            f"accuracy: run.duration_s = {plan.duration_s} s is shorter than the ladder's coarsest step "
+            f"4 h = {coarse:g} s: expected a run of at least {coarse:g} s"
+        )
+    if abs(n * coarse - plan.duration_s) <= 1e-9 * plan.duration_s:
+        return plan
+    progress(
+        f"accuracy: the run is shortened to {n * coarse:g} s, a whole number of the coarsest "
+        f"step {coarse:g} s"
+    )
+    return plan.with_changes(duration_s=n * coarse)
+
+
 def study(plan: Plan, progress=print) -> dict:
+    """Error against cost of each accuracy knob's ladder on one packing (in-process runs)."""
+    plan = ladder_base(plan, progress)
     table = []
-    orders = {}
     lad = ladders(plan)
     lad["joint"] = [0, 1, 2]
     progress("accuracy: warm-up run (JIT and deposit cache, not timed)")
@@ -147,7 +167,7 @@ def study(plan: Plan, progress=print) -> dict:
             runs.append(measure(p))
         for v, r in zip(values, runs, strict=True):
             table.append({"knob": knob, "value": v, **r})
-    return score({"scene": plan.name, "table": table, "observed_order": orders})
+    return score({"scene": plan.name, "table": table, "observed_order": {}})
 
 
 def score(result: dict) -> dict:
@@ -256,17 +276,13 @@ def _task(item):
     """One accuracy run on a worker: ("warm", plan) settles and compiles, ("run", plan) measures."""
     kind, plan = item
     if kind == "warm":
-        warm = copy.deepcopy(plan)
-        warm.duration_s = warm.step_s
-        run_monolithic(warm)
+        run_monolithic(plan.with_changes(duration_s=plan.step_s, output_interval_steps=1))
         return {"warm": True}
     return measure(plan)
 
 
 def _seed_plan(plan: Plan, seed: int) -> Plan:
-    p = copy.deepcopy(plan)
-    p.soil["seed"] = seed
-    return p
+    return plan.with_changes(soil={**plan.soil, "seed": seed})
 
 
 def _ladder_plans(plan: Plan) -> list[tuple[str, object, Plan]]:
@@ -294,6 +310,7 @@ def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
     difference of the ensemble means says whether a level differs from the finest at all."""
     if plan.soil is None:
         raise ValueError("accuracy --seeds needs a scene with [soil]: seeds are packing samples")
+    plan = ladder_base(plan, progress)
     items, waves, warm_keys = {}, [[], []], {}
     for seed in range(1, seeds + 1):
         for knob, value, p in _ladder_plans(_seed_plan(plan, seed)):

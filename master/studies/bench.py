@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sandframe_common.motion import DEFAULT_AMPLITUDE, DEFAULT_FREQUENCY_HZ
+
 
 def _deposit_4000():
     from soil_fmu.config import Deposit, SoilConfig, apply_preset
@@ -57,9 +59,18 @@ def _system_from(model, tiles: int, threads: int):
 def grain_steps_per_s(system, dt: float, n_steps: int) -> float:
     from soil_fmu import kernels as K
 
-    system.run(20, 0.0, dt, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, 2 * math.pi * 20.0)  # warm
+    system.run(
+        20, 0.0, dt, K.MOTION_HARMONIC_DISPLACEMENT, DEFAULT_AMPLITUDE, 2 * math.pi * DEFAULT_FREQUENCY_HZ
+    )  # warm
     t0 = time.perf_counter()
-    system.run(n_steps, 0.0, dt, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, 2 * math.pi * 20.0)
+    system.run(
+        n_steps,
+        0.0,
+        dt,
+        K.MOTION_HARMONIC_DISPLACEMENT,
+        DEFAULT_AMPLITUDE,
+        2 * math.pi * DEFAULT_FREQUENCY_HZ,
+    )
     return system.n * n_steps / (time.perf_counter() - t0)
 
 
@@ -119,7 +130,7 @@ def fmu_overhead(scene="default", duration_s: float | None = None) -> dict:
 
     plan = scenes.load(scene)
     if duration_s:
-        plan.duration_s = duration_s
+        plan = plan.with_changes(duration_s=duration_s)
     run_monolithic(plan)  # warm: JIT, deposit cache, FMU build
     run_cosim(plan)
     # Alternate the two, three times each, and keep each one's fastest (the machine is shared).

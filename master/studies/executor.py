@@ -23,6 +23,7 @@ from master.cosim.interrupt import Interrupt, interruptible
 from master.cosim.run import run_cosim
 from master.fmu.build import FRAME, SOIL, ensure_fmu
 from master.output.rundir import summary
+from sandframe_common.atomic import atomic_write
 from sandframe_common.bootstrap import cache_root
 
 from .members import Member, job_plan, key_hash
@@ -35,10 +36,7 @@ def _fmu_files(fmus: dict[str, bytes]) -> dict[str, str]:
         folder = cache_root() / "fmus" / hashlib.sha256(blob).hexdigest()[:16]
         path = folder / f"{model}.fmu"
         if not path.exists():
-            folder.mkdir(parents=True, exist_ok=True)
-            tmp = folder / f".{model}.{os.getpid()}.tmp"
-            tmp.write_bytes(blob)
-            os.replace(tmp, path)
+            atomic_write(path, lambda p, b=blob: p.write_bytes(b), make_parents=True)
         out[model] = str(path)
     return out
 

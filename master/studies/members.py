@@ -14,7 +14,7 @@ its writer is killed.
 """
 
 import copy
-import difflib
+import dataclasses
 import hashlib
 import importlib.util
 import itertools
@@ -30,6 +30,7 @@ from master.analysis.signals import peak, rms
 from master.analysis.site import depth_profile
 from master.cosim.scene import SCHEMA, SceneError, core_tables, plan_from_dict
 from sandframe_common.atomic import atomic_write
+from sandframe_common.params import did_you_mean
 
 AXIS_SECTIONS = ("soil", "bedrock", "structure", "run")
 FINISHED = ("ok", "failed")  # outcomes a rerun keeps; 'lost' and 'interrupted' run again
@@ -122,8 +123,7 @@ def _check_axes(kind: str, table, used: set) -> dict:
             )
         names = _axis_table(section)
         if key not in names:
-            near = difflib.get_close_matches(key, names, n=1)
-            hint = f" (did you mean '{section}.{near[0]}'?)" if near else ""
+            hint = did_you_mean(key, names, f"'{section}.{{}}'")
             raise SceneError(f"study.{kind}: {name!r} is not a known key{hint}")
         if name == "soil.seed":
             raise SceneError(
@@ -226,11 +226,14 @@ def job_plan(job: dict):
         data, name=job["name"], base_dir=None if job["base_dir"] is None else Path(job["base_dir"])
     )
     if variants:
-        plan.variants = dict(variants)
         chosen = set(plan.signals)
-        plan.signals = tuple(
-            s for s in plan.available_signals() if s.split("/", 1)[-1] in chosen or plan.signals_are_default
+        with_all = dataclasses.replace(plan, variants=dict(variants))
+        signals = tuple(
+            s
+            for s in with_all.available_signals()
+            if s.split("/", 1)[-1] in chosen or plan.signals_are_default
         )
+        plan = plan.with_changes(variants=dict(variants), signals=signals)
     return plan
 
 

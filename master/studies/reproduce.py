@@ -16,11 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from master.analysis.signals import fourier_ratio_at
+from master.analysis.signals import fourier_ratio_at, top_node
 from master.analysis.stats import mean_ci
 from master.cosim.run import run_cosim
-from master.cosim.scene import Plan
+from master.cosim.scene import Plan, frame_outputs
 from master.output.plots import plot_reproduce
+from sandframe_common.motion import DEFAULT_FREQUENCY_HZ
 
 from .executor import Progress, build_fmus_bytes, execute
 
@@ -32,7 +33,7 @@ PAPER = {
 }
 COLUMN_RATIOS = (0.0, 0.2, 0.4, 0.6, 0.8)
 PRESETS = ("dense", "medium", "loose")
-TOP = "node4"
+TOP = top_node(frame_outputs())  # the frame FMU's top output node
 
 
 def paper_soil(quick: bool) -> dict:
@@ -57,6 +58,8 @@ def structures() -> dict[str, dict]:
 
 
 def plan(name, soil, duration_s, variants, ramp_cycles: int = 0) -> Plan:
+    """The plan of one reproduction run (validated like a scene): the soil (None: on bedrock),
+    its structures by label, and only the signals the trend table reads."""
     p = Plan(
         name=name,
         duration_s=duration_s,
@@ -65,14 +68,16 @@ def plan(name, soil, duration_s, variants, ramp_cycles: int = 0) -> Plan:
         variants=variants,
         structure=next(iter(variants.values())) if variants else None,
     )
-    p.bedrock = {**p.bedrock, "ramp_cycles": ramp_cycles}
     keep = ("surface_acceleration", "bedrock_acceleration")
-    p.signals = tuple(
+    top = top_node(p.available_signals())
+    signals = tuple(
         s
         for s in p.available_signals()
-        if s in keep or s.endswith((f"{TOP}.displacement", f"{TOP}.acceleration"))
+        if s in keep or s.endswith((f"{top}.displacement", f"{top}.acceleration"))
     )
-    return p
+    return p.with_changes(
+        bedrock={**p.bedrock, "ramp_cycles": ramp_cycles}, signals=signals, signals_are_default=False
+    )
 
 
 def _window(result, t_from):
@@ -149,7 +154,9 @@ def trend_rows(runs: dict, duration: float, t_from: float | None = None) -> dict
         "amplification_peak_surface_over_bedrock": {
             p: pk(runs[p], "surface_acceleration") / pk(runs[p], "bedrock_acceleration") for p in PRESETS
         },
-        "amplification_fourier_at_20hz": {p: spectral_ratio_at(runs[p], 20.0, t_from) for p in PRESETS},
+        "amplification_fourier_at_20hz": {
+            p: spectral_ratio_at(runs[p], DEFAULT_FREQUENCY_HZ, t_from) for p in PRESETS
+        },
         "column_tip_peak_displacement_vs_ah_m": dict(
             zip([f"{r:.1f}" for r in COLUMN_RATIOS], col_peaks, strict=True)
         ),

@@ -172,7 +172,7 @@ def test_output_interval_longer_than_the_run_is_refused():
 def test_input_above_nyquist_warns():
     plan = plan_from_dict({"bedrock": {"frequency_hz": 1e4, "amplitude": 1e-9}, "structure": {}})
     assert any("Nyquist frequency 1/(2 h) = 500 Hz" in w for w in plan.warnings)
-    assert plan_from_dict({"structure": {}}).warnings == []
+    assert plan_from_dict({"structure": {}}).warnings == ()
 
 
 # -- B: one source of truth -------------------------------------------------------------------------
