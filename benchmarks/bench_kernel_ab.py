@@ -2,10 +2,12 @@
 
     python benchmarks/bench_kernel_ab.py [REV] [--grains 4000] [--steps 300] [--repeats 5]
 
-REV (default db12a9a, before run_steps was split into named helpers) is read with `git show`
+REV (default HEAD: the committed kernel against the working tree's) is read with `git show`
 into a temporary module with its own numba cache; both kernels advance copies of the same
 settled deposit from the same state, one after the other, ``repeats`` times; the best time of
-each is reported in grain-steps per second, and the two end states are compared.
+each is reported in grain-steps per second, and the two end states are compared. A revision
+whose run_steps takes the tuple bundles (c50e2f9 and later) is called with the same bundles;
+db12a9a (42 positional arguments) is called the old way.
 """
 
 import argparse
@@ -34,7 +36,7 @@ def old_kernels(rev: str):
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("rev", nargs="?", default="db12a9a")
+    ap.add_argument("rev", nargs="?", default="HEAD")
     ap.add_argument("--grains", type=int, default=4000)
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--repeats", type=int, default=5)
@@ -54,7 +56,19 @@ def main() -> None:
     def run_new():
         s.run(args.steps, model.time_s, dt, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, w, check_energy=False)
 
+    bundled = old.run_steps.py_func.__code__.co_argcount == 13
+
     def run_old():
+        if bundled:
+            bundles = (s.grains(), s.tables(), s.lists(), s.wall()) if hasattr(s, "wall") else (
+                s._grains, s._tables(), s._lists(), (s.wall_hist, s.wall_cn))  # a system before c50e2f9
+            old.run_steps(
+                args.steps, model.time_s, dt, *bundles,
+                (K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, w, 0.0), s.base,
+                (s.gravity, s.width, s.skin, s.capacity, s.tangential, s.rolling, 0.0, 0.5),
+                s.stats, s.status, s._scratch,
+            )  # fmt: skip
+            return
         old.run_steps(
             args.steps, model.time_s, dt, s.pos, s.vel, s.omega, s.force, s.torque, s.radius, s.mass,
             s.inertia, s.mat, s.kn, s.ks, s.beta, s.mu, s.mur, s.gravity, s.width,
@@ -63,10 +77,12 @@ def main() -> None:
             0.5, s.stats, s.status, s._fbuf, s._tbuf, s._cstats,
         )  # fmt: skip
 
-    best = {"before (42 arguments)": np.inf, "after (named helpers)": np.inf}
+    before, after = f"before ({args.rev})", "after (working tree)"
+    best = {before: np.inf, after: np.inf}
     ends = {}
-    for _ in range(args.repeats):
-        for name, fn in (("before (42 arguments)", run_old), ("after (named helpers)", run_new)):
+    for r in range(args.repeats):
+        pairs = ((before, run_old), (after, run_new))
+        for name, fn in pairs[::-1] if r % 2 else pairs:  # ABBA: neither always runs first
             s.restore_state(start)
             t0 = time.perf_counter()
             fn()
@@ -75,8 +91,8 @@ def main() -> None:
     a, b = ends.values()
     for name, wall in best.items():
         rate, per_step = args.steps * s.n / wall, wall * 1e6 / args.steps
-        print(f"{name:24s} {rate:10.3e} grain-steps/s  ({per_step:.1f} us/step)")
-    ratio = best["before (42 arguments)"] / best["after (named helpers)"]
+        print(f"{name:28s} {rate:10.3e} grain-steps/s  ({per_step:.1f} us/step)")
+    ratio = best[before] / best[after]
     print(f"after / before speed: {ratio:.3f}; end states differ by {np.abs(a - b).max():.3g} m")
 
 

@@ -178,6 +178,13 @@ def wall_damping(mass, mat, kn_t, beta_t, cn_wall):
 # integrator, whose finite-checks must stay): 17 % faster on the 4000-grain deposit
 # (A/B alternated in one process: 187 -> 155 us per force pass); the DEM tests (closed-form
 # collisions, brute force to 1e-11, energy, chain modes) run on this same code. sqrt stays exact.
+# Named slots of a force pass's statistics (N_FORCE_STATS,), filled by compute_forces.
+FORCE_MAX_OVERLAP = 0  # largest overlap / radius [-]
+FORCE_BASE_FORCE = 1  # total normal force of the grains on the base [N]
+FORCE_CONTACTS = 2  # contacts (pairs in touch and grains on the base)
+FORCE_SPRINGS = 3  # energy in the contact springs [J]
+N_FORCE_STATS = 4
+
 CONTACT_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "contract", "reassoc"}
 
 
@@ -227,41 +234,41 @@ def _contact(
     return fx, fy, ti, tj, fn, energy, 0.0
 
 
-@njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
+@njit(cache=True, inline="always", error_model="numpy")
 def compute_forces(
-    pos,
-    vel,
-    omega,
-    radius,
-    mass,
-    mat,
-    kn_t,
-    ks_t,
-    mu_t,
-    mur_t,
-    gravity,
-    width,
-    base_y,
-    base_v,
-    nb_start,
-    nb_j,
-    nb_hist,
-    nb_cn,
-    wall_hist,
-    wall_cn,
-    dt,
-    tangential,
-    rolling,
-    force,
-    torque,
-    stats,
+    grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats
 ):
-    """Contact and gravity forces into ``force`` (n, 2) and ``torque`` (n,).
+    """Contact and gravity forces into the grains' ``force`` (n, 2) and ``torque`` (n,).
 
-    ``stats`` (4,) receives: [0] largest overlap / radius, [1] total normal force on the
-    base [N] (downward on the base), [2] number of contacts, [3] energy in the contact
-    springs [J].
+    grains : (pos, vel, omega, force, torque, radius, mass, inertia, mat), as in run_steps
+    tables : (kn, ks, beta, mu, mu_roll) pair tables; pairs : the live neighbour list
+        (start, j, hist, cn); wall : (wall_hist, wall_cn) against the base at height
+        ``base_y`` moving at ``base_v``
+    stats : (N_FORCE_STATS,) receives the FORCE_* slots: largest overlap / radius, total
+        normal force on the base [N] (downward on the base), number of contacts, energy in the
+        contact springs [J].
     """
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    kn_t, ks_t, beta_t, mu_t, mur_t = tables
+    nb_start, nb_j, nb_hist, nb_cn = pairs
+    wall_hist, wall_cn = wall
+    _serial_forces(
+        pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
+        nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, force, torque, stats,
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
+def _serial_forces(
+    pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
+    nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, force, torque, stats,
+):  # fmt: skip
+    """The serial force pass over flat arrays, which :func:`compute_forces` unpacks its bundles
+    into. Measured (benchmarks/bench_kernel_ab.py, 4000 grains, ABBA x 10, best of each):
+    bundles passed into this compiled function cost 16-17 % of the step, and so did these
+    arrays in another order (force and torque ahead of the read-only arrays); in this order,
+    the one the kernel always had, 0.98-0.99x, within noise. The x86-64 calling convention puts
+    the first arguments in registers: the hot read-only arrays go first."""
     n = pos.shape[0]
     wall = kn_t.shape[0] - 1
     inv_w = 1.0 / width
@@ -360,54 +367,45 @@ def compute_forces(
         else:
             wall_hist[i, 0] = 0.0
             wall_hist[i, 1] = 0.0
-    stats[0] = max_ratio
-    stats[1] = base_force
-    stats[2] = n_contacts
-    stats[3] = energy
+    stats[FORCE_MAX_OVERLAP] = max_ratio
+    stats[FORCE_BASE_FORCE] = base_force
+    stats[FORCE_CONTACTS] = n_contacts
+    stats[FORCE_SPRINGS] = energy
 
 
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
+@njit(cache=True, inline="always", error_model="numpy")
 def compute_forces_parallel(
-    pos,
-    vel,
-    omega,
-    radius,
-    mass,
-    mat,
-    kn_t,
-    ks_t,
-    mu_t,
-    mur_t,
-    gravity,
-    width,
-    base_y,
-    base_v,
-    nb_start,
-    nb_j,
-    nb_hist,
-    nb_cn,
-    wall_hist,
-    wall_cn,
-    dt,
-    tangential,
-    rolling,
-    force,
-    torque,
-    stats,
-    fbuf,
-    tbuf,
-    cstats,
+    grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats, buffers
 ):
     """As :func:`compute_forces`, the grains split in ``fbuf.shape[0]`` chunks run by threads.
 
-    Each chunk adds into its own buffers ``fbuf`` (chunks, n, 2), ``tbuf`` (chunks, n) and
-    ``cstats`` (chunks, 4) (a pair's j may lie in another chunk), then the buffers are summed.
+    Each chunk adds into its own ``buffers`` (fbuf (chunks, n, 2), tbuf (chunks, n), cstats
+    (chunks, N_FORCE_STATS)) (a pair's j may lie in another chunk), then they are summed.
     A pair's history belongs to grain i's row, so no two chunks write the same entry.
     The contact loop is written out here and in :func:`compute_forces` on purpose: one numba
     helper shared by both ran 4x slower (4.4e6 vs 1.7e7 grain-steps/s at 4000 grains). A
     change to one loop must be made to the other; tests/unit/test_dem_contact.py checks that
     both give the same forces.
     """
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    kn_t, ks_t, beta_t, mu_t, mur_t = tables
+    nb_start, nb_j, nb_hist, nb_cn = pairs
+    wall_hist, wall_cn = wall
+    fbuf, tbuf, cstats = buffers
+    _parallel_forces(
+        pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
+        nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, force, torque, stats,
+        fbuf, tbuf, cstats,
+    )  # fmt: skip
+
+
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
+def _parallel_forces(
+    pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
+    nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, force, torque, stats,
+    fbuf, tbuf, cstats,
+):  # fmt: skip
+    """The threaded force pass over flat arrays, in :func:`_serial_forces`' order (why: there)."""
     n = pos.shape[0]
     n_chunks = fbuf.shape[0]
     inv_w = 1.0 / width
@@ -510,10 +508,10 @@ def compute_forces_parallel(
             else:
                 wall_hist[i, 0] = 0.0
                 wall_hist[i, 1] = 0.0
-        cstats[c, 0] = max_ratio
-        cstats[c, 1] = base_force
-        cstats[c, 2] = n_contacts
-        cstats[c, 3] = energy
+        cstats[c, FORCE_MAX_OVERLAP] = max_ratio
+        cstats[c, FORCE_BASE_FORCE] = base_force
+        cstats[c, FORCE_CONTACTS] = n_contacts
+        cstats[c, FORCE_SPRINGS] = energy
     for i in prange(n):
         fx = 0.0
         fy = -mass[i] * gravity
@@ -525,15 +523,15 @@ def compute_forces_parallel(
         force[i, 0] = fx
         force[i, 1] = fy
         torque[i] = tq
-    stats[0] = 0.0
-    stats[1] = 0.0
-    stats[2] = 0.0
-    stats[3] = 0.0
+    stats[FORCE_MAX_OVERLAP] = 0.0
+    stats[FORCE_BASE_FORCE] = 0.0
+    stats[FORCE_CONTACTS] = 0.0
+    stats[FORCE_SPRINGS] = 0.0
     for c in range(n_chunks):
-        stats[0] = max(stats[0], cstats[c, 0])
-        stats[1] += cstats[c, 1]
-        stats[2] += cstats[c, 2]
-        stats[3] += cstats[c, 3]
+        stats[FORCE_MAX_OVERLAP] = max(stats[FORCE_MAX_OVERLAP], cstats[c, FORCE_MAX_OVERLAP])
+        stats[FORCE_BASE_FORCE] += cstats[c, FORCE_BASE_FORCE]
+        stats[FORCE_CONTACTS] += cstats[c, FORCE_CONTACTS]
+        stats[FORCE_SPRINGS] += cstats[c, FORCE_SPRINGS]
 
 
 # --- time stepping --------------------------------------------------------------------------
@@ -552,10 +550,6 @@ N_STATS = 8
 STATUS_CODE = 0
 STATUS_STEPS = 1
 # Slots of the force pass's own statistics (compute_forces' ``stats``, 4).
-FORCE_MAX_OVERLAP = 0
-FORCE_BASE_FORCE = 1
-FORCE_CONTACTS = 2
-FORCE_SPRINGS = 3
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -636,24 +630,19 @@ def _force_pass(
     grains, tables, lists, wall, gravity, width, base_y, base_v, dt, tangential, rolling, scratch
 ):
     """Forces at the new positions, serial or threaded (by the scratch buffers' chunk count)."""
-    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
-    kn_t, ks_t, beta_t, mu_t, mur_t = tables
     bufs_start, bufs_j, bufs_hist, bufs_cn, current, ref_pos = lists
-    wall_hist, wall_cn = wall
     fbuf, tbuf, cstats, fstats = scratch
     cur = current[0]
+    pairs = (bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_cn[cur])
     if fbuf.shape[0] > 1:
         compute_forces_parallel(
-            pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
-            bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_cn[cur], wall_hist, wall_cn, dt, tangential,
-            rolling, force, torque, fstats, fbuf, tbuf, cstats,
+            grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, fstats,
+            (fbuf, tbuf, cstats),
         )  # fmt: skip
     else:
         compute_forces(
-            pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
-            bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_cn[cur], wall_hist, wall_cn, dt, tangential,
-            rolling, force, torque, fstats,
-        )  # fmt: skip
+            grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, fstats
+        )
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -763,13 +752,6 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     stats[STAT_KINETIC] = ke
     stats[STAT_GRAVITY] = pe
     stats[STAT_SPRINGS] = fstats[FORCE_SPRINGS]
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def probe_parallel(x):
-    """A trivial parallel loop: run once so numba picks (and reports) its threading layer."""
-    for i in prange(x.size):
-        x[i] += 1.0
 
 
 @njit(cache=True, error_model="numpy")

@@ -123,19 +123,31 @@ class GrainSystem:
         self.threads = k
         self._fbuf = np.zeros((k if k > 1 else 1, n if k > 1 else 1, 2))
         self._tbuf = np.zeros((k if k > 1 else 1, n if k > 1 else 1))
-        self._cstats = np.zeros((k if k > 1 else 1, 4))
-        self._scratch = (self._fbuf, self._tbuf, self._cstats, np.zeros(4))
+        self._cstats = np.zeros((k if k > 1 else 1, K.N_FORCE_STATS))
+        self._scratch = (self._fbuf, self._tbuf, self._cstats, np.zeros(K.N_FORCE_STATS))
 
-    @property
-    def _grains(self):
+    # The kernels' argument bundles (soil_fmu.kernels.run_steps documents each tuple's order).
+    def grains(self) -> tuple:
+        """(pos, vel, omega, force, torque, radius, mass, inertia, mat): the grain arrays."""
         return (self.pos, self.vel, self.omega, self.force, self.torque, self.radius, self.mass, self.inertia,
                 self.mat)  # fmt: skip
 
-    def _tables(self):
+    def tables(self) -> tuple:
+        """(kn, ks, beta, mu, mu_roll): the pair tables."""
         return (self.kn, self.ks, self.beta, self.mu, self.mur)
 
-    def _lists(self):
+    def lists(self) -> tuple:
+        """(starts, js, hists, cns, current, ref_pos): both neighbour-list buffers."""
         return (self.nb_start, self.nb_j, self.nb_hist, self.nb_cn, self.current, self.ref_pos)
+
+    def pairs(self) -> tuple:
+        """(start, j, hist, cn) of the live neighbour list."""
+        c = int(self.current[0])
+        return (self.nb_start[c], self.nb_j[c], self.nb_hist[c], self.nb_cn[c])
+
+    def wall(self) -> tuple:
+        """(wall_hist, wall_cn): contact history and dashpots against the base."""
+        return (self.wall_hist, self.wall_cn)
 
     def set_tables(self, tables):
         self.kn, self.ks, self.beta, self.mu, self.mur = (np.ascontiguousarray(t) for t in tables)
@@ -189,16 +201,14 @@ class GrainSystem:
         self._energy = None
 
     def compute_forces(self, dt: float) -> np.ndarray:
-        """Forces at the current state into self.force/torque; returns the kernel's stats (4,)."""
-        start, nbj, hist = self.live()
-        c = int(self.current[0])
-        fstats = np.zeros(4)
+        """Forces at the current state into self.force/torque; returns the force pass's
+        statistics (N_FORCE_STATS,), read by the kernels' FORCE_* slot names."""
+        fstats = np.zeros(K.N_FORCE_STATS)
         K.compute_forces(
-            self.pos, self.vel, self.omega, self.radius, self.mass, self.mat, self.kn, self.ks, self.mu,
-            self.mur, self.gravity, self.width, self.base[0], self.base[1], start, nbj, hist, self.nb_cn[c],
-            self.wall_hist, self.wall_cn, dt, self.tangential, self.rolling, self.force, self.torque, fstats,
+            self.grains(), self.tables(), self.pairs(), self.wall(), self.gravity, self.width, self.base[0],
+            self.base[1], dt, self.tangential, self.rolling, fstats,
         )  # fmt: skip
-        self._energy = self.kinetic_energy() + self.potential_energy() + float(fstats[3])
+        self._energy = self.kinetic_energy() + self.potential_energy() + float(fstats[K.FORCE_SPRINGS])
         return fstats
 
     def run(
@@ -232,8 +242,8 @@ class GrainSystem:
         self._pe_start = self.potential_energy()
         while done < n_steps:
             K.run_steps(
-                n_steps - done, t0 + done * dt, dt, self._grains, self._tables(), self._lists(),
-                (self.wall_hist, self.wall_cn), (motion_kind, amp, omega_f, t_ramp), self.base,
+                n_steps - done, t0 + done * dt, dt, self.grains(), self.tables(), self.lists(), self.wall(),
+                (motion_kind, amp, omega_f, t_ramp), self.base,
                 (self.gravity, self.width, self.skin, self.capacity, self.tangential, self.rolling,
                  local_damping, max_overlap_ratio),
                 self.stats, self.status, self._scratch,
@@ -341,7 +351,7 @@ class GrainSystem:
     def elastic_energy(self) -> float:
         """Energy in the contact springs [J] (forces are re-evaluated with dt = 0)."""
         force, torque = self.force.copy(), self.torque.copy()
-        e = float(self.compute_forces(0.0)[3])
+        e = float(self.compute_forces(0.0)[K.FORCE_SPRINGS])
         self.force[:], self.torque[:] = force, torque
         return e
 

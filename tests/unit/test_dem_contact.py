@@ -119,11 +119,11 @@ def brute_force_forces(sys_, dt):
     hist = np.zeros((nbj.size, 2))
     cn = np.zeros(nbj.size)
     K.pair_damping(start, nbj, sys_.mass, sys_.mat, sys_.kn, sys_.beta, cn)
-    force, torque, stats = np.zeros((n, 2)), np.zeros(n), np.zeros(4)
+    force, torque, stats = np.zeros((n, 2)), np.zeros(n), np.zeros(K.N_FORCE_STATS)
+    grains = (sys_.pos, sys_.vel, sys_.omega, force, torque, sys_.radius, sys_.mass, sys_.inertia, sys_.mat)
     K.compute_forces(
-        sys_.pos, sys_.vel, sys_.omega, sys_.radius, sys_.mass, sys_.mat, sys_.kn, sys_.ks, sys_.mu, sys_.mur,
-        sys_.gravity, sys_.width, 0.0, 0.0, start, nbj, hist, cn, np.zeros((n, 2)), sys_.wall_cn, dt,
-        sys_.tangential, sys_.rolling, force, torque, stats,
+        grains, sys_.tables(), (start, nbj, hist, cn), (np.zeros((n, 2)), sys_.wall_cn), sys_.gravity,
+        sys_.width, 0.0, 0.0, dt, sys_.tangential, sys_.rolling, stats,
     )  # fmt: skip
     return force, torque
 
@@ -138,7 +138,7 @@ def test_neighbour_list_forces_equal_brute_force_across_the_seam(seed):
     sys_.vel[:] = rng.normal(0, 0.1, (400, 2))
     sys_.omega[:] = rng.normal(0, 5.0, 400)
     stats = sys_.compute_forces(1e-6)
-    assert stats[2] > 200  # many contacts, some across the seam
+    assert stats[K.FORCE_CONTACTS] > 200  # many contacts, some across the seam
     f_ref, t_ref = brute_force_forces(sys_, 1e-6)
     scale = KN * R
     np.testing.assert_allclose(sys_.force, f_ref, rtol=0, atol=1e-11 * scale)
@@ -164,13 +164,11 @@ def test_threaded_force_pass_equals_serial_to_round_off():
     start, nbj, hist = sys_.live()
     hist[:] = 0.0
     sys_.wall_hist[:] = 0.0
-    fb, tb, cs = np.zeros((3, 600, 2)), np.zeros((3, 600)), np.zeros((3, 4))
-    stats = np.zeros(4)
-    c = int(sys_.current[0])
+    buffers = np.zeros((3, 600, 2)), np.zeros((3, 600)), np.zeros((3, K.N_FORCE_STATS))
+    stats = np.zeros(K.N_FORCE_STATS)
     K.compute_forces_parallel(
-        sys_.pos, sys_.vel, sys_.omega, sys_.radius, sys_.mass, sys_.mat, sys_.kn, sys_.ks, sys_.mu, sys_.mur,
-        sys_.gravity, width, 0.0, 0.0, start, nbj, hist, sys_.nb_cn[c], sys_.wall_hist, sys_.wall_cn, 1e-6,
-        True, False, sys_.force, sys_.torque, stats, fb, tb, cs,
+        sys_.grains(), sys_.tables(), sys_.pairs(), sys_.wall(), sys_.gravity, width, 0.0, 0.0, 1e-6, True,
+        False, stats, buffers,
     )  # fmt: skip
     # Same terms, summed per chunk then across chunks: equal to round-off of the largest force.
     np.testing.assert_allclose(sys_.force, f1, rtol=0, atol=1e-12 * KN * R)
