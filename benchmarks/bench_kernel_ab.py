@@ -60,8 +60,11 @@ def main() -> None:
 
     def run_old():
         if bundled:
-            bundles = (s.grains(), s.tables(), s.lists(), s.wall()) if hasattr(s, "wall") else (
-                s._grains, s._tables(), s._lists(), (s.wall_hist, s.wall_cn))  # a system before c50e2f9
+            bundles = (
+                (s.grains(), s.tables(), s.lists(), s.wall())
+                if hasattr(s, "wall")
+                else (s._grains, s._tables(), s._lists(), (s.wall_hist, s.wall_cn))
+            )  # a system before c50e2f9
             old.run_steps(
                 args.steps, model.time_s, dt, *bundles,
                 (K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, w, 0.0), s.base,

@@ -45,6 +45,7 @@ class Section:
 
     @property
     def area_m2(self) -> float:
+        """Section area [m2]."""
         return self.width_m * self.depth_m
 
 
@@ -109,6 +110,7 @@ class ColumnConfig:
                 )
 
     def crack_element_index(self, crack: Crack) -> int:
+        """Index of the cracked element (0 = at the clamped base)."""
         if crack.element is not None:
             return int(crack.element)
         le = self.length_m / self.n_elements
@@ -145,6 +147,8 @@ def paper_storeys(crack_depth_ratio: float = 0.0) -> tuple[Storey, ...]:
 
 @dataclass(frozen=True, kw_only=True)
 class FrameConfig:
+    """The lumped-mass frame: its storeys, bottom first."""
+
     storeys: tuple[Storey, ...] = field(default_factory=paper_storeys)
 
     def __post_init__(self):

@@ -23,6 +23,7 @@ _F_COEFFS = (0.627, -0.172, 5.921, -10.700, 31.564, -67.445, 139.048, -146.577, 
 
 
 def check_depth_ratio(name: str, depth_ratio: float) -> None:
+    """Refuse a crack depth ratio outside 0 <= a/h < 1, naming ``name``."""
     require(name, depth_ratio, "0 <= a/h < 1", 0.0 <= float(depth_ratio) < 1.0)
 
 

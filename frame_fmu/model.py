@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sandframe_common.errors import ConfigError, require_positive
+from sandframe_common.errors import ConfigError, SimulationError, require_positive
 from sandframe_common.motion import check_input_acceleration
 
 from .config import StructureConfig
@@ -19,6 +19,8 @@ from .structure import assemble_stiffness, build_chain, modes, rayleigh_coeffici
 
 @dataclass(frozen=True)
 class ModalData:
+    """Natural frequencies [Hz] and mass-normalised mode shapes of the structure."""
+
     frequency_hz: np.ndarray
     shapes: np.ndarray
 
@@ -54,15 +56,18 @@ class FrameModel:
 
     @property
     def n_dof(self) -> int:
+        """Degrees of freedom of the chain (floors or column nodes)."""
         return self.chain.n_dof
 
     def reset(self) -> None:
+        """Back to rest at t = 0."""
         for arr in (self.integrator.x, self.integrator.v, self.integrator.a):
             arr[:] = 0.0
         self.base_acceleration_m_s2 = 0.0
         self.time_s = 0.0
 
     def substeps(self, h: float) -> int:
+        """Newmark steps for a communication step ``h`` [s] (refused above MAX_SUBSTEPS)."""
         return self.config.substeps(h)
 
     def get_state(self) -> dict:
@@ -73,6 +78,7 @@ class FrameModel:
                 "base_acceleration_m_s2": self.base_acceleration_m_s2, "time_s": self.time_s}  # fmt: skip
 
     def set_state(self, state: dict) -> None:
+        """Restore a state from :meth:`get_state` (refused for another DOF count)."""
         it = self.integrator
         if np.shape(state["x"]) != it.x.shape:
             raise ConfigError(
@@ -94,7 +100,7 @@ class FrameModel:
         it.advance(base_acceleration_m_s2, h, n_sub)
         if not (np.isfinite(it.x).all() and np.isfinite(it.v).all() and np.isfinite(it.a).all()):
             it.x[:], it.v[:], it.a[:] = saved
-            raise ConfigError(
+            raise SimulationError(
                 f"the structure's response became non-finite at t = {t + h:.6g} s under a base "
                 f"acceleration of {base_acceleration_m_s2!r} m/s2 (the step is undone)"
             )
@@ -103,16 +109,20 @@ class FrameModel:
 
     @property
     def displacement_m(self) -> np.ndarray:
+        """Displacements relative to the base, per DOF [m]."""
         return self.integrator.x
 
     @property
     def velocity_m_s(self) -> np.ndarray:
+        """Velocities relative to the base, per DOF [m/s]."""
         return self.integrator.v
 
     @property
     def acceleration_m_s2(self) -> np.ndarray:
+        """Absolute accelerations, per DOF [m/s2]."""
         return self.integrator.a + self.base_acceleration_m_s2
 
     @property
     def base_reaction_n(self) -> float:
+        """Dynamic base force sum m_i a_i, gravity excluded [N]."""
         return float(self.chain.mass_kg @ self.acceleration_m_s2)

@@ -44,6 +44,8 @@ def _read_layout(resources) -> int:
 
 
 class CrackedFrame(GuardedSlave):
+    """The CrackedFrame co-simulation FMU: a table of variables over :class:`FrameModel`."""
+
     author = "sandframe"
     # 1 s at a 1 ms communication step: fmpy's simulate steps a co-simulation FMU at its output
     # interval, which it doubles while the run has more than 1000 of them (3 s gave 4 ms), so
@@ -107,6 +109,7 @@ class CrackedFrame(GuardedSlave):
 
     # -- lifecycle -------------------------------------------------------------------------
     def build_model(self, values: dict):
+        """The frame model of the FMU's parameters, and its output nodes' DOFs, heights and frequencies."""
         from frame_fmu.config import StructureConfig
         from frame_fmu.model import FrameModel
 
@@ -119,6 +122,7 @@ class CrackedFrame(GuardedSlave):
         return model
 
     def publish(self):
+        """Copy the model's output nodes and base force into the FMU's variables."""
         m = self.model
         for q, _, attr in NODE_OUTPUTS:
             values, slots = getattr(m, attr), self._node[q]
@@ -127,4 +131,5 @@ class CrackedFrame(GuardedSlave):
         self.base_reaction_force = getattr(m, BASE_REACTION[2])
 
     def step(self, t: float, h: float) -> None:
+        """Advance the model over one communication step under the held base acceleration."""
         self.model.advance(t, h, float(self.base_acceleration))

@@ -37,6 +37,7 @@ class Chain:
 
     @property
     def n_dof(self) -> int:
+        """Degrees of freedom of the chain."""
         return self.mass_kg.size
 
 
@@ -86,6 +87,7 @@ def storey_stiffness(storey) -> float:
 
 
 def frame_chain(cfg: FrameConfig) -> Chain:
+    """The chain of a lumped-mass frame: storey stiffnesses (cracked in series), floor masses, heights."""
     k = np.array([storey_stiffness(s) for s in cfg.storeys])
     mass = np.array([s.floor_mass_kg for s in cfg.storeys])
     height = np.cumsum([s.height_m for s in cfg.storeys])
@@ -93,6 +95,7 @@ def frame_chain(cfg: FrameConfig) -> Chain:
 
 
 def build_chain(cfg: StructureConfig) -> Chain:
+    """The chain of a column or a frame, as the config says."""
     return column_chain(cfg.column) if cfg.kind == "column" else frame_chain(cfg.frame)
 
 

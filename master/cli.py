@@ -1,24 +1,91 @@
-"""The ``sandframe`` command line."""
+"""The ``sandframe`` command line: argparse and dispatch; the work lives in the sub-packages."""
 
 import argparse
+import math
 import signal
 import sys
 from pathlib import Path
 
+from sandframe_common.errors import ConfigError, SandframeError, format_warnings_for_the_command_line, warn
+
+
+# -- argument types: a bad flag value is refused by argparse with the flag, the value and the range
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected a finite number")
+    return value
+
+
+def positive(text: str) -> float:
+    """A finite number > 0."""
+    value = _number(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected a number > 0")
+    return value
+
+
+def nonnegative(text: str) -> float:
+    """A finite number >= 0."""
+    value = _number(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected a number >= 0")
+    return value
+
+
+def fraction(text: str) -> float:
+    """'1%' or '0.01': a fraction in (0, 1)."""
+    value = _number(text[:-1]) / 100.0 if text.endswith("%") else _number(text)
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not allowed: expected a fraction in (0, 1), e.g. 1% or 0.01"
+        )
+    return value
+
+
+def damping_ratio(text: str) -> float:
+    """A damping ratio in [0, 1)."""
+    value = _number(text)
+    if not 0.0 <= value < 1.0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected a damping ratio 0 <= zeta < 1")
+    return value
+
+
+def count(lo: int, hi: int | None = None):
+    """An integer in [lo, hi]."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < lo or (hi is not None and value > hi):
+            allowed = f"{lo} <= n <= {hi}" if hi is not None else f"n >= {lo}"
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: expected an integer {allowed}")
+        return value
+
+    return parse
+
 
 def cmd_build_fmus(args) -> int:
+    """`sandframe build-fmus`: build the FMUs (both, or those named) into fmus/ or --out."""
     from master.fmu.build import FMU_DIR, SPECS, build_fmu, fmu_path
 
     out_dir = Path(args.out) if args.out else FMU_DIR
     unknown = [w for w in args.which if w not in SPECS]
     if unknown:
-        raise ValueError(
+        raise ConfigError(
             f"build-fmus: {unknown[0]!r} is not an FMU of this project; expected {', '.join(SPECS)}"
         )
     if args.frame_output_nodes is not None and not 1 <= args.frame_output_nodes <= 1000:
-        raise ValueError(f"--frame-output-nodes = {args.frame_output_nodes} is not allowed: expected 1..1000")
+        raise ConfigError(
+            f"--frame-output-nodes = {args.frame_output_nodes} is not allowed: expected 1..1000"
+        )
     if out_dir.exists() and not out_dir.is_dir():
-        raise ValueError(f"--out = {str(out_dir)!r} is a file; expected a folder for the FMUs")
+        raise ConfigError(f"--out = {str(out_dir)!r} is a file; expected a folder for the FMUs")
     for name in args.which or list(SPECS):
         spec = SPECS[name]
         layout = (
@@ -32,6 +99,7 @@ def cmd_build_fmus(args) -> int:
 
 
 def cmd_info(args) -> int:
+    """`sandframe info FMU`: the FMU's variables with causality, type, unit and start value."""
     from master.fmu.info import describe
 
     header, rows = describe(Path(args.fmu))
@@ -95,10 +163,11 @@ def _announce(plan) -> None:
         file=sys.stderr,
     )
     for warning in plan.warnings:
-        print(f"sandframe: warning: {warning}", file=sys.stderr)
+        warn(warning)
 
 
 def cmd_run(args) -> int:
+    """`sandframe run SCENE`: one scene through the FMUs (or --monolithic) into a fresh run folder."""
     import json
 
     from master.cosim import scene as scenes
@@ -109,14 +178,14 @@ def cmd_run(args) -> int:
     checkpoint = None
     if args.checkpoint_every is not None:
         if args.monolithic:
-            raise ValueError(
+            raise ConfigError(
                 "--checkpoint-every needs the co-simulation (the FMUs' states): drop --monolithic"
             )
         every = round(args.checkpoint_every / plan.step_s)
         if not (
             every >= 1 and abs(every * plan.step_s - args.checkpoint_every) <= 1e-9 * args.checkpoint_every
         ):
-            raise ValueError(
+            raise ConfigError(
                 f"--checkpoint-every = {args.checkpoint_every} is not allowed: expected a positive whole "
                 f"number of run.step_s = {plan.step_s} s"
             )
@@ -137,6 +206,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_resume(args) -> int:
+    """`sandframe resume RUN_DIR`: continue a checkpointed run from its last checkpoint."""
     import json
     import tomllib
 
@@ -148,7 +218,7 @@ def cmd_resume(args) -> int:
         run_info = json.loads((run_dir / "run.json").read_text())
         text = (run_dir / "scene.toml").read_text(encoding="utf-8")
     except (OSError, ValueError) as err:
-        raise ValueError(f"resume: {str(run_dir)!r} is not a checkpointed run folder ({err})") from None
+        raise ConfigError(f"resume: {str(run_dir)!r} is not a checkpointed run folder ({err})") from None
     plan = plan_from_dict(tomllib.loads(text), name=run_info["name"], base_dir=Path(run_info["scene_dir"]))
     state = ckpt.read(run_dir)
     print(f"sandframe: resuming {run_dir} from t = {state['t_s']:.6g} s", file=sys.stderr)
@@ -162,19 +232,22 @@ def cmd_resume(args) -> int:
 def _seeds_where(args) -> dict:
     """--seeds checked; where its runs go (--workers / --scheduler / --serial)."""
     if not 2 <= args.seeds <= 1000:
-        raise ValueError(
+        raise ConfigError(
             f"--seeds = {args.seeds} is not allowed: expected 2 <= seeds <= 1000 (a CI needs two)"
         )
     return {"workers": args.workers, "scheduler": args.scheduler, "serial": args.serial}
 
 
 def cmd_reproduce(args) -> int:
+    """`sandframe reproduce`: the paper's examples as a trend table (one run, or --seeds N)."""
     from master.studies.reproduce import reproduce, reproduce_seeds, seeds_table, table
 
     if args.seeds is not None:
         where = _seeds_where(args)
         if args.ramp_cycles:
-            raise ValueError("reproduce: --ramp-cycles is for the single run; --seeds runs the paper's start")
+            raise ConfigError(
+                "reproduce: --ramp-cycles is for the single run; --seeds runs the paper's start"
+            )
         out = reproduce_seeds(Path(args.out), args.seeds, quick=args.quick, duration_s=args.duration,
                               progress=not args.quiet, steady_from_s=args.steady_from, **where)  # fmt: skip
         print(seeds_table(out))
@@ -188,6 +261,7 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_fmu_env(args) -> int:
+    """`sandframe fmu-env`: the environment a non-Python FMI host needs for our FMUs."""
     from master.fmu.env import environment, shell_lines
 
     env = environment()
@@ -202,23 +276,25 @@ def cmd_fmu_env(args) -> int:
 
 
 def cmd_export_ssp(args) -> int:
+    """`sandframe export-ssp SCENE -o FILE`: the scene as an SSP 1.0 package."""
     from master.cosim import scene as scenes
     from master.cosim.ssp import export_ssp
 
     out = Path(args.output)
     if out.is_dir():
-        raise ValueError(f"export-ssp: -o {args.output!r} is a folder; expected the path of the .ssp file")
+        raise ConfigError(f"export-ssp: -o {args.output!r} is a folder; expected the path of the .ssp file")
     path = export_ssp(scenes.load(args.scene), out)
     print(f"wrote {path}")
     return 0
 
 
 def cmd_accuracy(args) -> int:
+    """`sandframe accuracy SCENE`: error against cost over each accuracy knob's ladder."""
     from master.cosim import scene as scenes
     from master.studies.accuracy import study, write
 
     plan = scenes.load(args.scene)
-    target = float(args.target.rstrip("%")) / (100.0 if args.target.endswith("%") else 1.0)
+    target = args.target
     if args.duration:
         plan = plan.with_changes(duration_s=args.duration)
     if args.seeds is not None:
@@ -239,6 +315,7 @@ def cmd_accuracy(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    """`sandframe bench`: DEM grain-steps per second, FMU overhead and LAMMPS side by side."""
     from master.studies.bench import run_all, table
 
     out = run_all(
@@ -250,6 +327,7 @@ def cmd_bench(args) -> int:
 
 
 def cmd_study(args) -> int:
+    """`sandframe study SCENE`: the scene's [study] members, on Dask or serially."""
     import tomllib
 
     from master.cosim import scene as scenes
@@ -257,9 +335,9 @@ def cmd_study(args) -> int:
     from master.studies.study import run_study, study_dir
 
     if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers = {args.workers} is not allowed: expected at least 1")
+        raise ConfigError(f"--workers = {args.workers} is not allowed: expected at least 1")
     if sum(bool(x) for x in (args.serial, args.scheduler, args.workers)) > 1:
-        raise ValueError("--serial, --scheduler and --workers exclude each other: pick one")
+        raise ConfigError("--serial, --scheduler and --workers exclude each other: pick one")
     path = scenes.resolve(args.scene)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -290,6 +368,7 @@ def cmd_study(args) -> int:
 
 
 def cmd_report(args) -> int:
+    """`sandframe report RUN_DIR`: a finished run's site response computed again from its files."""
     from master.analysis.site import COHERENCE_MIN, PEAK_KEY
     from master.output.rundir import recompute_site_response
 
@@ -319,6 +398,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_identify(args) -> int:
+    """`sandframe identify`: storey crack depth ratios from natural frequencies (given or from a run)."""
     import json
 
     from master.analysis.identify import frequencies_from_run, identify, n_storeys_of, reference_ratios
@@ -332,8 +412,10 @@ def cmd_identify(args) -> int:
     if scene_file:
         plan = scenes.load(scene_file) if args.scene else _structure_of_run_scene(Path(scene_file))
         if len(plan.structures) > 1:
-            raise ValueError(f"identify: {scene_file} sweeps {len(plan.structures)} structures; give --scene "
-                             "with the one whose frame to invert")  # fmt: skip
+            raise ConfigError(
+                f"identify: {scene_file} sweeps {len(plan.structures)} structures; give --scene with the one "
+                "whose frame to invert"
+            )
         frame = next(iter(plan.structures.values()), {})
         structure = {k: v for k, v in frame.items() if k != "storey_crack_depth_ratios"}
         if "storey_crack_depth_ratios" in frame:  # the run's own a/h: shown for comparison
@@ -342,15 +424,15 @@ def cmd_identify(args) -> int:
         reference = ("true a/h (--true)", args.true)
     if reference is not None:  # checked before the inversion runs
         reference = (reference[0], reference_ratios(reference[1], n_storeys_of(structure)))
-    noise = float(args.noise.rstrip("%")) / (100.0 if args.noise.endswith("%") else 1.0)
+    noise = args.noise
     if (args.frequencies is None) == (args.run is None):
-        raise ValueError("identify: give either --frequencies F1 F2 ... [Hz] or --run RUN_DIR")
+        raise ConfigError("identify: give either --frequencies F1 F2 ... [Hz] or --run RUN_DIR")
     estimate = None
     if args.run:
         try:
             t_s, signals, summary = read_run(Path(args.run))
         except ValueError as err:
-            raise ValueError(f"identify: {err}") from None
+            raise ConfigError(f"identify: {err}") from None
         estimate = frequencies_from_run(
             t_s,
             signals,
@@ -365,8 +447,10 @@ def cmd_identify(args) -> int:
         print(f"frequencies from {args.run} ({how}): " + ", ".join(f"{f:.3f}" for f in freqs) + " Hz")
     else:
         freqs = args.frequencies
-    if args.bootstrap < 0:
-        raise ValueError(f"--bootstrap = {args.bootstrap} is not allowed: expected a count >= 0")
+    if args.bootstrap == 1:
+        raise ConfigError(
+            "--bootstrap = 1 is not allowed: expected 0 (none) or at least 2 draws (a spread needs two)"
+        )
     result = identify(freqs, structure, noise_rel=noise, uniform=args.uniform, bootstrap=args.bootstrap)
     result["estimate"] = estimate
     if reference is not None:
@@ -393,13 +477,14 @@ def _structure_of_run_scene(path: Path):
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
-        raise ValueError(f"identify: {path} cannot be read as a scene ({err}); give --scene") from None
+        raise ConfigError(f"identify: {path} cannot be read as a scene ({err}); give --scene") from None
     if "structure" not in data:
-        raise ValueError(f"identify: {path} has no [structure]: the run had no frame to identify")
+        raise ConfigError(f"identify: {path} has no [structure]: the run had no frame to identify")
     return plan_from_dict({k: data[k] for k in ("structure", "sweep") if k in data}, name="run")
 
 
 def cmd_scenes(args) -> int:
+    """`sandframe scenes`: the shipped scenes with their one-line descriptions."""
     from master.cosim.scene import shipped_scenes
 
     for name, text in shipped_scenes():
@@ -408,6 +493,7 @@ def cmd_scenes(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every sandframe command."""
     parser = argparse.ArgumentParser(prog="sandframe", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -431,7 +517,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(
         "--checkpoint-every",
-        type=float,
+        type=positive,
         metavar="S",
         help="write the FMUs' states and the recording every S simulated seconds (see `resume`)",
     )
@@ -446,7 +532,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("study", help="a scene's [study]: members over seeds and parameters, on Dask")
     p.add_argument("scene", help="a scene file with a [study] section, or a shipped scene's name")
     p.add_argument("--out", default="runs", help="parent of the study folder <scene>-study (default: runs/)")
-    p.add_argument("--workers", type=int, help="local cluster worker processes (default: one per core)")
+    p.add_argument("--workers", type=count(1), help="local cluster worker processes (default: one per core)")
     p.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--serial", action="store_true", help="run the members one after another in this process")
     p.add_argument("--retry-failed", action="store_true", help="run failed members again too")
@@ -456,8 +542,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", help="site-response outputs of a finished run, recomputed from its files")
     p.add_argument("run_dir")
-    p.add_argument("--damping", type=float, default=0.05, help="damping ratio of the response spectra")
-    p.add_argument("--smoothing-b", type=float, help="Konno-Ohmachi bandwidth for the transfer function")
+    p.add_argument(
+        "--damping", type=damping_ratio, default=0.05, help="damping ratio of the response spectra"
+    )
+    p.add_argument("--smoothing-b", type=positive, help="Konno-Ohmachi bandwidth for the transfer function")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser(
@@ -467,16 +555,29 @@ def build_parser() -> argparse.ArgumentParser:
         "--frequencies", type=float, nargs="+", metavar="F", help="natural frequencies [Hz], lowest first"
     )
     p.add_argument("--run", help="a run folder whose floor accelerations give the frequencies")
-    p.add_argument("--modes", type=int, default=2, help="with --run: how many modes to estimate (default 2)")
+    p.add_argument(
+        "--modes", type=count(1, 50), default=2, help="with --run: how many modes to estimate (default 2)"
+    )
     p.add_argument(
         "--output-only", action="store_true", help="with --run: peak picking without the base signal"
     )
-    p.add_argument("--excitation-hz", type=float, help="with --output-only: the input frequency to leave out")
-    p.add_argument("--nperseg", type=int, help="with --run: Welch segment length (default: a quarter record)")
+    p.add_argument(
+        "--excitation-hz", type=positive, help="with --output-only: the input frequency to leave out"
+    )
+    p.add_argument(
+        "--nperseg", type=count(8), help="with --run: Welch segment length (default: a quarter record)"
+    )
     p.add_argument("--scene", help="a scene whose [structure] is the frame (default: the paper's frame)")
-    p.add_argument("--noise", default="1%", help="frequency uncertainty, relative (default 1%%)")
+    p.add_argument(
+        "--noise", type=fraction, default=0.01, help="frequency uncertainty, relative (default 1%%)"
+    )
     p.add_argument("--uniform", action="store_true", help="one a/h for every storey")
-    p.add_argument("--bootstrap", type=int, default=0, help="also a parametric bootstrap of this many draws")
+    p.add_argument(
+        "--bootstrap",
+        type=count(0, 100_000),
+        default=0,
+        help="also a parametric bootstrap of this many draws",
+    )
     p.add_argument(
         "--true", type=float, nargs="+", metavar="A_H", help="known storey a/h, bottom first, to compare with"
     )
@@ -486,18 +587,24 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="the paper's examples, as a table against its reported trends")
     p.add_argument("--out", default="runs/reproduce", help="output folder (default: runs/reproduce)")
     p.add_argument("--quick", action="store_true", help="a 400-grain deposit and 0.5 s (a smoke run)")
-    p.add_argument("--duration", type=float, help="simulated time [s] (default 3 s, quick 0.5 s)")
+    p.add_argument("--duration", type=positive, help="simulated time [s] (default 3 s, quick 0.5 s)")
     p.add_argument(
         "--ramp-cycles",
-        type=int,
+        type=count(0, 1000),
         default=0,
         help="cosine ramp of the bedrock over N cycles (default 0: the paper's)",
     )
-    p.add_argument("--steady-from", type=float, help="start of the steady window [s] (default: half the run)")
     p.add_argument(
-        "--seeds", type=int, help="mean +- 95 %% CI over this many packing samples per preset, on Dask"
+        "--steady-from", type=nonnegative, help="start of the steady window [s] (default: half the run)"
     )
-    p.add_argument("--workers", type=int, help="with --seeds: local worker processes (default: one per core)")
+    p.add_argument(
+        "--seeds",
+        type=count(2, 1000),
+        help="mean +- 95 %% CI over this many packing samples per preset, on Dask",
+    )
+    p.add_argument(
+        "--workers", type=count(1), help="with --seeds: local worker processes (default: one per core)"
+    )
     p.add_argument("--scheduler", help="with --seeds: address of an existing Dask scheduler")
     p.add_argument(
         "--serial", action="store_true", help="with --seeds: one run after another in this process"
@@ -516,13 +623,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("accuracy", help="error against cost over a ladder of each accuracy knob")
     p.add_argument("scene", nargs="?")
-    p.add_argument("--target", default="1%", help="error target for the recommendation (e.g. 1%%)")
-    p.add_argument("--duration", type=float, help="simulated time [s] instead of the scene's")
+    p.add_argument(
+        "--target", type=fraction, default=0.01, help="error target for the recommendation (e.g. 1%%)"
+    )
+    p.add_argument("--duration", type=positive, help="simulated time [s] instead of the scene's")
     p.add_argument("--out", default="runs")
     p.add_argument(
-        "--seeds", type=int, help="the ladders on this many packing samples, errors against their spread"
+        "--seeds",
+        type=count(2, 1000),
+        help="the ladders on this many packing samples, errors against their spread",
     )
-    p.add_argument("--workers", type=int, help="with --seeds: local worker processes (default: one per core)")
+    p.add_argument(
+        "--workers", type=count(1), help="with --seeds: local worker processes (default: one per core)"
+    )
     p.add_argument("--scheduler", help="with --seeds: address of an existing Dask scheduler")
     p.add_argument(
         "--serial", action="store_true", help="with --seeds: one run after another in this process"
@@ -545,24 +658,25 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from master.studies.study import StudyBusyError
-
+    """Run one command; every failure a user can cause ends as one line on stderr and an exit
+    code (2: a refused input, 1: a run or set-up that failed, 130: interrupted), not a traceback."""
+    format_warnings_for_the_command_line()
     args = build_parser().parse_args(argv)
     try:
-        rc = args.func(args)
-    except StudyBusyError as err:
+        return args.func(args)
+    except (ConfigError, ValueError) as err:  # scenes, parameters, files, flags: name, value, range
         print(f"sandframe: {err}", file=sys.stderr)
-        rc = 1
-    except ValueError as err:  # SceneError and the physics' ConfigError: name, value, range
+        return 2
+    except SandframeError as err:  # a simulation or a set-up that could not go on
         print(f"sandframe: {err}", file=sys.stderr)
-        rc = 2
+        return 1
     except KeyboardInterrupt:
         print("sandframe: interrupted", file=sys.stderr)
-        rc = 130
+        return 130
     except OSError as err:  # a full disk, a read-only folder: say which file and why
-        print(f"sandframe: {err.filename or ''}: {err.strerror or err}", file=sys.stderr)
-        rc = 1
-    return rc
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"sandframe: {where}{err.strerror or err}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ PACKAGES = ("sandframe_common", "soil_fmu", "frame_fmu")
 
 
 def cache_root() -> Path:
+    """sandframe's per-user cache folder: $SANDFRAME_CACHE or ~/.cache/sandframe."""
     return Path(os.environ.get("SANDFRAME_CACHE", Path.home() / ".cache" / "sandframe"))
 
 

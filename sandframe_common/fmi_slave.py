@@ -128,37 +128,48 @@ class GuardedSlave(Fmi2Slave):
             self._refuse(call, f"{self.modelName}: {type(err).__name__}: {err}")
 
     def get_real(self, vrs):
+        """fmi2GetReal, guarded (an exception becomes a refusal, never a crash)."""
         return self._get("getReal", vrs, Real, Fmi2Slave.get_real)
 
     def get_integer(self, vrs):
+        """fmi2GetInteger, guarded."""
         return self._get("getInteger", vrs, Integer, Fmi2Slave.get_integer)
 
     def get_boolean(self, vrs):
+        """fmi2GetBoolean, guarded."""
         return self._get("getBoolean", vrs, Boolean, Fmi2Slave.get_boolean)
 
     def get_string(self, vrs):
+        """fmi2GetString, guarded."""
         return self._get("getString", vrs, String, Fmi2Slave.get_string)
 
     def set_real(self, vrs, values):
+        """fmi2SetReal, guarded (a fixed parameter after initialisation is refused)."""
         self._set("setReal", vrs, values, Real, Fmi2Slave.set_real)
 
     def set_integer(self, vrs, values):
+        """fmi2SetInteger, guarded."""
         self._set("setInteger", vrs, values, Integer, Fmi2Slave.set_integer)
 
     def set_boolean(self, vrs, values):
+        """fmi2SetBoolean, guarded."""
         self._set("setBoolean", vrs, values, Boolean, Fmi2Slave.set_boolean)
 
     def set_string(self, vrs, values):
+        """fmi2SetString, guarded."""
         self._set("setString", vrs, values, String, Fmi2Slave.set_string)
 
     # -- lifecycle ---------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """fmi2SetupExperiment: the first doStep must start at ``start_time``."""
         self._t_next = float(start_time)
 
     def parameter_values(self) -> dict:
+        """The current value of every declared parameter, by name."""
         return {p.name: getattr(self, p.name) for p in self.parameters}
 
     def exit_initialization_mode(self):
+        """Build the model from the parameters; a failure is logged and refused (fmi2Fatal)."""
         try:
             self.model = self.build_model(self.parameter_values())
             self.publish()
@@ -169,6 +180,7 @@ class GuardedSlave(Fmi2Slave):
         self._initialized = True
 
     def do_step(self, current_time, step_size):
+        """fmi2DoStep: checked time and step, transactional model step; False (fmi2Discard) on refusal."""
         try:
             if self.model is None:
                 self.log(self.init_error or f"{self.modelName}: not initialised", Fmi2Status.error)
@@ -196,6 +208,7 @@ class GuardedSlave(Fmi2Slave):
         return True
 
     def terminate(self):
+        """fmi2Terminate: nothing to release (the model is freed with the instance)."""
         pass
 
     # -- the whole state (fmi2Get/SetFMUstate, fmi2(De)SerializeFMUstate) -------------------------

@@ -16,6 +16,8 @@ KINDS = ("real", "integer", "boolean", "string", "reals")
 
 @dataclass(frozen=True)
 class Param:
+    """One FMU parameter: name, kind (real, integer, boolean, string, reals), default, description."""
+
     name: str
     kind: str
     default: object
@@ -23,6 +25,7 @@ class Param:
 
     @property
     def fmi_type(self) -> str:
+        """The FMI variable type of the parameter (a list of reals travels as a String)."""
         return {"real": "Real", "integer": "Integer", "boolean": "Boolean"}.get(self.kind, "String")
 
     @property

@@ -181,10 +181,12 @@ class Deposit:
 
     @property
     def n_grains(self) -> int:
+        """Grains in the deposit, over all layers."""
         return sum(layer.n_grains for layer in self.layers)
 
     @property
     def mean_radius_m(self) -> float:
+        """Number-weighted mean grain radius [m]."""
         return sum(0.5 * (L.radius_min_m + L.radius_max_m) * L.n_grains for L in self.layers) / self.n_grains
 
 
@@ -250,6 +252,8 @@ class Outputs:
 
 @dataclass(frozen=True, kw_only=True)
 class SoilConfig:
+    """Everything the soil core needs: deposit, excitation, numerics, outputs (frozen, validated)."""
+
     deposit: Deposit = field(default_factory=Deposit)
     excitation: Excitation = field(default_factory=Excitation)
     numerics: Numerics = field(default_factory=Numerics)
@@ -333,6 +337,7 @@ class SoilConfig:
 
     @property
     def rolling(self) -> bool:
+        """Rolling resistance is simulated only when some layer has a rolling friction."""
         return any(L.rolling_friction > 0.0 for L in self.deposit.layers)
 
 

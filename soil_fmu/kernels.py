@@ -54,6 +54,7 @@ def base_motion(kind, amp, omega_f, t_ramp, t, base):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def min_image(dx, width):
+    """Minimum-image x separation in a periodic column of ``width`` [m]."""
     return dx - width * math.floor(dx / width + 0.5)
 
 

@@ -171,21 +171,26 @@ class SoilModel:
     # -- properties users need to see -------------------------------------------------------------
     @property
     def n_grains(self) -> int:
+        """Grains in the deposit."""
         return self.system.n
 
     @property
     def n_probes(self) -> int:
+        """Layer-interface probes measured (0 unless record_probes)."""
         return self.n_groups - 1
 
     @property
     def mass_model(self) -> str:
+        """'sphere' or 'disk': how grain masses were computed."""
         return self.config.deposit.mass_model
 
     @property
     def deposit_height_m(self) -> float:
+        """Settled free-surface height above the base [m]."""
         return self.surface_height_m
 
     def reset(self) -> None:
+        """Back to the settled deposit at rest, t = 0 (fmi2Reset)."""
         s = self.system
         pos, vel, omega, wall, (start, nbj, hist) = self._initial
         s.pos[:] = pos
@@ -217,6 +222,7 @@ class SoilModel:
         self.probe_displacement[:] = 0.0
 
     def substeps(self, h: float) -> int:
+        """DEM steps for a communication step ``h`` [s] (``h`` / dt, at least 1)."""
         return max(1, math.ceil(h / self.dt_s - 1e-9))
 
     # -- the whole state (FMU get/set/serialize state, checkpoints) --------------------------------

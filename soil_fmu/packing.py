@@ -13,14 +13,13 @@ import dataclasses
 import hashlib
 import json
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
 
 from sandframe_common.atomic import atomic_write
 from sandframe_common.bootstrap import cache_root
-from sandframe_common.errors import ConfigError
+from sandframe_common.errors import ConfigError, SimulationError, warn
 
 from . import kernels as K
 from .config import Deposit, Numerics
@@ -41,6 +40,7 @@ def cache_dir() -> Path:
 
 
 def deposit_key(deposit: Deposit) -> str:
+    """Cache key of a deposit: a hash of its generation parameters and PACKING_VERSION."""
     fields = dataclasses.asdict(deposit)
     fields["_version"] = PACKING_VERSION
     blob = json.dumps(fields, sort_keys=True, default=str).encode()
@@ -90,6 +90,7 @@ def initial_grains(deposit: Deposit):
 
 
 def settle(deposit: Deposit, progress=None) -> GrainSystem:
+    """Generate the deposit's grains and settle them under gravity (see the module docstring)."""
     pos, radius, mat, density = initial_grains(deposit)
     mass, inertia = grain_mass(deposit, radius, density)
     tables = pair_tables(deposit.layers, friction_override=deposit.settle_friction)
@@ -128,7 +129,7 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
         if t >= 0.2 and ke < deposit.settle_ke_ratio * scale and len(sys_.contact_pairs()[0]) > 0:
             break
         if t > SETTLE_MAX_TIME_S:
-            raise RuntimeError(
+            raise SimulationError(
                 f"deposit did not settle within {SETTLE_MAX_TIME_S} s simulated "
                 f"(kinetic energy ratio {ke / scale:.3g} > {deposit.settle_ke_ratio})"
             )
@@ -187,10 +188,9 @@ def _read_cached(path: Path, n_grains: int):
             raise ValueError("it holds non-finite values")
         return state
     except Exception as err:  # noqa: BLE001 - zip, pickle, EOF, shape: any unreadable entry is rebuilt
-        warnings.warn(
+        warn(
             f"deposit cache entry {path} cannot be used ({type(err).__name__}: {err}); it is removed "
-            "and the deposit settled again",
-            stacklevel=3,
+            "and the deposit settled again"
         )
         try:
             path.unlink()
@@ -205,4 +205,4 @@ def _write_cached(path: Path, state: dict) -> None:
     try:
         atomic_write(path, lambda tmp: np.savez(tmp, **state), make_parents=True)
     except OSError as err:
-        warnings.warn(f"deposit cache entry {path} not written ({err}); the run goes on", stacklevel=3)
+        warn(f"deposit cache entry {path} not written ({err}); the run goes on")

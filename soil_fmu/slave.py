@@ -58,6 +58,8 @@ class SettleProgress:
 
 
 class SoilDeposit(GuardedSlave):
+    """The SoilDeposit co-simulation FMU: a table of variables over :class:`SoilModel`."""
+
     author = "sandframe"
     # 1 s at a 1 ms communication step: fmpy's simulate steps a co-simulation FMU at its output
     # interval, which it doubles while the run has more than 1000 of them (3 s gave 4 ms), so
@@ -101,6 +103,7 @@ class SoilDeposit(GuardedSlave):
         self._probe_names = ()
 
     def build_model(self, values: dict):
+        """The soil model of the FMU's parameters (settled now or loaded from the cache)."""
         from soil_fmu.config import SoilConfig
         from soil_fmu.model import SoilModel
 
@@ -118,9 +121,11 @@ class SoilDeposit(GuardedSlave):
         return m
 
     def step(self, t: float, h: float) -> None:
+        """Advance the model over one communication step."""
         self.model.advance(t, h, float(self.bedrock_acceleration_input))
 
     def publish(self) -> None:
+        """Copy the model's outputs into the FMU's variables."""
         m = self.model
         for name, _ in _OUTPUTS:
             setattr(self, name, float(getattr(m, name)))

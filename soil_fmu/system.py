@@ -8,12 +8,13 @@ import math
 
 import numpy as np
 
+from sandframe_common.errors import SimulationError
 from sandframe_common.mechanics import springs_in_series
 
 from . import kernels as K
 
 
-class SoilInstabilityError(RuntimeError):
+class SoilInstabilityError(SimulationError):
     """The DEM integration went unstable (overlap too large or a non-finite force)."""
 
 
@@ -150,10 +151,12 @@ class GrainSystem:
         return (self.wall_hist, self.wall_cn)
 
     def set_tables(self, tables):
+        """Install new pair tables (kn, ks, beta, mu, mu_roll) and refresh the dashpots."""
         self.kn, self.ks, self.beta, self.mu, self.mur = (np.ascontiguousarray(t) for t in tables)
 
     @property
     def n(self) -> int:
+        """Number of grains."""
         return self.radius.size
 
     def _allocate(self, capacity: int) -> None:
@@ -165,6 +168,7 @@ class GrainSystem:
         self.nb_cn = (np.zeros(capacity), np.zeros(capacity))
 
     def live(self):
+        """(start, j, hist) of the live neighbour list."""
         c = int(self.current[0])
         return self.nb_start[c], self.nb_j[c], self.nb_hist[c]
 
@@ -343,9 +347,11 @@ class GrainSystem:
 
     # -- diagnostics -----------------------------------------------------------------------------
     def kinetic_energy(self) -> float:
+        """Translational and rotational kinetic energy of the grains [J]."""
         return 0.5 * float(np.sum(self.mass[:, None] * self.vel**2) + np.sum(self.inertia * self.omega**2))
 
     def potential_energy(self) -> float:
+        """Gravitational energy of the grains above y = 0 [J]."""
         return float(np.sum(self.mass * self.gravity * self.pos[:, 1]))
 
     def elastic_energy(self) -> float:

@@ -24,6 +24,8 @@ import math
 
 import numpy as np
 
+from sandframe_common.errors import ConfigError
+
 from .site import h1_estimate, sample_step
 
 RESOLVE_STEP = 0.02  # the a/h change the data must resolve
@@ -42,6 +44,7 @@ def frame_frequencies(ratios, structure: dict | None = None) -> np.ndarray:
 
 
 def n_storeys_of(structure: dict | None) -> int:
+    """Storeys of the frame a [structure] table describes (the paper's four by default)."""
     from frame_fmu.config import StructureConfig
 
     return len(
@@ -66,12 +69,12 @@ def identify(
 
     f_meas = np.sort(np.asarray(measured_hz, dtype=float))
     if f_meas.size == 0 or not np.all(np.isfinite(f_meas)) or np.any(f_meas <= 0):
-        raise ValueError(f"frequencies = {measured_hz!r} are not allowed: expected positive numbers [Hz]")
+        raise ConfigError(f"frequencies = {measured_hz!r} are not allowed: expected positive numbers [Hz]")
     if not 0 < noise_rel < 1:
-        raise ValueError(f"noise_rel = {noise_rel!r} is not allowed: expected 0 < noise_rel < 1")
+        raise ConfigError(f"noise_rel = {noise_rel!r} is not allowed: expected 0 < noise_rel < 1")
     n = n_storeys_of(structure)
     if f_meas.size > n:
-        raise ValueError(f"{f_meas.size} frequencies given; the frame has only {n} modes")
+        raise ConfigError(f"{f_meas.size} frequencies given; the frame has only {n} modes")
     m = f_meas.size
     sigma = noise_rel * f_meas
 
@@ -159,7 +162,7 @@ def reference_ratios(values, n: int) -> list[float]:
     if len(vals) == 1:
         vals = vals * n
     if len(vals) != n or not all(0.0 <= v < 1.0 for v in vals):
-        raise ValueError(f"true a/h = {values!r} is not allowed: expected 1 or {n} values in [0, 1)")
+        raise ConfigError(f"true a/h = {values!r} is not allowed: expected 1 or {n} values in [0, 1)")
     return vals
 
 
@@ -203,15 +206,15 @@ def estimate_frequencies(t_s, floors: list, n_modes: int, base=None, excitation_
     mask = f > 0
     if base is None and excitation_hz:
         df = f[1] - f[0]
-        for k in range(1, int(f[-1] / excitation_hz) + 1):
-            mask &= np.abs(f - k * excitation_hz) > 2 * df
+        k = np.rint(f / excitation_hz)  # the nearest harmonic of each bin: one pass, any frequency
+        mask &= ~((k >= 1) & (np.abs(f - k * excitation_hz) <= 2 * df))
     work = np.where(mask, avg, 0.0)
     # e^2 above its surroundings: with segments of a quarter record, Welch's scatter makes
     # noise peaks of up to e^1.4 (seen on white noise), a lightly damped mode e^5 and more
     peaks, _ = signal.find_peaks(np.log(np.maximum(work, 1e-300)), prominence=PEAK_PROMINENCE)
     peaks = [p for p in peaks if mask[p]]
     if len(peaks) < n_modes:
-        raise ValueError(
+        raise ConfigError(
             f"found {len(peaks)} spectral peak(s), fewer than the {n_modes} modes asked for: a longer record "
             "or fewer modes"
         )
@@ -237,7 +240,7 @@ def frequencies_from_run(
     floor/base H1 peaks with the surface (or bedrock) record as the base, or output-only."""
     floors = [v for name, v in signals.items() if name.startswith("node") and name.endswith(".acceleration")]
     if not floors:
-        raise ValueError(f"identify: {where} recorded no floor accelerations (nodeN.acceleration)")
+        raise ConfigError(f"identify: {where} recorded no floor accelerations (nodeN.acceleration)")
     base = None
     for key in ("surface_acceleration", "bedrock_acceleration"):
         if key in signals and not output_only:

@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from master.analysis.signals import peak, rms
+from sandframe_common.errors import ConfigError
 from sandframe_common.records import G  # standard gravity [m/s2]
 
 COHERENCE_MIN = 0.8  # coherence above which |H1| is read as a result (peak, first mode)
@@ -28,11 +29,11 @@ def sample_step(t_s) -> float:
     """The constant sampling step of a time grid [s]; refused if too short or not uniform."""
     t_s = np.asarray(t_s, dtype=float)
     if t_s.size < 3:
-        raise ValueError(f"a record of {t_s.size} samples is too short: expected at least 3")
+        raise ConfigError(f"a record of {t_s.size} samples is too short: expected at least 3")
     dt = np.diff(t_s)
     h = float(dt.mean())
     if not (h > 0 and np.allclose(dt, h, rtol=1e-6, atol=0.0)):
-        raise ValueError("the record is not uniformly sampled: expected a constant time step")
+        raise ConfigError("the record is not uniformly sampled: expected a constant time step")
     return h
 
 
@@ -45,7 +46,7 @@ def konno_ohmachi(f_hz: np.ndarray, values: np.ndarray, b: float = 40.0) -> np.n
     W(f, fc) = [sin(b log10(f/fc)) / (b log10(f/fc))]^4, normalised per centre frequency; the
     zero-frequency bin is kept as it is."""
     if not b > 0:
-        raise ValueError(f"b = {b!r} is not allowed: expected b > 0")
+        raise ConfigError(f"b = {b!r} is not allowed: expected b > 0")
     f = np.asarray(f_hz, dtype=float)
     v = np.asarray(values, dtype=float)
     out = v.copy()
@@ -83,7 +84,7 @@ def transfer_function(t_s, surface, bedrock, nperseg: int | None = None, smoothi
     if nperseg is None:
         nperseg = max(16, 2 ** int(math.floor(math.log2(max(n // 4, 16)))))
     if not 8 <= nperseg <= n:
-        raise ValueError(f"nperseg = {nperseg} is not allowed: expected 8 <= nperseg <= {n} (the record)")
+        raise ConfigError(f"nperseg = {nperseg} is not allowed: expected 8 <= nperseg <= {n} (the record)")
     f, h1, pxx, pxy = h1_estimate(x, y, 1.0 / h, nperseg)
     floor = 1e-30 * max(float(pxx.max()), 1e-300)
     _, pyy = signal.welch(y, fs=1.0 / h, nperseg=nperseg)
@@ -106,7 +107,7 @@ def nigam_jennings(period_s, damping: float, dt: float):
     w = 2.0 * np.pi / np.asarray(period_s, dtype=float)
     z = float(damping)
     if not 0.0 <= z < 1.0:
-        raise ValueError(f"damping = {damping!r} is not allowed: expected 0 <= damping < 1")
+        raise ConfigError(f"damping = {damping!r} is not allowed: expected 0 <= damping < 1")
     wd = w * math.sqrt(1.0 - z * z)
     e = np.exp(-z * w * dt)
     s, c = np.sin(wd * dt), np.cos(wd * dt)
@@ -133,7 +134,7 @@ def sdof_response(t_s, acc, period_s, damping: float = 0.05):
     acc = np.asarray(acc, dtype=float)
     periods = np.atleast_1d(np.asarray(period_s, dtype=float))
     if not np.all(periods > 0):
-        raise ValueError("periods must be > 0 s")
+        raise ConfigError("periods must be > 0 s")
     a, b = nigam_jennings(periods, damping, h)
     x = np.zeros((periods.size, acc.size))
     v = np.zeros((periods.size, acc.size))

@@ -12,6 +12,8 @@ import math
 import numpy as np
 from scipy import stats as _st
 
+from sandframe_common.errors import ConfigError
+
 
 def t_half_width(std, n: int, level: float = 0.95):
     """Half-width of the Student-t interval of a mean: t(1 - alpha/2, n - 1) std / sqrt(n).
@@ -23,7 +25,7 @@ def t_half_width(std, n: int, level: float = 0.95):
 def mean_ci(values, level: float = 0.95) -> dict:
     """{'n', 'mean', 'std', 'ci_low', 'ci_high', 'half_width'} over the finite ``values``."""
     if not 0.0 < level < 1.0:
-        raise ValueError(f"level = {level!r} is not allowed: expected 0 < level < 1")
+        raise ConfigError(f"level = {level!r} is not allowed: expected 0 < level < 1")
     x = np.asarray([v for v in values if v is not None], dtype=float)
     x = x[np.isfinite(x)]
     n = int(x.size)

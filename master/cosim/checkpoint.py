@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from sandframe_common.atomic import atomic_write
+from sandframe_common.errors import ConfigError
 
 PATTERN = "checkpoint-k*.npz"
 
@@ -32,18 +33,19 @@ def find(run_dir: Path, t_s: float | None = None, step_s: float | None = None) -
     """The latest checkpoint of a run folder, or the one at ``t_s`` (with its step ``step_s``)."""
     files = sorted(Path(run_dir).glob(PATTERN))
     if not files:
-        raise ValueError(f"{str(run_dir)!r} holds no checkpoint: run it with --checkpoint-every S")
+        raise ConfigError(f"{str(run_dir)!r} holds no checkpoint: run it with --checkpoint-every S")
     if t_s is None:
         return files[-1]
     k = round(t_s / step_s)
     path = Path(run_dir) / f"checkpoint-k{k:09d}.npz"
     if abs(k * step_s - t_s) > 1e-9 * max(1.0, t_s) or not path.is_file():
         times = ", ".join(f"{int(f.stem.split('-k')[1]) * step_s:g}" for f in files)
-        raise ValueError(f"{str(run_dir)!r} has no checkpoint at t = {t_s:g} s; it has t = {times} s")
+        raise ConfigError(f"{str(run_dir)!r} has no checkpoint at t = {t_s:g} s; it has t = {times} s")
     return path
 
 
 def read(run_dir: Path, t_s: float | None = None, step_s: float | None = None) -> dict:
+    """A checkpoint read back (the latest, or the one at ``t_s``): step, time, loop state, FMU states."""
     path = find(run_dir, t_s, step_s)
     try:
         with np.load(path, allow_pickle=False) as arc:
@@ -51,7 +53,7 @@ def read(run_dir: Path, t_s: float | None = None, step_s: float | None = None) -
             loop = {n[5:]: arc[n] for n in arc.files if n.startswith("loop/")}
             fmus = {n[4:]: arc[n].tobytes() for n in arc.files if n.startswith("fmu/")}
     except Exception as err:  # noqa: BLE001 - a damaged file: say which
-        raise ValueError(f"resume: {path} cannot be read ({type(err).__name__}: {err})") from None
+        raise ConfigError(f"resume: {path} cannot be read ({type(err).__name__}: {err})") from None
     return {
         "path": str(path),
         "k": int(meta["k"]),

@@ -19,10 +19,12 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 
+from sandframe_common.errors import ConfigError, SimulationError
+
 FMI_STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 
 
-class FmuStepError(RuntimeError):
+class FmuStepError(SimulationError):
     """An FMU refused a call (fmi2Discard, fmi2Error or fmi2Fatal).
 
     Attributes: ``instance`` (name), ``time_s``, ``status`` ('discard', 'error',
@@ -85,6 +87,7 @@ class Component:
         return cb
 
     def open(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
+        """Unzip, instantiate and initialise the FMU with the parameters (refused parameters raise)."""
         self._unzip = extract(str(self.path))
         self._fmu = FMU2Slave(
             guid=self.md.guid,
@@ -109,6 +112,7 @@ class Component:
             raise FmuStepError(self.name, start_time, "error", "exitInitializationMode", errors)
 
     def close(self) -> None:
+        """Terminate and free the instance and remove its unzip folder; safe to call twice."""
         fmu, self._fmu = self._fmu, None
         if fmu is not None:
             try:
@@ -129,6 +133,7 @@ class Component:
 
     @property
     def unzip_directory(self):
+        """The folder the FMU is unzipped into while it is open (None when closed)."""
         return self._unzip
 
     # -- calls -------------------------------------------------------------------------------
@@ -141,15 +146,17 @@ class Component:
             raise FmuStepError(self.name, time_s, status, what, self.log[mark:] or [str(err)]) from err
 
     def vr(self, names):
+        """Value references of the named variables (an unknown name is refused with the list)."""
         try:
             return [self.variables[n].valueReference for n in names]
         except KeyError as err:
-            raise ValueError(
+            raise ConfigError(
                 f"FMU '{self.name}' ({self.path.name}) has no variable {err.args[0]!r}; "
                 f"it has: {', '.join(sorted(self.variables))}"
             ) from None
 
     def set(self, values: dict, time_s: float | None = None) -> None:
+        """Set variables by name (Real, Integer, Boolean or String, as the FMU declares them)."""
         by_type: dict[str, tuple[list, list]] = {}
         for name, value in values.items():
             var = self.variables.get(name)
@@ -169,9 +176,11 @@ class Component:
             self._call(f"set{typ}", time_s, lambda s=setter, r=vrs, v=vals, c=conv: s(r, [c(x) for x in v]))
 
     def set_real(self, vrs, values, time_s: float | None = None) -> None:
+        """fmi2SetReal by value references (the hot path: no name look-up)."""
         self._call("setReal", time_s, lambda: self._fmu.setReal(vrs, values))
 
     def get_real(self, vrs, time_s: float | None = None) -> list[float]:
+        """fmi2GetReal by value references."""
         return self._call("getReal", time_s, lambda: self._fmu.getReal(vrs))
 
     def outputs(self) -> list[str]:
@@ -179,6 +188,7 @@ class Component:
         return [v.name for v in self.md.modelVariables if v.causality == "output"]
 
     def get(self, names) -> list[float]:
+        """Real values of the named variables."""
         return self.get_real(self.vr(names))
 
     def state_bytes(self) -> bytes:
@@ -190,6 +200,7 @@ class Component:
             self._fmu.freeFMUstate(state)
 
     def set_state_bytes(self, blob: bytes) -> None:
+        """Restore a serialized FMI state (fmi2DeSerializeFMUstate + fmi2SetFMUstate)."""
         state = self._call("deSerializeFMUstate", None, lambda: self._fmu.deSerializeFMUstate(blob))
         try:
             self._call("setFMUstate", None, lambda: self._fmu.setFMUstate(state))
@@ -197,6 +208,7 @@ class Component:
             self._fmu.freeFMUstate(state)
 
     def do_step(self, t: float, h: float) -> None:
+        """fmi2DoStep from ``t`` over ``h`` [s]; a refusal raises FmuStepError with the FMU's log."""
         self._call(
             "doStep", t, lambda: self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
         )

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sandframe_common.errors import ConfigError
+
 from .bedrock import Bedrock
 from .interrupt import Interrupt
 from .progress import Progress
@@ -24,6 +26,8 @@ from .scene import Plan, is_soil_signal
 
 @dataclass
 class Result:
+    """What a run produced: time grid, signals by name, completeness, message, wall time, info."""
+
     plan: Plan
     time_s: np.ndarray
     signals: dict[str, np.ndarray]
@@ -52,6 +56,7 @@ class Loop:
         self.loop_s = float("nan")
 
     def record(self, t: float, values: dict) -> None:
+        """Store the values of the recorded signals at time ``t``."""
         self.time[self.rec] = t
         for s in self.signals:
             self.data[s][self.rec] = values[s]
@@ -59,6 +64,7 @@ class Loop:
 
     @staticmethod
     def first_non_finite(values: dict) -> str | None:
+        """Name of the first non-finite value, or None."""
         for name, v in values.items():
             if not math.isfinite(v):
                 return name
@@ -66,11 +72,13 @@ class Loop:
 
     # -- checkpoints: the loop's own state (the FMUs' states are saved by the caller) ------------
     def state(self, k: int, values: dict, a_prev: float) -> dict:
+        """The loop's checkpoint state at step ``k``: last values, lagged input, recording so far."""
         arrays = {"time": self.time[: self.rec].copy()}
         arrays.update({f"signal/{s}": v[: self.rec].copy() for s, v in self.data.items()})
         return {"k": k, "values": dict(values), "a_prev": a_prev, "arrays": arrays}
 
     def restore(self, state: dict) -> None:
+        """Continue from a checkpoint's loop state (the FMUs' states are restored by the caller)."""
         n = state["arrays"]["time"].size
         self.time[:n] = state["arrays"]["time"]
         for s in self.signals:
@@ -142,6 +150,7 @@ class Loop:
         return f"{why} at t = {k * self.plan.step_s:.6g} s of {self.n * self.plan.step_s:.6g} s"
 
     def result(self, complete=True, message="", interrupted=False, **kw) -> Result:
+        """The run's Result with what was recorded so far."""
         kw.setdefault("info", {})["loop_s"] = self.loop_s
         n = self.rec
         return Result(
@@ -178,7 +187,7 @@ def frame_signals_of(plan: Plan, label: str, outputs: list[str]) -> list[tuple[s
     pairs = split_signals(label, plan.signals)
     missing = [v for _, v in pairs if v not in outputs]
     if missing:
-        raise ValueError(
+        raise ConfigError(
             f"outputs.signals asks for {missing[0]!r}, which the frame FMU does not have; "
             f"its outputs: {', '.join(outputs)}"
         )

@@ -7,6 +7,8 @@ with ``run_cosim`` measures what the co-simulation layer costs and changes.
 
 import time
 
+from sandframe_common.errors import ConfigError
+
 from .loop import Loop, Result, split_signals
 from .scene import Plan, is_soil_signal
 
@@ -30,7 +32,9 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
     from soil_fmu.model import SoilModel
 
     if plan.start_from is not None:
-        raise ValueError("run.start_from forks a saved FMU state: run it co-simulated (without --monolithic)")
+        raise ConfigError(
+            "run.start_from forks a saved FMU state: run it co-simulated (without --monolithic)"
+        )
     t_wall = time.perf_counter()
     try:
         soil = (

@@ -18,6 +18,7 @@ class Progress:
         self.t0 = self.last = time.perf_counter()
 
     def start(self) -> None:
+        """Restart the clock: the stepping starts now (start-up was reported apart)."""
         self.t0 = self.last = time.perf_counter()
 
     def __call__(self, t_s: float) -> None:

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from master.fmu.build import FRAME, SOIL, ensure_fmu, fmu_path, is_stale
+from sandframe_common.errors import ConfigError
 
 from . import checkpoint as ckpt
 from .component import Component, FmuStepError
@@ -116,7 +117,7 @@ def run_cosim(
             fork = ckpt.read(run_dir, t_fork, plan.step_s)
             blob = fork["fmus"].get("soil")
             if soil is None or blob is None:
-                raise ValueError(f"run.start_from: {fork['path']} holds no soil state for this scene's soil")
+                raise ConfigError(f"run.start_from: {fork['path']} holds no soil state for this scene's soil")
             soil.set_state_bytes(blob)
             loop = Loop(plan, signals, progress, k0=fork["k"])
             info["start_from"] = {"checkpoint": fork["path"], "t_s": fork["t_s"]}
@@ -124,7 +125,7 @@ def run_cosim(
             for comp in components:
                 blob = resume["fmus"].get(comp.name)
                 if blob is None:
-                    raise ValueError(f"resume: the checkpoint has no state for FMU instance {comp.name!r}")
+                    raise ConfigError(f"resume: the checkpoint has no state for FMU instance {comp.name!r}")
                 comp.set_state_bytes(blob)
             loop.restore(resume["loop"])
             info["resumed_from_t_s"] = resume["t_s"]

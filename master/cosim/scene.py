@@ -27,14 +27,15 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from sandframe_common.errors import ConfigError
 from sandframe_common.motion import DEFAULT_AMPLITUDE, DEFAULT_FREQUENCY_HZ
 from sandframe_common.params import did_you_mean
 
 SCENE_DIR = Path(__file__).resolve().parents[1] / "scenes"  # master/scenes, shipped as package data
 
 
-class SceneError(ValueError):
-    pass
+class SceneError(ConfigError):
+    """A scene (file, table, key or value) is not allowed; the message names it and what is."""
 
 
 def _num(lo=None, hi=None, lo_open=False, integer=False):
@@ -443,6 +444,7 @@ def resolve(scene: str | Path | None) -> Path:
 
 
 def load(scene: str | Path | None) -> Plan:
+    """The validated plan of a scene file or shipped scene name."""
     path = resolve(scene)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -454,6 +456,7 @@ def load(scene: str | Path | None) -> Plan:
 
 
 def shipped_scenes() -> list[tuple[str, str]]:
+    """(name, first comment line) of every shipped scene."""
     out = []
     for p in sorted(SCENE_DIR.glob("*.toml")):
         first = p.read_text().splitlines()[0] if p.read_text() else ""

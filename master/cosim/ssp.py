@@ -52,6 +52,7 @@ def _component(name: str, fmu: Path, params: dict, connectors: list[tuple[str, s
 
 
 def export_ssp(plan: Plan, out: Path) -> Path:
+    """Write the plan as an SSP 1.0 package at ``out`` (one soil, at most one structure)."""
     if plan.soil is None:
         raise SceneError(
             "export-ssp needs a scene with [soil]: without it the bedrock signal comes from our "

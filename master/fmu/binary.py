@@ -28,6 +28,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from sandframe_common.errors import ConfigError
+
 SYMBOL = b"finalizePythonInterpreter"
 ENDBR64 = b"\xf3\x0f\x1e\xfa"
 RET = b"\xc3"
@@ -47,13 +49,13 @@ def replace_members(fmu: Path, members: dict[str, bytes]) -> None:
 def symbol_file_offset(elf: bytes, name: bytes) -> int:
     """File offset of the code of dynamic symbol ``name`` in a little-endian ELF64 image."""
     if elf[:4] != b"\x7fELF" or elf[4] != 2 or elf[5] != 1:
-        raise ValueError("not a little-endian ELF64 file")
+        raise ConfigError("not a little-endian ELF64 file")
     (e_phoff, e_shoff) = struct.unpack_from("<QQ", elf, 0x20)
     (e_phentsize, e_phnum, e_shentsize, e_shnum) = struct.unpack_from("<HHHH", elf, 0x36)
     sections = [struct.unpack_from("<IIQQQQIIQQ", elf, e_shoff + i * e_shentsize) for i in range(e_shnum)]
     dynsym = next((s for s in sections if s[1] == 11), None)  # SHT_DYNSYM
     if dynsym is None:
-        raise ValueError("no dynamic symbol table")
+        raise ConfigError("no dynamic symbol table")
     strtab = sections[dynsym[6]]  # sh_link: its string table
     value = None
     for off in range(dynsym[4], dynsym[4] + dynsym[5], 24):
@@ -63,14 +65,14 @@ def symbol_file_offset(elf: bytes, name: bytes) -> int:
             value = st_value
             break
     if value is None:
-        raise ValueError(f"no defined symbol {name.decode()}")
+        raise ConfigError(f"no defined symbol {name.decode()}")
     for i in range(e_phnum):
         p_type, _flags, p_offset, p_vaddr, _paddr, p_filesz = struct.unpack_from(
             "<IIQQQQ", elf, e_phoff + i * e_phentsize
         )
         if p_type == 1 and p_vaddr <= value < p_vaddr + p_filesz:  # PT_LOAD
             return value - p_vaddr + p_offset
-    raise ValueError(f"symbol {name.decode()} lies in no loaded segment")
+    raise ConfigError(f"symbol {name.decode()} lies in no loaded segment")
 
 
 def patch_exit_fault(elf: bytes) -> bytes:
@@ -83,7 +85,7 @@ def patch_exit_fault(elf: bytes) -> bytes:
     if head == ENDBR64 + RET:
         return elf  # already patched
     if head[:4] != ENDBR64:
-        raise ValueError(
+        raise ConfigError(
             f"{SYMBOL.decode()} starts with {head.hex()}, not pythonfmu 0.7's endbr64: "
             "this pythonfmu binary is not the one the exit fix was written for"
         )
@@ -91,6 +93,7 @@ def patch_exit_fault(elf: bytes) -> bytes:
 
 
 def is_patched(elf: bytes) -> bool:
+    """Whether a pythonfmu binary already carries the exit fix."""
     offset = symbol_file_offset(elf, SYMBOL)
     return elf[offset : offset + 5] == ENDBR64 + RET
 

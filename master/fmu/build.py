@@ -15,11 +15,15 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from sandframe_common.errors import SetupError
+
 FMU_DIR = Path(__file__).resolve().parents[2] / "fmus"  # the checkout's fmus/
 
 
 @dataclass(frozen=True)
 class FmuSpec:
+    """One of our FMUs: model name, its package and the unique module name of its slave script."""
+
     model_name: str  # the Fmi2Slave class name = modelIdentifier
     package: str  # physics package holding slave.py
     module_name: str  # unique module name inside the FMU
@@ -35,6 +39,7 @@ BUILD_STEPS = ("build.py", "units.py", "binary.py")
 
 
 def package_dir(package: str) -> Path:
+    """Folder of an installed package of ours (refused with the fix when it is missing)."""
     spec = importlib.util.find_spec(package)
     if spec is None or spec.origin is None:
         raise ModuleNotFoundError(f"package {package!r} is not installed: run `pip install -e .`")
@@ -42,6 +47,7 @@ def package_dir(package: str) -> Path:
 
 
 def fmu_path(spec: FmuSpec, fmu_dir: Path = FMU_DIR, suffix: str = "") -> Path:
+    """Where an FMU is built: ``fmu_dir/<ModelName><suffix>.fmu``."""
     return Path(fmu_dir) / f"{spec.model_name}{suffix}.fmu"
 
 
@@ -86,12 +92,12 @@ def build_fmu(spec: FmuSpec, dest: Path | None = None, layout: dict | None = Non
         text=True,
     )
     if proc.returncode != 0:
-        raise RuntimeError(f"building {spec.model_name} failed:\n{proc.stdout}{proc.stderr}")
+        raise SetupError(f"building {spec.model_name} failed:\n{proc.stdout}{proc.stderr}")
     with zipfile.ZipFile(dest) as zf:
         names = set(zf.namelist())
     needed = f"binaries/linux64/{spec.model_name}.so"
     if needed not in names or "resources/pythonfmu/fmi2slave.py" not in names:
-        raise RuntimeError(f"built {dest} lacks {needed} or the pythonfmu sources")
+        raise SetupError(f"built {dest} lacks {needed} or the pythonfmu sources")
     from .binary import fix_exit_fault
     from .units import add_units
 

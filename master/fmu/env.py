@@ -13,13 +13,16 @@ import sys
 import sysconfig
 from pathlib import Path
 
+from sandframe_common.errors import SetupError
+
 
 def environment() -> dict[str, str]:
+    """LD_PRELOAD, PYTHONHOME and PYTHONPATH that a non-Python host needs for our FMUs."""
     libdir = sysconfig.get_config_var("LIBDIR") or ""
     soname = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY") or ""
     libpython = Path(libdir) / soname
     if not sysconfig.get_config_var("Py_ENABLE_SHARED") or not libpython.exists():
-        raise RuntimeError(
+        raise SetupError(
             f"this Python ({sys.executable}) has no shared libpython ({libpython}); a non-Python "
             "host cannot run pythonfmu FMUs with it: use a Python built with --enable-shared"
         )
@@ -32,6 +35,7 @@ def environment() -> dict[str, str]:
 
 
 def shell_lines(env: dict[str, str]) -> str:
+    """The environment as ``export`` lines for a POSIX shell."""
     import shlex
 
     return "\n".join(f"export {k}={shlex.quote(v)}" for k, v in env.items())

@@ -9,6 +9,7 @@ import numpy as np
 from master.analysis.signals import peak, rms, unit_of
 from master.analysis.site import MIN_SAMPLES, depth_profile, site_response, steady_from, window_metrics
 from sandframe_common.atomic import atomic_write
+from sandframe_common.errors import ConfigError
 from sandframe_common.motion import ramp_seconds
 
 from .plots import plot_run, plot_site
@@ -18,7 +19,7 @@ def new_run_dir(root: Path, name: str) -> Path:
     """A fresh folder runs/<scene>-<timestamp>[-n]: a second run never overwrites a first."""
     root = Path(root)
     if root.exists() and not root.is_dir():
-        raise ValueError(f"--out = {str(root)!r} is a file; expected a folder for the run folders")
+        raise ConfigError(f"--out = {str(root)!r} is a file; expected a folder for the run folders")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     base = root / f"{name}-{stamp}"
     k = 1
@@ -43,6 +44,8 @@ def finite_or_none(x):
 
 
 def summary(result) -> dict:
+    """summary.json of a run: completeness (never complete with a NaN), peaks, RMS, site response, steady
+    window."""
     peaks = {s: peak(v) or 0.0 for s, v in result.signals.items()}
     rms_ = {s: rms(v) or 0.0 for s, v in result.signals.items()}
     bad = [s for s, v in result.signals.items() if not np.isfinite(v).all()]
@@ -144,7 +147,7 @@ def read_run(run_dir: Path) -> tuple[np.ndarray, dict[str, np.ndarray], dict]:
     run_dir = Path(run_dir)
 
     def refuse(why):
-        raise ValueError(f"{str(run_dir)!r} is not a finished run folder ({why})")
+        raise ConfigError(f"{str(run_dir)!r} is not a finished run folder ({why})")
 
     try:
         header = (run_dir / "results.csv").read_text().splitlines()[0].split(",")
@@ -163,6 +166,7 @@ def read_run(run_dir: Path) -> tuple[np.ndarray, dict[str, np.ndarray], dict]:
 
 
 def write_run(result, out_dir: Path, plots: bool = True) -> Path:
+    """Write results.csv, summary.json and the plots of a run into ``out_dir`` (atomically)."""
     out_dir = Path(out_dir)
     names = list(result.signals)
     header = ",".join(["time [s]"] + [f"{s} [{unit_of(s)}]" for s in names])
@@ -187,10 +191,10 @@ def recompute_site_response(run_dir: Path, analysis: dict) -> tuple[dict, list[P
     try:
         t_s, signals, summ = read_run(run_dir)
     except ValueError as err:
-        raise ValueError(f"report: {err}") from None
+        raise ConfigError(f"report: {err}") from None
     site = site_summary(t_s, signals, analysis, geometry=summ)
     if site is None:
-        raise ValueError(
+        raise ConfigError(
             f"report: {run_dir} has no finite surface and bedrock accelerations of at least {MIN_SAMPLES} "
             "samples (a site-response run records both)"
         )

@@ -26,6 +26,7 @@ from master.analysis.stats import difference_ci, mean_ci
 from master.cosim.monolithic import run_monolithic
 from master.cosim.scene import Plan
 from master.output.plots import plot_accuracy_pareto
+from sandframe_common.errors import ConfigError, SimulationError
 
 from .executor import map_tasks
 
@@ -40,6 +41,7 @@ QUANTITIES = (
 
 
 def ladders(plan: Plan) -> dict[str, list]:
+    """Each accuracy knob's ladder of values, coarse to fine, around the plan's own."""
     h = plan.step_s
     out = {"comm_step_s": [4 * h, 2 * h, h, h / 2]}
     if plan.soil is not None:
@@ -69,7 +71,7 @@ def variant(plan: Plan, knob: str, value) -> Plan:
         )
     if knob == "column_elements":
         return plan.with_changes(structure={**plan.structure, "column_elements": int(value)})
-    raise ValueError(
+    raise ConfigError(
         f"accuracy knob {knob!r} is not known: expected comm_step_s, dem_dt_fraction, n_grains, "
         "frame_substep or column_elements"
     )
@@ -94,6 +96,7 @@ def quantities(result) -> dict[str, float]:
 def measure(plan: Plan) -> dict:
     # One untimed step first: a new deposit is settled (and cached) and kernels compiled
     # here, so the timed run is the simulation alone.
+    """One timed in-process run of a plan: wall time, peak memory, grain-steps and quantities."""
     run_monolithic(plan.with_changes(duration_s=plan.step_s, output_interval_steps=1))
     tracemalloc.start()
     t0 = time.perf_counter()
@@ -132,7 +135,7 @@ def ladder_base(plan: Plan, progress=print) -> Plan:
     coarse = 4 * plan.step_s
     n = math.floor(plan.duration_s / coarse + 1e-9)
     if n < 1:
-        raise ValueError(
+        raise ConfigError(
             f"accuracy: run.duration_s = {plan.duration_s} s is shorter than the ladder's coarsest step "
             f"4 h = {coarse:g} s: expected a run of at least {coarse:g} s"
         )
@@ -214,6 +217,7 @@ def recommend(result: dict, target: float) -> dict:
 
 
 def write(result: dict, out_dir: Path, target: float) -> Path:
+    """accuracy.json, accuracy.md and pareto.png of a single-packing study into ``out_dir``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     result["recommendation"] = recommend(result, target)
@@ -309,7 +313,7 @@ def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
     ladder changes the packing, so its levels are independent samples: Welch's CI of the
     difference of the ensemble means says whether a level differs from the finest at all."""
     if plan.soil is None:
-        raise ValueError("accuracy --seeds needs a scene with [soil]: seeds are packing samples")
+        raise ConfigError("accuracy --seeds needs a scene with [soil]: seeds are packing samples")
     plan = ladder_base(plan, progress)
     items, waves, warm_keys = {}, [[], []], {}
     for seed in range(1, seeds + 1):
@@ -327,7 +331,7 @@ def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
 
     def on_result(key, res):
         if "error" in res:
-            raise RuntimeError(f"accuracy --seeds: run {key} failed: {res['error']}")
+            raise SimulationError(f"accuracy --seeds: run {key} failed: {res['error']}")
         if key.startswith("warm|"):
             return
         results[key] = res
@@ -378,6 +382,7 @@ def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
 
 
 def write_seeds(result: dict, out_dir: Path) -> Path:
+    """accuracy-seeds.json and .md of a study over packing seeds into ``out_dir``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "accuracy-seeds.json").write_text(json.dumps(result, indent=2, default=float))

@@ -57,6 +57,7 @@ def _system_from(model, tiles: int, threads: int):
 
 
 def grain_steps_per_s(system, dt: float, n_steps: int) -> float:
+    """DEM throughput of ``system`` over ``n_steps`` steps of ``dt`` (after a warm-up)."""
     from soil_fmu import kernels as K
 
     system.run(
@@ -75,6 +76,7 @@ def grain_steps_per_s(system, dt: float, n_steps: int) -> float:
 
 
 def dem_scaling(progress=print) -> list[dict]:
+    """Grain-steps per second against the grain count (tiled copies of the paper's deposit)."""
     from soil_fmu.config import Deposit, SoilConfig, apply_preset, default_layers
     from soil_fmu.model import SoilModel
 
@@ -124,6 +126,7 @@ def _arrays_mb(sys_) -> float:
 
 
 def fmu_overhead(scene="default", duration_s: float | None = None) -> dict:
+    """Wall time of a scene co-simulated against monolithic, alternated, best of each."""
     from master.cosim import scene as scenes
     from master.cosim.monolithic import run_monolithic
     from master.cosim.run import run_cosim
@@ -249,6 +252,7 @@ def lammps_ratio(progress=print) -> dict | None:
 
 
 def run_all(out_dir: Path, progress=print) -> dict:
+    """Every benchmark into ``out_dir`` (bench.json): DEM scaling, FMU overhead, LAMMPS."""
     out = {"dem": dem_scaling(progress)}
     progress("bench: FMU co-simulation vs monolithic (default scene, and the paper's deposit for 0.1 s)")
     out["fmu_vs_monolithic"] = [fmu_overhead(), fmu_overhead("example2_frame_surface", 0.1)]
@@ -262,6 +266,7 @@ def run_all(out_dir: Path, progress=print) -> dict:
 
 
 def table(out) -> str:
+    """The benchmark results as a Markdown table."""
     lines = [
         "| grains | threads | grain-steps/s (best of 5) | median of 5 | ns per grain-step (best) "
         "| arrays [MB] |",

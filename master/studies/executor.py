@@ -110,6 +110,7 @@ class Progress:
         self.what, self.unit = what, unit
 
     def update(self, records: list[dict]) -> None:
+        """Count finished members, report the ones not ok, print progress with an ETA."""
         for rec in records:
             self.done += 1
             if rec["status"] != "ok":
@@ -132,6 +133,7 @@ def _label(rec: dict) -> str:
 
 
 def build_fmus_bytes(needs_soil: bool, needs_frame: bool) -> dict[str, bytes]:
+    """The FMUs a study needs, built here once, as bytes to send to the workers."""
     out = {}
     if needs_soil:
         out["SoilDeposit"] = ensure_fmu(SOIL).read_bytes()

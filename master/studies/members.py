@@ -20,7 +20,6 @@ import importlib.util
 import itertools
 import json
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,6 +29,7 @@ from master.analysis.signals import peak, rms
 from master.analysis.site import depth_profile
 from master.cosim.scene import SCHEMA, SceneError, core_tables, plan_from_dict
 from sandframe_common.atomic import atomic_write
+from sandframe_common.errors import ConfigError, warn
 from sandframe_common.params import did_you_mean
 
 AXIS_SECTIONS = ("soil", "bedrock", "structure", "run")
@@ -43,17 +43,22 @@ CODE_MODULES = ("master.cosim", "master.analysis", "master.output.rundir", "mast
 
 @dataclass(frozen=True)
 class Member:
+    """One member of a study: its key, parameter point, packing seed and own scene."""
+
     key: str
     point: dict  # axis -> value
     seed: int | None  # None: a scene without soil has no packing sample
     data: dict  # the member's own scene (no [study], no [sweep])
 
     def label(self) -> str:
+        """The member's point as 'axis=value, ...' (or '(base scene)')."""
         return ", ".join(f"{k}={v}" for k, v in self.point.items()) or "(base scene)"
 
 
 @dataclass
 class Study:
+    """A parsed study: its axes, seeds, parameter points and members."""
+
     name: str
     base_dir: Path | None
     axes: list[str]
@@ -84,6 +89,7 @@ class Study:
 
 
 def key_hash(obj) -> str:
+    """A short stable hash of a JSON-able object (member and job keys)."""
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -333,17 +339,15 @@ def read_member(folder: Path, key: str) -> dict | None:
     try:
         rec = json.loads(path.read_text())
         if rec.get("status") == "ok" and not (folder / f"{key}.npz").exists():
-            raise ValueError("its time series file is missing")
+            raise ConfigError("its time series file is missing")
         return rec
     except (OSError, ValueError) as err:
-        print(
-            f"sandframe: warning: member file {path} is damaged ({err}); the member runs again",
-            file=sys.stderr,
-        )
+        warn(f"member file {path} is damaged ({err}); the member runs again")
         return None
 
 
 def read_series(folder: Path, key: str) -> dict[str, np.ndarray] | None:
+    """A member's time series from its .npz, or None if missing or damaged."""
     try:
         with np.load(folder / f"{key}.npz") as z:
             return {k: z[k] for k in z.files}

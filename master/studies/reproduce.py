@@ -21,6 +21,7 @@ from master.analysis.stats import mean_ci
 from master.cosim.run import run_cosim
 from master.cosim.scene import Plan, frame_outputs
 from master.output.plots import plot_reproduce
+from sandframe_common.errors import ConfigError, SimulationError
 from sandframe_common.motion import DEFAULT_FREQUENCY_HZ
 
 from .executor import Progress, build_fmus_bytes, execute
@@ -37,12 +38,14 @@ TOP = top_node(frame_outputs())  # the frame FMU's top output node
 
 
 def paper_soil(quick: bool) -> dict:
+    """The soil of the paper's examples (or the quick 400-grain deposit)."""
     if quick:
         return {"width_m": 0.3, "n_layers": 4, "n_grains": 400, "deposit_height_m": 0.4}
     return {"width_m": 1.0, "n_layers": 4, "n_grains": 4000, "deposit_height_m": 1.9}
 
 
 def structures() -> dict[str, dict]:
+    """The frames and columns of the paper's examples, by label."""
     out = {
         "frame_intact": {"structure_kind": "frame", "storey_crack_depth_ratios": "0"},
         "frame_damaged": {"structure_kind": "frame", "storey_crack_depth_ratios": "0.6"},
@@ -86,10 +89,12 @@ def _window(result, t_from):
 
 
 def peak(result, key, t_from=None):
+    """Peak |signal| of a run, over the whole run or from ``t_from``."""
     return float(np.max(np.abs(np.asarray(result.signals[key])[_window(result, t_from)])))
 
 
 def spectral_ratio_at(result, f_hz, t_from=None):
+    """Fourier ratio surface/bedrock at ``f_hz``, over the whole run or from ``t_from``."""
     sig, w = result.signals, _window(result, t_from)
     return fourier_ratio_at(
         np.asarray(result.time_s)[w],
@@ -100,16 +105,18 @@ def spectral_ratio_at(result, f_hz, t_from=None):
 
 
 def pct(a, b):
+    """Change from ``b`` to ``a`` in percent of ``b``."""
     return 100.0 * (a - b) / b
 
 
 def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duration_s: float | None = None,
               ramp_cycles: int = 0, steady_from_s: float | None = None):  # fmt: skip
+    """Run the paper's examples once each and write the trend table against MODEL.md."""
     out_dir = Path(out_dir)
     duration = duration_s or (0.5 if quick else 3.0)
     steady_from = 0.5 * duration if steady_from_s is None else float(steady_from_s)
     if not 0.0 <= steady_from < duration:
-        raise ValueError(
+        raise ConfigError(
             f"steady_from_s = {steady_from!r} s is not allowed: expected 0 <= steady_from_s < {duration} s"
         )
     frames = {k: v for k, v in structures().items() if k.startswith("frame")}
@@ -119,7 +126,7 @@ def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duratio
         runs[preset] = run_cosim(plan(preset, soil, duration, structures(), ramp_cycles), progress)
     for name, r in runs.items():
         if not r.complete:
-            raise RuntimeError(f"reproduce: run {name!r} failed: {r.message}")
+            raise SimulationError(f"reproduce: run {name!r} failed: {r.message}")
     rows = trend_rows(runs, duration)
     rows["bedrock_start"] = (
         f"cosine ramp over {ramp_cycles} cycles" if ramp_cycles else "impulsive (the paper's)"
@@ -215,7 +222,7 @@ def _member_runs(results: dict, key: str):
 
     r = results[key]
     if r["status"] != "ok":
-        raise RuntimeError(f"reproduce: run {key!r} failed: {r['message']}")
+        raise SimulationError(f"reproduce: run {key!r} failed: {r['message']}")
     return SimpleNamespace(time_s=r["time_s"], signals=r["signals"], info=r.get("info", {}),
                            wall_s=r.get("wall_s"), complete=True)  # fmt: skip
 
@@ -304,6 +311,7 @@ def _seeded_rows(per_seed: list[dict], suffix: str) -> list[dict]:
 
 
 def seeds_table(out: dict) -> str:
+    """The seeded trend table (mean +- 95 % CI, sign resolved) as Markdown."""
     n = out["seeds"]
     lines = [
         f"| trend (MODEL.md) | paper | ours: mean +- 95 % CI over {n} seeds | sign resolved |",
@@ -362,6 +370,7 @@ def _cells(rows) -> list[tuple[str, str, callable]]:
 
 
 def table(rows) -> str:
+    """The single-run trend table as Markdown."""
     f = rows["frequencies_hz"]
     steady = rows.get("steady")
     head = "| trend (MODEL.md) | paper | ours, whole run |"

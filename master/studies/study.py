@@ -29,16 +29,18 @@ from pathlib import Path
 from master.analysis.stats import mean_ci
 from master.output.plots import plot_study
 from sandframe_common.atomic import atomic_write
+from sandframe_common.errors import ConfigError, SetupError
 
 from .executor import Progress, build_fmus_bytes, execute
 from .members import FINISHED, Study, code_version, read_member, read_series, split_job_result, write_member
 
 
 def study_dir(out: Path, name: str) -> Path:
+    """The folder of a scene's study: ``out/<name>-study``."""
     return Path(out) / f"{name}-study"
 
 
-class StudyBusyError(RuntimeError):
+class StudyBusyError(SetupError):
     """Another driver holds the study folder."""
 
 
@@ -71,7 +73,7 @@ def run_study(study: Study, out_dir: Path, *, workers=None, scheduler=None, seri
     """Run the study's missing members into ``out_dir`` and write its tables; returns stats."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
-        raise ValueError(f"--out: {str(out_dir)!r} is a file; expected a folder")
+        raise ConfigError(f"--out: {str(out_dir)!r} is a file; expected a folder")
     folder = out_dir / "members"
     folder.mkdir(parents=True, exist_ok=True)
     with StudyLock(out_dir):

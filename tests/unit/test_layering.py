@@ -173,3 +173,21 @@ def test_ruff_clean():
     ruff = shutil.which("ruff") or str(Path(sys.executable).parent / "ruff")
     proc = subprocess.run([ruff, "check", "."], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout
+
+
+def undocumented(node, prefix: str) -> list[str]:
+    """Public functions and classes under ``node`` (methods included) without a docstring."""
+    out = []
+    for n in ast.iter_child_nodes(node):
+        if isinstance(n, ast.FunctionDef | ast.ClassDef) and not n.name.startswith("_"):
+            if ast.get_docstring(n) is None:
+                out.append(f"{prefix}{n.name}")
+            if isinstance(n, ast.ClassDef):
+                out += undocumented(n, f"{prefix}{n.name}.")
+    return out
+
+
+def test_every_public_function_and_class_says_what_it_is_for():
+    # A newcomer reads the docstring first: a public name without one is a gap in the map.
+    missing = [name for m, p in MODULES.items() for name in undocumented(ast.parse(p.read_text()), f"{m}.")]
+    assert missing == []
