@@ -19,6 +19,7 @@ from fmpy import read_model_description
 from frame_fmu.config import FrameConfig, Storey, StructureConfig
 from frame_fmu.model import FrameModel
 from master.fmu.env import environment
+from tests.deposits import SMALL_SOIL
 
 HOST_SRC = Path(__file__).parent / "c_host" / "host.c"
 N, H = 300, 1e-3
@@ -109,11 +110,12 @@ def test_without_the_environment_the_binary_cannot_start(host, frame_fmu_path, t
     assert proc.returncode != 0
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_the_soil_fmu_runs_in_a_c_host_without_the_project(host, soil_fmu_path, tmp_path):
     from soil_fmu.config import SoilConfig
     from soil_fmu.model import SoilModel
 
-    params = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3, "amplitude": 1e-4}
+    params = {**SMALL_SOIL, "amplitude": 1e-4}
     md, so, uri = unpack(soil_fmu_path, tmp_path / "soil")
     vr = {v.name: v.valueReference for v in md.modelVariables}
     kinds = {"real": "r", "integer": "i"}

@@ -15,9 +15,10 @@ import pytest
 import pythonfmu
 
 from master.fmu.binary import SYMBOL, is_patched, patch_exit_fault, symbol_file_offset
+from tests.deposits import fmpy_start_values
 
 SHIPPED = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
-SMALL_DEPOSIT = ["n_grains", "240", "width_m", "0.25", "n_layers", "2", "deposit_height_m", "0.3"]
+SMALL_DEPOSIT = fmpy_start_values()
 
 
 def _binary(fmu: Path, name: str) -> bytes:
@@ -48,6 +49,7 @@ def test_the_patch_is_idempotent_and_refuses_a_binary_it_does_not_know():
         symbol_file_offset(b"MZ" + bytes(100), SYMBOL)
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_fmpy_command_line_exits_cleanly_ten_times(soil_fmu_path, tmp_path):
     """The review's reproduction: fmpy's own command line, in a fresh process, ten times."""
     fmpy_cli = [sys.executable, "-c", "import sys; from fmpy.cli import main; sys.exit(main())"]

@@ -6,8 +6,9 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
 from master.cosim.component import Component, FmuStepError
+from tests.deposits import SMALL_SOIL
 
-SOIL = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3, "excitation_kind": "input"}
+SOIL = {**SMALL_SOIL, "excitation_kind": "input"}
 H = 1e-3
 
 

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from master.cosim.component import Component, FmuStepError
+from tests.deposits import SMALL_SOIL
 
-SOIL = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3}
+SOIL = SMALL_SOIL
 SOIL_OUT = [
     "surface_acceleration",
     "surface_velocity",

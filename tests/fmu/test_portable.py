@@ -12,12 +12,13 @@ import numpy as np
 import pytest
 
 from master.cosim.component import Component
+from tests.deposits import SMALL_SOIL
 
 pytestmark = pytest.mark.slow
 
 # Peak bedrock acceleration 1.6 m/s2 < g: no grain leaves the deposit (after lift-off the
 # response is chaotic and round-off comparisons mean nothing; see test_third_party.py).
-SOIL = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3, "amplitude": 1e-4}
+SOIL = {**SMALL_SOIL, "amplitude": 1e-4}
 H, N = 1e-3, 50
 
 

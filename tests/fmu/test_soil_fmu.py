@@ -5,18 +5,17 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from master.cosim.component import Component, FmuStepError
-from soil_fmu.config import Deposit, Excitation, SoilConfig, apply_preset, default_layers
+from soil_fmu.config import Excitation, SoilConfig, apply_preset
 from soil_fmu.model import SoilModel
+from tests.deposits import SMALL_SOIL, small_deposit
 
-PARAMS = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3}
+PARAMS = SMALL_SOIL
 H = 1e-3
 
 
 def core_config():
-    layers = default_layers(n_layers=2, n_grains=240, height_m=0.3, width_m=0.25)
-    return SoilConfig(
-        deposit=apply_preset(Deposit(width_m=0.25, layers=layers), "dense"), excitation=Excitation()
-    )
+    # Built the core's way, not through the FMU's parameter table: the two must meet.
+    return SoilConfig(deposit=apply_preset(small_deposit(), "dense"), excitation=Excitation())
 
 
 def test_validates_clean(soil_fmu_path):

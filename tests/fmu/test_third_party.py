@@ -24,8 +24,9 @@ from master.cosim.run import run_cosim
 from master.cosim.scene import plan_from_dict
 from master.cosim.ssp import export_ssp
 from master.fmu.env import environment
+from tests.deposits import SMALL_SOIL
 
-SOIL = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3}
+SOIL = SMALL_SOIL
 # Peak bedrock acceleration 1.6 m/s2 < g: no grain leaves the deposit. With lift-off and
 # impacts the granular response is chaotic, and a different floating-point environment in
 # the engine's threads (seen: identical to 1e-12 until the first landing, 1e-8 after it,

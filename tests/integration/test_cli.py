@@ -2,7 +2,10 @@
 
 import json
 
+import pytest
+
 from master.cli import main
+from tests.deposits import soil_table
 
 
 def test_run_writes_a_fresh_folder_each_time(tmp_path, capsys):
@@ -37,6 +40,7 @@ def test_scenes_lists_the_paper_examples(capsys):
         assert name in out
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_reproduce_quick_writes_the_trend_table(tmp_path, capsys):
     out = tmp_path / "rep"
     assert main(["reproduce", "--quick", "--duration", "0.1", "--quiet", "--out", str(out)]) == 0
@@ -77,8 +81,7 @@ def test_fmu_env_and_export_ssp(tmp_path, capsys):
     assert "export LD_PRELOAD=" in env and "export PYTHONHOME=" in env and "export PYTHONPATH=" in env
     scene = tmp_path / "s.toml"
     scene.write_text(
-        "[run]\nduration_s = 0.01\n[soil]\nn_grains = 240\nwidth_m = 0.25\nn_layers = 2\n"
-        "deposit_height_m = 0.3\n[structure]\nstorey_crack_depth_ratios = 0.6\n"
+        "[run]\nduration_s = 0.01\n" + soil_table() + "[structure]\nstorey_crack_depth_ratios = 0.6\n"
     )
     assert main(["export-ssp", str(scene), "-o", str(tmp_path / "s.ssp")]) == 0
     import zipfile

@@ -11,23 +11,26 @@ from pathlib import Path
 import pytest
 
 from master.cli import main
+from tests.deposits import soil_table
 
 ROOT = Path(__file__).resolve().parents[2]
-LONG_SCENE = """
+LONG_SCENE = (
+    """
 [run]
 duration_s = 10.0
 step_s = 1e-3
-[soil]
-width_m = 0.25
-n_layers = 2
-n_grains = 240
-deposit_height_m = 0.3
-[structure]
+"""
+    + soil_table()
+    + """[structure]
 structure_kind = "frame"
 """
+)
 
 
-@pytest.mark.parametrize("mode", [[], ["--monolithic"]], ids=["cosim", "monolithic"])
+@pytest.mark.parametrize(
+    "mode",
+    [pytest.param([], id="cosim"), pytest.param(["--monolithic"], id="monolithic", marks=pytest.mark.slow)],
+)
 def test_ctrl_c_stops_cleanly_writes_what_was_computed_and_exits_130(mode, tmp_path):
     scene = tmp_path / "long.toml"
     scene.write_text(LONG_SCENE)
@@ -91,22 +94,22 @@ def test_export_ssp_onto_a_folder_is_refused(tmp_path, capsys):
     assert "is a folder; expected the path of the .ssp file" in capsys.readouterr().err
 
 
-CKPT_SCENE = """
+CKPT_SCENE = (
+    """
 [run]
 duration_s = 1.0
 step_s = 1e-3
 [bedrock]
 amplitude = 1e-4
-[soil]
-width_m = 0.25
-n_layers = 2
-n_grains = 240
-deposit_height_m = 0.3
-[structure]
+"""
+    + soil_table()
+    + """[structure]
 storey_crack_depth_ratios = 0.6
 """
+)
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_sigkill_after_a_checkpoint_then_resume_equals_an_uninterrupted_run(tmp_path):
     import numpy as np
 

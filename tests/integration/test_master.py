@@ -10,8 +10,7 @@ import pytest
 from master.cosim.monolithic import run_monolithic
 from master.cosim.run import run_cosim
 from master.cosim.scene import SceneError, plan_from_dict
-
-SMALL_SOIL = {"width_m": 0.25, "n_layers": 2, "n_grains": 240, "deposit_height_m": 0.3}
+from tests.deposits import SMALL_SOIL
 
 
 def scene(**sections):

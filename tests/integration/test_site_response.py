@@ -7,6 +7,7 @@ import pytest
 
 from master.cli import main
 from sandframe_common.records import G
+from tests.deposits import soil_table
 
 
 def _at2(path, dt=0.005, n=60, f=20.0, peak_g=0.05):
@@ -23,7 +24,7 @@ def _at2(path, dt=0.005, n=60, f=20.0, peak_g=0.05):
     return t, a
 
 
-SOIL = "[soil]\nwidth_m = 0.25\nn_layers = 2\nn_grains = 240\ndeposit_height_m = 0.3\n"
+SOIL = soil_table()
 
 
 def _run(tmp_path, scene_text, name):
@@ -113,6 +114,7 @@ def test_a_ramped_start_is_reported_and_metrics_come_over_the_steady_window_too(
     assert impulsive["bedrock_start"].startswith("impulsive")
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_identify_from_a_surface_driven_runs_floor_records(tmp_path, capsys):
     """A damaged frame (a/h = 0.6 in every storey) on the shaken deposit: its floor records
     give the first three frequencies, and the uniform a/h comes back."""

@@ -19,8 +19,10 @@ import pytest
 from master.cosim.scene import SceneError
 from master.studies.members import parse_study, read_series
 from master.studies.study import run_study, study_dir
+from tests.deposits import soil_table
 
-SCENE = """
+SCENE = (
+    """
 [run]
 duration_s = 0.05
 step_s = 1e-3
@@ -30,16 +32,14 @@ kind = "displacement"
 amplitude = 4e-4
 frequency_hz = 20.0
 
-[soil]
-width_m = 0.25
-n_layers = 2
-n_grains = 240
-deposit_height_m = 0.3
-
+"""
+    + soil_table()
+    + """
 [structure]
 structure_kind = "frame"
 storey_crack_depth_ratios = "0.6"
 """
+)
 TWO_BY_TWO = SCENE + '\n[study]\nseeds = 2\ngrid = { "bedrock.amplitude" = [2e-4, 4e-4] }\n'
 CLI = [sys.executable, "-c", "import sys; from master.cli import main; sys.exit(main())"]
 
@@ -85,6 +85,7 @@ def serial_reference(tmp_path_factory):
     return study_dir(tmp, study.name)
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_local_cluster_gives_member_by_member_the_serial_results(serial_reference, tmp_path):
     study, _ = _study(tmp_path, TWO_BY_TWO)
     assert len(study.members) == 4 and len(study.jobs()) == 4  # 2 seeds x 2 amplitudes
@@ -98,6 +99,7 @@ def test_local_cluster_gives_member_by_member_the_serial_results(serial_referenc
     assert os.getpid() not in pids  # the members ran in the workers, not here
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_a_real_scheduler_and_two_worker_processes(serial_reference, tmp_path):
     """`dask scheduler` and `dask worker` started as a user would, on localhost."""
     from distributed import Client
@@ -130,6 +132,7 @@ def test_a_real_scheduler_and_two_worker_processes(serial_reference, tmp_path):
             p.wait(timeout=60)
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_sigkill_of_the_driver_then_the_same_command_runs_only_the_rest(serial_reference, tmp_path):
     text = TWO_BY_TWO.replace("[2e-4, 4e-4]", "[2e-4, 4e-4, 3e-4]")  # 6 members, 6 soil runs
     scene = tmp_path / "tiny.toml"
@@ -237,10 +240,10 @@ def test_a_second_driver_on_the_same_study_folder_is_refused(tmp_path):
         pass
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_reproduce_over_seeds_agrees_with_the_single_run_for_seed_one(tmp_path):
     """`sandframe reproduce --seeds 2`: seed 1 of each preset is the plain reproduce's run (the
     same packing, a deterministic run), and each row's mean and CI are those of its values."""
-    from master.analysis.stats import mean_ci
     from master.studies.reproduce import reproduce, reproduce_seeds
 
     single = reproduce(tmp_path / "one", quick=True, progress=False, duration_s=0.1)
@@ -252,10 +255,14 @@ def test_reproduce_over_seeds_agrees_with_the_single_run_for_seed_one(tmp_path):
         assert r["n"] == 2 and r["values"][0] != r["values"][1]  # two packings, two answers
     r = rows["dense vs loose, damaged frame peak disp. [%]"]
     assert r["values"][0] == pytest.approx(single["dense_vs_loose_pct"], rel=1e-12)
+    # Each row's interval worked out here from its two values: mean +- t(0.975, 1) |x1 - x2| / 2,
+    # t(0.975, 1) = 12.7062047 (tables); resolved when the reference lies outside it.
     for r in seeded["rows"]:
-        s = mean_ci(r["values"])
-        assert (r["mean"], r["ci_low"], r["ci_high"]) == (s["mean"], s["ci_low"], s["ci_high"])
-        assert r["resolved"] == (r["ci_low"] > r["reference"] or r["ci_high"] < r["reference"])
+        x1, x2 = r["values"]
+        mean, half = (x1 + x2) / 2, 12.706204736174698 * abs(x1 - x2) / 2
+        assert r["mean"] == pytest.approx(mean, rel=1e-12)
+        assert (r["ci_low"], r["ci_high"]) == pytest.approx((mean - half, mean + half), rel=1e-9, abs=1e-15)
+        assert r["resolved"] == (abs(mean - r["reference"]) > half)
     table = (tmp_path / "two" / "reproduce-seeds.md").read_text()
     assert "mean +- 95 % CI over 2 seeds" in table and "sign resolved" in table
     # every row again over the steady window: seed 1's is the single run's steady value
@@ -264,7 +271,8 @@ def test_reproduce_over_seeds_agrees_with_the_single_run_for_seed_one(tmp_path):
     assert len(seeded["rows"]) == 2 * len({t.split(" [steady")[0] for t in rows})
 
 
-ACCURACY_SCENE = """
+ACCURACY_SCENE = (
+    """
 [run]
 duration_s = 0.02
 step_s = 1e-3
@@ -272,14 +280,13 @@ step_s = 1e-3
 kind = "displacement"
 amplitude = 4e-4
 frequency_hz = 20.0
-[soil]
-width_m = 0.25
-n_layers = 2
-n_grains = 120
-deposit_height_m = 0.3
 """
+    + soil_table(n_grains=120)
+    + """"""
+)
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_accuracy_over_seeds_sets_each_error_against_the_sampling_spread(tmp_path):
     from master.cosim.scene import load
     from master.studies.accuracy import seeds_study, study, write_seeds
@@ -294,17 +301,29 @@ def test_accuracy_over_seeds_sets_each_error_against_the_sampling_spread(tmp_pat
         assert (a["knob"], a["value"]) == (b["knob"], b["value"]) and a["q"] == b["q"]
     knobs = {r["knob"] for r in result["rows"]}
     assert {"comm_step_s", "dem_dt_fraction", "n_grains", "joint"} <= knobs
+    # Each row against numbers worked out here from the two seeds' raw quantities: the 95 %
+    # Student-t half-width of two values is t(0.975, 1) |x1 - x2| / 2 with t(0.975, 1) =
+    # 12.7062047 (tables), and the finest level of a ladder is its own reference (error 0).
+    t975_1 = 12.706204736174698
     for r in result["rows"]:
-        if r["knob"] == "n_grains":
-            assert (r["verdict"] == "within sampling noise") == (not r["difference_resolved"])
-        else:
-            noise = r["sampling_ci_rel"] is not None and r["ensemble_error"] <= r["sampling_ci_rel"]
-            assert (r["verdict"] == "within sampling noise") == noise
+        runs = [[x for x in result["per_seed"][s]["table"] if x["knob"] == r["knob"]] for s in (1, 2)]
+        level = [x["value"] for x in runs[0]].index(r["value"])
+        finest = [rs[-1]["q"][r["quantity"]] for rs in runs]
+        here = [rs[level]["q"][r["quantity"]] for rs in runs]
+        ref = (finest[0] + finest[1]) / 2
+        assert r["ensemble_error"] == pytest.approx(abs((here[0] + here[1]) / 2 - ref) / abs(ref), rel=1e-9)
+        half = t975_1 * abs(finest[0] - finest[1]) / 2 / abs(ref)
+        assert r["sampling_ci_rel"] == pytest.approx(half, rel=1e-9)
+        if level == len(runs[0]) - 1:
+            assert r["ensemble_error"] == 0.0 and r["verdict"] == "within sampling noise"
+        elif r["knob"] != "n_grains":  # an error above the spread is reported as a number
+            assert (r["verdict"] == "within sampling noise") == (r["ensemble_error"] <= half)
         assert len(r["single_sample_errors"]) == 2
     md = (write_seeds(result, tmp_path / "out") / "accuracy-seeds.md").read_text()
     assert "quantities within sampling noise" in md and "| comm_step_s |" in md
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_a_worker_killed_mid_member_costs_a_retry_not_the_study(tmp_path):
     """SIGKILL of the local cluster's worker process while it runs: the nanny starts a new
     one, the member runs again there (allowed-failures = 1) and the study completes. (Before:

@@ -10,7 +10,7 @@ from master.cosim.run import run_cosim
 from master.cosim.scene import plan_from_dict
 from soil_fmu.config import ConfigError, Excitation
 from soil_fmu.model import SoilModel
-from tests.soil_scenes import small_config
+from tests.deposits import small_config
 
 
 def frame_plan(step_s, duration_s, **structure):

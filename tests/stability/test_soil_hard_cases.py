@@ -5,7 +5,7 @@ import pytest
 
 from soil_fmu.config import Excitation
 from soil_fmu.model import SoilModel
-from tests.soil_scenes import small_config
+from tests.deposits import small_config
 
 
 def shake(cfg, steps=150, h=1e-3):

@@ -69,3 +69,29 @@ def test_window_and_scale(tmp_path):
         read_record(path, scale=0.0)
     with pytest.raises(ConfigError, match="record window \\[0.05, 0.02\\] s is not allowed"):
         read_record(path, start_s=0.05, end_s=0.02)
+
+
+@pytest.mark.parametrize(
+    ("text", "pattern"),
+    [
+        ("", r"holds 0 sample"),
+        ("0.0, 1.0\n", r"holds 1 sample"),
+        ("0.0\n0.1\n", r"line 1 has 1 column"),
+        ("0.0 1.0\n0.2 1.0\n0.1 1.0\n", r"line 3: time 0.1 s goes back from the previous 0.2 s"),
+        ("0.0 1.0\n0.0 2.0\n", r"line 2: time 0.0 s repeats the previous 0.0 s"),
+        ("# t a\ntime, acc\n0 1\n0.1 nan\n", r"line 4: .* expected finite numbers"),
+        ("0 1\n0.1 x\n", r"line 2 \('0.1 x'\) is not two numbers"),
+    ],
+)
+def test_bad_record_files_are_refused_with_the_line(text, pattern, tmp_path):
+    path = tmp_path / "rec.csv"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=pattern):
+        read_record(path)
+
+
+def test_record_reader_refuses_a_folder_and_a_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="is a directory"):
+        read_record(tmp_path)
+    with pytest.raises(ConfigError, match="cannot be read"):
+        read_record(tmp_path / "nope.csv")

@@ -8,7 +8,7 @@ import pytest
 from sandframe_common.errors import ConfigError
 from soil_fmu.config import Deposit, Excitation, Layer, Numerics, apply_preset
 from soil_fmu.model import SoilModel
-from tests.soil_scenes import small_config, small_deposit
+from tests.deposits import SMALL_SOIL, small_config, small_deposit
 
 
 @pytest.fixture(scope="module")
@@ -57,20 +57,26 @@ def test_low_frequency_shaking_is_not_amplified(settled):
     assert ratio == pytest.approx(1.0, abs=0.05)
 
 
-def test_surface_signal_is_mean_acceleration_over_the_step(settled):
+def test_surface_signal_is_the_bands_mean_velocity_change_over_the_step(settled):
+    # Independent of the model's group kernel: the band's grains are the ones whose top lies
+    # within surface_band_diameters mean diameters of the settled surface; their mean vertical
+    # velocity, read from the grain arrays with numpy before and after each step, gives the
+    # step-mean acceleration (v_end - v_start) / h, and the band's mean height the displacement.
     model = settled
     model.reset()
-    h = 1e-3
-    v_start = model.surface_velocity
-    for k in range(50):
+    s, h = model.system, 1e-3
+    band = model.group == 0
+    assert 10 < band.sum() < s.n // 2  # a band, not the whole deposit
+    y0 = s.pos[band, 1].mean()
+    moved = 0.0
+    for k in range(60):
+        v_start = s.vel[band, 1].mean()
         model.advance(k * h, h)
-    # Summing step means times h recovers the band's velocity change exactly.
-    model.reset()
-    acc_sum = 0.0
-    for k in range(50):
-        model.advance(k * h, h)
-        acc_sum += model.surface_acceleration * h
-    assert acc_sum == pytest.approx(model.surface_velocity - v_start, abs=1e-12)
+        expected = (s.vel[band, 1].mean() - v_start) / h
+        assert model.surface_acceleration == pytest.approx(expected, rel=1e-9, abs=1e-9)
+        assert model.surface_displacement == pytest.approx(s.pos[band, 1].mean() - y0, rel=1e-9, abs=1e-15)
+        moved = max(moved, abs(model.surface_acceleration))
+    assert moved > 1.0  # the 20 Hz base shakes the band: the comparison is not of zeros [m/s2]
 
 
 def test_frictionless_scene_skips_rotation():
@@ -143,3 +149,78 @@ def test_master_bedrock_twin_matches_the_soil_base(kind):
             v0 = K.base_motion(kind, amp, w, cycles / 20.0, t0, np.zeros(3))[1]
             v1 = K.base_motion(kind, amp, w, cycles / 20.0, t1, np.zeros(3))[1]
             assert bed.mean_acceleration(t0, t1) == pytest.approx((v1 - v0) / h, rel=1e-12, abs=1e-12)
+
+
+def test_soil_refuses_non_finite_input_and_keeps_its_state():
+    from soil_fmu.config import SoilConfig
+    from soil_fmu.model import SoilModel
+
+    model = SoilModel(SoilConfig.from_parameters({**SMALL_SOIL, "excitation_kind": "input"}))
+    model.advance(0.0, 1e-3, 1.0)
+    before = model.system.pos.copy()
+    with pytest.raises(ConfigError, match=r"bedrock_acceleration_input = 1e\+308 at t = 0.001 s"):
+        model.advance(1e-3, 1e-3, 1e308)
+    np.testing.assert_array_equal(model.system.pos, before)
+
+
+def test_zero_gravity_is_refused_with_its_range():
+    from soil_fmu.config import SoilConfig
+
+    with pytest.raises(ConfigError, match=r"^gravity_m_s2 = 0.0 is not allowed: .*\(0, 100\] m/s2"):
+        SoilConfig.from_parameters({**SMALL_SOIL, "gravity_m_s2": 0.0})
+
+
+def test_refused_soil_step_is_undone_and_can_be_retried():
+    from soil_fmu.config import SoilConfig
+    from soil_fmu.model import SoilModel
+
+    cfg = SoilConfig.from_parameters({**SMALL_SOIL, "excitation_kind": "input"})
+    ref, retried = SoilModel(cfg), SoilModel(cfg)
+    for k in range(5):
+        ref.advance(k * 1e-3, 1e-3, 2.0)
+        if k == 3:
+            with pytest.raises(ConfigError):
+                retried.advance(k * 1e-3, 1e-3, math.inf)
+        retried.advance(k * 1e-3, 1e-3, 2.0)
+    # The same deterministic arithmetic from a restored state: bit-identical.
+    np.testing.assert_array_equal(retried.system.pos, ref.system.pos)
+    assert retried.surface_acceleration == ref.surface_acceleration
+
+
+def test_ten_million_grains_are_refused_at_once():
+    from soil_fmu.config import SoilConfig
+
+    with pytest.raises(ConfigError, match=r"n_grains = 10000000 .* max_grains = 200000"):
+        SoilConfig.from_parameters({"n_grains": 10_000_000})
+
+
+def test_automatic_threads_is_one_for_any_deposit_size():
+    # benchmarks/bench_threads.py: two threads lost 3-6x beside one busy process (spinning) or
+    # 2x on an idle machine (sleeping); automatic therefore never threads.
+    from soil_fmu.model import auto_threads
+
+    assert {auto_threads(n) for n in (100, 4000, 200_000)} == {1}
+
+
+def test_step_statistics_survive_a_neighbour_buffer_overflow():
+    from soil_fmu.config import SoilConfig
+    from soil_fmu.model import SoilModel
+
+    cfg = SoilConfig.from_parameters({**SMALL_SOIL, "amplitude": 2e-3, "frequency_hz": 10.0})
+    plain, tight = SoilModel(cfg), SoilModel(cfg)
+    s = tight.system
+    # The kernel may use only the list entries it has now: the next rebuild that needs more
+    # overflows, the Python layer grows the buffers and the kernel resumes mid-step.
+    s.capacity = int(s.live()[0][-1])
+    for k in range(40):
+        plain.advance(k * 1e-3, 1e-3)
+        cap = s.capacity
+        tight.advance(k * 1e-3, 1e-3)
+        # Same trajectory (the overflow undoes its drift; velocities then differ at 1e-15,
+        # which the granular chaos amplifies later), so the same statistics for this step.
+        assert tight.base_force == pytest.approx(plain.base_force, rel=1e-9)
+        assert tight.max_overlap_ratio == pytest.approx(plain.max_overlap_ratio, rel=1e-9)
+        if s.capacity > cap:
+            break  # the overflow step was checked: it covered all of its sub-steps
+    else:
+        pytest.fail("no neighbour-buffer overflow happened")

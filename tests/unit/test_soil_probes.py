@@ -11,7 +11,7 @@ from sandframe_common.errors import ConfigError
 from soil_fmu.config import SoilConfig
 from soil_fmu.model import SoilModel
 from soil_fmu.system import SoilInstabilityError
-from tests.soil_scenes import Excitation, Outputs, small_config
+from tests.deposits import Excitation, Outputs, small_config
 
 H = 1e-3  # communication step [s]
 

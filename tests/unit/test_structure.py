@@ -8,6 +8,7 @@ import pytest
 from frame_fmu.config import ColumnConfig, Damping, FrameConfig, Storey, StructureConfig
 from frame_fmu.model import FrameModel
 from frame_fmu.structure import assemble_stiffness, column_chain, modes, rayleigh_coefficients
+from master.cosim.scene import SceneError, plan_from_dict
 from sandframe_common.errors import ConfigError
 
 
@@ -85,3 +86,17 @@ def test_damping_mode_beyond_structure_is_refused():
 def test_single_mode_structure_gets_ratio_on_its_mode():
     b_m, b_k = rayleigh_coefficients(Damping(ratio=0.05), np.array([20.0]))
     assert b_m / (2 * 20.0) + b_k * 20.0 / 2 == pytest.approx(0.05, rel=1e-14)
+
+
+def test_extreme_section_is_refused_not_an_eigenvalue_failure():
+    from frame_fmu.config import StructureConfig
+
+    with pytest.raises(ConfigError, match=r"^section_depth_m = 1e\+200 .* \(0, 100\] m"):
+        StructureConfig.from_parameters({"section_depth_m": 1e200})
+
+
+def test_tiny_internal_step_is_refused_before_running():
+    with pytest.raises(SceneError, match=r"max_internal_step_s = 1e-12 .* 0 .* or a step in \[1e-07, 10\] s"):
+        plan_from_dict({"structure": {"max_internal_step_s": 1e-12}})
+    with pytest.raises(SceneError, match=r"asks for 1000000 Newmark steps per step; expected at most 100000"):
+        plan_from_dict({"run": {"step_s": 0.1}, "structure": {"max_internal_step_s": 1e-7}})

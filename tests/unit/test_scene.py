@@ -1,0 +1,69 @@
+"""Scenes: keys, types and ranges refused with the key path before anything runs; warnings."""
+
+import warnings
+
+import pytest
+
+from master.cosim.scene import SceneError, plan_from_dict
+from tests.deposits import SMALL_SOIL
+
+
+def test_absurd_bedrock_amplitude_is_refused_before_running():
+    with pytest.raises(SceneError, match=r"bedrock.amplitude = 1e\+300 .* at most 10000 m/s2"):
+        plan_from_dict({"bedrock": {"amplitude": 1e300}, "structure": {}})
+
+
+def test_structure_only_scene_reads_records_with_the_same_reader(tmp_path):
+    (tmp_path / "bad.csv").write_text("0 1\n0 2\n")
+    with pytest.raises(SceneError, match=r"bedrock.record_file = .* line 2: time 0.0 s repeats"):
+        plan_from_dict(
+            {"bedrock": {"kind": "record", "record_file": "bad.csv"}, "structure": {}}, base_dir=tmp_path
+        )
+
+
+def test_duration_that_is_not_a_whole_number_of_steps_is_refused():
+    with pytest.raises(SceneError, match=r"run.duration_s = 0.0105 .* whole number of run.step_s = 0.001"):
+        plan_from_dict({"run": {"duration_s": 0.0105}, "structure": {}})
+
+
+def test_output_interval_longer_than_the_run_is_refused():
+    with pytest.raises(SceneError, match=r"output_interval_steps = 50 .* <= the run's 10 steps"):
+        plan_from_dict({"run": {"duration_s": 0.01, "output_interval_steps": 50}, "structure": {}})
+
+
+def test_input_above_nyquist_warns():
+    plan = plan_from_dict({"bedrock": {"frequency_hz": 1e4, "amplitude": 1e-9}, "structure": {}})
+    assert any("Nyquist frequency 1/(2 h) = 500 Hz" in w for w in plan.warnings)
+    assert plan_from_dict({"structure": {}}).warnings == ()
+
+
+def test_scene_reports_the_cores_range_with_the_key_path():
+    # The scene once allowed poisson < 0.49 and the core < 0.5; now the core says it, once.
+    with pytest.raises(
+        SceneError, match=r"^structure: poisson = 0.5 is not allowed: expected 0 <= poisson < 0.5"
+    ):
+        plan_from_dict({"structure": {"poisson": 0.5}})
+    plan_from_dict({"structure": {"poisson": 0.495}})  # the FMU's own range: accepted
+    # A storey height of 0 passed the scene and failed inside the FMU; now before any FMU starts.
+    with pytest.raises(SceneError, match=r"^structure: storey_heights_m = 0.0 .* \[0.01, 1000\] m"):
+        plan_from_dict({"structure": {"storey_heights_m": [3.0, 0.0], "floor_masses_kg": [1e5, 1e5]}})
+
+
+def test_scene_unknown_key_names_the_near_miss():
+    with pytest.raises(SceneError, match=r"soil.n_grain is not a known key \(did you mean 'n_grains'\?\)"):
+        plan_from_dict({"soil": {"n_grain": 10}})
+
+
+def test_parameter_tables_and_configs_agree_on_defaults():
+    # The FMU's defaults are the config's defaults: built from an empty mapping they are equal.
+    from frame_fmu.config import StructureConfig
+    from soil_fmu.config import SoilConfig
+
+    assert StructureConfig.from_parameters({}) == StructureConfig()
+    assert SoilConfig.from_parameters({}) == SoilConfig()
+
+
+def test_no_warning_for_a_plain_scene():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        plan_from_dict({"soil": SMALL_SOIL, "structure": {}})
