@@ -46,7 +46,7 @@ def surface_band(pos, radius, width, thickness_m):
     return top > surface - thickness_m, surface
 
 
-def auto_threads(n_grains: int) -> int:
+def auto_threads() -> int:
     """The automatic force-pass thread count: one.
 
     Measured side by side (benchmarks/bench_threads.py, 4000 grains, this 2-core machine):
@@ -102,7 +102,7 @@ class SoilModel:
         s.wall_hist[:] = state["wall_hist"]
         threads = config.numerics.threads
         if threads == 0:
-            threads = auto_threads(s.n)
+            threads = auto_threads()
         s.set_threads(threads)
         self.contact_period_s = contact_period(s.mass, s.kn)
         self.stability_limit_s = s.stability_limit()
@@ -334,8 +334,8 @@ class SoilModel:
         self.bedrock_acceleration = (float(s.base[1]) - vb0) / h
         self.bedrock_velocity = float(s.base[1])
         self.bedrock_displacement = float(s.base[0])
-        self.base_force = float(stats[1])
-        self.max_overlap_ratio = float(stats[0])
+        self.base_force = float(stats[K.STAT_BASE_FORCE])
+        self.max_overlap_ratio = float(stats[K.STAT_MAX_OVERLAP])
         if self.config.outputs.energy:
             self.kinetic_energy = s.kinetic_energy()
         self.time_s = t + h

@@ -75,10 +75,8 @@ class SoilDeposit(GuardedSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.bedrock_acceleration_input = 0.0
-        for name, _ in _OUTPUTS:
-            setattr(self, name, 0.0)
         for name, kind, _, _ in _LOCALS:
-            setattr(self, name, kind == Real and 0.0 or 0)
+            setattr(self, name, 0.0 if kind is Real else 0)
         self.register_variable(
             Real(
                 "bedrock_acceleration_input",

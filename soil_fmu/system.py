@@ -228,7 +228,8 @@ class GrainSystem:
         check_energy: bool = True,
         t_ramp: float = 0.0,
     ):
-        """Advance ``n_steps`` steps of ``dt`` [s] from ``t0``; returns the kernel stats (5,).
+        """Advance ``n_steps`` steps of ``dt`` [s] from ``t0``; returns the step statistics
+        (N_STATS,), read by the kernels' STAT_* slot names.
 
         Instability is detected two ways: an overlap above ``max_overlap_ratio`` (or a
         non-finite force) inside the kernel, and, with ``check_energy``, the energy balance

@@ -1,7 +1,7 @@
 """One FMU behind fmpy: variable names -> value references, typed errors, always freed.
 
     with Component(path, "frame", params) as comp:
-        comp.set_inputs(...); comp.do_step(t, h); comp.get(["node4.displacement"])
+        comp.set({"base_acceleration": a}, t); comp.do_step(t, h); comp.get(["node4.displacement"])
 
 Leaving the ``with`` block terminates and frees the instance and removes its
 unzip folder, whatever happened.
@@ -186,6 +186,10 @@ class Component:
     def outputs(self) -> list[str]:
         """Names of the FMU's output variables, in modelDescription order."""
         return [v.name for v in self.md.modelVariables if v.causality == "output"]
+
+    def get_integer(self, names) -> list[int]:
+        """Integer values of the named variables."""
+        return [int(v) for v in self._call("getInteger", None, lambda: self._fmu.getInteger(self.vr(names)))]
 
     def get(self, names) -> list[float]:
         """Real values of the named variables."""

@@ -65,7 +65,7 @@ def run_cosim(
                     dem_dt_s=dem[0],
                     dem_stability_limit_s=dem[1],
                     settled_height_m=dem[2],
-                    n_grains=int(soil._fmu.getInteger(soil.vr(["grains_total"]))[0]),
+                    n_grains=soil.get_integer(["grains_total"])[0],
                     mass_model=plan.soil.get("mass_model", "sphere"),
                 )
                 if plan.n_probes:  # where the depth profile's points are

@@ -110,7 +110,7 @@ def measure(plan: Plan) -> dict:
     return {"wall_s": wall, "peak_mem_mb": mem_peak / 2**20, "grain_steps": grain_steps, "q": quantities(res)}
 
 
-def _reference(values, runs, name):
+def richardson_reference(values, runs, name):
     """(reference value, observed order or None) for quantity ``name`` along a ladder
     ordered coarse -> fine with constant refinement ratio."""
     qs = [r["q"].get(name) for r in runs]
@@ -184,7 +184,7 @@ def score(result: dict) -> dict:
         for r in runs:
             r["err"] = {}
         for name in QUANTITIES:
-            ref, p_obs = _reference(values, runs, name)
+            ref, p_obs = richardson_reference(values, runs, name)
             if ref is None:
                 continue
             orders.setdefault(knob, {})[name] = p_obs

@@ -134,9 +134,9 @@ def test_nan_fmu_input_is_refused():
 
 @pytest.mark.parametrize("kind", [0, 1, 2])
 def test_master_bedrock_twin_matches_the_soil_base(kind):
-    # master/bedrock.py restates the soil base's closed forms so that a scene without soil
-    # needs no physics package; both must give the same step-mean acceleration
-    # (change of the base velocity over the step / h).
+    # master/cosim/bedrock.py drives a structure without soil from the closed forms the soil
+    # kernel compiles (sandframe_common.motion); both must give the same step-mean
+    # acceleration (change of the base velocity over the step / h).
     from master.cosim.bedrock import Bedrock
     from soil_fmu import kernels as K
 
@@ -197,9 +197,8 @@ def test_ten_million_grains_are_refused_at_once():
 def test_automatic_threads_is_one_for_any_deposit_size():
     # benchmarks/bench_threads.py: two threads lost 3-6x beside one busy process (spinning) or
     # 2x on an idle machine (sleeping); automatic therefore never threads.
-    from soil_fmu.model import auto_threads
-
-    assert {auto_threads(n) for n in (100, 4000, 200_000)} == {1}
+    small, large = SoilModel(small_config(n_grains=100)), SoilModel(small_config(n_grains=600))
+    assert small.system.threads == large.system.threads == 1
 
 
 def test_step_statistics_survive_a_neighbour_buffer_overflow():
