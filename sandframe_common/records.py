@@ -44,22 +44,33 @@ def _lines(path, name):
     if os.path.isdir(path):
         raise _bad(name, path, "it is a directory; expected a record file")
     try:
-        with open(path, encoding="utf-8", errors="replace") as fh:
+        # utf-8-sig: a byte-order mark (spreadsheets write one) is not part of the first line
+        with open(path, encoding="utf-8-sig", errors="replace") as fh:
             return path, fh.readlines()
     except OSError as err:
         raise _bad(name, path, f"cannot be read ({err.strerror or err})") from err
 
 
-def _at2_header(lines) -> tuple[int, float] | None:
+def _at2_header(lines, name="record_file", path="") -> tuple[int, float] | None:
+    """(NPTS, DT) from an AT2 header's fourth line; None for a file that is not an AT2. A
+    fourth line that names NPTS but whose numbers do not read is refused naming that line."""
     if len(lines) < 4:
         return None
     for pattern in _NPTS_DT:
         m = pattern.search(lines[3])
         if m:
             try:
-                return int(m.group(1)), float(m.group(2))
+                npts, dt = int(m.group(1)), float(m.group(2))
             except ValueError:
-                return None
+                break
+            if npts >= 2 and np.isfinite(dt) and dt > 0:
+                return npts, dt
+            break
+    if "NPTS" in lines[3].upper():
+        raise _bad(
+            name, path, f"line 4 ({lines[3].strip()!r}) is a PEER AT2 header whose NPTS and DT do not read: "
+            "expected e.g. 'NPTS=  3930, DT=   .0100 SEC' with NPTS >= 2 and DT > 0 [s]",
+        )  # fmt: skip
     return None
 
 
@@ -154,7 +165,7 @@ def read_record(path, name: str = "record_file", scale: float = 1.0, start_s: fl
             "record_end_s (record_end_s = 0: to the end)"
         )
     path, lines = _lines(path, name)
-    header = _at2_header(lines)
+    header = _at2_header(lines, name, path)
     t, a = _read_at2(path, lines, name, *header) if header else _read_columns(path, lines, name)
     if start_s > 0.0 or end_s > 0.0:
         keep = (t >= start_s - 1e-12) & ((t <= end_s + 1e-12) if end_s > 0.0 else True)
@@ -170,6 +181,29 @@ def read_record(path, name: str = "record_file", scale: float = 1.0, start_s: fl
             + "; expected at least 2 (time [s], acceleration [m/s2])",
         )
     return t, a * scale
+
+
+def check_coverage(
+    t_rec, end_s: float, name: str = "record_file", pad: bool = False, start_s: float = 0.0
+) -> None:
+    """Refuse a record that does not cover the run [start_s, end_s] [s] (a run past its end, or
+    one whose first sample comes after the run starts, would be driven by zero motion while
+    reporting complete), naming both spans; ``pad`` (record_pad = true) accepts zero outside."""
+    if pad or len(t_rec) == 0:
+        return
+    t0, t1 = float(t_rec[0]), float(t_rec[-1])
+    tol = 1e-9 * max(1.0, abs(end_s))
+    if t0 > start_s + tol or t1 < end_s - tol:
+        hint = (
+            f"; to start the run at the record's {t0:g} s, set record_start_s = {t0:g}"
+            if t0 > start_s + tol
+            else ""
+        )
+        raise ConfigError(
+            f"{name}: the record covers t = {t0:g} .. {t1:g} s but the run needs {start_s:g} .. {end_s:g} s: "
+            f"expected a record that covers the run (or record_pad = true for zero acceleration outside "
+            f"it){hint}"
+        )
 
 
 def record_mean_acceleration(t_rec: np.ndarray, a_rec: np.ndarray, t0: float, t1: float) -> float:

@@ -127,6 +127,7 @@ class Excitation:
     ramp_cycles: int = 0
     record_time_s: tuple[float, ...] = ()
     record_acceleration_m_s2: tuple[float, ...] = ()
+    record_pad: bool = False  # zero acceleration outside the record instead of a refused step
 
     def __post_init__(self):
         # Same checks as a structure driven by the bedrock directly (one place).
@@ -310,6 +311,7 @@ class SoilConfig:
             ramp_cycles=p["ramp_cycles"],
             record_time_s=tuple(float(x) for x in rec_t),
             record_acceleration_m_s2=tuple(float(x) for x in rec_a),
+            record_pad=p["record_pad"],
         )
         numerics = Numerics(
             dt_fraction=p["dt_fraction"],
@@ -398,6 +400,12 @@ PARAMETERS = (
     Param("record_scale", "real", 1.0, "factor on the record's accelerations [-]"),
     Param("record_start_s", "real", 0.0, "start of the record window, its new t = 0 [s]"),
     Param("record_end_s", "real", 0.0, "end of the record window, 0 = the record's end [s]"),
+    Param(
+        "record_pad",
+        "boolean",
+        False,
+        "zero acceleration where the record does not reach (default: a step beyond it is refused)",
+    ),
     Param("dt_fraction", "real", 0.02, "automatic DEM step as a fraction of the shortest contact period [-]"),
     Param("dt_s", "real", 0.0, "explicit DEM step [s], 0 = automatic"),
     Param(

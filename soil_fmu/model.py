@@ -14,7 +14,7 @@ import numpy as np
 
 from sandframe_common.errors import ConfigError, require_positive
 from sandframe_common.motion import check_input_acceleration
-from sandframe_common.records import record_mean_acceleration
+from sandframe_common.records import check_coverage, record_mean_acceleration
 
 from . import kernels as K
 from .config import OUTPUTS, SoilConfig
@@ -234,6 +234,7 @@ class SoilModel:
         self.system.save_state(state)
         state.update({k: getattr(self, k) for k in self._OUTPUT_NAMES})
         state.update(
+            deposit_key=deposit_key(self.config.deposit),  # set_state refuses another deposit's
             time_s=self.time_s,
             grain_steps=self.grain_steps,
             probe_acceleration=self.probe_acceleration.copy(),
@@ -248,10 +249,10 @@ class SoilModel:
                 f"state of {state['pos'].shape[0]} grains is not allowed: this deposit has {self.n_grains}"
             )
         key = deposit_key(self.config.deposit)
-        if str(state.get("deposit_key", key)) != key:
+        if str(state.get("deposit_key", "")) != key:
             raise ConfigError(
-                f"state of deposit {state['deposit_key']} is not allowed: this is deposit {key} (same grain "
-                "count, other parameters or seed)"
+                f"state of deposit {state.get('deposit_key', '(none named)')} is not allowed: this is "
+                f"deposit {key} (same grain count, other soil parameters or seed)"
             )
         self.system.restore_state(state)
         for k in self._OUTPUT_NAMES:
@@ -306,6 +307,7 @@ class SoilModel:
         if kind == "input":
             s.base[2] = 0.0 if bedrock_acceleration is None else float(bedrock_acceleration)
         elif kind == "record":
+            check_coverage(self._rec_t, t + h, "record_file", self.config.excitation.record_pad, start_s=t)
             s.base[2] = record_mean_acceleration(self._rec_t, self._rec_a, t, t + h)
         elif kind == "none":
             s.base[2] = 0.0

@@ -153,7 +153,7 @@ def load_or_settle(deposit: Deposit, use_cache: bool = True, progress=None):
     whether it came from the cache."""
     path = cache_dir() / f"deposit-{deposit_key(deposit)}.npz"
     if use_cache and path.exists():
-        state = _read_cached(path, deposit.n_grains)
+        state = _read_cached(path, deposit)
         if state is not None:
             return state, True
     sys_ = settle(deposit, progress)
@@ -173,21 +173,70 @@ def load_or_settle(deposit: Deposit, use_cache: bool = True, progress=None):
 _NEEDED = (*_STATE_FIELDS, "nb_start", "nb_j", "nb_hist")
 
 
-def _read_cached(path: Path, n_grains: int):
+def check_settled_state(state: dict, deposit: Deposit) -> None:
+    """Refuse a settled state that is not a physical settling of ``deposit`` (raises
+    ValueError naming the first problem): the arrays and grain count of its key, finite values,
+    radii inside the layers' ranges, masses and inertias of the deposit's mass model, grains
+    inside the periodic column and above the base within a settled column's height, and
+    contact overlaps inside the DEM's instability guard (half a radius)."""
+    missing = [k for k in _NEEDED if k not in state]
+    if missing:
+        raise ValueError(f"it lacks {missing[0]!r}")
+    n = deposit.n_grains
+    pos, radius, mass, inertia, mat = (
+        np.asarray(state[k]) for k in ("pos", "radius", "mass", "inertia", "mat")
+    )
+    if pos.shape != (n, 2) or radius.shape != (n,) or state["nb_start"].shape != (n + 1,):
+        raise ValueError(f"it holds {pos.shape[0] if pos.ndim else 0} grains, not {n}")
+    if not all(np.isfinite(state[k]).all() for k in ("pos", "radius", "mass", "inertia", "nb_hist")):
+        raise ValueError("it holds non-finite values")
+    layers = deposit.layers
+    if mat.min() < 0 or mat.max() >= len(layers):
+        raise ValueError(f"its material indices lie outside the deposit's {len(layers)} layers")
+    r_lo = np.array([L.radius_min_m for L in layers])[mat]
+    r_hi = np.array([L.radius_max_m for L in layers])[mat]
+    if not ((radius >= r_lo * (1 - 1e-9)) & (radius <= r_hi * (1 + 1e-9))).all():
+        raise ValueError("its radii lie outside the layers' [radius_min_m, radius_max_m]")
+    m_ref, i_ref = grain_mass(deposit, radius, np.array([L.density_kg_m3 for L in layers])[mat])
+    if not (np.allclose(mass, m_ref, rtol=1e-9, atol=0) and np.allclose(inertia, i_ref, rtol=1e-9, atol=0)):
+        raise ValueError(f"its masses are not those of the {deposit.mass_model} mass model of its radii")
+    width, r_max = deposit.width_m, float(radius.max())
+    top = 2.0 * float(np.sum((2.0 * radius) ** 2)) / width + 2.0 * r_max  # twice a column of boxes
+    # x is not wrapped into the cell (the contact law uses the minimum image), but settling
+    # moves no grain by a whole column width
+    if not ((pos[:, 0] >= -width) & (pos[:, 0] <= 2.0 * width)).all():
+        raise ValueError(f"grains lie outside the periodic column (-{width:g} <= x <= {2 * width:g} m)")
+    if not ((pos[:, 1] >= -r_max) & (pos[:, 1] <= top)).all():
+        raise ValueError(
+            f"grains lie outside 0 <= y <= {top:.3g} m (below the base or above any settled column)"
+        )
+    start, nbj = np.asarray(state["nb_start"]), np.asarray(state["nb_j"])
+    if (
+        start[0] != 0
+        or (np.diff(start) < 0).any()
+        or start[-1] != nbj.size
+        or (nbj.size and (nbj.min() < 0 or nbj.max() >= n))
+    ):
+        raise ValueError("its neighbour list does not index its grains")
+    i = np.repeat(np.arange(n), np.diff(start))
+    dx = pos[nbj, 0] - pos[i, 0]
+    dx -= width * np.floor(dx / width + 0.5)
+    gap = np.hypot(dx, pos[nbj, 1] - pos[i, 1]) - radius[i] - radius[nbj]
+    worst = float(np.max(-gap / np.minimum(radius[i], radius[nbj]), initial=0.0))
+    if worst > 0.5:
+        raise ValueError(f"two grains overlap by {worst:.3g} x the smaller radius (a settled deposit: < 0.5)")
+
+
+def _read_cached(path: Path, deposit: Deposit):
     """The cached state, or None (and the file removed, with a warning naming it) if it cannot
-    be read or does not hold this deposit: a truncated, emptied or foreign file is settled anew."""
+    be read or is not a physical settling of this deposit (:func:`check_settled_state`): a
+    truncated, emptied, foreign or altered file is settled anew."""
     try:
         with np.load(path) as data:
             state = {k: data[k] for k in data.files}
-        missing = [k for k in _NEEDED if k not in state]
-        if missing:
-            raise ValueError(f"it lacks {missing[0]!r}")
-        if state["pos"].shape != (n_grains, 2) or state["nb_start"].shape != (n_grains + 1,):
-            raise ValueError(f"it holds {state['pos'].shape[0]} grains, not {n_grains}")
-        if not all(np.isfinite(state[k]).all() for k in ("pos", "radius", "mass", "nb_hist")):
-            raise ValueError("it holds non-finite values")
+        check_settled_state(state, deposit)
         return state
-    except Exception as err:  # noqa: BLE001 - zip, pickle, EOF, shape: any unreadable entry is rebuilt
+    except Exception as err:  # noqa: BLE001 - zip, pickle, EOF, shape: any unusable entry is rebuilt
         warn(
             f"deposit cache entry {path} cannot be used ({type(err).__name__}: {err}); it is removed "
             "and the deposit settled again"

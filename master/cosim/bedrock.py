@@ -12,7 +12,7 @@ from sandframe_common.motion import (
     harmonic_mean_acceleration,
     ramp_seconds,
 )
-from sandframe_common.records import read_record, record_mean_acceleration
+from sandframe_common.records import check_coverage, read_record, record_mean_acceleration
 
 
 class Bedrock:
@@ -34,10 +34,12 @@ class Bedrock:
                 end_s=float(spec.get("record_end_s", 0.0)),
             )
             rec_a = self.a_rec
+        self.pad = bool(spec.get("record_pad", False))
         check_base_motion(self.kind, self.amp, freq, rec_a, prefix="bedrock.")
 
     def mean_acceleration(self, t0: float, t1: float) -> float:
         """Mean acceleration of the base over [t0, t1] [m/s2]: what the soil base integrates."""
         if self.kind == "record":
+            check_coverage(self.t_rec, t1, "bedrock.record_file", self.pad, start_s=t0)
             return record_mean_acceleration(self.t_rec, self.a_rec, t0, t1)
         return harmonic_mean_acceleration(HARMONIC_KINDS[self.kind], self.amp, self.w, t0, t1, self.t_ramp)

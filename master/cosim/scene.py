@@ -30,6 +30,7 @@ from pathlib import Path
 from sandframe_common.errors import ConfigError
 from sandframe_common.motion import DEFAULT_AMPLITUDE, DEFAULT_FREQUENCY_HZ
 from sandframe_common.params import did_you_mean
+from sandframe_common.records import check_coverage
 
 SCENE_DIR = Path(__file__).resolve().parents[1] / "scenes"  # master/scenes, shipped as package data
 
@@ -67,6 +68,12 @@ def _choice(*options):
     return check
 
 
+def _boolean(path, v):
+    if not isinstance(v, bool):
+        raise SceneError(f"{path} = {v!r} is not allowed: expected true or false")
+    return v
+
+
 def _string(path, v):
     if not isinstance(v, str):
         raise SceneError(f"{path} = {v!r} is not allowed: expected a string")
@@ -92,6 +99,7 @@ SCHEMA = {
         "record_scale": _num(),
         "record_start_s": NONNEG,
         "record_end_s": NONNEG,
+        "record_pad": _boolean,
     },
     "soil": None,  # from soil_fmu.config.PARAMETERS (see core_tables)
     "structure": None,  # from frame_fmu.config.PARAMETERS
@@ -108,7 +116,7 @@ SCHEMA = {
 # Scene keys that the scene sets itself (from [bedrock]), not the user in [soil].
 _SOIL_FROM_BEDROCK = (
     "excitation_kind", "amplitude", "frequency_hz", "ramp_cycles", "record_file", "record_scale",
-    "record_start_s", "record_end_s",
+    "record_start_s", "record_end_s", "record_pad",
 )  # fmt: skip
 
 
@@ -399,11 +407,14 @@ def _check_run(plan: Plan) -> tuple[str, ...]:
             raise SceneError(f"run.start_from: {err}") from None
     if plan.soil is not None:
         _validate_with_core("soil", SoilConfig.from_parameters, plan.soil_parameters())
-    else:
-        try:
-            Bedrock(plan.bedrock)
-        except ValueError as err:
-            raise SceneError(str(err)) from None
+    try:
+        bedrock = Bedrock(plan.bedrock)
+        if bedrock.kind == "record":  # the run's whole span, a fork's included: t_fork .. t_fork + duration
+            t_fork = 0.0 if plan.start_from is None else round(plan.start_from[1] / plan.step_s) * plan.step_s
+            check_coverage(bedrock.t_rec, t_fork + plan.n_steps * plan.step_s, "bedrock.record_file",
+                           bedrock.pad)  # fmt: skip
+    except ValueError as err:
+        raise SceneError(str(err)) from None
     for label, params in plan.structures.items():
         section = f"structure ({label})" if label else "structure"
         _validate_with_core(

@@ -116,13 +116,19 @@ def test_model_description_advertises_the_state(soil_fmu_path, frame_fmu_path):
         assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
 
 
-def test_state_of_another_deposit_is_refused(soil_fmu_path):
+@pytest.mark.parametrize(
+    ("other", "message"),
+    [
+        ({"n_grains": 200}, "state of 240 grains is not allowed: this deposit has 200"),
+        # Same grain count, another packing: the state names its deposit (it once did not,
+        # and a fork onto another seed ran on and then failed as 'unstable')
+        ({"seed": 2}, r"state of deposit \w+ is not allowed: this is deposit \w+ \(same grain count"),
+    ],
+)
+def test_state_of_another_deposit_is_refused(soil_fmu_path, other, message):
     with (
         Component(soil_fmu_path, "a", SOIL) as a,
-        Component(soil_fmu_path, "b", {**SOIL, "n_grains": 200}) as b,
+        Component(soil_fmu_path, "b", {**SOIL, **other}) as b,
     ):
-        state = a._fmu.getFMUstate()
-        blob = a._fmu.serializeFMUstate(state)
-        other = b._fmu.deSerializeFMUstate(blob)
-        with pytest.raises(FmuStepError, match="state of 240 grains is not allowed: this deposit has 200"):
-            b._call("setFMUstate", None, lambda: b._fmu.setFMUstate(other))
+        with pytest.raises(FmuStepError, match=message):
+            b.set_state_bytes(a.state_bytes())

@@ -1,25 +1,67 @@
-"""The deposit cache: a damaged entry is named, removed and settled again."""
+"""The deposit cache: a damaged or physically wrong entry is named, removed and settled again."""
 
 import numpy as np
 import pytest
 
+from sandframe_common.errors import SandframeWarning
+from soil_fmu.config import Deposit, default_layers
+from soil_fmu.packing import cache_dir, check_settled_state, deposit_key, load_or_settle
 
-@pytest.mark.parametrize("damage", ["truncate", "empty", "garbage"])
-def test_damaged_cache_entry_is_replaced(damage, tmp_path, monkeypatch):
-    from soil_fmu.config import Deposit, default_layers
-    from soil_fmu.packing import cache_dir, deposit_key, load_or_settle
 
+@pytest.fixture()
+def deposit(tmp_path, monkeypatch):
     monkeypatch.setenv("SANDFRAME_CACHE", str(tmp_path))
     dep = Deposit(width_m=0.25, layers=default_layers(n_layers=2, n_grains=120, height_m=0.2, width_m=0.25))
     good, cached = load_or_settle(dep)
     assert not cached
-    path = cache_dir() / f"deposit-{deposit_key(dep)}.npz"
-    blob = path.read_bytes()
-    path.write_bytes({"truncate": blob[: len(blob) // 2], "empty": b"", "garbage": b"not a zip"}[damage])
-    with pytest.warns(UserWarning, match=rf"deposit cache entry {path}.* cannot be used"):
+    return dep, good, cache_dir() / f"deposit-{deposit_key(dep)}.npz"
+
+
+def settled_again(dep, good, path, message):
+    with pytest.warns(SandframeWarning, match=rf"deposit cache entry {path}.* cannot be used .*{message}"):
         state, cached = load_or_settle(dep)
     assert not cached  # settled again...
     np.testing.assert_array_equal(state["pos"], good["pos"])  # ... to the same deposit (same seed)
     again, cached = load_or_settle(dep)  # and the entry written anew is used
     assert cached
     np.testing.assert_array_equal(again["pos"], good["pos"])
+
+
+@pytest.mark.parametrize("damage", ["truncate", "empty", "garbage"])
+def test_an_unreadable_entry_is_replaced(damage, deposit):
+    dep, good, path = deposit
+    blob = path.read_bytes()
+    path.write_bytes({"truncate": blob[: len(blob) // 2], "empty": b"", "garbage": b"not a zip"}[damage])
+    settled_again(dep, good, path, "")
+
+
+# Valid archives holding a deposit that is not this one's settling: each was used before (the
+# positions scaled by 1e6 ran 'complete' with a 289 713 m deposit and a free-falling surface;
+# a zero radius or a negative mass failed every later run with a division by zero).
+WRONG = {
+    "positions x 1e6": (lambda s: s.update(pos=s["pos"] * 1e6), "outside the periodic column"),
+    "a zero radius": (lambda s: s["radius"].__setitem__(0, 0.0), "radii lie outside"),
+    "negative masses": (lambda s: s.update(mass=-s["mass"]), "masses are not those"),
+    "two grains in one place": (lambda s: s["pos"].__setitem__(1, s["pos"][s["nb_j"][0]]), "overlap"),
+    "another grain count": (lambda s: s.update(pos=s["pos"][:-1]), "grains, not 120"),
+    "a NaN height": (lambda s: s["pos"].__setitem__((3, 1), np.nan), "non-finite"),
+}
+
+
+@pytest.mark.parametrize("case", list(WRONG))
+def test_a_physically_wrong_entry_is_refused_and_settled_again(case, deposit):
+    dep, good, path = deposit
+    alter, message = WRONG[case]
+    with np.load(path) as z:
+        state = {k: z[k].copy() for k in z.files}
+    if case == "two grains in one place":  # grain 0's first listed neighbour on top of it
+        state["pos"][state["nb_j"][0]] = state["pos"][0]
+    else:
+        alter(state)
+    np.savez(path, **state)
+    settled_again(dep, good, path, message)
+
+
+def test_a_real_settling_passes_the_check(deposit):
+    dep, good, _ = deposit
+    check_settled_state(good, dep)  # no error: the check refuses only what is wrong
