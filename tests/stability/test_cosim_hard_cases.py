@@ -59,7 +59,7 @@ def test_dem_1000x_stiffer_and_100x_softer_adapt_the_step():
 
 
 def test_record_with_a_spike_runs_and_nan_is_refused_with_its_index():
-    t = np.arange(0, 0.1, 1e-3)
+    t = np.linspace(0.0, 0.1, 101)  # the record covers the 100 steps run on it
     a = np.zeros_like(t)
     a[30] = 50.0  # a 5 g spike of one sample
     model = SoilModel(

@@ -33,7 +33,11 @@ def pulse_speed():
     period, amp = 3e-3, 1.5
     t = np.linspace(0.0, period, 61)
     a = amp * np.sin(2 * np.pi * t / period)
-    model = column(Excitation(kind="record", record_time_s=tuple(t), record_acceleration_m_s2=tuple(a)))
+    # one pulse, then the base at rest: a record padded with zero acceleration after its end
+    pulse = Excitation(
+        kind="record", record_time_s=tuple(t), record_acceleration_m_s2=tuple(a), record_pad=True
+    )
+    model = column(pulse)
     h = 1e-4
     v_surf, v_base = [], []
     for k in range(400):
