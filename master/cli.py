@@ -1,11 +1,13 @@
 """The ``sandframe`` command line: argparse and dispatch; the work lives in the sub-packages."""
 
 import argparse
+import hashlib
 import math
 import signal
 import sys
 from pathlib import Path
 
+from sandframe_common.atomic import atomic_write
 from sandframe_common.errors import ConfigError, SandframeError, format_warnings_for_the_command_line, warn
 
 
@@ -192,15 +194,19 @@ def cmd_run(args) -> int:
     _announce(plan)
     out_dir = new_run_dir(Path(args.out), plan.name)  # before the work: a bad --out fails now
     # The scene as it was (what the results came from; `resume` and `identify --run` read it).
-    (out_dir / "scene.toml").write_text(path.read_text(encoding="utf-8"), encoding="utf-8")
+    text = path.read_text(encoding="utf-8")
+    atomic_write(out_dir / "scene.toml", lambda p: p.write_text(text, encoding="utf-8"))
     if args.checkpoint_every is not None:
-        # What `sandframe resume` needs besides: where the scene's relative paths point.
+        # What `sandframe resume` needs besides: where the scene's relative paths point, the
+        # step the checkpoints count in, and the scene's hash (a resume must continue it).
         run_info = {
             "scene_dir": str(path.resolve().parent),
             "name": plan.name,
             "checkpoint_every_steps": every,
+            "step_s": plan.step_s,
+            "scene_sha256": hashlib.sha256(text.encode()).hexdigest(),
         }
-        (out_dir / "run.json").write_text(json.dumps(run_info, indent=2))
+        atomic_write(out_dir / "run.json", lambda p: p.write_text(json.dumps(run_info, indent=2)))
         checkpoint = (every, out_dir)
     return _execute(plan, out_dir, args, checkpoint=checkpoint)
 
@@ -217,16 +223,28 @@ def cmd_resume(args) -> int:
     try:
         run_info = json.loads((run_dir / "run.json").read_text())
         text = (run_dir / "scene.toml").read_text(encoding="utf-8")
-    except (OSError, ValueError) as err:
-        raise ConfigError(f"resume: {str(run_dir)!r} is not a checkpointed run folder ({err})") from None
-    plan = plan_from_dict(tomllib.loads(text), name=run_info["name"], base_dir=Path(run_info["scene_dir"]))
+        data = tomllib.loads(text)
+        name, scene_dir, every = (
+            run_info["name"],
+            run_info["scene_dir"],
+            int(run_info["checkpoint_every_steps"]),
+        )
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        why = f"run.json lacks {err}" if isinstance(err, KeyError) else str(err)
+        raise ConfigError(f"resume: {str(run_dir)!r} is not a checkpointed run folder ({why})") from None
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    if digest != run_info.get("scene_sha256", digest):
+        raise ConfigError(
+            f"resume: {run_dir / 'scene.toml'} was changed after the run started: a resumed run continues "
+            "the scene it started with (one run labelled complete must not mix two); restore the file, "
+            "or start a new run of the edited scene"
+        )
+    plan = plan_from_dict(data, name=name, base_dir=Path(scene_dir))
     state = ckpt.read(run_dir)
     print(f"sandframe: resuming {run_dir} from t = {state['t_s']:.6g} s", file=sys.stderr)
     _announce(plan)
     args.monolithic = False
-    return _execute(
-        plan, run_dir, args, checkpoint=(run_info["checkpoint_every_steps"], run_dir), resume=state
-    )
+    return _execute(plan, run_dir, args, checkpoint=(every, run_dir), resume=state)
 
 
 def _seeds_where(args) -> dict:

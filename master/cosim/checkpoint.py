@@ -29,13 +29,24 @@ def write(run_dir: Path, k: int, t_s: float, loop_state: dict, fmu_states: dict[
     return atomic_write(path, lambda tmp: np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays))
 
 
+def run_step_s(run_dir: Path, default: float | None = None) -> float | None:
+    """The communication step the run folder's checkpoints count in (its run.json), or ``default``."""
+    try:
+        return float(json.loads((Path(run_dir) / "run.json").read_text())["step_s"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return default
+
+
 def find(run_dir: Path, t_s: float | None = None, step_s: float | None = None) -> Path:
-    """The latest checkpoint of a run folder, or the one at ``t_s`` (with its step ``step_s``)."""
+    """The latest checkpoint of a run folder, or the one at ``t_s`` [s]. Checkpoints are named by
+    the step index of the run that wrote them: its own step (run.json) maps ``t_s`` to one,
+    ``step_s`` only for a folder that does not record it."""
     files = sorted(Path(run_dir).glob(PATTERN))
     if not files:
         raise ConfigError(f"{str(run_dir)!r} holds no checkpoint: run it with --checkpoint-every S")
     if t_s is None:
         return files[-1]
+    step_s = run_step_s(run_dir, step_s)
     k = round(t_s / step_s)
     path = Path(run_dir) / f"checkpoint-k{k:09d}.npz"
     if abs(k * step_s - t_s) > 1e-9 * max(1.0, t_s) or not path.is_file():

@@ -119,7 +119,7 @@ def run_cosim(
             if soil is None or blob is None:
                 raise ConfigError(f"run.start_from: {fork['path']} holds no soil state for this scene's soil")
             soil.set_state_bytes(blob)
-            loop = Loop(plan, signals, progress, k0=fork["k"])
+            loop = Loop(plan, signals, progress, k0=round(fork["t_s"] / plan.step_s))
             info["start_from"] = {"checkpoint": fork["path"], "t_s": fork["t_s"]}
         if resume is not None:
             for comp in components:

@@ -373,6 +373,38 @@ def _parse_start_from(text: str, base_dir) -> tuple:
     return (str(path.resolve()), t_s)
 
 
+def _check_fork(plan: Plan) -> None:
+    """A fork starts from the saved soil state of another run: its [soil] must be that run's
+    (the state is of that deposit) and its start time a whole number of this run's steps."""
+    run_dir, t_fork = plan.start_from
+    k = round(t_fork / plan.step_s)
+    if abs(k * plan.step_s - t_fork) > 1e-9 * max(1.0, t_fork):
+        raise SceneError(
+            f"run.start_from = ...@{t_fork:g} is not allowed: expected a whole number of run.step_s = "
+            f"{plan.step_s} s"
+        )
+    try:
+        saved = tomllib.loads((Path(run_dir) / "scene.toml").read_text(encoding="utf-8")).get("soil")
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+        raise SceneError(f"run.start_from: {run_dir}/scene.toml cannot be read ({err})") from None
+    soil_table, _ = core_tables()
+    theirs = _check_params("soil", soil_table, saved or {})
+    ours = plan.soil or {}
+    defaults = {p.name: p.default for p in soil_table}
+
+    def value(table, key):
+        return table.get(key, defaults.get(key))
+
+    differ = [k for k in sorted(set(theirs) | set(ours)) if value(theirs, k) != value(ours, k)]
+    if differ:
+        key, also = differ[0], f" (also different: {', '.join(differ[1:])})" if differ[1:] else ""
+        raise SceneError(
+            f"run.start_from: soil.{key} = {value(ours, key)!r} is not allowed: the saved state is of the "
+            f"deposit with soil.{key} = {value(theirs, key)!r} ({run_dir}/scene.toml); a fork keeps the "
+            f"soil parameters{also}"
+        )
+
+
 def _check_run(plan: Plan) -> tuple[str, ...]:
     """The run as a whole: a whole number of steps, a recording that records, the cores'
     range checks on every FMU's parameters; returns the warnings a user should read."""
@@ -386,10 +418,10 @@ def _check_run(plan: Plan) -> tuple[str, ...]:
             f"run.duration_s = {plan.duration_s} is not allowed: expected a whole number of run.step_s = "
             f"{plan.step_s} (it is {steps:.6g} steps; e.g. {round(steps) * plan.step_s:.6g} s)"
         )
-    if plan.output_interval_steps > plan.n_steps:
+    if plan.output_interval_steps > plan.n_steps or plan.n_steps % plan.output_interval_steps:
         raise SceneError(
-            f"run.output_interval_steps = {plan.output_interval_steps} is not allowed: expected <= the "
-            f"run's {plan.n_steps} steps (otherwise only t = 0 is recorded)"
+            f"run.output_interval_steps = {plan.output_interval_steps} is not allowed: expected a divisor "
+            f"of the run's {plan.n_steps} steps (so that the run's end is recorded)"
         )
     from frame_fmu.config import StructureConfig
     from soil_fmu.config import SoilConfig
@@ -405,6 +437,7 @@ def _check_run(plan: Plan) -> tuple[str, ...]:
             find(plan.start_from[0], plan.start_from[1], plan.step_s)
         except ValueError as err:
             raise SceneError(f"run.start_from: {err}") from None
+        _check_fork(plan)
     if plan.soil is not None:
         _validate_with_core("soil", SoilConfig.from_parameters, plan.soil_parameters())
     try:

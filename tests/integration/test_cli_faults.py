@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from master.cli import main
@@ -194,6 +195,50 @@ def test_start_from_a_missing_time_names_the_times_there_are(tmp_path):
 
     with pytest.raises(SceneError, match=r"has no checkpoint at t = 0.15 s; it has t = 0.1 s"):
         plan_from_dict({"run": {"start_from": f"{run_a}@0.15"}, "soil": {"n_grains": 240}})
+
+
+def test_a_fork_with_other_soil_parameters_is_refused_before_it_runs(tmp_path, capsys):
+    # The saved state is of one deposit: another friction (or seed, or grain count) is not a
+    # fork of it. It used to run on silently (friction) or fail later as 'unstable' (seed).
+    run_a = checkpointed_run(tmp_path, 0.2)
+    fork = tmp_path / "fork.toml"
+    text = CKPT_SCENE.replace("duration_s = 1.0", f'duration_s = 0.1\nstart_from = "a/{run_a.name}@0.1"')
+    fork.write_text(text.replace("[structure]", "friction = 0.3\n[structure]"))
+    assert main(["run", str(fork), "--out", str(tmp_path / "b"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        "soil.friction = 0.3 is not allowed: the saved state is of the deposit with soil.friction = 0.5"
+        in err
+    )
+    assert not (tmp_path / "b").exists()  # refused before any folder or FMU
+
+
+def test_a_fork_with_another_step_starts_at_the_time_asked_for(tmp_path):
+    # Checkpoints are named by the writing run's step index: @0.1 with h = 2 ms used to pick
+    # step 50 of the 1 ms run (t = 0.05 s) and list times that do not exist.
+    run_a = checkpointed_run(tmp_path, 0.2)
+    fork = tmp_path / "fork.toml"
+    text = CKPT_SCENE.replace("duration_s = 1.0", f'duration_s = 0.1\nstart_from = "a/{run_a.name}@0.1"')
+    fork.write_text(text.replace("step_s = 1e-3", "step_s = 2e-3"))
+    assert main(["run", str(fork), "--out", str(tmp_path / "b"), "--no-plots", "--quiet"]) == 0
+    (run_b,) = (tmp_path / "b").iterdir()
+    info = json.loads((run_b / "summary.json").read_text())
+    assert (
+        info["start_from"]["t_s"] == 0.1 and "checkpoint-k000000100.npz" in info["start_from"]["checkpoint"]
+    )
+    t = np.loadtxt(run_b / "results.csv", delimiter=",", skiprows=1)[:, 0]
+    assert t[0] == pytest.approx(0.1) and t[-1] == pytest.approx(0.2) and t.size == 51
+
+
+def test_resume_refuses_a_scene_edited_after_the_run_started(tmp_path, capsys):
+    run_a = checkpointed_run(tmp_path, 0.2)
+    scene = run_a / "scene.toml"
+    scene.write_text(scene.read_text().replace("amplitude = 1e-4", "amplitude = 2e-4"))
+    assert main(["resume", str(run_a), "--quiet"]) == 2
+    assert "scene.toml was changed after the run started" in capsys.readouterr().err
+    (run_a / "run.json").write_text("{}")
+    assert main(["resume", str(run_a), "--quiet"]) == 2
+    assert "run.json lacks 'name'" in capsys.readouterr().err
 
 
 def test_ctrl_c_while_the_deposit_settles_stops_at_once_with_130(tmp_path):

@@ -27,7 +27,7 @@ def test_duration_that_is_not_a_whole_number_of_steps_is_refused():
 
 
 def test_output_interval_longer_than_the_run_is_refused():
-    with pytest.raises(SceneError, match=r"output_interval_steps = 50 .* <= the run's 10 steps"):
+    with pytest.raises(SceneError, match=r"output_interval_steps = 50 .* a divisor of the run's 10 steps"):
         plan_from_dict({"run": {"duration_s": 0.01, "output_interval_steps": 50}, "structure": {}})
 
 
@@ -67,3 +67,10 @@ def test_no_warning_for_a_plain_scene():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         plan_from_dict({"soil": SMALL_SOIL, "structure": {}})
+
+
+def test_an_output_interval_that_does_not_divide_the_run_is_refused_before_it_runs():
+    # It used to compute the whole run and then report it as failed (the end was not recorded).
+    with pytest.raises(SceneError, match=r"output_interval_steps = 3 .* a divisor of the run's 10 steps"):
+        plan_from_dict({"run": {"duration_s": 0.01, "output_interval_steps": 3}, "structure": {}})
+    plan_from_dict({"run": {"duration_s": 0.01, "output_interval_steps": 5}, "structure": {}})
