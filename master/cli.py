@@ -114,7 +114,7 @@ def cmd_info(args) -> int:
 
 def _execute(plan, out_dir: Path, args, checkpoint=None, resume=None) -> int:
     """Run (or resume) a plan into ``out_dir``, write the results, print the summary, exit code."""
-    from master.cosim.interrupt import interruptible
+    from master.cosim.interrupt import SIGNALS, Interrupt, interruptible
     from master.cosim.monolithic import run_monolithic
     from master.cosim.run import run_cosim
     from master.output.rundir import summary, write_run
@@ -130,11 +130,13 @@ def _execute(plan, out_dir: Path, args, checkpoint=None, resume=None) -> int:
         if not any(out_dir.iterdir()):
             out_dir.rmdir()
         raise
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # the results are written whole
+    # the results are written whole: neither Ctrl-C nor SIGTERM stops the writing half-way
+    previous = {s: signal.signal(s, signal.SIG_IGN) for s in SIGNALS}
     try:
         out = write_run(result, out_dir, plots=not args.no_plots)
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, h in previous.items():
+            signal.signal(s, h)
     info = summary(result)
     print(f"wrote {out}")
     for key in (
@@ -153,7 +155,7 @@ def _execute(plan, out_dir: Path, args, checkpoint=None, resume=None) -> int:
         print(f"  peak |{sig}| = {peak:.6g}" if peak is not None else f"  peak |{sig}| = (not finite)")
     if not info["complete"]:
         print(f"sandframe: run incomplete: {info['message']}", file=sys.stderr)
-        return 130 if result.interrupted else 1
+        return Interrupt.exit_code() if result.interrupted else 1
     return 0
 
 
@@ -349,6 +351,7 @@ def cmd_study(args) -> int:
     import tomllib
 
     from master.cosim import scene as scenes
+    from master.cosim.interrupt import Interrupt
     from master.studies.members import parse_study
     from master.studies.study import run_study, study_dir
 
@@ -381,7 +384,7 @@ def cmd_study(args) -> int:
         print(f"  {label}: " + ("; ".join(parts) or "no finished member"))
     if stats["interrupted"]:
         print("sandframe: study interrupted; the same command continues it", file=sys.stderr)
-        return 130
+        return Interrupt.exit_code()
     return 0 if stats["complete"] else 1
 
 
@@ -678,8 +681,21 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Run one command; every failure a user can cause ends as one line on stderr and an exit
     code (2: a refused input, 1: a run or set-up that failed, 130: interrupted), not a traceback."""
+    from master.cosim.interrupt import Interrupt, raise_keyboard_interrupt
+
     format_warnings_for_the_command_line()
     args = build_parser().parse_args(argv)
+    Interrupt.signum = None
+    previous = signal.signal(signal.SIGTERM, raise_keyboard_interrupt)  # SIGTERM stops like Ctrl-C
+    try:
+        return _dispatch(args)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _dispatch(args) -> int:
+    from master.cosim.interrupt import Interrupt
+
     try:
         return args.func(args)
     except (ConfigError, ValueError) as err:  # scenes, parameters, files, flags: name, value, range
@@ -689,8 +705,8 @@ def main(argv=None) -> int:
         print(f"sandframe: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("sandframe: interrupted", file=sys.stderr)
-        return 130
+        print(f"sandframe: {Interrupt.why()}", file=sys.stderr)
+        return Interrupt.exit_code()
     except OSError as err:  # a full disk, a read-only folder: say which file and why
         where = f"{err.filename}: " if err.filename else ""
         print(f"sandframe: {where}{err.strerror or err}", file=sys.stderr)

@@ -113,7 +113,7 @@ class Loop:
         try:
             for k in range(k0, self.k0 + self.n):
                 if Interrupt.requested:
-                    return False, self._stopped(k, "interrupted by the user (Ctrl-C)"), True
+                    return False, self._stopped(k, Interrupt.why()), True
                 t = k * h  # t_k = t0 + k h, t0 = 0
                 if soil_step is not None:
                     soil_step(t, h)
@@ -140,7 +140,7 @@ class Loop:
                     checkpoint[1](k + 1, self.state(k + 1, values, a_prev))
                 self.progress((k + 1) * h)
         except KeyboardInterrupt:
-            return False, self._stopped(k, "interrupted by the user (Ctrl-C, inside a step)"), True
+            return False, self._stopped(k, f"{Interrupt.why()} inside a step"), True
         finally:
             Interrupt.stepping = False
             self.loop_s = time.perf_counter() - t_loop

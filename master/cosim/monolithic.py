@@ -9,6 +9,7 @@ import time
 
 from sandframe_common.errors import ConfigError
 
+from .interrupt import Interrupt
 from .loop import Loop, Result, split_signals
 from .scene import Plan, is_soil_signal
 
@@ -41,7 +42,7 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
             SoilModel(SoilConfig.from_parameters(plan.soil_parameters())) if plan.soil is not None else None
         )
     except KeyboardInterrupt:
-        return Result(plan, [], {}, complete=False, message="interrupted by the user (Ctrl-C) while settling",
+        return Result(plan, [], {}, complete=False, message=f"{Interrupt.why()} while settling",
                       interrupted=True)  # fmt: skip
     frames, signals = [], [s for s in plan.signals if is_soil_signal(s) or s == "bedrock_acceleration"]
     for label, params in plan.structures.items():

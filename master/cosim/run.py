@@ -81,12 +81,10 @@ def run_cosim(
                 frames.append((frame, frame_signals_of(plan, label, frame.outputs())))
         except FmuStepError as err:
             if Interrupt.requested:  # Ctrl-C while an FMU settled: it refused the call
-                return failed(
-                    f"interrupted by the user (Ctrl-C) while the FMUs started: {err}", interrupted=True
-                )
+                return failed(f"{Interrupt.why()} while the FMUs started: {err}", interrupted=True)
             return failed(str(err))
         except KeyboardInterrupt:
-            return failed("interrupted by the user (Ctrl-C) while the FMUs started", interrupted=True)
+            return failed(f"{Interrupt.why()} while the FMUs started", interrupted=True)
         signals = tuple(soil_sig) + (("bedrock_acceleration",) if plan.soil is None and
                                       "bedrock_acceleration" in plan.signals else ())  # fmt: skip
         signals += tuple(k for _, pairs in frames for k, _ in pairs)

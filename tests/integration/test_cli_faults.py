@@ -29,10 +29,18 @@ structure_kind = "frame"
 
 
 @pytest.mark.parametrize(
-    "mode",
-    [pytest.param([], id="cosim"), pytest.param(["--monolithic"], id="monolithic", marks=pytest.mark.slow)],
-)
-def test_ctrl_c_stops_cleanly_writes_what_was_computed_and_exits_130(mode, tmp_path):
+    ("mode", "sig", "code", "why"),
+    [
+        pytest.param([], signal.SIGINT, 130, "interrupted by the user (Ctrl-C)", id="cosim"),
+        # What kill, timeout and batch schedulers send: it lost everything (rc 143, no files)
+        pytest.param([], signal.SIGTERM, 143, "terminated (SIGTERM)", id="sigterm"),
+        pytest.param(
+            ["--monolithic"], signal.SIGINT, 130, "interrupted by the user (Ctrl-C)", id="monolithic",
+            marks=pytest.mark.slow,
+        ),
+    ],
+)  # fmt: skip
+def test_ctrl_c_or_sigterm_stops_cleanly_writes_what_was_computed(mode, sig, code, why, tmp_path):
     scene = tmp_path / "long.toml"
     scene.write_text(LONG_SCENE)
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
@@ -47,15 +55,15 @@ def test_ctrl_c_stops_cleanly_writes_what_was_computed_and_exits_130(mode, tmp_p
         if " %  t = " in line or not line:
             break
     time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     out, err = proc.communicate(timeout=120)
     err = seen + err
-    assert proc.returncode == 130, err
+    assert proc.returncode == code, err
     assert "Traceback" not in err and "returned fatal" not in err
     (run_dir,) = (tmp_path / "runs").iterdir()
     info = json.loads((run_dir / "summary.json").read_text())
     assert info["complete"] is False and info["interrupted"] is True
-    assert "interrupted by the user (Ctrl-C)" in info["message"]
+    assert why in info["message"]
     rows = (run_dir / "results.csv").read_text().splitlines()
     assert 2 < len(rows) < 10002  # header + what was computed, not the whole run
     assert len(list(run_dir.glob("*.png"))) >= 2  # the plots of what was computed
