@@ -45,6 +45,12 @@ class FmuRefusal(RuntimeError):
     """Raised on purpose to make pythonfmu return fmi2Fatal (see the module docstring)."""
 
 
+def printf_safe(text) -> str:
+    """A message as FMI's logger takes it: a printf format (fmi2CallbackLogger's message), so
+    every '%' - a user's value may hold '%s%n' - is doubled; hosts print it back as one."""
+    return str(text).replace("%", "%%")
+
+
 def communication_tolerance(t: float, h: float) -> float:
     """How far a doStep's current time may lie from the end of the last step [s]: hosts that
     count time in integer nanoseconds or add h repeatedly differ from t0 + k h by round-off."""
@@ -73,6 +79,10 @@ class GuardedSlave(Fmi2Slave):
             self.register_variable(_TYPES[p.fmi_type](p.name, description=p.description, **par))
 
     # -- refusals ----------------------------------------------------------------------------
+    def log(self, msg, status=Fmi2Status.ok, category=None, debug=None):
+        """Every message to the host's logger goes through here, '%' escaped (printf_safe)."""
+        super().log(printf_safe(msg), status, category)
+
     def _refuse(self, call: str, message: str):
         """Make pythonfmu return fmi2Fatal with ``message``, safely.
 
@@ -84,7 +94,7 @@ class GuardedSlave(Fmi2Slave):
         self.log_queue.clear()
         for obj in (self, type(self), self.log_queue):  # fault 2 of the module docstring
             _give_reference(obj)
-        raise FmuRefusal("; ".join([*pending, f"{call}: {message}"]))
+        raise FmuRefusal(printf_safe("; ".join([*pending, f"{call}: {message}"])))
 
     def _check_refs(self, call: str, vrs, kind, setting: bool = False) -> None:
         for vr in vrs:

@@ -76,6 +76,7 @@ class Component:
 
     def _logger(self, _component, _instance, status, _category, message):
         text = message.decode(errors="replace") if isinstance(message, bytes) else str(message)
+        text = text.replace("%%", "%")  # FMI messages are printf formats: ours escape every %
         self.log.append(f"[{FMI_STATUS.get(status, status)}] {text}")
 
     def _callbacks(self):

@@ -1,5 +1,8 @@
 """FMI semantics of both FMUs as a host sees them (the review's A6/A7), through fmpy."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
@@ -78,3 +81,22 @@ def test_plain_fmpy_simulate_steps_at_one_millisecond(frame_fmu_path):
     # there would be more than 1000 steps): the FMUs' 1 s / 1 ms experiment gives 1 ms.
     res = simulate_fmu(str(frame_fmu_path))
     assert np.allclose(np.diff(res["time"]), 1e-3) and res["time"][-1] == pytest.approx(1.0)
+
+
+def test_a_value_with_printf_conversions_reaches_the_host_as_text(frame_fmu_path, tmp_path):
+    # FMI's logger takes the message as a printf format: a user's '%s%s%n' in a refused
+    # parameter segfaulted fmpy with debug logging, and '%d' printed stack memory. In a fresh
+    # process (a crash must not take the test session with it).
+    code = f"""
+import sys
+from fmpy import simulate_fmu
+try:
+    simulate_fmu({str(frame_fmu_path)!r}, stop_time=0.01, output_interval=1e-3, debug_logging=True,
+                 start_values={{"storey_heights_m": "%s%s%n %d"}})
+except Exception as err:
+    print("refused:", type(err).__name__)
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-2000:]
+    assert "refused:" in out and "'%s%s%n %d'" in out  # the value printed as the user wrote it
