@@ -38,20 +38,38 @@ def _bundle_hash(resources: Path, packages: list[str]) -> str:
 
 def use_bundle(resources) -> Path | None:
     """Put the stable copy of the packages bundled in ``resources`` first on sys.path; returns
-    its folder, or None when ``resources`` holds none (e.g. at build time)."""
+    its folder, or None when ``resources`` holds none (e.g. at build time).
+
+    Never raises (it runs while the host instantiates the FMU, where an exception crashed the
+    host): a cache folder that is read-only, cannot be created or fills up during the copy
+    leaves no half copy, and the packages run from ``resources`` itself, said once on stderr
+    (numba then compiles at every instantiation)."""
     resources = Path(resources)
     packages = [p for p in PACKAGES if (resources / p / "__init__.py").is_file()]
     if not packages:
         return None
-    dest = cache_root() / "code" / _bundle_hash(resources, packages)
-    if not dest.is_dir():
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=".incoming-", dir=dest.parent))
-        for pkg in packages:
-            shutil.copytree(resources / pkg, tmp / pkg, ignore=shutil.ignore_patterns("__pycache__"))
-        try:
-            os.rename(tmp, dest)  # atomic; another process may have won the race
-        except OSError:
+    tmp = None
+    try:
+        dest = cache_root() / "code" / _bundle_hash(resources, packages)
+        if not dest.is_dir():
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            tmp = Path(tempfile.mkdtemp(prefix=".incoming-", dir=dest.parent))
+            for pkg in packages:
+                shutil.copytree(resources / pkg, tmp / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+            try:
+                os.rename(tmp, dest)  # atomic; another process may have won the race
+                tmp = None
+            except OSError:
+                if not dest.is_dir():
+                    raise
+    except (OSError, shutil.Error) as err:
+        sys.stderr.write(
+            f"sandframe: cannot keep the FMU's code in {cache_root()} ({err}); running it from the "
+            "FMU's own folder, compiled anew each time (set SANDFRAME_CACHE to a writable folder)\n"
+        )
+        dest = resources
+    finally:
+        if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
     if str(dest) not in sys.path:
         sys.path.insert(0, str(dest))

@@ -196,6 +196,10 @@ class GuardedSlave(Fmi2Slave):
                 self.log(self.init_error or f"{self.modelName}: not initialised", Fmi2Status.error)
                 return False
             t, h = float(current_time), float(step_size)
+            if not math.isfinite(t):  # NaN compares false: it slipped past the check below
+                self.log(f"{self.modelName}: doStep at t = {t!r} s is not allowed: expected a finite time",
+                         Fmi2Status.error)  # fmt: skip
+                return False
             if not (math.isfinite(h) and h > 0.0):
                 self.log(
                     f"{self.modelName}: step size {h!r} s is not allowed: expected > 0", Fmi2Status.error

@@ -60,6 +60,7 @@ class Component:
         self.log: list[str] = []
         self._unzip = None
         self._fmu = None
+        self._instantiated = False
 
     # -- lifecycle ---------------------------------------------------------------------------
     def __enter__(self):
@@ -98,6 +99,7 @@ class Component:
         )
         self._cb = self._callbacks()  # must outlive the instance
         self._call("instantiate", None, lambda: self._fmu.instantiate(loggingOn=True, callbacks=self._cb))
+        self._instantiated = True
         self._call(
             "setupExperiment",
             start_time,
@@ -113,9 +115,11 @@ class Component:
             raise FmuStepError(self.name, start_time, "error", "exitInitializationMode", errors)
 
     def close(self) -> None:
-        """Terminate and free the instance and remove its unzip folder; safe to call twice."""
+        """Terminate and free the instance and remove its unzip folder; safe to call twice. An
+        instance that never came to be (fmi2Instantiate failed) is neither terminated nor freed."""
         fmu, self._fmu = self._fmu, None
-        if fmu is not None:
+        instantiated, self._instantiated = self._instantiated, False
+        if fmu is not None and instantiated and getattr(fmu, "component", None):
             try:
                 fmu.terminate()
             except Exception:  # noqa: BLE001 - terminate of a failed instance may fail too

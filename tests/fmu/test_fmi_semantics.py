@@ -1,5 +1,6 @@
 """FMI semantics of both FMUs as a host sees them (the review's A6/A7), through fmpy."""
 
+import os
 import subprocess
 import sys
 
@@ -100,3 +101,37 @@ except Exception as err:
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out[-2000:]
     assert "refused:" in out and "'%s%s%n %d'" in out  # the value printed as the user wrote it
+
+
+def test_an_unusable_cache_folder_is_said_and_the_fmu_runs_from_its_own_folder(frame_fmu_path, tmp_path):
+    # SANDFRAME_CACHE under a file (cannot be created; read-only and full behave alike): the
+    # code copy raised while the host instantiated the FMU, and the host died (rc 139).
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    env = {**os.environ, "SANDFRAME_CACHE": str(blocker / "cache")}
+    code = f"""
+from fmpy import simulate_fmu
+res = simulate_fmu({str(frame_fmu_path)!r}, stop_time=0.01, output_interval=1e-3)
+print("rows", len(res))
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-2000:]
+    assert "rows 11" in proc.stdout
+    assert (
+        "cannot keep the FMU's code in" in proc.stderr
+        and "running it from the FMU's own folder" in proc.stderr
+    )
+
+
+@pytest.mark.parametrize("t", [float("nan"), float("inf")])
+def test_a_step_at_a_non_finite_time_is_discarded_and_the_next_good_one_runs(frame_fmu_path, t):
+    # t = NaN passed the communication-point check (every comparison with NaN is false) and
+    # then disabled it for good.
+    with Component(frame_fmu_path, "frame", {}) as comp:
+        with pytest.raises(
+            FmuStepError, match=r"doStep at t = (nan|inf) s is not allowed: expected a finite"
+        ):
+            comp.do_step(t, 1e-3)
+        comp.do_step(0.0, 1e-3)
+        with pytest.raises(FmuStepError, match="expected the end of the last step"):
+            comp.do_step(5.0, 1e-3)
