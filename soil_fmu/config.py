@@ -332,6 +332,23 @@ class SoilConfig:
         )
         return cls(deposit=deposit, excitation=excitation, numerics=numerics, outputs=outputs)
 
+    def dem_step_bound_s(self) -> float:
+        """An upper bound of the DEM step [s] before any settling: the explicit dt_s, or
+        dt_fraction of the contact period of the lightest grain pair on the stiffest layer's
+        spring (the settled network's stability cap can only make the step smaller). For work
+        estimates: n_grains x steps from this bound is a lower bound of a run's grain-steps."""
+        if self.numerics.dt_s > 0:
+            return self.numerics.dt_s
+        dep = self.deposit
+        if dep.mass_model == "sphere":
+            masses = [4.0 / 3.0 * math.pi * L.radius_min_m**3 * L.density_kg_m3 for L in dep.layers]
+        else:
+            masses = [
+                math.pi * L.radius_min_m**2 * dep.disk_thickness_m * L.density_kg_m3 for L in dep.layers
+            ]
+        k_max = max(L.k_n for L in dep.layers)
+        return self.numerics.dt_fraction * 2.0 * math.pi * math.sqrt(0.5 * min(masses) / k_max)
+
     @property
     def tangential(self) -> bool:
         """Tangential springs and rotation are simulated only when some friction is nonzero."""
@@ -425,6 +442,10 @@ PARAMETERS = (
         "measure a band at each layer interface: the probe outputs (the depth profile)",
     ),
 )
+
+# At most this many DEM steps in one communication step (the frame caps its Newmark sub-steps
+# at 1e5): about 40 s of the paper's 4000-grain deposit, and a step that long cannot be stopped.
+MAX_DEM_STEPS_PER_STEP = 1_000_000
 
 # Probe outputs of the FMU: FMI 2.0 fixes the variable count, so there are MAX_PROBES of each
 # (interface k = 1 is the lowest); those beyond the deposit's n_layers - 1 interfaces stay 0.

@@ -17,7 +17,7 @@ from sandframe_common.motion import check_input_acceleration
 from sandframe_common.records import check_coverage, record_mean_acceleration
 
 from . import kernels as K
-from .config import OUTPUTS, SoilConfig
+from .config import MAX_DEM_STEPS_PER_STEP, OUTPUTS, SoilConfig
 from .packing import contact_period, deposit_key, load_or_settle
 from .system import GrainSystem, SoilInstabilityError, pair_tables
 
@@ -222,8 +222,17 @@ class SoilModel:
         self.probe_displacement[:] = 0.0
 
     def substeps(self, h: float) -> int:
-        """DEM steps for a communication step ``h`` [s] (``h`` / dt, at least 1)."""
-        return max(1, math.ceil(h / self.dt_s - 1e-9))
+        """DEM steps for a communication step ``h`` [s] (``h`` / dt, at least 1); a step that
+        asks for more than MAX_DEM_STEPS_PER_STEP is refused before any work, naming the count."""
+        n = max(1, math.ceil(h / self.dt_s - 1e-9))
+        if n > MAX_DEM_STEPS_PER_STEP:
+            raise ConfigError(
+                f"communication step h = {h:g} s is not allowed: with the DEM step {self.dt_s:.3g} s it "
+                f"asks for {n:.3g} DEM steps ({n * self.n_grains:.3g} grain-steps, about "
+                f"{n * self.n_grains * 4e-8:.3g} s of work); expected at most {MAX_DEM_STEPS_PER_STEP:.0e} "
+                "per step: a shorter h"
+            )
+        return n
 
     # -- the whole state (FMU get/set/serialize state, checkpoints) --------------------------------
     def get_state(self) -> dict:

@@ -23,14 +23,13 @@ from sandframe_common.errors import ConfigError, SimulationError, warn
 
 from . import kernels as K
 from .config import Deposit, Numerics
-from .system import GrainSystem, pair_tables
+from .system import KERNEL_CALL_GRAIN_STEPS, GrainSystem, pair_tables
 
 PACKING_VERSION = "2"
 SETTLE_LOCAL_DAMPING = 0.3  # Cundall's non-viscous damping coefficient, settling only
 # Settling's own step and skin, fixed (not the run's): a run's dt_fraction ladder must shake the
 # same deposit. A change here changes every deposit: bump PACKING_VERSION with it.
 SETTLE_NUMERICS = Numerics(dt_fraction=0.02, skin_ratio=0.3)
-SETTLE_CHUNK_GRAIN_STEPS = 5e7  # at most this much work (a few seconds) between progress/Ctrl-C checks
 SETTLE_MAX_TIME_S = 30.0
 
 
@@ -117,8 +116,8 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
     # where the kernel's half kicks fall, so it changes the settled deposit: keep it unless
     # PACKING_VERSION changes.)
     chunk = max(1, int(0.01 / dt))
-    if chunk * radius.size > SETTLE_CHUNK_GRAIN_STEPS:
-        chunk = max(1, int(SETTLE_CHUNK_GRAIN_STEPS / radius.size))
+    if chunk * radius.size > KERNEL_CALL_GRAIN_STEPS:
+        chunk = max(1, int(KERNEL_CALL_GRAIN_STEPS / radius.size))
     t = 0.0
     while True:
         sys_.run(chunk, t, dt, K.MOTION_CONSTANT_ACCELERATION, local_damping=SETTLE_LOCAL_DAMPING)

@@ -13,6 +13,10 @@ from sandframe_common.mechanics import springs_in_series
 
 from . import kernels as K
 
+# At most this much work in one kernel call (about 2 s at 40 ns per grain-step): the longest a
+# second Ctrl-C waits for Python. Settling calls the kernel in chunks of the same size.
+KERNEL_CALL_GRAIN_STEPS = 5e7
+
 
 class SoilInstabilityError(SimulationError):
     """The DEM integration went unstable (overlap too large or a non-finite force)."""
@@ -245,9 +249,14 @@ class GrainSystem:
             self.compute_forces(0.0)
         e_start = self._energy
         self._pe_start = self.potential_energy()
+        # At most KERNEL_CALL_GRAIN_STEPS per kernel call: Python sees a second Ctrl-C between
+        # calls (a long call held it for seconds). Below that, one call, as always (splitting a
+        # call changes the round-off: two half kicks instead of one).
+        chunk = max(1, int(KERNEL_CALL_GRAIN_STEPS // max(self.n, 1)))
         while done < n_steps:
             K.run_steps(
-                n_steps - done, t0 + done * dt, dt, self.grains(), self.tables(), self.lists(), self.wall(),
+                min(n_steps - done, chunk), t0 + done * dt, dt, self.grains(), self.tables(), self.lists(),
+                self.wall(),
                 (motion_kind, amp, omega_f, t_ramp), self.base,
                 (self.gravity, self.width, self.skin, self.capacity, self.tangential, self.rolling,
                  local_damping, max_overlap_ratio),

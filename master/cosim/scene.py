@@ -89,6 +89,7 @@ SCHEMA = {
         "order": _choice("gauss-seidel", "jacobi"),
         "output_interval_steps": _num(1, integer=True),
         "start_from": _string,
+        "max_grain_steps": _num(1.0),
     },
     "bedrock": {
         "kind": _choice("displacement", "velocity", "acceleration", "record"),
@@ -150,14 +151,51 @@ def _check_params(section: str, table, values: dict) -> dict:
     return out
 
 
-def _validate_with_core(section: str, build, params: dict) -> None:
-    """Run the core's config over the scene's parameters: its range checks, its message."""
-    from sandframe_common.errors import ConfigError
-
+def _validate_with_core(section: str, build, params: dict):
+    """Run the core's config over the scene's parameters: its range checks, its message; the
+    config it built."""
     try:
-        build(params)
+        return build(params)
     except ConfigError as err:
         raise SceneError(f"{section}: {err}") from None
+
+
+MAX_RECORDING_BYTES = 4 * 2**30  # the recording is held in memory: refuse what cannot fit
+GRAIN_STEP_S = 4e-8  # about what one grain-step costs here (sandframe bench), for estimates
+
+
+def _check_work(plan: "Plan", soil_config) -> None:
+    """Estimate the work and the memory of a run before any of it is done, and refuse what
+    cannot finish or fit, naming the estimate."""
+    n_rec = plan.n_steps // plan.output_interval_steps + 1
+    n_sig = len(plan.signals) + 1
+    if 8.0 * n_rec * n_sig > MAX_RECORDING_BYTES:
+        raise SceneError(
+            f"run.duration_s = {plan.duration_s:g} is not allowed: recording {n_sig - 1} signals at "
+            f"{n_rec:.3g} times needs {8.0 * n_rec * n_sig / 2**30:.3g} GiB; expected at most "
+            f"{MAX_RECORDING_BYTES / 2**30:g} GiB (raise run.output_interval_steps or record fewer "
+            "[outputs] signals)"
+        )
+    if soil_config is None:
+        return
+    dt = soil_config.dem_step_bound_s()
+    per_step = max(1, math.ceil(plan.step_s / dt - 1e-9))
+    from soil_fmu.config import MAX_DEM_STEPS_PER_STEP
+
+    if per_step > MAX_DEM_STEPS_PER_STEP:
+        raise SceneError(
+            f"run.step_s = {plan.step_s:g} s is not allowed: with a DEM step of at most {dt:.3g} s it asks "
+            f"for {per_step:.3g} DEM steps per communication step; expected at most "
+            f"{MAX_DEM_STEPS_PER_STEP:.0e} (a shorter step_s, or a larger soil.dt_s)"
+        )
+    work = float(per_step) * plan.n_steps * soil_config.deposit.n_grains
+    limit = float(plan.max_grain_steps)
+    if work > limit:
+        raise SceneError(
+            f"the run is not allowed: it needs at least {work:.3g} grain-steps (about "
+            f"{work * GRAIN_STEP_S / 3600:.3g} h here); expected at most run.max_grain_steps = {limit:.3g} "
+            "(a shorter run, fewer grains, or raise run.max_grain_steps if you mean it)"
+        )
 
 
 def soil_outputs(record_energy: bool = False) -> tuple[str, ...]:
@@ -220,6 +258,7 @@ class Plan:
     signals_are_default: bool = True  # no [outputs] signals: record all the FMUs' outputs
     analysis: dict = field(default_factory=dict)  # [analysis]: damping, smoothing_b (analysis.site)
     start_from: tuple | None = None  # (run folder, t [s]): fork the soil from a checkpoint
+    max_grain_steps: float = 1e12  # refuse a run estimated above this (about 11 h here)
 
     def with_changes(self, **changes) -> "Plan":
         """A new plan with ``changes`` (dataclass fields), checked as a whole again; its
@@ -439,7 +478,10 @@ def _check_run(plan: Plan) -> tuple[str, ...]:
             raise SceneError(f"run.start_from: {err}") from None
         _check_fork(plan)
     if plan.soil is not None:
-        _validate_with_core("soil", SoilConfig.from_parameters, plan.soil_parameters())
+        soil_config = _validate_with_core("soil", SoilConfig.from_parameters, plan.soil_parameters())
+    else:
+        soil_config = None
+    _check_work(plan, soil_config)
     try:
         bedrock = Bedrock(plan.bedrock)
         if bedrock.kind == "record":  # the run's whole span, a fork's included: t_fork .. t_fork + duration

@@ -184,6 +184,13 @@ def parse_study(data: dict, name: str, base_dir: Path | None = None) -> Study:
         grid[axis] = sw["values"]
     seed0 = int(base.get("soil", {}).get("seed", 1)) if "soil" in base else None
     seeds = [seed0 + i for i in range(n_seeds)] if seed0 is not None else [None]
+    # The size first: a grid of 1e7 points was built in memory (3.7 GB) before this check.
+    n_points = math.prod(len(v) for v in grid.values()) * (len(next(iter(zipped.values()))) if zipped else 1)
+    if n_points * len(seeds) > MAX_MEMBERS:
+        raise SceneError(
+            f"the study has {n_points} points x {len(seeds)} seeds = {n_points * len(seeds)} members: "
+            f"more than {MAX_MEMBERS}; split it"
+        )
     rows = list(itertools.product(*grid.values())) if grid else [()]
     zrows = list(zip(*zipped.values(), strict=True)) if zipped else [()]
     axes = list(grid) + list(zipped)

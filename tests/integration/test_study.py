@@ -214,6 +214,15 @@ def test_structures_sharing_a_soil_member_share_its_soil_run(tmp_path):
         ('grid = { "soil.friction" = [-1.0] }', "friction"),
         ('grid = { "soil.friction" = [] }', "non-empty list"),
         ("sedes = 3", "study.sedes is not a known key"),
+        # 1e7 points: refused by its size before it is built (it took 3.7 GB, then MemoryError)
+        (
+            'grid = { "soil.friction" = ['
+            + ", ".join(["0.5"] * 1000)
+            + '], "bedrock.amplitude" = ['
+            + ", ".join(["1e-4"] * 10000)
+            + "] }",
+            r"10000000 points x 1 seeds = 10000000 members: more than 100000",
+        ),
     ],
 )
 def test_bad_studies_are_refused_before_anything_runs(tmp_path, study_text, message):

@@ -74,3 +74,32 @@ def test_an_output_interval_that_does_not_divide_the_run_is_refused_before_it_ru
     with pytest.raises(SceneError, match=r"output_interval_steps = 3 .* a divisor of the run's 10 steps"):
         plan_from_dict({"run": {"duration_s": 0.01, "output_interval_steps": 3}, "structure": {}})
     plan_from_dict({"run": {"duration_s": 0.01, "output_interval_steps": 5}, "structure": {}})
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        # 1e9 DEM steps per communication step (Ctrl-C went unanswered for 30 s)
+        ({"soil": {"dt_s": 1e-12}, "structure": {}}, r"asks for 1e\+09 DEM steps per communication step"),
+        # the recording of 1e15 samples (a numpy traceback asking for 7 PiB)
+        ({"run": {"duration_s": 1e12}, "structure": {}}, r"needs 1\.\d+e\+08 GiB; expected at most 4 GiB"),
+        # 19 hours of the paper's deposit: said, with the way to ask for it anyway
+        (
+            {
+                "run": {"duration_s": 3000, "output_interval_steps": 1000},
+                "soil": {"n_grains": 4000},
+                "structure": {},
+            },
+            r"at least 1\.\d+e\+12 grain-steps .* raise run.max_grain_steps",
+        ),
+    ],
+)
+def test_work_that_cannot_finish_or_fit_is_refused_naming_the_estimate(data, message):
+    with pytest.raises(SceneError, match=message):
+        plan_from_dict(data)
+
+
+def test_a_long_run_asked_for_explicitly_is_accepted():
+    data = {"run": {"duration_s": 3000, "output_interval_steps": 1000, "max_grain_steps": 1e13},
+            "soil": {"n_grains": 4000}, "structure": {}}  # fmt: skip
+    assert plan_from_dict(data).max_grain_steps == 1e13

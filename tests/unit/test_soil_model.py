@@ -223,3 +223,11 @@ def test_step_statistics_survive_a_neighbour_buffer_overflow():
             break  # the overflow step was checked: it covered all of its sub-steps
     else:
         pytest.fail("no neighbour-buffer overflow happened")
+
+
+def test_a_communication_step_of_a_million_dem_steps_is_refused_before_any_work(settled):
+    # A soil doStep of 100 s ran 1.9e7 DEM steps with no cap (the frame caps at 1e5).
+    with pytest.raises(
+        ConfigError, match=r"h = 100 s is not allowed: .* DEM steps .* expected at most 1e\+06"
+    ):
+        settled.advance(0.0, 100.0)
