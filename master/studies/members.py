@@ -20,6 +20,7 @@ import importlib.util
 import itertools
 import json
 import math
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -91,6 +92,18 @@ class Study:
 def key_hash(obj) -> str:
     """A short stable hash of a JSON-able object (member and job keys)."""
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def input_hashes(scene: dict) -> dict[str, str]:
+    """sha256 of each input file a member's scene reads (its bedrock record), by path."""
+    out = {}
+    rec = scene.get("bedrock", {}).get("record_file")
+    if rec:
+        try:
+            out[rec] = hashlib.sha256(Path(rec).read_bytes()).hexdigest()
+        except OSError:
+            out[rec] = "unreadable"  # the member's own validation names the file
+    return out
 
 
 def code_version() -> str:
@@ -221,7 +234,9 @@ def parse_study(data: dict, name: str, base_dir: Path | None = None) -> Study:
                     f", seed {seed}" if seed is not None else ""
                 )
                 raise SceneError(f"{where}: {err}") from None
-            key = key_hash({"scene": m, "code": version})
+            # The key names what the numbers come from: the scene, the code, and the content of
+            # the input files (a record edited in place left the old members 'current').
+            key = key_hash({"scene": m, "code": version, "inputs": input_hashes(m)})
             if key in keys:
                 raise SceneError(f"study point {Member('', point, seed, {}).label()} is given twice")
             keys.add(key)
@@ -345,8 +360,16 @@ def read_member(folder: Path, key: str) -> dict | None:
         return None
     try:
         rec = json.loads(path.read_text())
-        if rec.get("status") == "ok" and not (folder / f"{key}.npz").exists():
-            raise ConfigError("its time series file is missing")
+        if rec.get("status") == "ok":
+            if not (folder / f"{key}.npz").exists():
+                raise ConfigError("its time series file is missing")
+            series = read_series(folder, key)  # a truncated .npz stayed 'ok' and broke every plot
+            if (
+                series is None
+                or "time_s" not in series
+                or any(v.shape != series["time_s"].shape for v in series.values())
+            ):
+                raise ConfigError(f"its time series file {key}.npz cannot be read whole")
         return rec
     except (OSError, ValueError) as err:
         warn(f"member file {path} is damaged ({err}); the member runs again")
@@ -358,5 +381,5 @@ def read_series(folder: Path, key: str) -> dict[str, np.ndarray] | None:
     try:
         with np.load(folder / f"{key}.npz") as z:
             return {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError):
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
         return None

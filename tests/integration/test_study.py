@@ -19,6 +19,7 @@ import pytest
 from master.cosim.scene import SceneError
 from master.studies.members import parse_study, read_series
 from master.studies.study import run_study, study_dir
+from sandframe_common.errors import SandframeWarning
 from tests.deposits import soil_table
 
 SCENE = (
@@ -397,3 +398,33 @@ def test_a_study_with_probes_reports_the_depth_profile_over_seeds(tmp_path):
     with open(folder / "stats.csv") as fh:
         rows = {r["metric"]: r for r in csv.DictReader(fh)}
     assert rows["layer1_peak_strain"]["n"] == "2" and float(rows["layer1_peak_strain"]["mean"]) > 0
+
+
+def test_a_truncated_member_file_is_run_again_not_kept_as_ok(tmp_path):
+    # A member whose .npz was cut stayed 'ok' and then every plot of the study crashed.
+    study, _ = _study(tmp_path, SCENE + "[study]\nseeds = 2\n", name="cut")
+    out = study_dir(tmp_path, study.name)
+    assert run_study(study, out, serial=True, progress=False, plots=False)["complete"]
+    first = out / "members" / f"{study.members[0].key}.npz"
+    first.write_bytes(first.read_bytes()[: first.stat().st_size // 2])
+    with pytest.warns(SandframeWarning, match=rf"member file .*{study.members[0].key}.json is damaged .*npz"):
+        again = run_study(study, out, serial=True, progress=False)
+    assert again["complete"] and again["members"]["ok"] == 2
+    assert read_series(out / "members", study.members[0].key) is not None  # written whole again
+    assert (out / "surface-ensemble.png").is_file()
+
+
+def test_a_member_key_follows_the_content_of_its_record_file(tmp_path):
+    # Keys hashed the record's path: after an edit in place the old members stayed 'current'.
+    rec = tmp_path / "rec.csv"
+    rec.write_text("".join(f"{k * 1e-3}, {k % 7 - 3}\n" for k in range(200)))
+    text = (
+        SCENE.replace('kind = "displacement"', 'kind = "record"\nrecord_file = "rec.csv"')
+        + "[study]\nseeds = 1\n"
+    )
+    before, _ = _study(tmp_path, text, name="rec")
+    rec.write_text("".join(f"{k * 1e-3}, {k % 5 - 2}\n" for k in range(200)))
+    after, _ = _study(tmp_path, text, name="rec")
+    assert before.members[0].key != after.members[0].key
+    again, _ = _study(tmp_path, text, name="rec")
+    assert again.members[0].key == after.members[0].key  # and only the content moves it

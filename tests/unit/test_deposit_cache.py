@@ -8,13 +8,27 @@ from soil_fmu.config import Deposit, default_layers
 from soil_fmu.packing import cache_dir, check_settled_state, deposit_key, load_or_settle
 
 
-@pytest.fixture()
-def deposit(tmp_path, monkeypatch):
-    monkeypatch.setenv("SANDFRAME_CACHE", str(tmp_path))
+@pytest.fixture(scope="module")
+def settled(tmp_path_factory):
+    """The deposit settled once, and its cache entry's bytes."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SANDFRAME_CACHE", str(tmp_path_factory.mktemp("cache")))
     dep = Deposit(width_m=0.25, layers=default_layers(n_layers=2, n_grains=120, height_m=0.2, width_m=0.25))
     good, cached = load_or_settle(dep)
     assert not cached
-    return dep, good, cache_dir() / f"deposit-{deposit_key(dep)}.npz"
+    blob = (cache_dir() / f"deposit-{deposit_key(dep)}.npz").read_bytes()
+    mp.undo()
+    return dep, good, blob
+
+
+@pytest.fixture()
+def deposit(settled, tmp_path, monkeypatch):
+    """A cache of its own holding the settled entry: (deposit, its state, the entry's path)."""
+    dep, good, blob = settled
+    monkeypatch.setenv("SANDFRAME_CACHE", str(tmp_path))
+    path = cache_dir() / f"deposit-{deposit_key(dep)}.npz"
+    path.write_bytes(blob)
+    return dep, good, path
 
 
 def settled_again(dep, good, path, message):
@@ -49,17 +63,24 @@ WRONG = {
 
 
 @pytest.mark.parametrize("case", list(WRONG))
-def test_a_physically_wrong_entry_is_refused_and_settled_again(case, deposit):
-    dep, good, path = deposit
+def test_a_physically_wrong_entry_is_refused(case, deposit):
+    dep, good, _ = deposit
+    state = {k: np.array(v, copy=True) for k, v in good.items()}
     alter, message = WRONG[case]
-    with np.load(path) as z:
-        state = {k: z[k].copy() for k in z.files}
     if case == "two grains in one place":  # grain 0's first listed neighbour on top of it
         state["pos"][state["nb_j"][0]] = state["pos"][0]
     else:
         alter(state)
-    np.savez(path, **state)
-    settled_again(dep, good, path, message)
+    with pytest.raises(ValueError, match=message):
+        check_settled_state(state, dep)
+
+
+def test_a_physically_wrong_cache_entry_is_settled_again(deposit):
+    dep, good, path = deposit
+    with np.load(path) as z:
+        state = {k: z[k].copy() for k in z.files}
+    np.savez(path, **{**state, "pos": state["pos"] * 1e6})
+    settled_again(dep, good, path, "outside the periodic column")
 
 
 def test_a_real_settling_passes_the_check(deposit):
