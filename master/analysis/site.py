@@ -254,11 +254,25 @@ def steady_from(t_s, surface, bedrock, t_ramp_s: float = 0.0, assumed_damping: f
     f1, z1 = first_mode(tf)
     out = {"f1_hz": f1, "zeta1": z1, "zeta1_assumed": z1 is None, "ramp_s": t_ramp_s}
     zeta = assumed_damping if z1 is None else max(z1, 1e-3)
-    settle = 3.0 / (2.0 * math.pi * f1 * zeta) if f1 else 0.0
+    settle = 3.0 / (2.0 * math.pi * f1 * zeta) if f1 else math.inf
     half = t[0] + 0.5 * (t[-1] - t[0])
-    out["settling_s"] = settle
+    out["settling_s"] = settle if f1 else None
     out["steady_from_s"] = float(min(t_ramp_s + settle, half))
     out["capped_at_half_the_run"] = bool(t_ramp_s + settle > half)
+    notes = []
+    if f1 is None:  # no settling time to wait: not the whole run with its start, the second half
+        notes.append(
+            f"no first mode found (no transfer-function peak with coherence above {COHERENCE_MIN}): the "
+            "window is the run's second half, not a measured steady state"
+        )
+    if t_ramp_s > out["steady_from_s"]:
+        notes.append(
+            f"the bedrock ramp lasts {t_ramp_s:.4g} s, past the window's start: the window lies inside "
+            "the ramp; the run ends before a steady state (run longer than twice the ramp)"
+        )
+    out["within_ramp"] = bool(t_ramp_s > out["steady_from_s"])
+    if notes:
+        out["note"] = "; ".join(notes)
     return out
 
 

@@ -102,6 +102,9 @@ def start_and_steady(result) -> dict:
         return out
     if given is not None:
         how = {"steady_from_s": float(given), "source": "[analysis] steady_from_s"}
+        if given < t_ramp:
+            how["note"] = f"the window starts inside the bedrock ramp ({t_ramp:.4g} s)"
+            how["within_ramp"] = True
     elif "surface_acceleration" in sig and "bedrock_acceleration" in sig and t.size >= 32:
         how = steady_from(t, sig["surface_acceleration"], sig["bedrock_acceleration"], t_ramp)
         how["source"] = "ramp + 3 / (2 pi f1 zeta1), f1 and zeta1 from this run's transfer function"

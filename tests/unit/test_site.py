@@ -195,3 +195,20 @@ def test_no_probes_no_depth_profile():
     t = np.linspace(0, 1, 101)
     assert depth_profile(t, {"surface_acceleration": t}, {}) is None
     assert depth_profile(t, {"surface_acceleration": t}, {"probe_heights_m": []}) is None
+
+
+def test_the_steady_window_says_when_it_found_no_first_mode_or_lies_inside_the_ramp():
+    from master.analysis.site import steady_from
+
+    rng = np.random.default_rng(3)
+    t = np.arange(4096) * 1e-3
+    # Two independent noises: no coherence anywhere, so no first mode. The window used to be
+    # the whole run (settling 0) with its start's spike, labelled steady.
+    out = steady_from(t, rng.normal(size=t.size), rng.normal(size=t.size))
+    assert out["f1_hz"] is None and out["steady_from_s"] == pytest.approx(t[-1] / 2)
+    assert "no first mode found" in out["note"] and not out["within_ramp"]
+    # A ramp longer than the run: the (capped) window lies inside it, and says so.
+    x = np.sin(2 * np.pi * 20 * t)
+    out = steady_from(t, 2 * x + 0.01 * rng.normal(size=t.size), x, t_ramp_s=10.0)
+    assert out["within_ramp"] and "lies inside the ramp" in out["note"]
+    assert out["steady_from_s"] == pytest.approx(t[-1] / 2)
