@@ -206,10 +206,11 @@ def cmd_run(args) -> int:
             "name": plan.name,
             "checkpoint_every_steps": every,
             "step_s": plan.step_s,
+            "keep_checkpoints": args.keep_checkpoints,
             "scene_sha256": hashlib.sha256(text.encode()).hexdigest(),
         }
         atomic_write(out_dir / "run.json", lambda p: p.write_text(json.dumps(run_info, indent=2)))
-        checkpoint = (every, out_dir)
+        checkpoint = (every, out_dir, args.keep_checkpoints)
     return _execute(plan, out_dir, args, checkpoint=checkpoint)
 
 
@@ -246,7 +247,8 @@ def cmd_resume(args) -> int:
     print(f"sandframe: resuming {run_dir} from t = {state['t_s']:.6g} s", file=sys.stderr)
     _announce(plan)
     args.monolithic = False
-    return _execute(plan, run_dir, args, checkpoint=(every, run_dir), resume=state)
+    keep = int(run_info.get("keep_checkpoints", 3))
+    return _execute(plan, run_dir, args, checkpoint=(every, run_dir, keep), resume=state)
 
 
 def _seeds_where(args) -> dict:
@@ -541,6 +543,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=positive,
         metavar="S",
         help="write the FMUs' states and the recording every S simulated seconds (see `resume`)",
+    )
+    p.add_argument(
+        "--keep-checkpoints",
+        type=count(0),
+        default=3,
+        metavar="N",
+        help="keep the newest N checkpoints (default 3; 0: all, e.g. to fork from any of them)",
     )
     p.set_defaults(func=cmd_run)
 

@@ -18,15 +18,52 @@ from sandframe_common.atomic import atomic_write
 from sandframe_common.errors import ConfigError
 
 PATTERN = "checkpoint-k*.npz"
+SEGMENTS = "recording-*-*.npz"
 
 
-def write(run_dir: Path, k: int, t_s: float, loop_state: dict, fmu_states: dict[str, bytes]) -> Path:
-    """Write checkpoint ``k`` (time ``t_s``) of a run into ``run_dir``, atomically."""
-    path = Path(run_dir) / f"checkpoint-k{k:09d}.npz"
-    meta = {"k": k, "t_s": t_s, "values": loop_state["values"], "a_prev": loop_state["a_prev"]}
-    arrays = {f"loop/{name}": a for name, a in loop_state["arrays"].items()}
-    arrays.update({f"fmu/{name}": np.frombuffer(blob, dtype=np.uint8) for name, blob in fmu_states.items()})
-    return atomic_write(path, lambda tmp: np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays))
+def write(
+    run_dir: Path, k: int, t_s: float, loop_state: dict, fmu_states: dict[str, bytes],
+    segment: tuple[int, dict] | None = None, keep: int = 3,
+) -> Path:  # fmt: skip
+    """Write checkpoint ``k`` (time ``t_s``) of a run into ``run_dir``, atomically: the FMUs'
+    states and the loop's, and the recorded samples since the last checkpoint as a segment
+    file of their own (``segment``: (first index, arrays); the recording is written once, not
+    again in every checkpoint). Then only the newest ``keep`` checkpoints stay (0: all)."""
+    run_dir = Path(run_dir)
+    if segment is not None and segment[1]["time"].size:
+        start, arrays = segment
+        stop = start + arrays["time"].size
+        seg = run_dir / f"recording-{start:09d}-{stop:09d}.npz"
+        atomic_write(seg, lambda tmp: np.savez(tmp, **arrays))
+    path = run_dir / f"checkpoint-k{k:09d}.npz"
+    meta = {"k": k, "t_s": t_s, "values": loop_state["values"], "a_prev": loop_state["a_prev"],
+            "rec": loop_state["rec"]}  # fmt: skip
+    arrays = {f"fmu/{name}": np.frombuffer(blob, dtype=np.uint8) for name, blob in fmu_states.items()}
+    atomic_write(path, lambda tmp: np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays))
+    if keep > 0:
+        for old in sorted(run_dir.glob(PATTERN))[:-keep]:
+            old.unlink(missing_ok=True)
+    return path
+
+
+def _recording(run_dir: Path, rec: int, path: Path) -> dict:
+    """The samples [0, rec) from the run folder's recording segments, checked contiguous."""
+    parts, at = [], 0
+    for seg in sorted(Path(run_dir).glob(SEGMENTS)):
+        start, stop = (int(x) for x in seg.stem.split("-")[1:3])
+        if start != at or stop > rec:
+            continue  # a segment after this checkpoint (a later one was written), or a repeat
+        with np.load(seg, allow_pickle=False) as arc:
+            parts.append({n: arc[n] for n in arc.files})
+        at = stop
+    if at != rec:
+        raise ConfigError(
+            f"resume: {path} needs the recording up to sample {rec}, but the segments in {run_dir} "
+            f"reach {at}: a recording-*.npz file is missing"
+        )
+    if not parts:
+        return {}
+    return {n: np.concatenate([p[n] for p in parts]) for n in parts[0]}
 
 
 def run_step_s(run_dir: Path, default: float | None = None) -> float | None:
@@ -61,8 +98,13 @@ def read(run_dir: Path, t_s: float | None = None, step_s: float | None = None) -
     try:
         with np.load(path, allow_pickle=False) as arc:
             meta = json.loads(str(arc["meta"]))
-            loop = {n[5:]: arc[n] for n in arc.files if n.startswith("loop/")}
+            loop = {n[5:]: arc[n] for n in arc.files if n.startswith("loop/")}  # the older layout
             fmus = {n[4:]: arc[n].tobytes() for n in arc.files if n.startswith("fmu/")}
+            int(meta["k"]), float(meta["t_s"]), meta["values"], meta["a_prev"]  # noqa: B018 - all there
+        if not loop:
+            loop = _recording(run_dir, int(meta["rec"]), path)
+    except ConfigError:
+        raise
     except Exception as err:  # noqa: BLE001 - a damaged file: say which
         raise ConfigError(f"resume: {path} cannot be read ({type(err).__name__}: {err})") from None
     return {

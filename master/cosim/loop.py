@@ -72,10 +72,16 @@ class Loop:
 
     # -- checkpoints: the loop's own state (the FMUs' states are saved by the caller) ------------
     def state(self, k: int, values: dict, a_prev: float) -> dict:
-        """The loop's checkpoint state at step ``k``: last values, lagged input, recording so far."""
-        arrays = {"time": self.time[: self.rec].copy()}
-        arrays.update({f"signal/{s}": v[: self.rec].copy() for s, v in self.data.items()})
-        return {"k": k, "values": dict(values), "a_prev": a_prev, "arrays": arrays}
+        """The loop's checkpoint state at step ``k``: last values, lagged input, and how many
+        samples are recorded (``rec``); the samples themselves travel as segments
+        (:meth:`recording`), each written once."""
+        return {"k": k, "values": dict(values), "a_prev": a_prev, "rec": self.rec}
+
+    def recording(self, start: int, stop: int) -> dict:
+        """Recorded samples [start, stop) by name ('time', 'signal/<name>'), copies."""
+        arrays = {"time": self.time[start:stop].copy()}
+        arrays.update({f"signal/{s}": v[start:stop].copy() for s, v in self.data.items()})
+        return arrays
 
     def restore(self, state: dict) -> None:
         """Continue from a checkpoint's loop state (the FMUs' states are restored by the caller)."""

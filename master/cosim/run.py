@@ -129,12 +129,16 @@ def run_cosim(
             info["resumed_from_t_s"] = resume["t_s"]
         save = None
         if checkpoint is not None:
-            every, run_dir = checkpoint
+            every, run_dir, keep = (*checkpoint, 3)[:3]
+            written = {"rec": loop.rec}  # samples already in recording segments (a resume's too)
 
             def save(k, loop_state):
+                segment = loop.recording(written["rec"], loop_state["rec"])
                 ckpt.write(
-                    run_dir, k, k * plan.step_s, loop_state, {c.name: c.state_bytes() for c in components}
-                )
+                    run_dir, k, k * plan.step_s, loop_state, {c.name: c.state_bytes() for c in components},
+                    segment=(written["rec"], segment), keep=keep,
+                )  # fmt: skip
+                written["rec"] = loop_state["rec"]
 
             save = (every, save)
         t_loop = time.perf_counter()

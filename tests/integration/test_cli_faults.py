@@ -308,3 +308,35 @@ def test_a_full_disk_while_writing_the_results_leaves_nothing_mislabeled(tmp_pat
     assert main(["run", str(scene), "--out", str(out), "--quiet"]) == 0
     done = [d for d in out.iterdir() if (d / "summary.json").exists()]
     assert len(done) == 1 and json.loads((done[0] / "summary.json").read_text())["complete"] is True
+
+
+def test_checkpoints_keep_the_newest_few_and_write_the_recording_once(tmp_path):
+    # Every checkpoint used to hold the whole recording so far and none was removed: a 0.6 s
+    # run with --checkpoint-every 0.001 left 599 files and 76 MB and ran 2.3x slower.
+    from master.cosim import checkpoint as ckpt
+
+    base = tmp_path / "base.toml"
+    base.write_text(CKPT_SCENE.replace("duration_s = 1.0", "duration_s = 0.1"))
+    args = [
+        "run",
+        str(base),
+        "--out",
+        str(tmp_path / "a"),
+        "--no-plots",
+        "--quiet",
+        "--checkpoint-every",
+        "0.01",
+    ]
+    assert main(args) == 0
+    (run_dir,) = (tmp_path / "a").iterdir()
+    kept = sorted(p.name for p in run_dir.glob("checkpoint-k*.npz"))
+    assert kept == [f"checkpoint-k{k:09d}.npz" for k in (70, 80, 90)]  # the newest 3 of 9
+    segments = sorted(run_dir.glob("recording-*.npz"))
+    assert len(segments) == 9  # one per checkpoint, each holding only its new samples
+    last = ckpt.read(run_dir)
+    table = np.loadtxt(run_dir / "results.csv", delimiter=",", skiprows=1)
+    rec = last["loop"]["arrays"]
+    assert rec["time"].size == 91  # t = 0 .. 0.09 s, from the segments
+    np.testing.assert_allclose(rec["time"], table[:91, 0], rtol=0, atol=1e-12)
+    total = sum(p.stat().st_size for p in run_dir.glob("*.npz"))
+    assert total < 20 * (run_dir / "results.csv").stat().st_size  # a few states, the recording once
