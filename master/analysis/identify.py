@@ -44,9 +44,15 @@ def frame_frequencies(ratios, structure: dict | None = None) -> np.ndarray:
 
 
 def n_storeys_of(structure: dict | None) -> int:
-    """Storeys of the frame a [structure] table describes (the paper's four by default)."""
+    """Storeys of the frame a [structure] table describes (the paper's four by default); a
+    column is refused (its crack is one a/h at one element, not storeys')."""
     from frame_fmu.config import StructureConfig
 
+    if (structure or {}).get("structure_kind", "frame") != "frame":
+        raise ConfigError(
+            f"identify: structure_kind = {structure['structure_kind']!r} is not allowed: identify inverts a "
+            "frame's storey a/h (expected 'frame'); it used to invert the default frame instead"
+        )
     return len(
         StructureConfig.from_parameters({**(structure or {}), "structure_kind": "frame"}).frame.storeys
     )
@@ -139,13 +145,32 @@ def identify(
             f"{m} frequencies for {k} unknown a/h: at most {m} combinations of them are determined "
             "(use --uniform, or more modes)"
         )
+    # Can the model reach the data at all? Residuals beyond 3 standard uncertainties mean no
+    # a/h fits (a/h 0.95 with a cost of 1e9 came back 'resolved'): nothing is resolved then.
+    f_model = frame_frequencies(expand(x), structure)[:m]
+    resid = (f_model - f_meas) / sigma
+    worst = int(np.argmax(np.abs(resid)))
+    fits = bool(np.max(np.abs(resid)) <= 3.0)
+    if not fits:
+        unresolved = list(range(k))
+        statement = [s.replace("(resolved)", "(not resolved)") for s in statement]
+        statement.insert(
+            0,
+            f"no a/h reproduces these frequencies: mode {worst + 1} is {f_model[worst]:.4g} Hz in the "
+            f"best fit against {f_meas[worst]:.4g} Hz measured, {abs(resid[worst]):.3g} standard "
+            "uncertainties off (another frame, wrong modes, or a unit error?)",
+        )
+    at_bound = [j for j in range(k) if x[j] >= MAX_RATIO - 1e-6]
+    if at_bound and fits:
+        statement.append(f"{', '.join(labels[j] for j in at_bound)}: at the bound a/h = {MAX_RATIO}")
     std_out = np.full(n, std[0]) if uniform else std
     return {
+        "fit": {"max_residual_sigma": float(np.max(np.abs(resid))), "consistent": fits},
         "crack_depth_ratios": expand(x).tolist(),
         "std": [None if not math.isfinite(v) else float(v) for v in std_out],
         "uniform": uniform,
         "frequencies_measured_hz": f_meas.tolist(),
-        "frequencies_model_hz": frame_frequencies(expand(x), structure)[:m].tolist(),
+        "frequencies_model_hz": f_model.tolist(),
         "noise_rel": noise_rel,
         "uncertainty": f"max(linearised, bootstrap of {bootstrap})" if bootstrap else "linearised (J^T J)^-1",
         "singular_values": s.tolist(),

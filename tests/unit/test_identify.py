@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from master.analysis.identify import estimate_frequencies, frame_frequencies, identify
+from sandframe_common.errors import ConfigError
 
 
 def test_uniform_damage_is_recovered_within_0_02_from_four_frequencies_with_1_percent_noise():
@@ -80,3 +81,21 @@ def test_the_cli_writes_the_result_and_a_plot_against_the_true_a_h(tmp_path, cap
     assert out.with_suffix(".png").stat().st_size > 1000
     assert main([*args, "--true", "0.5", "0.3"]) == 2  # neither one value nor one per storey
     assert "true a/h = [0.5, 0.3] is not allowed: expected 1 or 4 values in [0, 1)" in capsys.readouterr().err
+
+
+def test_frequencies_no_frame_can_reach_are_not_resolved():
+    # Twice the intact frame's frequencies: no crack stiffens a frame. It came back 'resolved'
+    # at a/h 0.95 with a fit cost of 1e9.
+    intact = frame_frequencies([0.0, 0.0, 0.0, 0.0])
+    res = identify(2.0 * intact, noise_rel=0.01)
+    assert res["fit"]["consistent"] is False and res["fit"]["max_residual_sigma"] > 3
+    assert res["unresolved_storeys"] == [1, 2, 3, 4]
+    assert res["identifiability"][0].startswith("no a/h reproduces these frequencies")
+    assert not any("(resolved)" in line for line in res["identifiability"])
+
+
+def test_a_column_is_refused_instead_of_inverting_the_default_frame():
+    with pytest.raises(
+        ConfigError, match=r"structure_kind = 'column' is not allowed: identify inverts a frame"
+    ):
+        identify([10.0, 30.0], {"structure_kind": "column"})
