@@ -8,6 +8,7 @@ import numpy as np
 from master.analysis.signals import fourier_ratio, peak, top_node
 from master.analysis.site import COHERENCE_MIN
 from master.analysis.stats import t_half_width
+from sandframe_common.atomic import atomic_write
 
 
 def _plt():
@@ -17,6 +18,13 @@ def _plt():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def save(fig, path: Path, dpi: int) -> Path:
+    """A figure as PNG, written atomically: a full disk names ``path`` and leaves no half file."""
+    path = Path(path)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
+    return path
 
 
 def plot_run(result, out_dir: Path, summary: dict | None = None) -> list[Path]:
@@ -33,7 +41,7 @@ def plot_run(result, out_dir: Path, summary: dict | None = None) -> list[Path]:
         ax.legend()
         fig.tight_layout()
         files.append(out_dir / "accelerations.png")
-        fig.savefig(files[-1], dpi=120)
+        save(fig, files[-1], 120)
         plt.close(fig)
         h = np.mean(np.diff(t))
         f, ratio = fourier_ratio(t, sig["surface_acceleration"], sig["bedrock_acceleration"])
@@ -48,7 +56,7 @@ def plot_run(result, out_dir: Path, summary: dict | None = None) -> list[Path]:
         )
         fig.tight_layout()
         files.append(out_dir / "amplification.png")
-        fig.savefig(files[-1], dpi=120)
+        save(fig, files[-1], 120)
         plt.close(fig)
         site = (summary or {}).get("site_response")
         if site is not None:
@@ -73,7 +81,7 @@ def plot_run(result, out_dir: Path, summary: dict | None = None) -> list[Path]:
         axes[-1].set_xlabel("time [s]")
         fig.tight_layout()
         files.append(out_dir / "structure.png")
-        fig.savefig(files[-1], dpi=120)
+        save(fig, files[-1], 120)
         plt.close(fig)
     return files
 
@@ -113,7 +121,7 @@ def plot_site(site: dict, out_dir: Path, title: str, steady_profile: dict | None
     fig.suptitle(title, fontsize=10)
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.12, top=0.86, wspace=0.3)
     path = Path(out_dir) / "site_response.png"
-    fig.savefig(path, dpi=110)
+    save(fig, path, 110)
     plt.close(fig)
     files = [path]
     whole = site.get("depth_profile")
@@ -155,7 +163,7 @@ def plot_depth_profile(whole: dict, steady: dict | None, out_dir: Path, title: s
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     path = Path(out_dir) / "depth_profile.png"
-    fig.savefig(path, dpi=110)
+    save(fig, path, 110)
     plt.close(fig)
     return path
 
@@ -175,7 +183,7 @@ def _plot_sweep(result, labels, out_dir, plt) -> list[Path]:
     ax.legend(fontsize=7)
     fig.tight_layout()
     files.append(out_dir / "sweep_top_displacement.png")
-    fig.savefig(files[-1], dpi=120)
+    save(fig, files[-1], 120)
     plt.close(fig)
     try:
         key = labels[0].split("=")[0]
@@ -188,7 +196,7 @@ def _plot_sweep(result, labels, out_dir, plt) -> list[Path]:
     ax.set(xlabel=key, ylabel="peak top displacement [m]", title="peak against the swept parameter")
     fig.tight_layout()
     files.append(out_dir / "peak_vs_sweep.png")
-    fig.savefig(files[-1], dpi=120)
+    save(fig, files[-1], 120)
     plt.close(fig)
     return files
 
@@ -237,7 +245,7 @@ def plot_study(study, out_dir: Path, points: list[dict], metrics: list[str], ens
         fig.suptitle(f"{study.name}: mean and 95 % CI over {len(study.seeds)} seeds", fontsize=10)
         fig.tight_layout()
         path = out_dir / f"stats-vs-{axis.replace('.', '_')}.png"
-        fig.savefig(path, dpi=110)
+        save(fig, path, 110)
         plt.close(fig)
         files.append(path)
     shown = ensembles[:6]
@@ -267,7 +275,7 @@ def plot_study(study, out_dir: Path, points: list[dict], metrics: list[str], ens
         fig.tight_layout()
         if drawn:
             path = out_dir / "surface-ensemble.png"
-            fig.savefig(path, dpi=110)
+            save(fig, path, 110)
             files.append(path)
         plt.close(fig)
     return files
@@ -311,7 +319,7 @@ def plot_identification(result: dict, path: Path) -> Path:
     bx.legend(fontsize=7)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=110)
+    save(fig, path, 110)
     plt.close(fig)
     return path
 
@@ -337,7 +345,7 @@ def plot_accuracy_pareto(result: dict, path: Path) -> Path:
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save(fig, path, 120)
     plt.close(fig)
     return path
 
@@ -353,7 +361,7 @@ def plot_reproduce(runs: dict, column_ratios, presets, top: str, col_peaks, out_
         title="Column on dense sand (Fig. 5)",
     )
     fig.tight_layout()
-    fig.savefig(out_dir / "peak_vs_ah.png", dpi=120)
+    save(fig, out_dir / "peak_vs_ah.png", 120)
     plt.close(fig)
     d = runs["dense"]
     fig, ax = plt.subplots(figsize=(8, 3.5))
@@ -362,7 +370,7 @@ def plot_reproduce(runs: dict, column_ratios, presets, top: str, col_peaks, out_
     ax.set(xlabel="time [s]", ylabel="acceleration [m/s2]", title="Dense deposit (Fig. 4)")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(out_dir / "accelerograms.png", dpi=120)
+    save(fig, out_dir / "accelerograms.png", 120)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(8, 3.5))
     for p in presets:
@@ -372,5 +380,5 @@ def plot_reproduce(runs: dict, column_ratios, presets, top: str, col_peaks, out_
     ax.set(xlabel="time [s]", ylabel="top floor displacement [mm]", title="Damaged frame (Figs 7, 10, 11)")
     ax.legend(ncol=4, fontsize=8)
     fig.tight_layout()
-    fig.savefig(out_dir / "frame_presets.png", dpi=120)
+    save(fig, out_dir / "frame_presets.png", 120)
     plt.close(fig)

@@ -340,3 +340,28 @@ def test_checkpoints_keep_the_newest_few_and_write_the_recording_once(tmp_path):
     np.testing.assert_allclose(rec["time"], table[:91, 0], rtol=0, atol=1e-12)
     total = sum(p.stat().st_size for p in run_dir.glob("*.npz"))
     assert total < 20 * (run_dir / "results.csv").stat().st_size  # a few states, the recording once
+
+
+def test_a_full_disk_while_drawing_the_plots_names_the_plot_and_leaves_no_half_png(
+    tmp_path, monkeypatch, capsys
+):
+    # It printed 'sandframe: : No space left on device' (no file named) and left half a PNG.
+    import errno
+
+    from matplotlib.figure import Figure
+
+    scene = tmp_path / "s.toml"
+    scene.write_text("[run]\nduration_s = 0.02\n[structure]\nstorey_crack_depth_ratios = 0.6\n")
+    out = tmp_path / "runs"
+
+    def full_disk(self, fname, *args, **kwargs):
+        with open(fname, "wb") as fh:
+            fh.write(b"\x89PNG")  # a few bytes, then the disk is full
+        raise OSError(errno.ENOSPC, "No space left on device", str(fname))
+
+    monkeypatch.setattr(Figure, "savefig", full_disk)
+    assert main(["run", str(scene), "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    run_dir = next(out.iterdir())
+    assert f"{run_dir / 'structure.png'}: No space left on device (nothing written)" in err
+    assert not list(run_dir.glob("*.png")) and not list(run_dir.glob(".*tmp*"))
