@@ -25,6 +25,7 @@ from master.fmu.build import FRAME, SOIL, ensure_fmu
 from master.output.rundir import summary
 from sandframe_common.atomic import atomic_write
 from sandframe_common.bootstrap import cache_root
+from sandframe_common.errors import ConfigError, SetupError
 
 from .members import Member, job_plan, key_hash
 
@@ -153,6 +154,64 @@ def local_cluster(workers: int | None):
                             silence_logs=40)  # fmt: skip
 
 
+SCHEDULER_TIMEOUT_S = 15.0  # how long a scheduler address may take to answer
+
+
+def check_scheduler_address(address: str) -> str:
+    """A scheduler address as Dask takes it ('tcp://host:port', 'tls://...', 'inproc://...' or
+    'host:port'); anything else is refused naming the value and the form."""
+    import re
+
+    text = str(address).strip()
+    if not re.fullmatch(r"((tcp|tls|ucx|inproc|ws|wss)://)?[\w.\-\[\]:]+:\d{1,5}(/.*)?", text):
+        raise ConfigError(
+            f"--scheduler = {address!r} is not allowed: expected a Dask scheduler address such as "
+            "tcp://host:8786"
+        )
+    return text
+
+
+def connect(scheduler: str):
+    """A client of an existing scheduler, or a refusal naming the address within
+    SCHEDULER_TIMEOUT_S (an address that answers something else - a web server - is refused
+    too: it used to hang for 60 s and end in a traceback, or ask to allocate 3 EiB)."""
+    import threading
+
+    from distributed import Client
+
+    address = check_scheduler_address(scheduler)
+    box: dict = {}
+
+    def attempt():  # in a thread: a server that is no scheduler can hold the handshake forever
+        try:
+            box["client"] = Client(address, set_as_default=False, timeout=SCHEDULER_TIMEOUT_S)
+        except BaseException as err:  # noqa: BLE001 - handed to the caller below
+            box["error"] = err
+
+    thread = threading.Thread(target=attempt, daemon=True, name="sandframe-scheduler-connect")
+    thread.start()
+    thread.join(SCHEDULER_TIMEOUT_S + 5.0)
+    if thread.is_alive():
+        raise SetupError(
+            f"--scheduler {address}: no Dask scheduler answered there within {SCHEDULER_TIMEOUT_S + 5:g} s "
+            "(something listens, but does not speak Dask's protocol); check the address"
+        )
+    if "client" in box:
+        return box["client"]
+    try:
+        raise box["error"]
+    except (OSError, TimeoutError, MemoryError, ValueError, EOFError) as err:
+        raise SetupError(
+            f"--scheduler {address}: no Dask scheduler answered there within {SCHEDULER_TIMEOUT_S:g} s "
+            f"({type(err).__name__}: {str(err)[:200]}); start one with `dask scheduler`, or check the address"
+        ) from None
+    except Exception as err:  # noqa: BLE001 - a protocol mismatch surfaces as anything
+        raise SetupError(
+            f"--scheduler {address}: what answered there is not a Dask scheduler "
+            f"({type(err).__name__}: {str(err)[:200]})"
+        ) from None
+
+
 @contextmanager
 def _client(workers, scheduler, futures: dict):
     """A Dask client on ``scheduler``, or on a local cluster started (and stopped) here;
@@ -160,7 +219,10 @@ def _client(workers, scheduler, futures: dict):
     from distributed import Client
 
     cluster = None if scheduler else local_cluster(workers)
-    client = Client(scheduler or cluster, set_as_default=False)
+    if scheduler:
+        client = connect(scheduler)
+    else:
+        client = Client(cluster, set_as_default=False)
     try:
         yield client
     finally:

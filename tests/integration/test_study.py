@@ -19,7 +19,7 @@ import pytest
 from master.cosim.scene import SceneError
 from master.studies.members import parse_study, read_series
 from master.studies.study import run_study, study_dir
-from sandframe_common.errors import SandframeWarning
+from sandframe_common.errors import ConfigError, SandframeWarning
 from tests.deposits import soil_table
 
 SCENE = (
@@ -428,3 +428,45 @@ def test_a_member_key_follows_the_content_of_its_record_file(tmp_path):
     assert before.members[0].key != after.members[0].key
     again, _ = _study(tmp_path, text, name="rec")
     assert again.members[0].key == after.members[0].key  # and only the content moves it
+
+
+def test_a_scheduler_address_that_is_no_address_is_refused_at_once():
+    from master.studies.executor import check_scheduler_address
+
+    with pytest.raises(ConfigError, match=r"--scheduler = 'garbage' is not allowed: expected a Dask"):
+        check_scheduler_address("garbage")
+    assert check_scheduler_address("tcp://10.0.0.1:8786") == "tcp://10.0.0.1:8786"
+
+
+@pytest.mark.slow  # each waits for its timeout (15-20 s)
+@pytest.mark.parametrize("server", ["nothing", "http"])
+def test_a_scheduler_that_does_not_answer_dask_is_refused_within_its_timeout(server, tmp_path):
+    # Nothing listening, or a web server: it hung for 60 s and ended in a traceback, or asked
+    # to allocate 3 EiB. Only loopback addresses, started and stopped here.
+    import socket
+    import threading
+    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+    from master.studies.executor import connect
+    from sandframe_common.errors import SetupError
+
+    httpd = None
+    if server == "http":
+        httpd = ThreadingHTTPServer(("127.0.0.1", 0), BaseHTTPRequestHandler)
+        httpd.daemon_threads = True  # a handler stuck on the client's socket does not block shutdown
+        threading.Thread(target=httpd.serve_forever, daemon=True).start()
+        port = httpd.server_address[1]
+    else:
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]  # free, and closed again: nothing listens
+    t0 = time.perf_counter()
+    try:
+        with pytest.raises(
+            SetupError, match=rf"--scheduler tcp://127.0.0.1:{port}: no Dask scheduler answered"
+        ):
+            connect(f"tcp://127.0.0.1:{port}")
+    finally:
+        if httpd is not None:
+            httpd.shutdown()
+    assert time.perf_counter() - t0 < 30
