@@ -153,13 +153,23 @@ def read_run(run_dir: Path) -> tuple[np.ndarray, dict[str, np.ndarray], dict]:
         raise ConfigError(f"{str(run_dir)!r} is not a finished run folder ({why})")
 
     try:
-        header = (run_dir / "results.csv").read_text().splitlines()[0].split(",")
-        table = np.loadtxt(run_dir / "results.csv", delimiter=",", skiprows=1, ndmin=2)
+        lines = (run_dir / "results.csv").read_text().splitlines()
         summ = json.loads((run_dir / "summary.json").read_text())
-    except (OSError, ValueError, IndexError) as err:
+    except (OSError, ValueError, UnicodeDecodeError) as err:
         refuse(err)
-    if table.shape[1] != len(header):
-        refuse(f"results.csv has {table.shape[1]} columns under a header of {len(header)}")
+    if not lines:
+        refuse("results.csv is empty")
+    header = lines[0].split(",")
+    rows = []
+    for lineno, line in enumerate(lines[1:], start=2):
+        cells = line.split(",")
+        if len(cells) != len(header):
+            refuse(f"results.csv line {lineno} holds {len(cells)} values under a header of {len(header)}")
+        try:
+            rows.append([float(c) for c in cells])
+        except ValueError:
+            refuse(f"results.csv line {lineno} ({line[:60]!r}) holds a value that is not a number")
+    table = np.array(rows, dtype=float).reshape(len(rows), len(header))
     end, step = summ.get("duration_s"), summ.get("step_s")
     if table.shape[0] == 0 or end is None or step is None or abs(table[-1, 0] - end) > 0.5 * step:
         last = table[-1, 0] if table.shape[0] else None

@@ -82,6 +82,13 @@ def test_report_refuses_a_truncated_results_file_instead_of_analysing_part_of_it
     err = capsys.readouterr().err
     assert "results.csv ends at t = 0.038 s, but summary.json says the run reached 0.1 s" in err
     assert (run / "summary.json").read_text() == before  # nothing rewritten from the partial file
+    # A row cut in the middle (a copy stopped mid-line) is named by its line, in our words
+    # (it was numpy's: 'use `usecols` to select a subset and avoid this error').
+    lines[5] = lines[5].rsplit(",", 2)[0] + "\n"
+    (run / "results.csv").write_text("".join(lines))
+    assert main(["report", str(run)]) == 2
+    err = capsys.readouterr().err
+    assert "results.csv line 6 holds" in err and "usecols" not in err
 
 
 def test_a_ramped_start_is_reported_and_metrics_come_over_the_steady_window_too(tmp_path):
