@@ -226,7 +226,6 @@ def cmd_resume(args) -> int:
     try:
         run_info = json.loads((run_dir / "run.json").read_text())
         text = (run_dir / "scene.toml").read_text(encoding="utf-8")
-        data = tomllib.loads(text)
         name, scene_dir, every = (
             run_info["name"],
             run_info["scene_dir"],
@@ -242,6 +241,10 @@ def cmd_resume(args) -> int:
             "the scene it started with (one run labelled complete must not mix two); restore the file, "
             "or start a new run of the edited scene"
         )
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"resume: {run_dir / 'scene.toml'} is not valid TOML ({err})") from None
     plan = plan_from_dict(data, name=name, base_dir=Path(scene_dir))
     state = ckpt.read(run_dir)
     print(f"sandframe: resuming {run_dir} from t = {state['t_s']:.6g} s", file=sys.stderr)
