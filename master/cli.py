@@ -518,6 +518,18 @@ def cmd_scenes(args) -> int:
     return 0
 
 
+def _add_seed_arguments(p, seeds_help: str) -> None:
+    """--seeds and where the seeded runs go (--workers / --scheduler / --serial)."""
+    p.add_argument("--seeds", type=count(2, 1000), help=seeds_help)
+    p.add_argument(
+        "--workers", type=count(1), help="with --seeds: local worker processes (default: one per core)"
+    )
+    p.add_argument("--scheduler", help="with --seeds: address of an existing Dask scheduler")
+    p.add_argument(
+        "--serial", action="store_true", help="with --seeds: one run after another in this process"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sandframe command."""
     parser = argparse.ArgumentParser(prog="sandframe", description=__doc__)
@@ -630,18 +642,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--steady-from", type=nonnegative, help="start of the steady window [s] (default: half the run)"
     )
-    p.add_argument(
-        "--seeds",
-        type=count(2, 1000),
-        help="mean +- 95 %% CI over this many packing samples per preset, on Dask",
-    )
-    p.add_argument(
-        "--workers", type=count(1), help="with --seeds: local worker processes (default: one per core)"
-    )
-    p.add_argument("--scheduler", help="with --seeds: address of an existing Dask scheduler")
-    p.add_argument(
-        "--serial", action="store_true", help="with --seeds: one run after another in this process"
-    )
+    _add_seed_arguments(p, "mean +- 95 %% CI over this many packing samples per preset, on Dask")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_reproduce)
 
@@ -661,18 +662,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--duration", type=positive, help="simulated time [s] instead of the scene's")
     p.add_argument("--out", default="runs")
-    p.add_argument(
-        "--seeds",
-        type=count(2, 1000),
-        help="the ladders on this many packing samples, errors against their spread",
-    )
-    p.add_argument(
-        "--workers", type=count(1), help="with --seeds: local worker processes (default: one per core)"
-    )
-    p.add_argument("--scheduler", help="with --seeds: address of an existing Dask scheduler")
-    p.add_argument(
-        "--serial", action="store_true", help="with --seeds: one run after another in this process"
-    )
+    _add_seed_arguments(p, "the ladders on this many packing samples, errors against their spread")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_accuracy)
 

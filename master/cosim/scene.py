@@ -1,9 +1,10 @@
 """Scene files (TOML) -> a validated plan of which FMUs run, with which parameters.
 
-    [run]        duration_s, step_s, order ('gauss-seidel' | 'jacobi'), output_interval_steps
+    [run]        duration_s, step_s, order ('gauss-seidel' | 'jacobi'), output_interval_steps,
+                 start_from ('RUN_DIR@t'), max_grain_steps (the work a run may take, default 1e12)
     [bedrock]    kind ('displacement' | 'velocity' | 'acceleration' | 'record'), amplitude,
                  frequency_hz, ramp_cycles (0: the paper's impulsive start), record_file (.AT2
-                 or two columns), record_scale, record_start_s, record_end_s
+                 or two columns), record_scale, record_start_s, record_end_s, record_pad
     [soil]       SoilDeposit parameters (width_m, n_grains, preset, friction, record_probes, ...);
                  absent: no soil FMU, the bedrock motion drives the structure directly
     [structure]  CrackedFrame parameters (structure_kind, storey_crack_depth_ratios, ...);

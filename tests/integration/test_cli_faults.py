@@ -155,8 +155,8 @@ def test_sigkill_after_a_checkpoint_then_resume_equals_an_uninterrupted_run(tmp_
     assert info["complete"] is True and info["resumed_from_t_s"] > 0
 
 
-def checkpointed_run(tmp_path, duration_s: float):
-    """A run of CKPT_SCENE for ``duration_s`` with a checkpoint every 0.1 s; its folder."""
+def checkpointed_run(tmp_path, duration_s: float, every_s: float = 0.1):
+    """A run of CKPT_SCENE for ``duration_s`` with a checkpoint every ``every_s``; its folder."""
     base = tmp_path / "base.toml"
     base.write_text(CKPT_SCENE.replace("duration_s = 1.0", f"duration_s = {duration_s}"))
     args = [
@@ -167,7 +167,7 @@ def checkpointed_run(tmp_path, duration_s: float):
         "--no-plots",
         "--quiet",
         "--checkpoint-every",
-        "0.1",
+        str(every_s),
     ]
     assert main(args) == 0
     (run_dir,) = (tmp_path / "a").iterdir()
@@ -315,20 +315,7 @@ def test_checkpoints_keep_the_newest_few_and_write_the_recording_once(tmp_path):
     # run with --checkpoint-every 0.001 left 599 files and 76 MB and ran 2.3x slower.
     from master.cosim import checkpoint as ckpt
 
-    base = tmp_path / "base.toml"
-    base.write_text(CKPT_SCENE.replace("duration_s = 1.0", "duration_s = 0.1"))
-    args = [
-        "run",
-        str(base),
-        "--out",
-        str(tmp_path / "a"),
-        "--no-plots",
-        "--quiet",
-        "--checkpoint-every",
-        "0.01",
-    ]
-    assert main(args) == 0
-    (run_dir,) = (tmp_path / "a").iterdir()
+    run_dir = checkpointed_run(tmp_path, 0.1, every_s=0.01)
     kept = sorted(p.name for p in run_dir.glob("checkpoint-k*.npz"))
     assert kept == [f"checkpoint-k{k:09d}.npz" for k in (70, 80, 90)]  # the newest 3 of 9
     segments = sorted(run_dir.glob("recording-*.npz"))
