@@ -169,7 +169,29 @@ def write_tables(study: Study, out_dir: Path, records: dict, plots: bool = True)
         "confidence": {"level": 0.95, "method": "Student t on the mean (master/stats.py)"},
         "code_version": code_version(),
         "points": points,
+        "paired": paired_differences(study, records, metrics),
     }
+    paired_rows = [
+        {"axis": d["axis"], **d["point"], "baseline": d["baseline"], "metric": metric, "n": s["n"],
+         "mean_difference": s["mean"], "ci95_low": s["ci_low"], "ci95_high": s["ci_high"],
+         "resolved": s["resolved"]}
+        for d in stats["paired"] for metric, s in d["metrics"].items()
+    ]  # fmt: skip
+    write_csv(
+        out_dir / "paired.csv",
+        [
+            "axis",
+            *study.axes,
+            "baseline",
+            "metric",
+            "n",
+            "mean_difference",
+            "ci95_low",
+            "ci95_high",
+            "resolved",
+        ],
+        paired_rows,
+    )
     text = json.dumps(stats, indent=2, allow_nan=False, default=str)
     atomic_write(out_dir / "stats.json", lambda p: p.write_text(text))
     if plots and recs:
@@ -197,4 +219,37 @@ def surface_ensembles(study: Study, folder: Path, records: dict, points: list[di
                     series.append((s["time_s"], s["surface_acceleration"]))
         if series:
             out.append((", ".join(f"{k}={v}" for k, v in soil_point.items()) or "base scene", series))
+    return out
+
+
+def paired_differences(study: Study, records: dict, metrics: list[str]) -> list[dict]:
+    """For every axis and every point off its first value: each metric's difference from the
+    member of the same seed at the axis's first value (all other axes equal), with its mean
+    and 95 % CI over the seeds. The same packing under two settings differs far less than two
+    packings, so a paired difference resolves changes an unpaired comparison cannot."""
+    ok = {m.key: records[m.key] for m in study.members if records.get(m.key, {}).get("status") == "ok"}
+    by_point_seed = {(json.dumps(m.point, sort_keys=True, default=str), m.seed): m for m in study.members}
+    out = []
+    for axis in study.axes:
+        first = study.points[0][axis] if study.points else None
+        for point in study.points:
+            if point[axis] == first:
+                continue
+            base_point = json.dumps({**point, axis: first}, sort_keys=True, default=str)
+            diffs: dict[str, list] = {k: [] for k in metrics}
+            for seed in study.seeds:
+                m = by_point_seed.get((json.dumps(point, sort_keys=True, default=str), seed))
+                b = by_point_seed.get((base_point, seed))
+                if m is None or b is None or m.key not in ok or b.key not in ok:
+                    continue
+                for k in metrics:
+                    x, y = ok[m.key]["metrics"].get(k), ok[b.key]["metrics"].get(k)
+                    if x is not None and y is not None:
+                        diffs[k].append(x - y)
+            stats = {}
+            for k, d in diffs.items():
+                s = mean_ci(d)
+                s["resolved"] = bool(s["ci_low"] is not None and (s["ci_low"] > 0 or s["ci_high"] < 0))
+                stats[k] = s
+            out.append({"axis": axis, "point": point, "baseline": first, "metrics": stats})
     return out

@@ -198,6 +198,21 @@ def test_structures_sharing_a_soil_member_share_its_soil_run(tmp_path):
     for a, b in by_seed.values():  # same soil signal, different frames
         np.testing.assert_array_equal(a["surface_acceleration"], b["surface_acceleration"])
         assert not np.array_equal(a["node4.displacement"], b["node4.displacement"])
+    # paired.csv: each seed's a/h 0.6 member against the same seed's a/h 0 member (issue 17),
+    # checked against differences worked out here from members.csv. The soil metrics come from
+    # one soil run per seed: their paired difference is exactly 0.
+    rows = _table(out / "members.csv")
+    axis = "structure.storey_crack_depth_ratios"
+    by = {(r[axis], r["seed"]): r for r in rows}
+    paired = {r["metric"]: r for r in _table(out / "paired.csv")}
+    top = "top_peak_displacement_m"
+    d = [float(by[("0.6", s)][top]) - float(by[("0", s)][top]) for s in ("1", "2")]
+    mean, half = (d[0] + d[1]) / 2, 12.706204736174698 * abs(d[0] - d[1]) / 2  # t(0.975, 1)
+    assert float(paired[top]["mean_difference"]) == pytest.approx(mean, rel=1e-9)
+    assert float(paired[top]["ci95_low"]) == pytest.approx(mean - half, rel=1e-9)
+    assert paired[top]["resolved"] == str(abs(mean) > half)
+    assert float(paired["surface_peak_acceleration_m_s2"]["mean_difference"]) == 0.0
+    assert paired["surface_peak_acceleration_m_s2"]["resolved"] == "False"
     stats = json.loads((out / "stats.json").read_text())
     assert {p["point"]["structure.storey_crack_depth_ratios"] for p in stats["points"]} == {"0", "0.6"}
     assert all(p["metrics"]["top_peak_displacement_m"]["n"] == 2 for p in stats["points"])
