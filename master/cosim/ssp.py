@@ -34,20 +34,31 @@ def _value(typ: str, value) -> str:
     return f"<ssv:String value={quoteattr(str(value))}/>"
 
 
-def _component(name: str, fmu: Path, params: dict, connectors: list[tuple[str, str]]) -> str:
+def _parameter_set(fmu: Path, params: dict, namespace: bool = False) -> str:
+    """The scene's values for one component as an SSV ParameterSet (typed by the FMU)."""
     md = read_model_description(str(fmu))
     types = {v.name: v.type for v in md.modelVariables}
-    conn = "".join(f'<ssd:Connector name="{c}" kind="{k}"><ssc:Real/></ssd:Connector>' for c, k in connectors)
     pars = "".join(
         f"<ssv:Parameter name={quoteattr(k)}>{_value(types[k], v)}</ssv:Parameter>" for k, v in params.items()
     )
+    ns = ' xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"' if namespace else ""
+    return (
+        f'<ssv:ParameterSet{ns} version="1.0" name="{PARAMETER_SET}"><ssv:Parameters>{pars}'
+        "</ssv:Parameters></ssv:ParameterSet>"
+    )
+
+
+def _component(name: str, fmu: Path, params: dict, connectors: list[tuple[str, str]]) -> str:
+    """A component with its parameter values twice: inline (engines that take a named inline
+    set, e.g. ecos --parameterSet scene) and as resources/<name>.ssv, bound by source (engines
+    that read parameter sets from files: OMSimulator, libcosim)."""
+    conn = "".join(f'<ssd:Connector name="{c}" kind="{k}"><ssc:Real/></ssd:Connector>' for c, k in connectors)
     return (
         f'<ssd:Component name="{name}" type="application/x-fmu-sharedlibrary" '
         f'source="resources/{fmu.name}"><ssd:Connectors>{conn}</ssd:Connectors>'
-        f"<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>"
-        f'<ssv:ParameterSet version="1.0" name="{PARAMETER_SET}"><ssv:Parameters>{pars}</ssv:Parameters>'
-        f"</ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>"
-        f"</ssd:Component>"
+        f"<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>{_parameter_set(fmu, params)}"
+        f'</ssd:ParameterValues></ssd:ParameterBinding><ssd:ParameterBinding source="resources/{name}.ssv"/>'
+        f"</ssd:ParameterBindings></ssd:Component>"
     )
 
 
@@ -63,12 +74,14 @@ def export_ssp(plan: Plan, out: Path) -> Path:
     soil_fmu = ensure_fmu(SOIL)
     parts = [_component("soil", soil_fmu, plan.soil_parameters(), [("surface_acceleration", "output")])]
     files = [soil_fmu]
+    ssv = {"soil": _parameter_set(soil_fmu, plan.soil_parameters(), namespace=True)}
     connections = ""
     if plan.structures:
         frame_fmu = ensure_fmu(FRAME)
         params = next(iter(plan.structures.values()))
         parts.append(_component("frame", frame_fmu, params, [("base_acceleration", "input")]))
         files.append(frame_fmu)
+        ssv["frame"] = _parameter_set(frame_fmu, params, namespace=True)
         connections = (
             '<ssd:Connections><ssd:Connection startElement="soil" startConnector="surface_acceleration" '
             'endElement="frame" endConnector="base_acceleration"/></ssd:Connections>'
@@ -84,6 +97,8 @@ def export_ssp(plan: Plan, out: Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("SystemStructure.ssd", ssd)
+        for name, text in ssv.items():
+            zf.writestr(f"resources/{name}.ssv", f'<?xml version="1.0" encoding="UTF-8"?>\n{text}\n')
         for f in files:
             zf.write(f, f"resources/{f.name}")
     return out

@@ -150,3 +150,34 @@ def test_export_refuses_a_scene_without_soil():
 
     with pytest.raises(SceneError, match="export-ssp needs a scene with \\[soil\\]"):
         export_ssp(plan_from_dict({"structure": {}}), Path("/tmp/never.ssp"))
+
+
+def test_the_ssp_carries_each_components_parameters_as_an_ssv_file_too(tmp_path):
+    # SSP engines that read parameter sets from files (OMSimulator, libcosim) take the scene's
+    # values from resources/<component>.ssv, bound by source; the inline set stays for ecos.
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    ssp = export_ssp(plan_from_dict(SCENE, name="tp"), tmp_path / "tp.ssp")
+    ns = {
+        "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+        "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    }
+    with zipfile.ZipFile(ssp) as zf:
+        ssd = ET.fromstring(zf.read("SystemStructure.ssd"))
+        for comp in ssd.iter(f"{{{ns['ssd']}}}Component"):
+            name = comp.get("name")
+            sources = [
+                b.get("source") for b in comp.iter(f"{{{ns['ssd']}}}ParameterBinding") if b.get("source")
+            ]
+            assert sources == [f"resources/{name}.ssv"]
+            inline = {p.get("name"): ET.tostring(p) for p in comp.iter(f"{{{ns['ssv']}}}Parameter")}
+            ssv = ET.fromstring(zf.read(sources[0]))
+            from_file = {p.get("name"): ET.tostring(p) for p in ssv.iter(f"{{{ns['ssv']}}}Parameter")}
+            assert from_file == inline and inline  # the same values, none lost
+    assert "n_grains" in {
+        p.get("name")
+        for p in ET.fromstring(zipfile.ZipFile(ssp).read("resources/soil.ssv")).iter(
+            f"{{{ns['ssv']}}}Parameter"
+        )
+    }
