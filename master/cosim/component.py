@@ -98,17 +98,17 @@ class Component:
             instanceName=self.name,
         )
         self._cb = self._callbacks()  # must outlive the instance
-        self._call("instantiate", None, lambda: self._fmu.instantiate(loggingOn=True, callbacks=self._cb))
+        self.call("instantiate", None, lambda: self._fmu.instantiate(loggingOn=True, callbacks=self._cb))
         self._instantiated = True
-        self._call(
+        self.call(
             "setupExperiment",
             start_time,
             lambda: self._fmu.setupExperiment(startTime=start_time, stopTime=stop_time),
         )
-        self._call("enterInitializationMode", start_time, self._fmu.enterInitializationMode)
+        self.call("enterInitializationMode", start_time, self._fmu.enterInitializationMode)
         self.set(self.parameters, start_time)
         mark = len(self.log)
-        self._call("exitInitializationMode", start_time, self._fmu.exitInitializationMode)
+        self.call("exitInitializationMode", start_time, self._fmu.exitInitializationMode)
         errors = [m for m in self.log[mark:] if m.startswith(("[error]", "[fatal]"))]
         if errors:
             # Our FMUs report bad parameters as an [error] log line at initialisation.
@@ -137,12 +137,20 @@ class Component:
             self._unzip = None
 
     @property
+    def fmi(self):
+        """The fmpy FMU2Slave behind this component, for FMI calls the wrapper has no method for
+        (wrap them in :meth:`call` to get the typed error and the FMU's log)."""
+        return self._fmu
+
+    @property
     def unzip_directory(self):
         """The folder the FMU is unzipped into while it is open (None when closed)."""
         return self._unzip
 
     # -- calls -------------------------------------------------------------------------------
-    def _call(self, what: str, time_s, fn):
+    def call(self, what: str, time_s, fn):
+        """Run one FMI call ``fn()`` (named ``what``, at ``time_s``); a refusal raises
+        FmuStepError with the status and the FMU's own log lines for that call."""
         mark = len(self.log)
         try:
             return fn()
@@ -178,15 +186,15 @@ class Component:
         }
         for typ, (vrs, vals) in by_type.items():
             setter, conv = setters[typ]
-            self._call(f"set{typ}", time_s, lambda s=setter, r=vrs, v=vals, c=conv: s(r, [c(x) for x in v]))
+            self.call(f"set{typ}", time_s, lambda s=setter, r=vrs, v=vals, c=conv: s(r, [c(x) for x in v]))
 
     def set_real(self, vrs, values, time_s: float | None = None) -> None:
         """fmi2SetReal by value references (the hot path: no name look-up)."""
-        self._call("setReal", time_s, lambda: self._fmu.setReal(vrs, values))
+        self.call("setReal", time_s, lambda: self._fmu.setReal(vrs, values))
 
     def get_real(self, vrs, time_s: float | None = None) -> list[float]:
         """fmi2GetReal by value references."""
-        return self._call("getReal", time_s, lambda: self._fmu.getReal(vrs))
+        return self.call("getReal", time_s, lambda: self._fmu.getReal(vrs))
 
     def outputs(self) -> list[str]:
         """Names of the FMU's output variables, in modelDescription order."""
@@ -194,7 +202,7 @@ class Component:
 
     def get_integer(self, names) -> list[int]:
         """Integer values of the named variables."""
-        return [int(v) for v in self._call("getInteger", None, lambda: self._fmu.getInteger(self.vr(names)))]
+        return [int(v) for v in self.call("getInteger", None, lambda: self._fmu.getInteger(self.vr(names)))]
 
     def get(self, names) -> list[float]:
         """Real values of the named variables."""
@@ -202,22 +210,22 @@ class Component:
 
     def state_bytes(self) -> bytes:
         """The instance's serialized FMI state (fmi2GetFMUstate + fmi2SerializeFMUstate)."""
-        state = self._call("getFMUstate", None, self._fmu.getFMUstate)
+        state = self.call("getFMUstate", None, self._fmu.getFMUstate)
         try:
-            return bytes(self._call("serializeFMUstate", None, lambda: self._fmu.serializeFMUstate(state)))
+            return bytes(self.call("serializeFMUstate", None, lambda: self._fmu.serializeFMUstate(state)))
         finally:
             self._fmu.freeFMUstate(state)
 
     def set_state_bytes(self, blob: bytes) -> None:
         """Restore a serialized FMI state (fmi2DeSerializeFMUstate + fmi2SetFMUstate)."""
-        state = self._call("deSerializeFMUstate", None, lambda: self._fmu.deSerializeFMUstate(blob))
+        state = self.call("deSerializeFMUstate", None, lambda: self._fmu.deSerializeFMUstate(blob))
         try:
-            self._call("setFMUstate", None, lambda: self._fmu.setFMUstate(state))
+            self.call("setFMUstate", None, lambda: self._fmu.setFMUstate(state))
         finally:
             self._fmu.freeFMUstate(state)
 
     def do_step(self, t: float, h: float) -> None:
         """fmi2DoStep from ``t`` over ``h`` [s]; a refusal raises FmuStepError with the FMU's log."""
-        self._call(
+        self.call(
             "doStep", t, lambda: self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
         )

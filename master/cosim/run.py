@@ -31,9 +31,9 @@ def run_cosim(
 ) -> Result:
     """Run the plan through the FMUs with fmpy. Only the FMUs the plan needs are built and
     instantiated; an FMU failure, a non-finite signal or Ctrl-C ends the run with the results
-    so far, marked incomplete. ``checkpoint``: (every_steps, run_dir) writes the FMUs' states
-    and the recording there (master.cosim.checkpoint); ``resume``: a checkpoint read back, to go on
-    from."""
+    so far, marked incomplete. ``checkpoint``: (every_steps, run_dir[, keep]) writes the FMUs'
+    states and the recording there, keeping the newest ``keep`` checkpoints (default 3;
+    master.cosim.checkpoint); ``resume``: a checkpoint read back, to go on from."""
     t_wall = time.perf_counter()
     soil_sig = [s for s in plan.signals if is_soil_signal(s)] if plan.soil is not None else []
     names, info = [], {}

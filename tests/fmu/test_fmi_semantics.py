@@ -19,7 +19,7 @@ H = 1e-3
 def test_unknown_value_reference_is_fatal_not_a_crash(frame_fmu_path):
     with Component(frame_fmu_path, "frame", {}) as comp:
         with pytest.raises(FmuStepError, match=r"no variable has value reference 99999") as info:
-            comp._call("getReal", 0.0, lambda: comp._fmu.getReal([99999]))
+            comp.call("getReal", 0.0, lambda: comp.fmi.getReal([99999]))
         assert info.value.status == "fatal"
     # The instance was freed after the fatal: the process goes on, and a new instance works.
     with Component(frame_fmu_path, "again", {}) as comp:

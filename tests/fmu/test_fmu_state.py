@@ -42,7 +42,7 @@ def test_get_step_set_step_again_is_bit_identical_three_times(which, soil_fmu_pa
     )
     inputs = None if which == "soil" else {"base_acceleration": lambda k: 3.0 * np.sin(0.3 * k)}
     with Component(path, which, params) as comp:
-        fmu = comp._fmu
+        fmu = comp.fmi
         steps(comp, 0, 20, names, inputs)  # shaken for a while: contacts, spins, lists
         state = fmu.getFMUstate()
         first = steps(comp, 20, 30, names, inputs)
@@ -55,7 +55,7 @@ def test_get_step_set_step_again_is_bit_identical_three_times(which, soil_fmu_pa
 
 def test_serialized_soil_state_continues_in_another_process(soil_fmu_path, tmp_path):
     with Component(soil_fmu_path, "soil", SOIL) as comp:
-        fmu = comp._fmu
+        fmu = comp.fmi
         steps(comp, 0, 15, SOIL_OUT)
         state = fmu.getFMUstate()
         blob = fmu.serializeFMUstate(state)
@@ -69,7 +69,7 @@ sys.path.insert(0, {str(ROOT)!r})
 from master.cosim.component import Component
 from tests.fmu.test_fmu_state import SOIL, SOIL_OUT, steps
 with Component({str(soil_fmu_path)!r}, "other", SOIL) as comp:
-    fmu = comp._fmu
+    fmu = comp.fmi
     state = fmu.deSerializeFMUstate(open({str(tmp_path / "state.bin")!r}, "rb").read())
     fmu.setFMUstate(state)
     fmu.freeFMUstate(state)
@@ -85,7 +85,7 @@ import os; os._exit(0)
 
 def test_corrupt_serialized_state_is_refused(frame_fmu_path):
     with Component(frame_fmu_path, "frame", {}) as comp:
-        fmu = comp._fmu
+        fmu = comp.fmi
         state = fmu.deSerializeFMUstate(b"not an npz archive")
         with pytest.raises(Exception, match="status 4"):
             fmu.setFMUstate(state)
@@ -94,7 +94,7 @@ def test_corrupt_serialized_state_is_refused(frame_fmu_path):
 
 def test_thousand_get_free_cycles_do_not_grow_memory(soil_fmu_path):
     with Component(soil_fmu_path, "soil", SOIL) as comp:
-        fmu = comp._fmu
+        fmu = comp.fmi
         steps(comp, 0, 5, SOIL_OUT)
         for _ in range(50):  # warm: allocator pools, caches
             fmu.freeFMUstate(fmu.getFMUstate())

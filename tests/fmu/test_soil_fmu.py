@@ -59,7 +59,7 @@ def test_probe_outputs_match_the_core_and_stay_zero_unless_asked(soil_fmu_path):
               "frequency_hz": 120.0, "record_probes": True}  # fmt: skip
     names = [f"probe{k}_{q}" for k in (1, 2, 3) for q in ("acceleration", "displacement")]
     with Component(soil_fmu_path, "probes", params) as comp:
-        assert comp._fmu.getInteger(comp.vr(["probes_total"]))[0] == 3
+        assert comp.get_integer(["probes_total"])[0] == 3
         heights = comp.get([f"probe{k}_height_m" for k in range(1, 10)])
         assert comp.get(["probe4_acceleration", "probe9_displacement"]) == [0.0, 0.0]
         fmu = []
@@ -78,7 +78,7 @@ def test_probe_outputs_match_the_core_and_stay_zero_unless_asked(soil_fmu_path):
     np.testing.assert_array_equal(np.array(fmu), np.array(core))
     assert np.abs(np.array(core)).max() > 0.1  # they measure something
     with Component(soil_fmu_path, "off", {**params, "record_probes": False}) as comp:
-        assert comp._fmu.getInteger(comp.vr(["probes_total"]))[0] == 0
+        assert comp.get_integer(["probes_total"])[0] == 0
         comp.do_step(0.0, H)
         assert comp.get(names) == [0.0] * 6
 
