@@ -226,6 +226,4 @@ class Component:
 
     def do_step(self, t: float, h: float) -> None:
         """fmi2DoStep from ``t`` over ``h`` [s]; a refusal raises FmuStepError with the FMU's log."""
-        self.call(
-            "doStep", t, lambda: self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        )
+        self.call("doStep", t, lambda: self._fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h))

@@ -101,7 +101,15 @@ def plot_site(site: dict, out_dir: Path, title: str, steady_profile: dict | None
     grid = fig.add_gridspec(2, 3, height_ratios=(3, 1), hspace=0.08)
     f = arr(tf["frequency_hz"])
     ax = fig.add_subplot(grid[0, 0])
-    ax.semilogy(f[1:], arr(tf["amplitude"])[1:], lw=1)
+    # |H1| is a result only where the coherence says the surface follows the bedrock: drawn
+    # there; grey elsewhere (a 20 Hz sine's |H1| of 1e3 between 40 and 500 Hz at coherence 0.1
+    # was drawn as if it were one).
+    amp, coh = arr(tf["amplitude"])[1:], arr(tf["coherence"])[1:]
+    ax.semilogy(f[1:], amp, color="0.8", lw=0.8, label=f"coherence <= {COHERENCE_MIN} (not a result)")
+    ax.semilogy(
+        f[1:], np.where(coh > COHERENCE_MIN, amp, np.nan), "C0", lw=1.2, label=f"coherence > {COHERENCE_MIN}"
+    )
+    ax.legend(fontsize=7, loc="upper right")
     ax.set(ylabel="|H1| surface / bedrock", title="transfer function (Welch H1)")
     ax.tick_params(labelbottom=False)
     ax2 = fig.add_subplot(grid[1, 0], sharex=ax)
