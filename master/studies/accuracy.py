@@ -307,11 +307,13 @@ def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
 
     For a knob value v and a quantity q: the error of the ensemble mean, |mean_s q_s(v) -
     mean_s ref_s| / |mean_s ref_s| (ref_s: seed s's finest run of that ladder; a per-seed
-    Richardson extrapolation is too noisy to average), against the sampling uncertainty of the
-    mean itself, the 95 % CI half-width of mean_s ref_s (relative): an error below it is
-    "within sampling noise". The grain-count
-    ladder changes the packing, so its levels are independent samples: Welch's CI of the
-    difference of the ensemble means says whether a level differs from the finest at all."""
+    Richardson extrapolation is too noisy to average), reported beside the sampling
+    uncertainty of the mean itself (the 95 % CI half-width of mean_s ref_s, relative). The
+    verdict pairs by seed where the packing is the same (every knob but the grain count): the
+    CI of the per-seed differences q_s(v) - ref_s says whether the level differs from the
+    finest ("within sampling noise" when it contains 0). The grain-count ladder changes the
+    packing, so its levels are independent samples: Welch's CI of the difference of the
+    ensemble means decides there."""
     if plan.soil is None:
         raise ConfigError("accuracy --seeds needs a scene with [soil]: seeds are packing samples")
     plan = ladder_base(plan, progress)
@@ -367,12 +369,18 @@ def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
                 row = {"knob": knob, "value": v, "quantity": name, "ensemble_error": err,
                        "sampling_ci_rel": sampling, "single_sample_errors": single,
                        "mean": m_v["mean"], "ci_half_width": m_v["half_width"]}  # fmt: skip
-                if knob == "n_grains":
+                if knob == "n_grains":  # another grain count is another packing: unpaired (Welch)
                     d = difference_ci(finest, qv)
                     row["difference_resolved"] = d["resolved"]
                     noise = not d["resolved"]
                 else:
-                    noise = sampling is not None and err <= sampling
+                    # The same packing at two settings: each seed's difference from its own
+                    # finest run, with its CI over the seeds (a paired difference resolves far
+                    # smaller changes than the seed-to-seed spread of the means).
+                    pd = mean_ci([a - b for a, b in zip(qv, finest, strict=True)])
+                    resolved = pd["ci_low"] is not None and (pd["ci_low"] > 0 or pd["ci_high"] < 0)
+                    row["paired_difference"] = {**pd, "resolved": bool(resolved)}
+                    noise = not resolved
                 row["verdict"] = "within sampling noise" if noise else f"{err:.2e}"
                 rows.append(row)
     walls = [r["wall_s"] for s in per_seed.values() for r in s["table"]]
@@ -389,9 +397,10 @@ def write_seeds(result: dict, out_dir: Path) -> Path:
     n = result["seeds"]
     lines = [
         f"Each knob's error of the ensemble mean over {n} packing samples against the mean of each "
-        "seed's finest run, set against the sampling uncertainty of that mean (95 % CI half-width, "
-        "relative). n_grains: a level is within noise when Welch's CI of its difference from the "
-        "finest level contains zero.",
+        "seed's finest run. A level is within sampling noise when the 95 % CI of the per-seed "
+        "differences from the seed's own finest run contains zero (paired by seed: the same "
+        "packing at two settings); n_grains (another packing per level): when Welch's CI of the "
+        "difference of the means contains zero.",
         "",
         "| knob | value | quantities within sampling noise | largest resolved error (quantity) | "
         "median single-sample error |",

@@ -341,8 +341,11 @@ def test_accuracy_over_seeds_sets_each_error_against_the_sampling_spread(tmp_pat
         assert r["sampling_ci_rel"] == pytest.approx(half, rel=1e-9)
         if level == len(runs[0]) - 1:
             assert r["ensemble_error"] == 0.0 and r["verdict"] == "within sampling noise"
-        elif r["knob"] != "n_grains":  # an error above the spread is reported as a number
-            assert (r["verdict"] == "within sampling noise") == (r["ensemble_error"] <= half)
+        elif r["knob"] != "n_grains":  # paired by seed: the CI of the per-seed differences
+            d = [here[0] - finest[0], here[1] - finest[1]]
+            mean_d, half_d = (d[0] + d[1]) / 2, t975_1 * abs(d[0] - d[1]) / 2
+            assert r["paired_difference"]["mean"] == pytest.approx(mean_d, rel=1e-9, abs=1e-300)
+            assert (r["verdict"] == "within sampling noise") == (not abs(mean_d) > half_d)
         assert len(r["single_sample_errors"]) == 2
     md = (write_seeds(result, tmp_path / "out") / "accuracy-seeds.md").read_text()
     assert "quantities within sampling noise" in md and "| comm_step_s |" in md
