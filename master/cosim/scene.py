@@ -23,6 +23,7 @@ cores' own configs (``from_parameters``), whose messages are reported with the k
 """
 
 import dataclasses
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -215,11 +216,16 @@ def probe_signals(n_probes: int) -> tuple[str, ...]:
     return tuple(name for name, _ in PROBE_OUTPUTS if name[: name.index("_") + 1] in wanted)
 
 
-def is_soil_signal(name: str) -> bool:
-    """Whether a recorded signal comes from the soil FMU (not a frame's, not the bedrock twin's)."""
+@functools.cache
+def _soil_output_names() -> frozenset[str]:
     from soil_fmu.config import OUTPUTS, PROBE_OUTPUTS
 
-    return name in {n for n, _ in OUTPUTS + PROBE_OUTPUTS}
+    return frozenset(n for n, _ in OUTPUTS + PROBE_OUTPUTS)
+
+
+def is_soil_signal(name: str) -> bool:
+    """Whether a recorded signal comes from the soil FMU (not a frame's, not the bedrock twin's)."""
+    return name in _soil_output_names()
 
 
 def frame_outputs() -> tuple[str, ...]:
@@ -484,11 +490,17 @@ def _check_run(plan: Plan) -> tuple[str, ...]:
         soil_config = None
     _check_work(plan, soil_config)
     try:
-        bedrock = Bedrock(plan.bedrock)
-        if bedrock.kind == "record":  # the run's whole span, a fork's included: t_fork .. t_fork + duration
+        # The base motion once: the soil config has read the record already; without soil the
+        # bedrock twin reads and checks it.
+        if soil_config is not None:
+            exc = soil_config.excitation
+            t_rec, pad = (exc.record_time_s, exc.record_pad) if exc.kind == "record" else (None, True)
+        else:
+            bedrock = Bedrock(plan.bedrock)
+            t_rec, pad = (bedrock.t_rec, bedrock.pad) if bedrock.kind == "record" else (None, True)
+        if t_rec is not None:  # the run's whole span, a fork's included: t_fork .. t_fork + duration
             t_fork = 0.0 if plan.start_from is None else round(plan.start_from[1] / plan.step_s) * plan.step_s
-            check_coverage(bedrock.t_rec, t_fork + plan.n_steps * plan.step_s, "bedrock.record_file",
-                           bedrock.pad)  # fmt: skip
+            check_coverage(t_rec, t_fork + plan.n_steps * plan.step_s, "bedrock.record_file", pad)
     except ValueError as err:
         raise SceneError(str(err)) from None
     for label, params in plan.structures.items():

@@ -174,14 +174,22 @@ def checkpointed_run(tmp_path, duration_s: float, every_s: float = 0.1):
     return run_dir
 
 
+def fork_scene(tmp_path, run_a, t_s: float, old: str = "", new: str = ""):
+    """A 0.1 s scene forking ``run_a``'s soil at ``t_s`` (CKPT_SCENE with ``old`` -> ``new``)."""
+    fork = tmp_path / "fork.toml"
+    text = CKPT_SCENE.replace("duration_s = 1.0", f'duration_s = 0.1\nstart_from = "a/{run_a.name}@{t_s}"')
+    fork.write_text(text.replace(old, new) if old else text)
+    return fork
+
+
 def test_a_scene_forks_the_soil_from_a_saved_state(tmp_path):
     import numpy as np
 
     run_a = checkpointed_run(tmp_path, 0.3)
     # Another structure on the same spun-up deposit, from t = 0.2 s for 0.1 s.
-    fork = tmp_path / "fork.toml"
-    text = CKPT_SCENE.replace("duration_s = 1.0", f'duration_s = 0.1\nstart_from = "a/{run_a.name}@0.2"')
-    fork.write_text(text.replace("storey_crack_depth_ratios = 0.6", "storey_crack_depth_ratios = 0.0"))
+    fork = fork_scene(
+        tmp_path, run_a, 0.2, "storey_crack_depth_ratios = 0.6", "storey_crack_depth_ratios = 0.0"
+    )
     assert main(["run", str(fork), "--out", str(tmp_path / "a"), "--no-plots", "--quiet"]) == 0
     (run_b,) = [d for d in (tmp_path / "a").iterdir() if d.name.startswith("fork")]
     a = np.genfromtxt(run_a / "results.csv", delimiter=",", names=True)
@@ -209,9 +217,7 @@ def test_a_fork_with_other_soil_parameters_is_refused_before_it_runs(tmp_path, c
     # The saved state is of one deposit: another friction (or seed, or grain count) is not a
     # fork of it. It used to run on silently (friction) or fail later as 'unstable' (seed).
     run_a = checkpointed_run(tmp_path, 0.2)
-    fork = tmp_path / "fork.toml"
-    text = CKPT_SCENE.replace("duration_s = 1.0", f'duration_s = 0.1\nstart_from = "a/{run_a.name}@0.1"')
-    fork.write_text(text.replace("[structure]", "friction = 0.3\n[structure]"))
+    fork = fork_scene(tmp_path, run_a, 0.1, "[structure]", "friction = 0.3\n[structure]")
     assert main(["run", str(fork), "--out", str(tmp_path / "b"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert (
@@ -225,9 +231,7 @@ def test_a_fork_with_another_step_starts_at_the_time_asked_for(tmp_path):
     # Checkpoints are named by the writing run's step index: @0.1 with h = 2 ms used to pick
     # step 50 of the 1 ms run (t = 0.05 s) and list times that do not exist.
     run_a = checkpointed_run(tmp_path, 0.2)
-    fork = tmp_path / "fork.toml"
-    text = CKPT_SCENE.replace("duration_s = 1.0", f'duration_s = 0.1\nstart_from = "a/{run_a.name}@0.1"')
-    fork.write_text(text.replace("step_s = 1e-3", "step_s = 2e-3"))
+    fork = fork_scene(tmp_path, run_a, 0.1, "step_s = 1e-3", "step_s = 2e-3")
     assert main(["run", str(fork), "--out", str(tmp_path / "b"), "--no-plots", "--quiet"]) == 0
     (run_b,) = (tmp_path / "b").iterdir()
     info = json.loads((run_b / "summary.json").read_text())
