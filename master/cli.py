@@ -293,7 +293,8 @@ def cmd_fmu_env(args) -> int:
     if args.shell:
         print(shell_lines(env))
     else:
-        print("A non-Python FMI host needs this environment to run the sandframe FMUs:")
+        print("FMUs built with the shim (the default where a C compiler is present) need no environment")
+        print("in any host. Built without it, a non-Python FMI host needs this one:")
         for k, v in env.items():
             print(f"  {k}={v}")
         print('(`sandframe fmu-env --shell` prints export lines: eval "$(sandframe fmu-env --shell)")')
@@ -646,7 +647,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_reproduce)
 
-    p = sub.add_parser("fmu-env", help="the environment a non-Python FMI host needs for our FMUs")
+    p = sub.add_parser(
+        "fmu-env", help="the environment a non-Python FMI host needs for FMUs built without the shim"
+    )
     p.add_argument("--shell", action="store_true", help="print export lines")
     p.set_defaults(func=cmd_fmu_env)
 

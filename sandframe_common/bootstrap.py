@@ -74,3 +74,28 @@ def use_bundle(resources) -> Path | None:
     if str(dest) not in sys.path:
         sys.path.insert(0, str(dest))
     return dest
+
+
+def require(resources) -> None:
+    """Refuse, with what to do, when the Python running the FMU lacks a package it needs.
+
+    ``resources/requirements.txt`` lists them (numpy with numba or scipy). The host may run
+    another Python than the one that built the FMU (a Python host uses its own interpreter);
+    pythonfmu would report only ``No module named 'numpy'`` from deep in the instantiation, so
+    this names the interpreter, what it lacks and the command that installs it."""
+    import importlib.util
+
+    req = Path(resources) / "requirements.txt"
+    if not req.is_file():
+        return
+    lines = [ln.strip() for ln in req.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+    names = [ln.split(">=")[0].split("==")[0].strip() for ln in lines]
+    missing = [n for n in names if importlib.util.find_spec(n) is None]
+    if missing:
+        version = sys.version.split()[0]
+        raise ImportError(
+            f"this FMU needs {', '.join(missing)} in the Python that runs it, and that Python "
+            f"({sys.executable or 'embedded'}, Python {version}) has not got them: install them with "
+            f"`{sys.executable or 'python'} -m pip install {' '.join(lines)}`, or run the host with "
+            "the Python that built the FMU (resources/sandframe_python.cfg)"
+        )

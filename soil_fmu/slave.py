@@ -13,10 +13,11 @@ import time
 
 try:  # inside an FMU: run the packages it carries, from a stable per-user copy (warm numba cache)
     import sandframe_bootstrap
-
-    sandframe_bootstrap.use_bundle(os.path.dirname(os.path.abspath(__file__)))
 except ImportError:  # in-process or at build time: the installed packages
-    pass
+    sandframe_bootstrap = None
+if sandframe_bootstrap is not None:
+    sandframe_bootstrap.use_bundle(os.path.dirname(os.path.abspath(__file__)))
+    sandframe_bootstrap.require(os.path.dirname(os.path.abspath(__file__)))  # numpy & co., or what to do
 
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Initial

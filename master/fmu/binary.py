@@ -25,6 +25,7 @@ binary is left alone: there DllMain runs before the static destructors, in the s
 import shutil
 import struct
 import tempfile
+import time
 import zipfile
 from pathlib import Path
 
@@ -35,14 +36,24 @@ ENDBR64 = b"\xf3\x0f\x1e\xfa"
 RET = b"\xc3"
 
 
-def replace_members(fmu: Path, members: dict[str, bytes]) -> None:
-    """Rewrite the zip ``fmu`` in place with some members' bytes replaced (atomically)."""
+def replace_members(fmu: Path, members: dict[str, bytes], add: dict[str, bytes] | None = None) -> None:
+    """Rewrite the zip ``fmu`` in place with some members' bytes replaced and others added
+    (atomically; an added member already there is replaced)."""
     fmu = Path(fmu)
+    add = dict(add or {})
     with tempfile.TemporaryDirectory(dir=fmu.parent) as tmp:
         out = Path(tmp) / fmu.name
         with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
             for item in src.infolist():
-                dst.writestr(item, members.get(item.filename, src.read(item.filename)))
+                data = add.pop(item.filename, None)
+                dst.writestr(
+                    item, data if data is not None else members.get(item.filename, src.read(item.filename))
+                )
+            for name, data in add.items():
+                info = zipfile.ZipInfo(name, date_time=time.localtime()[:6])
+                info.external_attr = 0o755 << 16 if name.endswith(".so") else 0o644 << 16
+                info.compress_type = zipfile.ZIP_DEFLATED
+                dst.writestr(info, data)
         shutil.move(out, fmu)
 
 

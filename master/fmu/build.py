@@ -35,7 +35,7 @@ BUNDLED = {"frame_fmu": ("sandframe_common", "frame_fmu"), "soil_fmu": ("sandfra
 REQUIRED = {"frame_fmu": ("numpy", "scipy"), "soil_fmu": ("numpy", "numba")}
 SOIL = FmuSpec("SoilDeposit", "soil_fmu", "sandframe_soil_slave")
 SPECS = {spec.model_name: spec for spec in (FRAME, SOIL)}
-BUILD_STEPS = ("build.py", "units.py", "binary.py")
+BUILD_STEPS = ("build.py", "units.py", "binary.py", "shim.py", "shim/fmu_shim.c")
 
 
 def package_dir(package: str) -> Path:
@@ -99,10 +99,12 @@ def build_fmu(spec: FmuSpec, dest: Path | None = None, layout: dict | None = Non
     if needed not in names or "resources/pythonfmu/fmi2slave.py" not in names:
         raise SetupError(f"built {dest} lacks {needed} or the pythonfmu sources")
     from .binary import fix_exit_fault
+    from .shim import install_shim
     from .units import add_units
 
     add_units(dest)  # units the FMI way (pythonfmu 0.7 cannot declare them)
     fix_exit_fault(dest)  # pythonfmu 0.7's Linux binary frees its state twice at exit
+    install_shim(dest, spec.model_name)  # loads Python where the host has none (shim.py)
     return dest
 
 

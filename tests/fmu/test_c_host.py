@@ -1,13 +1,15 @@
 """Our FMUs in a host that is not Python: a small C program using dlopen (tests/fmu/c_host).
 
-It needs the environment `sandframe fmu-env` prints (libpython preloaded, PYTHONHOME,
-PYTHONPATH); without it the pythonfmu binary cannot resolve Python's symbols.
+It runs with an empty environment (``env -i``: no LD_PRELOAD, PYTHONHOME or PYTHONPATH, no
+HOME), as a tool started from a desktop or a scheduler would: the FMU's binary is our shim
+(master/fmu/shim.py), which loads the Python the FMU was built with. pythonfmu's own binary,
+which the shim forwards to, cannot even be loaded there (checked below).
 """
 
 import math
-import os
 import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -18,7 +20,6 @@ from fmpy import read_model_description
 
 from frame_fmu.config import FrameConfig, Storey, StructureConfig
 from frame_fmu.model import FrameModel
-from master.fmu.env import environment
 from tests.deposits import SMALL_SOIL
 
 HOST_SRC = Path(__file__).parent / "c_host" / "host.c"
@@ -57,8 +58,11 @@ def unpack(fmu, where):
     return md, so, (Path(where) / "resources").as_uri()
 
 
-def run_host(host, fmu, tmp_path, env, n_inst, params):
+def run_host(host, fmu, tmp_path, env, n_inst, params, cfg=None):
+    """Run the frame FMU in the C host; ``cfg`` replaces resources/sandframe_python.cfg."""
     md, so, uri = unpack(fmu, tmp_path / "fmu")
+    if cfg is not None:
+        (tmp_path / "fmu" / "resources" / "sandframe_python.cfg").write_text(cfg)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     args = [
         str(host),
@@ -90,11 +94,9 @@ def core(ratio):
 
 
 def test_two_instances_in_a_c_host_match_the_core(host, frame_fmu_path, tmp_path):
-    env = {**os.environ, **environment()}
-    # The project is on no path of this process: the FMU runs the packages it carries.
-    root = str(Path(__file__).resolve().parents[2])
-    assert root not in env["PYTHONPATH"].split(os.pathsep)
-    proc = run_host(host, frame_fmu_path, tmp_path, env, 2, [{}, {"storey_crack_depth_ratios": "0.6"}])
+    # An empty environment: no Python set-up at all, and the project on no path of the
+    # process (the FMU runs the packages it carries).
+    proc = run_host(host, frame_fmu_path, tmp_path, {}, 2, [{}, {"storey_crack_depth_ratios": "0.6"}])
     assert proc.returncode == 0, proc.stderr
     data = np.loadtxt(proc.stdout.splitlines(), delimiter=",")
     assert data.shape == (N, 3)
@@ -104,10 +106,58 @@ def test_two_instances_in_a_c_host_match_the_core(host, frame_fmu_path, tmp_path
     assert not np.allclose(data[:, 1], data[:, 2])  # the two instances kept their own parameters
 
 
-def test_without_the_environment_the_binary_cannot_start(host, frame_fmu_path, tmp_path):
-    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
+def test_pythonfmus_own_binary_cannot_even_load_there(host, frame_fmu_path, tmp_path):
+    """Why the shim exists: the binary it forwards to, given to the same host directly."""
+    md, so, uri = unpack(frame_fmu_path, tmp_path / "fmu")
+    inner = so.with_name(f"{md.coSimulation.modelIdentifier}_pythonfmu.so")
+    args = [str(host), str(inner), uri, md.guid, "1", "0.001", "22", "none", "32", "1"]
+    proc = subprocess.run(args, capture_output=True, text=True, env={}, timeout=60)
+    assert proc.returncode == 1 and "undefined symbol" in proc.stderr, proc.stderr
+
+
+def test_a_missing_python_is_a_fatal_message_naming_it_not_a_crash(host, frame_fmu_path, tmp_path):
+    env = {"SANDFRAME_LIBPYTHON": str(tmp_path / "no" / "libpython3.so")}
     proc = run_host(host, frame_fmu_path, tmp_path, env, 1, [{}])
-    assert proc.returncode != 0
+    assert proc.returncode == 1  # the host's own "returned NULL" exit, not a signal
+    assert "|4|" in proc.stderr  # fmi2Fatal, through the host's logger
+    assert str(tmp_path / "no" / "libpython3.so") in proc.stderr and "SANDFRAME_LIBPYTHON" in proc.stderr
+    assert "fmi2Instantiate returned NULL" in proc.stderr
+
+
+ELSEWHERE = "version=3.11\nexecutable=/nowhere/venv/bin/python\nlibpython=/nowhere/lib/libpython3.11.so.1.0\n"
+
+
+def test_where_the_building_python_is_not_the_python3_on_path_runs_it(host, frame_fmu_path, tmp_path):
+    """A receiver's machine: the FMU names a Python that is not there; an activated venv with
+    numpy and scipy (here: the one running the tests) is on PATH, nothing else is set."""
+    proc = run_host(
+        host, frame_fmu_path, tmp_path, {"PATH": str(Path(sys.executable).parent)}, 1, [{}], ELSEWHERE
+    )
+    assert proc.returncode == 0, proc.stderr
+    data = np.loadtxt(proc.stdout.splitlines(), delimiter=",")
+    np.testing.assert_allclose(data[:, 1], core(0.0), rtol=1e-12, atol=1e-18)
+
+
+def test_with_no_python_anywhere_the_message_lists_what_was_tried(host, frame_fmu_path, tmp_path):
+    cfg = ELSEWHERE.replace("3.11", "3.99")  # no libpython3.99 on the loader's path either
+    proc = run_host(host, frame_fmu_path, tmp_path, {"PATH": str(tmp_path / "empty")}, 1, [{}], cfg)
+    assert proc.returncode == 1 and "|4|" in proc.stderr
+    for tried in ("/nowhere/lib/libpython3.99.so.1.0", "libpython3.99.so.1.0", "SANDFRAME_LIBPYTHON"):
+        assert tried in proc.stderr, proc.stderr
+
+
+@pytest.mark.skipif(not Path("/usr/bin/python3").exists(), reason="no second interpreter (/usr/bin/python3)")
+def test_another_python_without_the_packages_is_told_what_to_install(host, frame_fmu_path, tmp_path):
+    """The same host told to use another interpreter (Debian's, without numpy): a message that
+    names it, what it lacks and the command, from the FMU's own check (sandframe_bootstrap)."""
+    probe = subprocess.run(["/usr/bin/python3", "-c", "import numpy"], capture_output=True)
+    lib = Path("/usr/lib/x86_64-linux-gnu/libpython3.11.so.1.0")
+    if probe.returncode == 0 or not lib.exists():
+        pytest.skip("/usr/bin/python3 has numpy, or no shared libpython")
+    env = {"SANDFRAME_LIBPYTHON": str(lib), "SANDFRAME_PYTHON": "/usr/bin/python3"}
+    proc = run_host(host, frame_fmu_path, tmp_path, env, 1, [{}])
+    assert proc.returncode == 1
+    assert "this FMU needs numpy" in proc.stderr and "/usr/bin/python3 -m pip install numpy>=" in proc.stderr
 
 
 @pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
@@ -124,9 +174,7 @@ def test_the_soil_fmu_runs_in_a_c_host_without_the_project(host, soil_fmu_path, 
     args = [str(host), str(so), uri, md.guid, str(n), repr(H), str(vr["bedrock_acceleration_input"]), "none",
             str(vr["surface_acceleration"]), "1"]  # fmt: skip
     args += [f"{kinds[types[k]]}:{vr[k]}:{v!r}" for k, v in params.items()]
-    env = {**os.environ, **environment()}
-    assert str(Path(__file__).resolve().parents[2]) not in env["PYTHONPATH"].split(os.pathsep)
-    proc = subprocess.run(args, capture_output=True, text=True, env=env, timeout=600)
+    proc = subprocess.run(args, capture_output=True, text=True, env={}, timeout=600)
     assert proc.returncode == 0, proc.stderr
     data = np.loadtxt(proc.stdout.splitlines(), delimiter=",")
     model = SoilModel(SoilConfig.from_parameters(params))

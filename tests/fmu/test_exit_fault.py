@@ -23,7 +23,7 @@ SMALL_DEPOSIT = fmpy_start_values()
 
 def _binary(fmu: Path, name: str) -> bytes:
     with zipfile.ZipFile(fmu) as zf:
-        return zf.read(f"binaries/linux64/{name}.so")
+        return zf.read(f"binaries/linux64/{name}_pythonfmu.so")  # behind our shim (shim.py)
 
 
 @pytest.mark.parametrize("name", ["SoilDeposit", "CrackedFrame"])

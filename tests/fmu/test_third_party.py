@@ -23,7 +23,6 @@ from fmpy import read_model_description
 from master.cosim.run import run_cosim
 from master.cosim.scene import plan_from_dict
 from master.cosim.ssp import export_ssp
-from master.fmu.env import environment
 from tests.deposits import SMALL_SOIL
 
 SOIL = SMALL_SOIL
@@ -64,7 +63,8 @@ def test_ecos_runs_the_exported_ssp(ours, tmp_path):
     if exe is None:
         pytest.skip("ecos not available (pip install ecospy; it needs Debian's libtbb12)")
     ssp = export_ssp(plan_from_dict(SCENE, name="tp"), tmp_path / "tp.ssp")
-    env = {**os.environ, **environment()}
+    # No `sandframe fmu-env`: the FMUs' shim loads the Python they were built with.
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
     proc = subprocess.run(
         [
             str(exe),
