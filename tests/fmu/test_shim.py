@@ -70,3 +70,63 @@ def test_without_a_c_compiler_the_build_says_so_once_and_keeps_pythonfmus_binary
     assert set(files) == {"binaries/linux64/CrackedFrame.so"}  # pythonfmu's, no shim, no cfg
     assert is_patched(files["binaries/linux64/CrackedFrame.so"])
     assert len(simulate_fmu(str(first), stop_time=0.005, output_interval=1e-3)) == 6  # a Python host
+
+
+CTYPES_HOST = r"""
+import ctypes, sys
+so, uri, guid = sys.argv[1:4]
+said = []
+P, S = ctypes.c_void_p, ctypes.c_char_p
+LOGGER = ctypes.CFUNCTYPE(None, P, S, ctypes.c_int, S, S)
+
+
+class Callbacks(ctypes.Structure):
+    _fields_ = [("logger", LOGGER), ("allocate", ctypes.c_void_p), ("free", ctypes.c_void_p),
+                ("step_finished", ctypes.c_void_p), ("env", ctypes.c_void_p)]
+
+
+@LOGGER
+def log(env, name, status, category, message):
+    said.append(message.decode())
+
+
+libc = ctypes.CDLL(None)
+cb = Callbacks(log, ctypes.cast(libc.calloc, P), ctypes.cast(libc.free, P), None, None)
+lib = ctypes.CDLL(so)
+lib.fmi2Instantiate.restype = ctypes.c_void_p
+lib.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                                ctypes.POINTER(Callbacks), ctypes.c_int, ctypes.c_int]
+comp = lib.fmi2Instantiate(b"inst", 1, guid.encode(), uri.encode(), ctypes.byref(cb), 0, int(sys.argv[4]))
+print("NULL" if comp is None else "INSTANCE")
+print("\n".join(said))
+"""
+
+
+@pytest.mark.skipif(not shutil.os.path.exists("/usr/bin/python3"), reason="no second interpreter")
+def test_a_python_host_of_another_interpreter_without_numpy_gets_a_message_not_a_crash(
+    frame_fmu_path, tmp_path
+):
+    """Debian's python3 (the runtime inside its executable, no numpy) as the host, through
+    ctypes, instantiating with loggingOn off as fmpy does: the shim finds Python running,
+    loads nothing, and the FMU says what it lacks (pythonfmu alone would say nothing)."""
+    import sys
+
+    if subprocess.run(["/usr/bin/python3", "-c", "import numpy"], capture_output=True).returncode == 0:
+        pytest.skip("/usr/bin/python3 has numpy")
+    if shutil.os.path.realpath("/usr/bin/python3") == shutil.os.path.realpath(sys.executable):
+        pytest.skip("/usr/bin/python3 is the interpreter that built the FMU")
+    from fmpy import read_model_description
+
+    with zipfile.ZipFile(frame_fmu_path) as zf:
+        zf.extractall(tmp_path / "fmu")
+    md = read_model_description(str(frame_fmu_path))
+    so = tmp_path / "fmu" / "binaries" / "linux64" / "CrackedFrame.so"
+    uri = (tmp_path / "fmu" / "resources").as_uri()
+    proc = subprocess.run(
+        ["/usr/bin/python3", "-c", CTYPES_HOST, str(so), uri, md.guid, "0"],
+        capture_output=True, text=True, env={}, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr  # the host lives on
+    assert proc.stdout.startswith("NULL"), proc.stdout
+    assert "this FMU needs numpy" in proc.stdout and "/usr/bin/python3" in proc.stdout
+    assert "Python 3." in proc.stdout

@@ -242,12 +242,82 @@ static int load(char *why, char *note) {
     return ok;
 }
 
+/* `msg` as a printf format that prints it as it is: every '%' doubled. Python hosts (fmpy)
+   print the format and never expand arguments; C hosts printf it back to one '%'. Returns a
+   malloc'ed string (NULL when out of memory). */
+static char *as_format(const char *msg) {
+    size_t n = 1;
+    for (const char *c = msg; *c; c++) n += (*c == '%') ? 2 : 1;
+    char *out = malloc(n), *o = out;
+    if (!out) return NULL;
+    for (const char *c = msg; *c; c++) {
+        if (*c == '%') *o++ = '%';
+        *o++ = *c;
+    }
+    *o = '\0';
+    return out;
+}
+
 static void say(const fmi2CallbackFunctions *cb, fmi2String instance, fmi2Status status,
                 const char *category, const char *msg) {
-    if (cb && cb->logger)
-        cb->logger(cb->componentEnvironment, instance, status, category, "%s", msg);
+    char *fmt = as_format(msg);
+    if (cb && cb->logger && fmt)
+        cb->logger(cb->componentEnvironment, instance, status, category, fmt);
     else
         fprintf(stderr, "%s: %s\n", instance ? instance : "sandframe FMU", msg);
+    free(fmt);
+}
+
+/* Each instance's callbacks as pythonfmu sees them. pythonfmu drops every message, its fatal
+   errors included, unless the host instantiates with loggingOn (fmpy's default is off), so a
+   host saw only "fmi2Instantiate failed" with no reason. The shim instantiates pythonfmu with
+   logging on and relays to the host what the host asked for: everything when its logging is
+   on, else only the non-OK statuses (warnings, discards, errors, fatal), which FMI hosts are
+   meant to see. */
+typedef struct relay_t {
+    fmi2CallbackFunctions mine; /* given to pythonfmu: componentEnvironment = this */
+    const fmi2CallbackFunctions *host;
+    int logging; /* the host's loggingOn / fmi2SetDebugLogging */
+    fmi2Component comp;
+    struct relay_t *next;
+} relay_t;
+
+static relay_t *relays = NULL; /* guarded by load_lock */
+
+static void relay_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                      fmi2String message, ...) {
+    relay_t *r = (relay_t *)env;
+    if (!r->host->logger) return;
+    if (!r->logging && (status == fmi2OK || status == fmi2Pending)) return;
+    va_list ap, copy;
+    va_start(ap, message);
+    va_copy(copy, ap);
+    int n = vsnprintf(NULL, 0, message, copy);
+    va_end(copy);
+    char *text = n >= 0 ? malloc((size_t)n + 1) : NULL;
+    if (text) {
+        vsnprintf(text, (size_t)n + 1, message, ap);
+        char *fmt = as_format(text);
+        if (fmt) r->host->logger(r->host->componentEnvironment, name, status, category, fmt);
+        free(fmt);
+        free(text);
+    }
+    va_end(ap);
+}
+
+static void relay_step_finished(fmi2ComponentEnvironment env, fmi2Status status) {
+    relay_t *r = (relay_t *)env;
+    if (r->host->stepFinished) r->host->stepFinished(r->host->componentEnvironment, status);
+}
+
+static relay_t *find_relay(fmi2Component c, int unlink) {
+    pthread_mutex_lock(&load_lock);
+    relay_t **p = &relays;
+    while (*p && (*p)->comp != c) p = &(*p)->next;
+    relay_t *r = *p;
+    if (r && unlink) *p = r->next;
+    pthread_mutex_unlock(&load_lock);
+    return r;
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -262,8 +332,28 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     if (*note) say(functions, instanceName, fmi2Warning, "logStatusWarning", note);
-    return p_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible,
-                             loggingOn);
+    relay_t *r = calloc(1, sizeof *r);
+    if (!r || !functions) {
+        free(r);
+        return p_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible,
+                                 loggingOn);
+    }
+    r->host = functions;
+    r->logging = loggingOn;
+    r->mine = (fmi2CallbackFunctions){relay_log, functions->allocateMemory, functions->freeMemory,
+                                      relay_step_finished, r};
+    fmi2Component c = p_fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &r->mine,
+                                        visible, fmi2True);
+    if (!c) {
+        free(r);
+        return NULL;
+    }
+    r->comp = c;
+    pthread_mutex_lock(&load_lock);
+    r->next = relays;
+    relays = r;
+    pthread_mutex_unlock(&load_lock);
+    return c;
 }
 
 /* Every other call: a component exists only once load() succeeded, so the pointers are set.
@@ -271,10 +361,17 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 #define GUARD(ret) if (!inner) return ret;
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
-    GUARD(fmi2Error) return p_fmi2SetDebugLogging(c, on, n, cats);
+    GUARD(fmi2Error)
+    relay_t *r = find_relay(c, 0);
+    if (!r) return p_fmi2SetDebugLogging(c, on, n, cats);
+    r->logging = on; /* pythonfmu keeps logging so that errors still reach the host */
+    return p_fmi2SetDebugLogging(c, fmi2True, n, cats);
 }
 void fmi2FreeInstance(fmi2Component c) {
-    if (inner) p_fmi2FreeInstance(c);
+    if (!inner) return;
+    relay_t *r = find_relay(c, 1);
+    p_fmi2FreeInstance(c);
+    free(r); /* after pythonfmu's last message */
 }
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol, fmi2Real start,
                                fmi2Boolean stopDefined, fmi2Real stop) {
