@@ -151,6 +151,10 @@ def _execute(plan, out_dir: Path, args, checkpoint=None, resume=None) -> int:
     ):
         if key in info:
             print(f"  {key}: {info[key]}")
+    if info.get("deposit"):
+        from master.analysis.deposit import describe_deposit
+
+        print(f"  deposit: {describe_deposit(info['deposit'])}")
     for sig, peak in info["peak"].items():
         print(f"  peak |{sig}| = {peak:.6g}" if peak is not None else f"  peak |{sig}| = (not finite)")
     if not info["complete"]:

@@ -88,7 +88,7 @@ DEFAULT_AMPLITUDE = 4e-4  # [m]
 DEFAULT_FREQUENCY_HZ = 20.0
 MAX_BASE_ACCELERATION_M_S2 = 1.0e4  # 1000 g: two orders above any recorded earthquake
 MAX_FREQUENCY_HZ = 1.0e5
-BASE_KINDS = ("displacement", "velocity", "acceleration", "record", "input", "none")
+BASE_KINDS = ("displacement", "velocity", "acceleration", "record", "white_noise", "sweep", "input", "none")
 
 
 def peak_acceleration(kind: str, amp: float, frequency_hz: float) -> float:

@@ -17,7 +17,8 @@ from sandframe_common.motion import check_input_acceleration
 from sandframe_common.records import check_coverage, record_mean_acceleration
 
 from . import kernels as K
-from .config import MAX_DEM_STEPS_PER_STEP, OUTPUTS, SoilConfig
+from .config import MAX_DEM_STEPS_PER_STEP, OUTPUTS, RECORD_KINDS, SoilConfig
+from .measure import measure_deposit
 from .packing import contact_period, deposit_key, load_or_settle
 from .system import GrainSystem, SoilInstabilityError, pair_tables
 
@@ -26,6 +27,8 @@ _MOTION = {
     "velocity": K.MOTION_HARMONIC_VELOCITY,
     "acceleration": K.MOTION_HARMONIC_ACCELERATION,
     "record": K.MOTION_CONSTANT_ACCELERATION,
+    "white_noise": K.MOTION_CONSTANT_ACCELERATION,
+    "sweep": K.MOTION_CONSTANT_ACCELERATION,
     "input": K.MOTION_CONSTANT_ACCELERATION,
     "none": K.MOTION_CONSTANT_ACCELERATION,
 }
@@ -44,6 +47,25 @@ def surface_band(pos, radius, width, thickness_m):
     np.maximum.at(highest, b, top)
     surface = float(np.mean(highest[np.isfinite(highest)]))
     return top > surface - thickness_m, surface
+
+
+def pack_json(text: str) -> str:
+    """JSON text as base64 of its zlib compression (no commas, no quotes: CSV-safe)."""
+    import base64
+    import zlib
+
+    return base64.b64encode(zlib.compress(text.encode(), 9)).decode("ascii")
+
+
+def _finite(x):
+    """``x`` with every non-finite float as None (JSON has no NaN)."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
 
 
 def auto_threads() -> int:
@@ -152,6 +174,9 @@ class SoilModel:
         self._gy, self._gy0 = np.zeros(self.n_groups), np.zeros(self.n_groups)
         K.group_means(s.vel, s.pos, self.group, self._inv_count, self._gv, self._gy0)
         self.n_surface_grains = int(counts[0])
+        # The settled state as a geotechnical engineer describes it (soil_fmu.measure; ms).
+        thickness = dep.disk_thickness_m if dep.mass_model == "disk" else d_mean
+        self.deposit_state = measure_deposit(s, len(dep.layers), self.surface_height_m, thickness)
         self._band_y0 = float(self._gy0[0])
         self.surface_band_height_m = self._band_y0
         self.probe_height_m = self._gy0[1:].copy()
@@ -183,6 +208,50 @@ class SoilModel:
     def mass_model(self) -> str:
         """'sphere' or 'disk': how grain masses were computed."""
         return self.config.deposit.mass_model
+
+    @property
+    def deposit_state_json(self) -> str:
+        """:attr:`deposit_state` as JSON (NaN as null)."""
+        import json
+
+        return json.dumps(_finite(self.deposit_state))
+
+    @property
+    def deposit_state_packed(self) -> str:
+        """The FMU's ``deposit_state`` variable: the JSON, zlib-compressed, in base64. Packed
+        because hosts write String variables into CSV unquoted (ecos does), and a JSON's commas
+        would shift every later column; the scalars are Real variables of their own."""
+        return pack_json(self.deposit_state_json)
+
+    @property
+    def packing_fraction(self) -> float:
+        """Bulk packing fraction (2D area fraction) of the settled deposit [-]."""
+        return self.deposit_state["packing_fraction"]
+
+    @property
+    def void_ratio(self) -> float:
+        """Bulk void ratio (1 - phi) / phi of the settled deposit [-]."""
+        return self.deposit_state["void_ratio"]
+
+    @property
+    def coordination_number(self) -> float:
+        """Mean contacts per grain in the bulk of the settled deposit [-]."""
+        return self.deposit_state["coordination_number"]
+
+    @property
+    def mechanical_coordination_number(self) -> float:
+        """Mean contacts per grain in the bulk, rattlers excluded [-]."""
+        return self.deposit_state["mechanical_coordination_number"]
+
+    @property
+    def rattler_fraction(self) -> float:
+        """Fraction of the bulk's grains that are rattlers [-]."""
+        return self.deposit_state["rattler_fraction"]
+
+    @property
+    def k0(self) -> float:
+        """Lateral / vertical stress ratio of the settled bulk [-]."""
+        return self.deposit_state["k0"]
 
     @property
     def deposit_height_m(self) -> float:
@@ -315,7 +384,7 @@ class SoilModel:
         kind = self.config.excitation.kind
         if kind == "input":
             s.base[2] = 0.0 if bedrock_acceleration is None else float(bedrock_acceleration)
-        elif kind == "record":
+        elif kind in RECORD_KINDS:
             check_coverage(self._rec_t, t + h, "record_file", self.config.excitation.record_pad, start_s=t)
             s.base[2] = record_mean_acceleration(self._rec_t, self._rec_a, t, t + h)
         elif kind == "none":

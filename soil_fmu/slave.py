@@ -19,7 +19,7 @@ if sandframe_bootstrap is not None:
     sandframe_bootstrap.use_bundle(os.path.dirname(os.path.abspath(__file__)))
     sandframe_bootstrap.require(os.path.dirname(os.path.abspath(__file__)))  # numpy & co., or what to do
 
-from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability, Integer, Real
+from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial
 
 from sandframe_common.fmi_slave import GuardedSlave
@@ -34,7 +34,22 @@ _LOCALS = (
     ("surface_band_height_m", Real, "settled mean height of the surface band above the base [m]",
      "surface_band_height_m"),
     ("probes_total", Integer, "layer-interface probes measured (0 unless record_probes) [-]", "n_probes"),
+    ("packing_fraction", Real, "bulk packing fraction (2D area fraction) of the settled deposit [-]",
+     "packing_fraction"),
+    ("void_ratio", Real, "bulk void ratio of the settled deposit [-]", "void_ratio"),
+    ("coordination_number", Real, "mean contacts per grain in the settled deposit's bulk [-]",
+     "coordination_number"),
+    ("mechanical_coordination_number", Real, "contacts per grain, rattlers excluded, in the bulk [-]",
+     "mechanical_coordination_number"),
+    ("rattler_fraction", Real, "fraction of the bulk's grains that are rattlers (< 2 contacts) [-]",
+     "rattler_fraction"),
+    ("k0", Real, "lateral / vertical stress ratio K0 of the settled bulk [-]", "k0"),
+    ("deposit_state", String, "the settled deposit measured: JSON (packing fraction, void ratio, "
+     "coordination, rattlers, stress profile, K0, per layer; soil_fmu.measure), zlib-compressed, "
+     "base64", "deposit_state_packed"),
 )  # fmt: skip
+_CAST = {Real: float, Integer: int, String: str}
+_ZERO = {Real: 0.0, Integer: 0, String: ""}
 _PROBE_HEIGHTS = tuple(
     (f"probe{k}_height_m", f"settled mean height of the band at layer interface {k} above the base [m]")
     for k in range(1, MAX_PROBES + 1)
@@ -77,7 +92,7 @@ class SoilDeposit(GuardedSlave):
         super().__init__(**kwargs)
         self.bedrock_acceleration_input = 0.0
         for name, kind, _, _ in _LOCALS:
-            setattr(self, name, 0.0 if kind is Real else 0)
+            setattr(self, name, _ZERO[kind])
         self.register_variable(
             Real(
                 "bedrock_acceleration_input",
@@ -108,7 +123,7 @@ class SoilDeposit(GuardedSlave):
 
         m = SoilModel(SoilConfig.from_parameters(values), progress=SettleProgress(self.instance_name))
         for name, kind, _, attr in _LOCALS:
-            setattr(self, name, (float if kind == Real else int)(getattr(m, attr)))
+            setattr(self, name, _CAST[kind](getattr(m, attr)))
         for k, height in enumerate(m.probe_height_m):
             setattr(self, _PROBE_HEIGHTS[k][0], float(height))
         self._probe_names = tuple((f"probe{k}_acceleration", f"probe{k}_displacement")

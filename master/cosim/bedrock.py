@@ -6,6 +6,7 @@ structure driven directly sees the bedrock exactly as the soil's base moves.
 
 import math
 
+from sandframe_common.broadband import BROADBAND_KINDS, RECORD_KINDS, broadband_record, check_broadband
 from sandframe_common.motion import (
     HARMONIC_KINDS,
     check_base_motion,
@@ -25,7 +26,14 @@ class Bedrock:
         self.w = 2.0 * math.pi * freq
         self.t_ramp = ramp_seconds(self.kind, int(spec.get("ramp_cycles", 0)), freq)
         rec_a = ()
-        if self.kind == "record":
+        if self.kind in BROADBAND_KINDS:  # generated exactly as the soil FMU generates it
+            band = (float(spec["band_low_hz"]), float(spec["band_high_hz"]), float(spec["signal_duration_s"]))
+            check_broadband(self.kind, self.amp, *band, prefix="bedrock.")
+            self.t_rec, self.a_rec = broadband_record(
+                self.kind, self.amp, *band, int(spec.get("noise_seed", 1))
+            )
+            rec_a = self.a_rec
+        elif self.kind == "record":
             self.t_rec, self.a_rec = read_record(
                 spec.get("record_file", ""),
                 "bedrock.record_file",
@@ -34,12 +42,12 @@ class Bedrock:
                 end_s=float(spec.get("record_end_s", 0.0)),
             )
             rec_a = self.a_rec
-        self.pad = bool(spec.get("record_pad", False))
+        self.pad = bool(spec.get("record_pad", False)) or self.kind in BROADBAND_KINDS
         check_base_motion(self.kind, self.amp, freq, rec_a, prefix="bedrock.")
 
     def mean_acceleration(self, t0: float, t1: float) -> float:
         """Mean acceleration of the base over [t0, t1] [m/s2]: what the soil base integrates."""
-        if self.kind == "record":
+        if self.kind in RECORD_KINDS:
             check_coverage(self.t_rec, t1, "bedrock.record_file", self.pad, start_s=t0)
             return record_mean_acceleration(self.t_rec, self.a_rec, t0, t1)
         return harmonic_mean_acceleration(HARMONIC_KINDS[self.kind], self.amp, self.w, t0, t1, self.t_ramp)

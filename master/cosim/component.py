@@ -204,6 +204,11 @@ class Component:
         """Integer values of the named variables."""
         return [int(v) for v in self.call("getInteger", None, lambda: self._fmu.getInteger(self.vr(names)))]
 
+    def get_string(self, names) -> list[str]:
+        """String values of the named variables."""
+        values = self.call("getString", None, lambda: self._fmu.getString(self.vr(names)))
+        return [v.decode() if isinstance(v, bytes) else str(v) for v in values]
+
     def get(self, names) -> list[float]:
         """Real values of the named variables."""
         return self.get_real(self.vr(names))

@@ -5,6 +5,7 @@ FMUs, and stepped by the same loop (master.cosim.Loop) on the same h and order: 
 with ``run_cosim`` measures what the co-simulation layer costs and changes.
 """
 
+import json
 import time
 
 from sandframe_common.errors import ConfigError
@@ -75,7 +76,7 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
 
     loop = Loop(plan, tuple(signals), progress)
     complete, message, interrupted = loop.run(soil_step if soil else None, soil_get if soil else None, frames)
-    info = {"grain_steps": soil.grain_steps} if soil else {}
+    info = {"grain_steps": soil.grain_steps, "deposit": json.loads(soil.deposit_state_json)} if soil else {}
     if soil is not None and plan.n_probes:
         info.update(
             probe_heights_m=soil.probe_height_m.tolist(), surface_band_height_m=soil.surface_band_height_m

@@ -4,12 +4,14 @@ It knows the FMUs only through FMI (:mod:`master.cosim.component`) and steps the
 loop the monolithic reference (:mod:`master.cosim.monolithic`) shares (:mod:`master.cosim.loop`).
 """
 
+import sys
 import time
 from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
 
+from master.analysis.deposit import describe_deposit, unpack_deposit
 from master.fmu.build import FRAME, SOIL, ensure_fmu, fmu_path, is_stale
 from sandframe_common.errors import ConfigError
 
@@ -67,7 +69,10 @@ def run_cosim(
                     settled_height_m=dem[2],
                     n_grains=soil.get_integer(["grains_total"])[0],
                     mass_model=plan.soil.get("mass_model", "sphere"),
+                    deposit=unpack_deposit(soil.get_string(["deposit_state"])[0]),
                 )
+                if progress:
+                    sys.stderr.write(f"deposit: {describe_deposit(info['deposit'])}\n")
                 if plan.n_probes:  # where the depth profile's points are
                     heights = [f"probe{k}_height_m" for k in range(1, plan.n_probes + 1)]
                     info["probe_heights_m"] = soil.get(heights)

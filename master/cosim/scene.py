@@ -29,6 +29,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from sandframe_common.broadband import RECORD_KINDS
 from sandframe_common.errors import ConfigError
 from sandframe_common.motion import DEFAULT_AMPLITUDE, DEFAULT_FREQUENCY_HZ
 from sandframe_common.params import did_you_mean
@@ -94,7 +95,7 @@ SCHEMA = {
         "max_grain_steps": _num(1.0),
     },
     "bedrock": {
-        "kind": _choice("displacement", "velocity", "acceleration", "record"),
+        "kind": _choice("displacement", "velocity", "acceleration", "record", "white_noise", "sweep"),
         "amplitude": _num(),
         "frequency_hz": POS,
         "ramp_cycles": _num(0, 1000, integer=True),
@@ -103,6 +104,10 @@ SCHEMA = {
         "record_start_s": NONNEG,
         "record_end_s": NONNEG,
         "record_pad": _boolean,
+        "band_low_hz": POS,
+        "band_high_hz": POS,
+        "noise_seed": _num(0, integer=True),
+        "signal_duration_s": POS,
     },
     "soil": None,  # from soil_fmu.config.PARAMETERS (see core_tables)
     "structure": None,  # from frame_fmu.config.PARAMETERS
@@ -119,8 +124,12 @@ SCHEMA = {
 # Scene keys that the scene sets itself (from [bedrock]), not the user in [soil].
 _SOIL_FROM_BEDROCK = (
     "excitation_kind", "amplitude", "frequency_hz", "ramp_cycles", "record_file", "record_scale",
-    "record_start_s", "record_end_s", "record_pad",
+    "record_start_s", "record_end_s", "record_pad", "band_low_hz", "band_high_hz", "noise_seed",
+    "signal_duration_s",
 )  # fmt: skip
+# A broadband kind's amplitude is an acceleration (white noise: RMS, sweep: peak) [m/s2]; these
+# defaults stay well below g, so that no grain lifts off (a small-strain test).
+BROADBAND_AMPLITUDE_M_S2 = {"white_noise": 0.5, "sweep": 1.0}
 
 
 def core_tables():
@@ -352,7 +361,17 @@ def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None
     f: dict = {"name": name, **run}
     if start_from is not None:
         f["start_from"] = _parse_start_from(start_from, base_dir)
-    bedrock = {**_default_bedrock(), **_check_table("bedrock", data.get("bedrock", {}), SCHEMA["bedrock"])}
+    given = _check_table("bedrock", data.get("bedrock", {}), SCHEMA["bedrock"])
+    bedrock = {**_default_bedrock(), **given}
+    if bedrock["kind"] in BROADBAND_AMPLITUDE_M_S2:
+        bedrock.setdefault("band_low_hz", 5.0)
+        bedrock.setdefault("band_high_hz", 100.0)
+        if "amplitude" not in given:
+            bedrock["amplitude"] = BROADBAND_AMPLITUDE_M_S2[bedrock["kind"]]
+        if "signal_duration_s" not in given:  # the whole run, from its start
+            duration = f.get("duration_s", Plan.__dataclass_fields__["duration_s"].default)
+            offset = f["start_from"][1] if f.get("start_from") else 0.0
+            bedrock["signal_duration_s"] = float(duration) + float(offset)
     if bedrock.get("kind") == "record" and not bedrock.get("record_file"):
         raise SceneError("bedrock.record_file is missing: expected a file path for kind = 'record'")
     rec = bedrock.get("record_file")
@@ -494,10 +513,10 @@ def _check_run(plan: Plan) -> tuple[str, ...]:
         # bedrock twin reads and checks it.
         if soil_config is not None:
             exc = soil_config.excitation
-            t_rec, pad = (exc.record_time_s, exc.record_pad) if exc.kind == "record" else (None, True)
+            t_rec, pad = (exc.record_time_s, exc.record_pad) if exc.kind in RECORD_KINDS else (None, True)
         else:
             bedrock = Bedrock(plan.bedrock)
-            t_rec, pad = (bedrock.t_rec, bedrock.pad) if bedrock.kind == "record" else (None, True)
+            t_rec, pad = (bedrock.t_rec, bedrock.pad) if bedrock.kind in RECORD_KINDS else (None, True)
         if t_rec is not None:  # the run's whole span, a fork's included: t_fork .. t_fork + duration
             t_fork = 0.0 if plan.start_from is None else round(plan.start_from[1] / plan.step_s) * plan.step_s
             check_coverage(t_rec, t_fork + plan.n_steps * plan.step_s, "bedrock.record_file", pad)

@@ -33,6 +33,11 @@ def plot_run(result, out_dir: Path, summary: dict | None = None) -> list[Path]:
     plt = _plt()
     t, sig = result.time_s, result.signals
     files = []
+    deposit = result.info.get("deposit")
+    if deposit and deposit.get("stress_profile"):
+        files.append(
+            plot_deposit(deposit, out_dir / "deposit.png", f"{result.plan.name}: the settled deposit")
+        )
     if "bedrock_acceleration" in sig and "surface_acceleration" in sig:
         fig, ax = plt.subplots(figsize=(8, 3.5))
         ax.plot(t, sig["surface_acceleration"], lw=0.8, label="surface (accelerogram 2)")
@@ -84,6 +89,48 @@ def plot_run(result, out_dir: Path, summary: dict | None = None) -> list[Path]:
         save(fig, files[-1], 120)
         plt.close(fig)
     return files
+
+
+def plot_deposit(state: dict, path: Path, title: str) -> Path:
+    """The settled deposit against height: packing fraction per slab (bulk window shaded), and
+    the vertical and horizontal stress against the overburden (soil_fmu.measure's record)."""
+    plt = _plt()
+    prof = state["stress_profile"]
+    y = 0.5 * (np.array(prof["slab_bottom_m"]) + np.array(prof["slab_top_m"]))
+
+    def col(key):
+        return np.array([np.nan if v is None else v for v in prof[key]], dtype=float)
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 4.5), sharey=True)
+    a1.plot(col("packing_fraction"), y, "o-", ms=3, lw=0.8)
+    lo, hi = state["window_m"]
+    for ax in (a1, a2):
+        ax.axhspan(lo, hi, color="0.92", zorder=0)
+    phi = state.get("packing_fraction")
+    if phi is not None:
+        a1.axvline(phi, color="k", lw=0.6, ls="--", label=f"bulk {phi:.3f}")
+        a1.legend(loc="lower left")
+    a1.set(xlabel="packing fraction (2D) [-]", ylabel="height above the base [m]",
+           title="density (grey: bulk window)")  # fmt: skip
+    a2.plot(col("sigma_v_kpa"), y, "o-", ms=3, lw=0.8, label="sigma_v (contacts)")
+    a2.plot(col("overburden_kpa"), y, "k--", lw=0.8, label="overburden (weight above)")
+    a2.plot(
+        col("sigma_h_kpa"),
+        y,
+        "s-",
+        ms=3,
+        lw=0.8,
+        label=f"sigma_h (K0 = {state.get('k0') or float('nan'):.2f})",
+    )
+    a2.set(
+        xlabel=f"stress [kPa] (column {prof['thickness_m']:.3g} m thick)", title="stress against overburden"
+    )
+    a2.legend(loc="upper right")
+    fig.suptitle(title)
+    fig.tight_layout()
+    save(fig, path, 110)
+    plt.close(fig)
+    return path
 
 
 def plot_site(site: dict, out_dir: Path, title: str, steady_profile: dict | None = None) -> list[Path]:

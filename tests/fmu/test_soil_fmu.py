@@ -87,3 +87,24 @@ def test_too_many_layers_for_the_probe_outputs_fails_initialisation_by_name(soil
     with pytest.raises(FmuStepError, match=r"record_probes = true with n_layers = 11 .* n_layers <= 10"):
         with Component(soil_fmu_path, "many", {**PARAMS, "n_layers": 11, "record_probes": True}):
             pass
+
+
+def test_the_fmu_reports_the_settled_deposit_as_the_core_measures_it(soil_fmu_path):
+    from master.analysis.deposit import unpack_deposit
+    from master.cosim.run import run_cosim
+    from master.cosim.scene import plan_from_dict
+
+    with Component(soil_fmu_path, "soil", PARAMS) as comp:
+        packed = comp.get_string(["deposit_state"])[0]
+        state = unpack_deposit(packed)
+        assert "," not in packed and '"' not in packed  # CSV-safe for hosts that log Strings unquoted
+        scalars = comp.get(["packing_fraction", "void_ratio", "coordination_number"])
+    core = SoilModel(core_config()).deposit_state
+    assert state["packing_fraction"] == pytest.approx(core["packing_fraction"], rel=1e-12)
+    assert scalars == pytest.approx(
+        [core["packing_fraction"], core["void_ratio"], core["coordination_number"]]
+    )
+    assert state["stress_profile"]["sigma_v_kpa"] == pytest.approx(core["stress_profile"]["sigma_v_kpa"])
+    # and a run carries it into its summary (master.output.rundir.summary takes result.info)
+    res = run_cosim(plan_from_dict({"run": {"duration_s": 0.002, "step_s": 1e-3}, "soil": PARAMS}, name="d"))
+    assert res.info["deposit"]["packing_fraction"] == pytest.approx(core["packing_fraction"], rel=1e-12)
