@@ -398,6 +398,32 @@ def cmd_study(args) -> int:
     return 0 if stats["complete"] else 1
 
 
+def cmd_deposit(args) -> int:
+    """`sandframe deposit SCENE`: the deposit's small-strain properties, identified as on a shaking table."""
+    import time
+
+    from master.cosim import scene as scenes
+    from master.studies.deposit import identify_deposit, summary_lines
+
+    plan = scenes.load(args.scene)
+    out = (
+        Path(args.out) if args.out else Path("runs") / f"deposit-{plan.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    )
+    if args.band_low >= args.band_high:
+        raise ConfigError(
+            f"--band-low = {args.band_low:g} Hz is not allowed: expected below "
+            f"--band-high = {args.band_high:g} Hz"
+        )
+    result = identify_deposit(
+        plan, out, duration_s=args.duration, rms_m_s2=args.rms, band=(args.band_low, args.band_high),
+        resolution_hz=args.resolution, seed=args.noise_seed, progress=not args.quiet,
+    )  # fmt: skip
+    print(f"wrote {out / 'deposit.json'} and {out / 'deposit.png'}")
+    for line in summary_lines(result):
+        print(line)
+    return 0
+
+
 def cmd_report(args) -> int:
     """`sandframe report RUN_DIR`: a finished run's site response computed again from its files."""
     from master.analysis.site import COHERENCE_MIN, PEAK_KEY
@@ -589,6 +615,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=cmd_study)
+
+    p = sub.add_parser(
+        "deposit", help="a scene's deposit identified on a virtual shaking table: f1..f3, damping, v_p, M"
+    )
+    p.add_argument("scene", help="a scene with [soil] (name or file): its deposit is tested")
+    p.add_argument("--duration", type=positive, default=8.0, help="white-noise test length [s] (default 8)")
+    p.add_argument(
+        "--rms", type=positive, default=0.05, help="white-noise RMS base acceleration [m/s2] (0.05)"
+    )
+    p.add_argument("--band-low", type=positive, default=2.0, help="lowest frequency of the noise [Hz] (2)")
+    p.add_argument(
+        "--band-high", type=positive, default=200.0, help="highest frequency of the noise [Hz] (200)"
+    )
+    p.add_argument("--resolution", type=positive, default=1.0, help="frequency resolution of H1 [Hz] (1)")
+    p.add_argument("--noise-seed", type=count(0), default=1, help="seed of the white noise (1)")
+    p.add_argument("--out", help="output folder (default runs/deposit-SCENE-TIME)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=cmd_deposit)
 
     p = sub.add_parser("report", help="site-response outputs of a finished run, recomputed from its files")
     p.add_argument("run_dir")

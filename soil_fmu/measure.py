@@ -23,7 +23,9 @@ From one settled state (positions, radii, contact network, spring history) this 
   ``thickness_m`` thick: the disk thickness for ``mass_model = 'disk'``, one mean diameter for
   'sphere' (a monolayer of spheres);
 - **K0** = sigma_xx / sigma_yy summed over the bulk window's slabs (the lateral confinement the
-  settling left), and the settled height of each layer (its highest grain top above the base).
+  settling left), and the settled height of each layer (its highest grain top above the base);
+- the **bulk density** of each window: the grains' mass inside it, each grain in proportion to
+  its clipped area, over the window's volume (the column ``thickness_m`` thick).
 
 Forces are the static ones: f_n = k_n overlap (no dashpot: the deposit is at rest) and the
 tangential spring k_s s of the stored history, as the contact law has them.
@@ -140,9 +142,12 @@ def measure_deposit(
     def describe(window, sel):
         phi = packing_fraction(y, r, width, *window)
         n_sel = int(np.sum(sel))
+        share = clipped_area(y, r, *window) / (math.pi * r * r)  # each grain's part in the window
+        volume = width * (window[1] - window[0]) * thickness_m
         return {
             "window_m": [float(window[0]), float(window[1])],
             "packing_fraction": phi,
+            "bulk_density_kg_m3": float(np.sum(s.mass * share) / volume) if volume > 0 else float("nan"),
             "void_ratio": (1.0 - phi) / phi if phi > 0 else float("nan"),
             "coordination_number": float(np.mean(z_all[sel])) if n_sel else float("nan"),
             "grains": n_sel,

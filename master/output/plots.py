@@ -49,20 +49,26 @@ def plot_run(result, out_dir: Path, summary: dict | None = None) -> list[Path]:
         save(fig, files[-1], 120)
         plt.close(fig)
         h = np.mean(np.diff(t))
-        f, ratio = fourier_ratio(t, sig["surface_acceleration"], sig["bedrock_acceleration"])
-        fig, ax = plt.subplots(figsize=(8, 3.5))
-        keep = (f > 0) & (f < 0.5 / h)
-        ax.semilogy(f[keep], ratio[keep], lw=0.8)
-        ax.set(
-            xlabel="frequency [Hz]",
-            ylabel="|A_surface / A_bedrock|",
-            title="Fourier amplification",
-            xlim=(0, min(200.0, 0.5 / h)),
+        # a base at rest has no amplification (no plot: a log axis with nothing on it cannot be
+        # drawn); a bin where the base holds nothing has no ratio (not drawn)
+        moving = bool(np.any(sig["bedrock_acceleration"] != 0))
+        f, ratio = (
+            fourier_ratio(t, sig["surface_acceleration"], sig["bedrock_acceleration"]) if moving else ([], [])
         )
-        fig.tight_layout()
-        files.append(out_dir / "amplification.png")
-        save(fig, files[-1], 120)
-        plt.close(fig)
+        keep = (f > 0) & (f < 0.5 / h) & np.isfinite(ratio) & (ratio > 0) if moving else np.zeros(0, bool)
+        if keep.any():
+            fig, ax = plt.subplots(figsize=(8, 3.5))
+            ax.semilogy(f[keep], ratio[keep], lw=0.8)
+            ax.set(
+                xlabel="frequency [Hz]",
+                ylabel="|A_surface / A_bedrock|",
+                title="Fourier amplification",
+                xlim=(0, min(200.0, 0.5 / h)),
+            )
+            fig.tight_layout()
+            files.append(out_dir / "amplification.png")
+            save(fig, files[-1], 120)
+            plt.close(fig)
         site = (summary or {}).get("site_response")
         if site is not None:
             steady = ((summary or {}).get("steady") or {}).get("depth_profile")
@@ -127,6 +133,66 @@ def plot_deposit(state: dict, path: Path, title: str) -> Path:
     )
     a2.legend(loc="upper right")
     fig.suptitle(title)
+    fig.tight_layout()
+    save(fig, path, 110)
+    plt.close(fig)
+    return path
+
+
+def plot_column_identification(result: dict, path: Path) -> Path:
+    """deposit.png of `sandframe deposit`: the DEM's |H1| (grey where the coherence does not
+    pass the threshold) with the fitted uniform and the layered continuum columns and the
+    resonances found; the coherence below; the pulse's arrival times against height."""
+    from master.analysis.column import continuum_transfer
+
+    plt = _plt()
+    tf = result["transfer_function"]
+    f = np.asarray(tf["frequency_hz"], dtype=float)
+    amp = np.array([np.nan if v is None else v for v in tf["amplitude"]], dtype=float)
+    coh = np.array([np.nan if v is None else v for v in tf["coherence"]], dtype=float)
+    ident = result["identification"]
+    fig = plt.figure(figsize=(12, 5))
+    grid = fig.add_gridspec(3, 2, width_ratios=(2.2, 1))
+    ax, axc, axp = fig.add_subplot(grid[:2, 0]), fig.add_subplot(grid[2, 0]), fig.add_subplot(grid[:, 1])
+    ok = coh > COHERENCE_MIN
+    ax.semilogy(
+        f[1:], amp[1:], color="0.75", lw=0.8, label=f"DEM |H1|, coherence <= {COHERENCE_MIN} (not a result)"
+    )
+    ax.semilogy(f[1:], np.where(ok, amp, np.nan)[1:], lw=1.0, label="DEM |H1|")
+    fit = ident.get("continuum_fit") or {}
+    if fit.get("v_p_m_s"):
+        model = np.abs(
+            continuum_transfer(f[1:], [(ident["height_m"], fit["v_p_m_s"], fit["damping_ratio"], 1.0)])
+        )
+        ax.semilogy(f[1:], model, "k--", lw=0.9, label=f"uniform continuum: v_p {fit['v_p_m_s']:.0f} m/s, "
+                    f"zeta {fit['damping_ratio']:.3f} ({fit['rms_log10_ratio']:.2f} dec. RMS)")  # fmt: skip
+    lay = result.get("layered_continuum")
+    if lay:
+        layers = [(x["thickness_m"], x["v_p_m_s"], x["damping_ratio"], 1.0) for x in lay["layers_top_down"]]
+        ax.semilogy(f[1:], np.abs(continuum_transfer(f[1:], layers)), ":", color="tab:red", lw=1.0,
+                    label=f"layered continuum (pulse) ({lay['rms_log10_ratio']:.2f} dec. RMS)")  # fmt: skip
+    for k, r in enumerate(ident.get("resonances", []), start=1):
+        ax.annotate(f"f{k} {r['frequency_hz']:.1f} Hz", (r["frequency_hz"], r["amplitude"]),
+                    textcoords="offset points", xytext=(4, 6), fontsize=8)  # fmt: skip
+    band = result["white_noise"]["band_hz"]
+    ax.set(ylabel="|surface / base|", title=f"{result['scene']}: white-noise test",
+           xlim=(0, min(f[-1], 1.2 * band[1])))  # fmt: skip
+    ax.legend(fontsize=7, loc="upper right")
+    axc.plot(f, coh, lw=0.8, color="tab:orange")
+    axc.axhline(COHERENCE_MIN, color="0.5", lw=0.6, ls="--")
+    axc.set(xlabel="frequency [Hz]", ylabel="coherence", ylim=(0, 1.05), xlim=ax.get_xlim())
+    pulse = result.get("pulse")
+    if pulse:
+        h = [p["height_m"] for p in pulse["points"]]
+        t = [1e3 * p["arrival_s"] for p in pulse["points"]]
+        axp.plot(t, h, "o", label="delay behind the base (cross-correlation)")
+        tt = np.linspace(min(t), max(t), 10)
+        axp.plot(tt, pulse["intercept_m"] + pulse["v_p_m_s"] * tt / 1e3, "k--", lw=0.8,
+                 label=f"slope v_p = {pulse['v_p_m_s']:.0f} m/s")  # fmt: skip
+        axp.set(xlabel="travel time [ms]", ylabel="height above the base [m]", title="pulse travel time")
+        axp.legend(fontsize=8)
+    else:
+        axp.axis("off")
     fig.tight_layout()
     save(fig, path, 110)
     plt.close(fig)

@@ -6,9 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
+from master.analysis.column import resonance_summary
 from master.analysis.signals import peak, rms, unit_of
 from master.analysis.site import MIN_SAMPLES, depth_profile, site_response, steady_from, window_metrics
 from sandframe_common.atomic import atomic_write
+from sandframe_common.broadband import BROADBAND_KINDS, taper_s
 from sandframe_common.errors import ConfigError
 from sandframe_common.motion import ramp_seconds
 
@@ -89,13 +91,14 @@ def start_and_steady(result) -> dict:
     b = result.plan.bedrock
     kind, cycles = b["kind"], int(b.get("ramp_cycles", 0))
     t_ramp = ramp_seconds(kind, cycles, float(b["frequency_hz"]))
-    out = {
-        "bedrock_start": (
-            "record" if kind == "record"
-            else f"cosine ramp over {cycles} cycles ({t_ramp:.4g} s)" if cycles
-            else "impulsive (the paper's closed form at t = 0)"
-        )
-    }  # fmt: skip
+    if kind in BROADBAND_KINDS:
+        taper = taper_s(float(b["signal_duration_s"]), float(b["band_low_hz"]))
+        start = f"{kind.replace('_', ' ')} from rest (cosine taper over {taper:.4g} s)"
+    else:
+        start = ("record" if kind == "record"
+                 else f"cosine ramp over {cycles} cycles ({t_ramp:.4g} s)" if cycles
+                 else "impulsive (the paper's closed form at t = 0)")  # fmt: skip
+    out = {"bedrock_start": start}
     t, sig = result.time_s, result.signals
     given = result.plan.analysis.get("steady_from_s")
     if t.size < 2 or not all(np.isfinite(v).all() for v in sig.values()):
@@ -105,7 +108,12 @@ def start_and_steady(result) -> dict:
         if given < t_ramp:
             how["note"] = f"the window starts inside the bedrock ramp ({t_ramp:.4g} s)"
             how["within_ramp"] = True
-    elif "surface_acceleration" in sig and "bedrock_acceleration" in sig and t.size >= 32:
+    elif (
+        "surface_acceleration" in sig
+        and "bedrock_acceleration" in sig
+        and t.size >= 32
+        and np.any(sig["bedrock_acceleration"] != 0)
+    ):
         how = steady_from(t, sig["surface_acceleration"], sig["bedrock_acceleration"], t_ramp)
         how["source"] = "ramp + 3 / (2 pi f1 zeta1), f1 and zeta1 from this run's transfer function"
     else:
@@ -123,13 +131,15 @@ def start_and_steady(result) -> dict:
 def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = None) -> dict | None:
     """Transfer function, response spectra and Arias intensity of a run with soil, and its
     depth profile where ``geometry`` (the run's info: probe heights) says it measured one;
-    None when the run has no surface and bedrock record, or one too short or not finite."""
+    None when the run has no surface and bedrock record, or one too short or not finite, or
+    the bedrock never moved."""
     s, b = signals.get("surface_acceleration"), signals.get("bedrock_acceleration")
     if (
         s is None
         or b is None
         or len(t_s) < MIN_SAMPLES
         or not (np.isfinite(s).all() and np.isfinite(b).all())
+        or not np.any(b != 0)  # a base at rest: no site response to speak of
     ):
         return None
     site = site_response(
@@ -140,6 +150,7 @@ def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = Non
     ) else None  # fmt: skip
     if profile is not None:
         site["depth_profile"] = profile
+    site["resonances"] = resonance_summary(t_s, s, b)
     return site
 
 

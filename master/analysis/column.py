@@ -1,0 +1,266 @@
+"""A soil column identified as a shaking table identifies it, and its continuum counterpart.
+
+**The continuum.** A 1D viscoelastic column on a rigid base with a free top, vertical (P)
+waves: each layer has a thickness h, a P-wave velocity v, a damping ratio zeta and a density
+rho; its complex constrained modulus is M* = rho v^2 (1 + 2 i zeta) (Kramer's hysteretic
+damping) and k* = omega sqrt(rho / M*). From the free top (u = 1, stress 0) a layer's
+transfer matrix carries (u, sigma) down by h:
+
+    u(h) = u cos(k* h) + sigma sin(k* h) / (M* k*),   sigma(h) = -u M* k* sin(k* h) + sigma cos(k* h)
+
+and the surface/base transfer function is 1 / u(base). One layer: 1 / cos(k* H), resonances
+at f_n = (2 n - 1) v / (4 H), so f1 = v / (4 H), f2 / f1 = 3, and the peak of |H| at f1 is
+about 2 / (pi zeta) (Kramer 1996, eq. 7.24).
+
+**The identification** (:func:`identify_column`), from a white-noise test's H1 and coherence:
+the resonances in order (local maxima of |H1| standing out of the curve where the coherence
+is above the threshold, refined by a parabola through the log amplitude), each with its
+amplitude, coherence and a half-power damping estimate where the frequency grid resolves the
+half-power band (at least 3 bins across it; else None, and said); v_p = 4 H f1; then the
+uniform continuum (v, zeta) fitted to log |H1| over the coherent band by least squares,
+weighted by the coherence, which gives the damping even when the half-power band is not
+resolved; the agreement of the fitted continuum with the DEM as the RMS of log10 of their
+ratio over the coherent band; and f2 / f1 against the continuum's 3.
+"""
+
+import math
+
+import numpy as np
+
+from .site import COHERENCE_MIN, transfer_function
+
+PEAK_PROMINENCE = 2.0  # a resonance at least doubles |H1| over the valleys beside it
+HALF_POWER_MIN_BINS = 6.0  # narrower half-power bands are the Welch window's, not the column's
+
+
+def continuum_transfer(f_hz, layers) -> np.ndarray:
+    """Surface/base acceleration transfer function of a layered viscoelastic column (complex).
+
+    ``layers``: (thickness [m], v_p [m/s], damping ratio [-], density [kg/m3]) from the top
+    down; the base is rigid, the top free."""
+    w = 2.0 * math.pi * np.asarray(f_hz, dtype=float)
+    u = np.ones_like(w, dtype=complex)
+    s = np.zeros_like(w, dtype=complex)
+    for h, v, zeta, rho in layers:
+        m = rho * v * v * (1.0 + 2.0j * zeta)
+        k = w * np.sqrt(rho / m)
+        c, sn = np.cos(k * h), np.sin(k * h)
+        mk = m * k
+        with np.errstate(invalid="ignore", divide="ignore"):
+            shift = np.where(np.abs(mk) > 0, sn / np.where(mk == 0, 1.0, mk), h / m)
+        u, s = u * c + s * shift, -u * mk * sn + s * c
+    return 1.0 / u
+
+
+def _refine(f, amp, k) -> float:
+    """Peak frequency by a parabola through log |H| at bins k-1, k, k+1."""
+    if 0 < k < f.size - 1 and min(amp[k - 1], amp[k], amp[k + 1]) > 0:
+        a, b, c = np.log(amp[k - 1]), np.log(amp[k]), np.log(amp[k + 1])
+        den = a - 2 * b + c
+        if den < 0:
+            return float(f[k] + 0.5 * (a - c) / den * (f[1] - f[0]))
+    return float(f[k])
+
+
+def _half_power_damping(f, amp, k) -> float | None:
+    """zeta = (f_b - f_a) / (2 f_n) from the half-power points, interpolated; None when the
+    half-power band is narrower than HALF_POWER_MIN_BINS bins or leaves the grid: Welch's Hann
+    window alone widens a sharp peak to about 3.4 bins at half power (measured: a column with
+    zeta = 0.001, true band 0.2 bins, read as 3.4), and the widths add about in quadrature, so
+    below 6 bins the width is more the window's than the column's."""
+    half = amp[k] / math.sqrt(2.0)
+    lo = k
+    while lo > 0 and amp[lo] > half:
+        lo -= 1
+    hi = k
+    while hi < amp.size - 1 and amp[hi] > half:
+        hi += 1
+    if amp[lo] > half or amp[hi] > half:
+        return None
+    fa = np.interp(half, [amp[lo], amp[lo + 1]], [f[lo], f[lo + 1]])
+    fb = np.interp(half, [amp[hi], amp[hi - 1]], [f[hi], f[hi - 1]])
+    if fb - fa < HALF_POWER_MIN_BINS * (f[1] - f[0]):
+        return None
+    return float((fb - fa) / (2.0 * f[k]))
+
+
+def resonances(f_hz, amplitude, coherence, n_max: int = 3, coherence_min: float = COHERENCE_MIN,
+               f_max: float | None = None) -> list:  # fmt: skip
+    """The transfer function's resonances in order of frequency (see the module docstring).
+
+    A peak counts where |H1| stands at least a factor PEAK_PROMINENCE above the higher of the
+    minima on either side (a resonance, not Welch scatter: on a granular column driven at
+    0.5 m/s2 a shoulder of f1 rose 1.5x above its valley) and lies in the coherent band: the coherence
+    passes ``coherence_min`` within 4 bins of it. Its own coherence (the best of the peak bin
+    and its neighbours) may not: Welch's leakage at a coarse resolution lowers the coherence at
+    a sharp peak first. Such a peak is kept in its place, marked ``coherent: False``, so that
+    the order f1, f2, f3 stays true (skipping it would call f2 the first resonance)."""
+    from scipy import signal
+
+    f, amp, coh = (np.asarray(x, dtype=float) for x in (f_hz, amplitude, coherence))
+    log_amp = np.log(np.maximum(amp, 1e-300))
+    peaks, _ = signal.find_peaks(log_amp, prominence=math.log(PEAK_PROMINENCE))
+    out = []
+    df = float(f[1] - f[0])
+    for k in peaks:
+        if f[k] <= 0 or (f_max is not None and f[k] > f_max):
+            continue
+        if float(coh[max(k - 4, 0) : k + 5].max()) <= coherence_min:
+            continue  # outside the coherent band: noise, not the column
+        near = float(coh[max(k - 1, 0) : k + 2].max())
+        zeta = _half_power_damping(f, amp, k)
+        out.append(
+            {
+                "frequency_hz": _refine(f, amp, int(k)),
+                "amplitude": float(amp[k]),
+                "coherence": near,
+                "coherent": near > coherence_min,
+                "damping_ratio_half_power": zeta,
+                "half_power_resolved": zeta is not None,
+            }
+        )
+        if len(out) == n_max:
+            break
+    for r in out:
+        r["resolution_hz"] = df
+    return out
+
+
+def fit_uniform(f_hz, amplitude, coherence, height_m: float, density: float, v0: float, zeta0: float,
+                coherence_min: float = COHERENCE_MIN, f_max: float | None = None) -> dict:  # fmt: skip
+    """(v_p, zeta) of the uniform continuum column whose |H| best matches ``amplitude`` in the
+    log, over the bins where the coherence passes ``coherence_min`` (up to ``f_max``),
+    weighted by the coherence. Starts from (v0, zeta0)."""
+    from scipy.optimize import least_squares
+
+    f, amp, coh = (np.asarray(x, dtype=float) for x in (f_hz, amplitude, coherence))
+    use = (coh > coherence_min) & (f > 0) & (amp > 0)
+    if f_max is not None:
+        use &= f <= f_max
+    if use.sum() < 4:
+        return {"v_p_m_s": None, "damping_ratio": None, "bins": int(use.sum())}
+    fw, aw, ww = f[use], np.log(amp[use]), np.sqrt(coh[use])
+
+    def residual(p):
+        v, zeta = p
+        model = np.abs(continuum_transfer(fw, [(height_m, v, zeta, density)]))
+        return ww * (np.log(model) - aw)
+
+    best = None
+    for z in (zeta0, 0.02, 0.1):  # the damping's basin is wide but not convex in log |H|
+        sol = least_squares(residual, [v0, z], bounds=([0.3 * v0, 1e-4], [3.0 * v0, 0.5]), x_scale=[v0, 0.05])
+        if best is None or sol.cost < best.cost:
+            best = sol
+    v, zeta = best.x
+    model = np.abs(continuum_transfer(fw, [(height_m, v, zeta, density)]))
+    return {
+        "v_p_m_s": float(v),
+        "damping_ratio": float(zeta),
+        "bins": int(use.sum()),
+        "rms_log10_ratio": float(np.sqrt(np.mean((np.log10(model) - np.log10(amp[use])) ** 2))),
+    }
+
+
+def identify_column(f_hz, amplitude, coherence, height_m: float, density: float,
+                    coherence_min: float = COHERENCE_MIN, f_max: float | None = None) -> dict:  # fmt: skip
+    """The column's small-strain properties from its H1 and coherence (module docstring)."""
+    found = resonances(f_hz, amplitude, coherence, coherence_min=coherence_min, f_max=f_max)
+    out = {"resonances": found, "height_m": height_m, "density_kg_m3": density}
+    if not found:
+        out["note"] = (
+            f"no resonance where the coherence passes {coherence_min}: a longer record, a stronger or "
+            "wider-band input, or a coarser resolution"
+        )
+        return out
+    f1 = found[0]["frequency_hz"]
+    v_4h = 4.0 * height_m * f1
+    zeta0 = found[0]["damping_ratio_half_power"] or 0.05
+    fit = fit_uniform(f_hz, amplitude, coherence, height_m, density, v_4h, zeta0, coherence_min, f_max)
+    out.update(
+        f1_hz=f1,
+        v_p_from_4Hf1_m_s=v_4h,
+        constrained_modulus_from_4Hf1_pa=density * v_4h**2,
+        continuum_fit=fit,
+        f2_over_f1=(found[1]["frequency_hz"] / f1) if len(found) > 1 else None,
+        f2_over_f1_continuum=3.0,
+    )
+    notes = []
+    if not found[0]["coherent"]:
+        notes.append(
+            f"f1's peak has coherence {found[0]['coherence']:.2f} <= {coherence_min} at this resolution "
+            f"({found[0]['resolution_hz']:.3g} Hz; Welch leakage at a sharp peak): f1 and its amplitude are "
+            "uncertain; a longer record (a finer resolution) resolves it"
+        )
+    if not found[0]["half_power_resolved"]:
+        notes.append(
+            f"the half-power band of f1 spans fewer than {HALF_POWER_MIN_BINS:g} bins of "
+            f"{found[0]['resolution_hz']:.3g} Hz: its "
+            "damping comes from the continuum fit only (a longer record resolves it)"
+        )
+    if notes:
+        out["note"] = "; ".join(notes)
+    return out
+
+
+def arrival_speed(heights_m, times_s) -> dict:
+    """P-wave velocity from a pulse's arrival times at several heights: the slope of height
+    against time by least squares, with the speed of each interval between neighbours."""
+    h, t = np.asarray(heights_m, dtype=float), np.asarray(times_s, dtype=float)
+    slope, intercept = np.polyfit(t, h, 1)
+    intervals = [float((h[k + 1] - h[k]) / (t[k + 1] - t[k])) if t[k + 1] > t[k] else None
+                 for k in range(h.size - 1)]  # fmt: skip
+    return {"v_p_m_s": float(slope), "intercept_m": float(intercept), "interval_v_p_m_s": intervals}
+
+
+def travel_time(t_s, reference, signal_values, t_max_s: float) -> float:
+    """Delay [s] of ``signal_values`` behind ``reference`` (a pulse passing two points): the lag
+    of their cross-correlation's peak over [t_0, t_max_s], refined by a parabola.
+
+    The cross-correlation times the pulse's centre of energy, whatever its shape does on the
+    way; a threshold on the first arrival does not: measured on a granular column, the time a
+    pulse first reaches half its peak gave speeds 12-30 % above the cross-correlation's, and
+    they changed with the threshold and the pulse length (the pulse steepens and the free top
+    doubles it), while the cross-correlation gave the same speed for pulses 0.25 to 2 ms long
+    (docs/deposit)."""
+    t = np.asarray(t_s, dtype=float)
+    use = t <= t_max_s
+    a, b = np.asarray(reference, dtype=float)[use], np.asarray(signal_values, dtype=float)[use]
+    c = np.correlate(b, a, "full")
+    k = int(np.argmax(c))
+    shift = 0.0
+    if 0 < k < c.size - 1:
+        den = c[k - 1] - 2 * c[k] + c[k + 1]
+        if den < 0:
+            shift = 0.5 * (c[k - 1] - c[k + 1]) / den
+    return float((k - (a.size - 1) + shift) * (t[1] - t[0]))
+
+
+def resonance_summary(t_s, surface, bedrock, n_max: int = 3, coherence_min: float = COHERENCE_MIN) -> dict:
+    """A run's resonances in order (f1, f2, f3: frequency, |H1|, coherence, half-power damping),
+    at the finest resolution that resolves f1: H1 with segments of a quarter of the record (7
+    averages with half overlap), and if f1's peak is not coherent or its half-power band not
+    resolved there, of half the record (3 averages). Says which, and what stays unresolved."""
+    from .site import sample_step
+
+    n = len(t_s)
+    quarter = max(16, 2 ** int(math.floor(math.log2(max(n // 4, 16)))))
+    out = None
+    for nperseg in dict.fromkeys((quarter, min(2 * quarter, n))):
+        tf = transfer_function(t_s, surface, bedrock, nperseg=nperseg)
+        found = resonances(tf["frequency_hz"], tf["amplitude"], tf["coherence"], n_max, coherence_min)
+        out = {
+            "resonances": found,
+            "nperseg": int(nperseg),
+            "resolution_hz": 1.0 / (nperseg * sample_step(t_s)),
+        }
+        if found and found[0]["coherent"] and found[0]["half_power_resolved"]:
+            return out
+    if not out["resonances"]:
+        out["note"] = f"no resonance in the band where the coherence passes {coherence_min}"
+    elif not out["resonances"][0]["coherent"]:
+        out["note"] = (f"f1's peak is not coherent even at {out['resolution_hz']:.3g} Hz: a longer record "
+                       "(or a broadband input) resolves it")  # fmt: skip
+    else:
+        out["note"] = (f"f1's half-power band is not resolved at {out['resolution_hz']:.3g} Hz: its damping "
+                       "needs a longer record")  # fmt: skip
+    return out

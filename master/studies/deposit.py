@@ -1,0 +1,268 @@
+"""``sandframe deposit SCENE``: a scene's deposit identified the way a lab identifies a soil
+column on a shaking table, and drawn against its continuum counterpart.
+
+Two soil-only runs through the soil FMU, on the scene's own deposit (its [soil]):
+
+1. **A low-amplitude white-noise test**: band-limited white noise at the base (default 2-200 Hz,
+   0.05 m/s2 RMS; the resonance amplifies it, so what is checked is the surface's peak: below
+   half of g, no grain lifts off and the contacts stay in their small-strain regime - measured
+   on the site_response deposit, f1 is 123.8, 123.5 and 119.2 Hz at 0.01, 0.05 and 0.3 m/s2 RMS,
+   whose surface peaks are 0.03, 0.16 and 0.60 g), long enough for a fine frequency grid with many averages
+   (default 8 s at 1 Hz resolution). Its H1 and coherence give the resonances in order and
+   their damping (master.analysis.column): f1, f2, f3, then v_p = 4 H f1 (rigid base, free
+   top, H the settled free-surface height) and the uniform viscoelastic continuum (v_p, zeta)
+   fitted to |H1| over the coherent band.
+2. **A pulse**: one period of a sine of base acceleration, a quarter of the travel time H / v_p
+   long, recorded at the base, at each layer interface (the probes) and at the surface band;
+   each point's delay behind the base (the peak of their cross-correlation over the incoming
+   pulse, less the same run with the base at rest: a settled deposit keeps a small residual
+   motion of its own), against height, gives v_p a second, independent way (its slope), and each
+   interval's velocity - the layered continuum column built from them (with the fitted
+   damping) is drawn too.
+
+The constrained modulus is M = rho v_p^2, rho the bulk density the soil FMU measured
+(soil_fmu.measure). Written: ``deposit.json`` and ``deposit.png`` in the output folder, with
+the two runs' folders beside them.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from master.analysis.column import arrival_speed, continuum_transfer, identify_column, travel_time
+from master.analysis.site import COHERENCE_MIN, transfer_function
+from master.cosim.run import run_cosim
+from master.cosim.scene import Plan, plan_from_dict
+from master.output.plots import plot_column_identification
+from master.output.rundir import finite_or_none, write_run
+from sandframe_common.atomic import atomic_write
+from sandframe_common.errors import ConfigError, SimulationError
+
+G = 9.81
+SMALL_STRAIN_SURFACE_G = 0.5  # the surface's peak below half of g: contacts in their small-strain regime
+DEFAULTS = {
+    "duration_s": 8.0,
+    "rms_m_s2": 0.05,
+    "band_low_hz": 2.0,
+    "band_high_hz": 200.0,
+    "resolution_hz": 1.0,
+}
+MAX_PROBE_INTERFACES = 9
+
+
+def noise_plan(plan: Plan, duration_s: float, rms: float, band: tuple, seed: int) -> Plan:
+    """The white-noise test of ``plan``'s deposit: soil only, probes on where layers allow."""
+    soil = dict(plan.soil)
+    if 2 <= int(soil.get("n_layers", 4)) <= MAX_PROBE_INTERFACES + 1:
+        soil["record_probes"] = True
+    return plan_from_dict(
+        {
+            "run": {"duration_s": duration_s, "step_s": plan.step_s},
+            "bedrock": {
+                "kind": "white_noise",
+                "amplitude": rms,
+                "band_low_hz": band[0],
+                "band_high_hz": band[1],
+                "noise_seed": seed,
+            },  # fmt: skip
+            "soil": soil,
+        },
+        name=f"{plan.name}-white-noise",
+    )
+
+
+PULSE_PEAK_M_S2 = 0.5  # well below g, and 10-100x the settled deposit's own residual motion
+
+
+def pulse_plan(
+    plan: Plan, record: Path, period_s: float, travel_s: float, peak: float, rest: bool = False
+) -> Plan:
+    """The pulse test: one sine period of base acceleration from ``record``, probes on;
+    ``rest``: the same run with the base at rest (the deposit's own residual motion)."""
+    step = period_s / 40.0
+    n = max(10, int(math.ceil((2.0 * travel_s + period_s) / step)))
+    soil = dict(plan.soil)
+    if 2 <= int(soil.get("n_layers", 4)) <= MAX_PROBE_INTERFACES + 1:
+        soil["record_probes"] = True
+    t = np.linspace(0.0, period_s, 81)
+    amp = 0.0 if rest else peak
+    body = "\n".join(f"{x:.9g},{amp * math.sin(2 * math.pi * x / period_s):.9g}" for x in t)
+    atomic_write(record, lambda p: p.write_text("time [s],acceleration [m/s2]\n" + body + "\n"))
+    bedrock = {"kind": "record", "record_file": str(record), "record_pad": True}
+    return plan_from_dict(
+        {"run": {"duration_s": n * step, "step_s": step}, "bedrock": bedrock, "soil": soil},
+        name=f"{plan.name}-{'rest' if rest else 'pulse'}",
+    )
+
+
+def _resolution_nperseg(n_samples: int, step_s: float, resolution_hz: float) -> int:
+    """Welch segment for about ``resolution_hz`` bins, a power of two, at most a quarter record."""
+    want = 2 ** int(round(math.log2(max(16.0, 1.0 / (resolution_hz * step_s)))))
+    cap = 2 ** int(math.floor(math.log2(max(16, n_samples // 4))))
+    return int(min(want, cap))
+
+
+def _run(plan: Plan, out_dir: Path, progress: bool):
+    res = run_cosim(plan, progress)
+    folder = out_dir / plan.name
+    folder.mkdir(parents=True, exist_ok=True)
+    write_run(res, folder, plots=True)
+    if not res.complete:
+        raise SimulationError(f"deposit: the run {plan.name} did not complete: {res.message} ({folder})")
+    return res
+
+
+BAND = (DEFAULTS["band_low_hz"], DEFAULTS["band_high_hz"])
+
+
+def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["duration_s"],
+                     rms_m_s2: float = DEFAULTS["rms_m_s2"], band=BAND,
+                     resolution_hz: float = DEFAULTS["resolution_hz"], seed: int = 1,
+                     progress: bool = False) -> dict:  # fmt: skip
+    """Both tests on ``plan``'s deposit; writes deposit.json and deposit.png into ``out_dir``."""
+    if plan.soil is None:
+        raise ConfigError(f"deposit: scene {plan.name!r} has no [soil]: nothing to identify")
+    if band[1] > 0.5 / plan.step_s:
+        raise ConfigError(
+            f"--band-high = {band[1]:g} Hz is not allowed: expected at most the Nyquist frequency "
+            f"{0.5 / plan.step_s:g} Hz of the scene's run.step_s = {plan.step_s} s"
+        )
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    noise = _run(noise_plan(plan, duration_s, rms_m_s2, band, seed), out_dir, progress)
+    info, sig = noise.info, noise.signals
+    deposit = info["deposit"]
+    height = float(info["settled_height_m"])
+    rho = deposit.get("bulk_density_kg_m3")
+    t = noise.time_s
+    nperseg = _resolution_nperseg(t.size, plan.step_s, resolution_hz)
+    tf = transfer_function(t, sig["surface_acceleration"], sig["bedrock_acceleration"], nperseg=nperseg)
+    ident = identify_column(tf["frequency_hz"], tf["amplitude"], tf["coherence"], height, rho, f_max=band[1])
+    surface_peak = float(np.max(np.abs(sig["surface_acceleration"])))
+    small_strain = surface_peak < SMALL_STRAIN_SURFACE_G * G
+    result = {
+        "scene": plan.name,
+        "deposit": deposit,
+        "white_noise": {
+            "duration_s": duration_s,
+            "rms_m_s2": rms_m_s2,
+            "band_hz": list(band),
+            "seed": seed,
+            "nperseg": nperseg,
+            "resolution_hz": float(tf["frequency_hz"][1]),
+            "peak_bedrock_m_s2": float(np.max(np.abs(sig["bedrock_acceleration"]))),
+            "peak_surface_m_s2": surface_peak,
+            "small_strain": small_strain,
+        },  # fmt: skip
+        "identification": ident,
+        "transfer_function": {
+            k: np.asarray(tf[k]).tolist() for k in ("frequency_hz", "amplitude", "coherence")
+        },
+    }
+    if not small_strain:
+        result["white_noise"]["note"] = (
+            f"the surface reached {surface_peak:.3g} m/s2, over half of g: the contacts left their "
+            "small-strain regime (f1 falls with amplitude); use a smaller --rms"
+        )
+    v_4h = ident.get("v_p_from_4Hf1_m_s")
+    if v_4h:
+        travel = height / v_4h
+        period = travel / 4.0
+        record = out_dir / "pulse.csv"
+        pulse = _run(pulse_plan(plan, record, period, travel, PULSE_PEAK_M_S2), out_dir, progress)
+        # The settled deposit is never quite still (residual motion of order 1e-3 m/s2 here): the
+        # same run with the base at rest, subtracted, leaves the pulse's own response.
+        still = out_dir / "rest.csv"
+        rest = _run(pulse_plan(plan, still, period, travel, PULSE_PEAK_M_S2, rest=True), out_dir, progress)
+        pts = [("bedrock", 0.0, "bedrock_acceleration")]
+        heights = pulse.info.get("probe_heights_m") or []
+        pts += [(f"probe{k + 1}", float(h), f"probe{k + 1}_acceleration") for k, h in enumerate(heights)]
+        pts.append(
+            ("surface band", float(pulse.info.get("surface_band_height_m", height)), "surface_acceleration")
+        )
+        # Each point's delay behind the base, over the incoming pulse only: until the reflection
+        # from the free top reaches it (at the surface band the two coincide: one pulse, doubled).
+        base = pulse.signals["bedrock_acceleration"]
+        times = []
+        for _, h, s in pts:
+            t_max = max((2.0 * height - h) / v_4h, h / v_4h + 1.5 * period)
+            times.append(travel_time(pulse.time_s, base, pulse.signals[s] - rest.signals[s], t_max))
+        speed = arrival_speed([h for _, h, _ in pts], times)
+        speed["points"] = [
+            {"point": p, "height_m": h, "arrival_s": a} for (p, h, _), a in zip(pts, times, strict=True)
+        ]
+        speed["pulse_period_s"] = period
+        speed["constrained_modulus_pa"] = rho * speed["v_p_m_s"] ** 2 if rho else None
+        result["pulse"] = speed
+        fit = ident["continuum_fit"]
+        f = np.asarray(tf["frequency_hz"])
+        coh_ok = np.asarray(tf["coherence"]) > COHERENCE_MIN
+        if fit.get("v_p_m_s") and all(v and v > 0 for v in speed["interval_v_p_m_s"]):
+            # layered: each interval between measuring points a layer, top down, the fitted damping
+            hs = [h for _, h, _ in pts]
+            layers = [(hs[k + 1] - hs[k], speed["interval_v_p_m_s"][k], fit["damping_ratio"], rho)
+                      for k in range(len(hs) - 1)][::-1]  # fmt: skip
+            if height > hs[-1]:  # the surface band's centre lies below the free surface
+                layers.insert(0, (height - hs[-1], speed["interval_v_p_m_s"][-1], fit["damping_ratio"], rho))
+            model = np.abs(continuum_transfer(f, layers))
+            amp = np.asarray(tf["amplitude"])
+            use = coh_ok & (f > 0) & (f <= band[1]) & (amp > 0)
+            result["layered_continuum"] = {
+                "layers_top_down": [
+                    {"thickness_m": a, "v_p_m_s": b, "damping_ratio": c} for a, b, c, _ in layers
+                ],
+                "rms_log10_ratio": float(np.sqrt(np.mean((np.log10(model[use]) - np.log10(amp[use])) ** 2))),
+            }
+    result = finite_or_none(result)
+    text = json.dumps(result, indent=2, allow_nan=False)
+    atomic_write(out_dir / "deposit.json", lambda p: p.write_text(text))
+    plot_column_identification(result, out_dir / "deposit.png")
+    return result
+
+
+def summary_lines(result: dict) -> list[str]:
+    """What `sandframe deposit` prints."""
+    ident = result["identification"]
+    lines = []
+    wn = result["white_noise"]
+    lines.append(
+        f"white noise {wn['band_hz'][0]:g}-{wn['band_hz'][1]:g} Hz at {wn['rms_m_s2']:g} m/s2 RMS for "
+        f"{wn['duration_s']:g} s, resolution {wn['resolution_hz']:.3g} Hz; surface peak "
+        f"{wn['peak_surface_m_s2']:.3g} "
+        f"m/s2 ({'small strain' if wn['small_strain'] else 'NOT small strain: over half of g'})"
+    )
+    for k, r in enumerate(ident.get("resonances", []), start=1):
+        z = r["damping_ratio_half_power"]
+        zeta = "not resolved" if z is None else f"{z:.3f}"
+        lines.append(
+            f"  f{k} = {r['frequency_hz']:.2f} Hz, |H1| {r['amplitude']:.3g}, coherence "
+            f"{r['coherence']:.2f}, damping (half power) {zeta}"
+        )
+    if ident.get("f1_hz"):
+        fit = ident["continuum_fit"]
+        lines.append(f"  v_p = 4 H f1 = {ident['v_p_from_4Hf1_m_s']:.1f} m/s (H = {ident['height_m']:.3f} m)")
+        if fit.get("v_p_m_s"):
+            lines.append(
+                f"  uniform continuum fit: v_p {fit['v_p_m_s']:.1f} m/s, damping {fit['damping_ratio']:.3f}, "
+                f"agreement over the coherent band: {fit['rms_log10_ratio']:.3f} decades RMS"
+            )
+        if ident.get("f2_over_f1"):
+            lines.append(f"  f2 / f1 = {ident['f2_over_f1']:.2f} (uniform continuum: 3)")
+    if "pulse" in result:
+        p = result["pulse"]
+        lines.append(
+            f"  pulse travel time: v_p {p['v_p_m_s']:.1f} m/s, intervals "
+            + ", ".join("n/a" if v is None else f"{v:.0f}" for v in p["interval_v_p_m_s"])
+            + " m/s (bottom up)"
+        )
+        if p.get("constrained_modulus_pa"):
+            lines.append(f"  M = rho v_p^2 = {p['constrained_modulus_pa'] / 1e6:.1f} MPa "
+                         f"(rho = {ident['density_kg_m3']:.0f} kg/m3)")  # fmt: skip
+    if "layered_continuum" in result:
+        rms_log = result["layered_continuum"]["rms_log10_ratio"]
+        lines.append(f"  layered continuum from the pulse: {rms_log:.3f} decades RMS")
+    if ident.get("note"):
+        lines.append(f"  note: {ident['note']}")
+    return lines

@@ -1,0 +1,39 @@
+"""`sandframe deposit SCENE` end to end on a small deposit: the white-noise test and the pulse
+through the soil FMU, the two independent P-wave velocities, the files."""
+
+import json
+
+import pytest
+
+from master.cli import main
+from tests.deposits import soil_table
+
+
+def test_the_deposit_command_identifies_a_small_column_two_ways(tmp_path, capsys):
+    scene = tmp_path / "small.toml"
+    scene.write_text("[run]\nstep_s = 1e-3\n\n" + soil_table())
+    out = tmp_path / "dep"
+    rc = main(["deposit", str(scene), "--duration", "2", "--resolution", "2", "--out", str(out), "--quiet"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "f1 = " in text and "pulse travel time" in text
+    result = json.loads((out / "deposit.json").read_text())
+    ident, pulse = result["identification"], result["pulse"]
+    assert result["white_noise"]["small_strain"] is True
+    assert 20.0 < ident["f1_hz"] < 400.0
+    # two independent ways to the P-wave velocity: the quarter-wave resonance and travel time
+    assert pulse["v_p_m_s"] == pytest.approx(ident["v_p_from_4Hf1_m_s"], rel=0.15)
+    assert ident["continuum_fit"]["rms_log10_ratio"] < 0.15
+    assert (out / "deposit.png").stat().st_size > 10_000
+    assert result["deposit"]["packing_fraction"] > 0.7
+
+
+def test_the_deposit_command_refuses_a_scene_without_soil_and_a_band_above_nyquist(tmp_path, capsys):
+    scene = tmp_path / "frame.toml"
+    scene.write_text("[structure]\nstructure_kind = 'frame'\n")
+    assert main(["deposit", str(scene), "--out", str(tmp_path / "x")]) == 2
+    assert "has no [soil]" in capsys.readouterr().err
+    soil = tmp_path / "soil.toml"
+    soil.write_text("[run]\nstep_s = 1e-3\n\n" + soil_table())
+    assert main(["deposit", str(soil), "--band-high", "800", "--out", str(tmp_path / "y")]) == 2
+    assert "Nyquist" in capsys.readouterr().err
