@@ -261,8 +261,22 @@ class SoilConfig:
     excitation: Excitation = field(default_factory=Excitation)
     numerics: Numerics = field(default_factory=Numerics)
     outputs: Outputs = field(default_factory=Outputs)
+    # Density as input (soil_fmu.density): the settling friction is chosen to reach one of
+    # these; 0 and -1: not set (the deposit's own settling friction, e.g. its preset's).
+    packing_fraction_target: float = 0.0
+    relative_density: float = -1.0
+
+    @property
+    def density_target(self) -> dict | None:
+        """{'packing_fraction_target' or 'relative_density': value}, or None when not set."""
+        if self.packing_fraction_target > 0.0:
+            return {"packing_fraction_target": self.packing_fraction_target}
+        if self.relative_density >= 0.0:
+            return {"relative_density": self.relative_density}
+        return None
 
     def __post_init__(self):
+        check_density_target(self.packing_fraction_target, self.relative_density)
         n = self.deposit.n_grains
         if n > self.numerics.max_grains:
             raise ConfigError(
@@ -334,7 +348,14 @@ class SoilConfig:
             probes=p["record_probes"],
             energy=p["record_energy"],
         )
-        return cls(deposit=deposit, excitation=excitation, numerics=numerics, outputs=outputs)
+        return cls(
+            deposit=deposit,
+            excitation=excitation,
+            numerics=numerics,
+            outputs=outputs,
+            packing_fraction_target=p["packing_fraction"],
+            relative_density=p["relative_density"],
+        )
 
     def dem_step_bound_s(self) -> float:
         """An upper bound of the DEM step [s] before any settling: the explicit dt_s, or
@@ -362,6 +383,27 @@ class SoilConfig:
     def rolling(self) -> bool:
         """Rolling resistance is simulated only when some layer has a rolling friction."""
         return any(L.rolling_friction > 0.0 for L in self.deposit.layers)
+
+
+def check_density_target(packing_fraction_target: float, relative_density: float) -> None:
+    """The density inputs' own ranges (0 and -1: not set); both set is refused."""
+    crystal = math.pi / (2.0 * math.sqrt(3.0))  # hexagonal packing of equal disks
+    pf_set, dr_set = packing_fraction_target != 0.0, relative_density != -1.0
+    if pf_set and dr_set:
+        raise ConfigError(
+            f"packing_fraction = {packing_fraction_target:g} and relative_density = {relative_density:g} are "
+            "not allowed together: give one of them"
+        )
+    if pf_set and not (finite(packing_fraction_target) and 0.0 < packing_fraction_target < crystal):
+        raise ConfigError(
+            f"packing_fraction = {packing_fraction_target!r} is not allowed: expected a 2D bulk area "
+            "fraction "
+            f"0 < phi < {crystal:.4f} (the hexagonal crystal's; 0 = not set)"
+        )
+    if dr_set and not (finite(relative_density) and 0.0 <= relative_density <= 1.0):
+        raise ConfigError(
+            f"relative_density = {relative_density!r} is not allowed: expected 0 <= D_r <= 1 (-1 = not set)"
+        )
 
 
 def apply_preset(deposit: Deposit, preset: str) -> Deposit:
@@ -404,6 +446,18 @@ PARAMETERS = (
     Param("disk_thickness_m", "real", 1.0, "disk thickness t for mass_model='disk' [m]"),
     Param("gravity_m_s2", "real", 9.81, "gravitational acceleration, 0 < g <= 100 [m/s2]"),
     Param("seed", "integer", 1, "random seed of the deposit generation (the packing sample) [-]"),
+    Param(
+        "packing_fraction",
+        "real",
+        0.0,
+        "target bulk packing fraction (2D), reached by choosing the settling friction; 0 = not set [-]",
+    ),
+    Param(
+        "relative_density",
+        "real",
+        -1.0,
+        "target relative density D_r between the loosest and densest preparation; -1 = not set [-]",
+    ),
     Param(
         "excitation_kind",
         "string",

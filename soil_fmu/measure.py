@@ -38,6 +38,21 @@ import numpy as np
 COORDINATION_MIN = 2  # fewer contacts: a rattler (frictional disks)
 
 
+def surface_band(pos, radius, width, thickness_m):
+    """Mask of grains whose top lies within ``thickness_m`` below the free surface.
+
+    The free surface is the mean, over bins two mean diameters wide, of the highest grain
+    top in each bin (robust to a single grain lying high)."""
+    top = pos[:, 1] + radius
+    bin_w = 4.0 * float(np.mean(radius))
+    n_bins = max(1, int(width / bin_w))
+    b = np.minimum((np.mod(pos[:, 0], width) / width * n_bins).astype(int), n_bins - 1)
+    highest = np.full(n_bins, -np.inf)
+    np.maximum.at(highest, b, top)
+    surface = float(np.mean(highest[np.isfinite(highest)]))
+    return top > surface - thickness_m, surface
+
+
 def clipped_area(y, r, y0, y1):
     """Area [m2] of each disk (centre height y, radius r) between the lines y0 and y1."""
 

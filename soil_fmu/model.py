@@ -9,6 +9,7 @@ even when surface grains fly and land within the step.
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -18,7 +19,8 @@ from sandframe_common.records import check_coverage, record_mean_acceleration
 
 from . import kernels as K
 from .config import MAX_DEM_STEPS_PER_STEP, OUTPUTS, RECORD_KINDS, SoilConfig
-from .measure import measure_deposit
+from .density import with_density
+from .measure import measure_deposit, surface_band
 from .packing import contact_period, deposit_key, load_or_settle
 from .system import GrainSystem, SoilInstabilityError, pair_tables
 
@@ -32,21 +34,6 @@ _MOTION = {
     "input": K.MOTION_CONSTANT_ACCELERATION,
     "none": K.MOTION_CONSTANT_ACCELERATION,
 }
-
-
-def surface_band(pos, radius, width, thickness_m):
-    """Mask of grains whose top lies within ``thickness_m`` below the free surface.
-
-    The free surface is the mean, over bins two mean diameters wide, of the highest grain
-    top in each bin (robust to a single grain lying high)."""
-    top = pos[:, 1] + radius
-    bin_w = 4.0 * float(np.mean(radius))
-    n_bins = max(1, int(width / bin_w))
-    b = np.minimum((np.mod(pos[:, 0], width) / width * n_bins).astype(int), n_bins - 1)
-    highest = np.full(n_bins, -np.inf)
-    np.maximum.at(highest, b, top)
-    surface = float(np.mean(highest[np.isfinite(highest)]))
-    return top > surface - thickness_m, surface
 
 
 def pack_json(text: str) -> str:
@@ -100,6 +87,17 @@ class SoilModel:
     """
 
     def __init__(self, config: SoilConfig, use_cache: bool = True, progress=None):
+        # Density as input: the settling friction that gives it, found over cached settlings.
+        self.density_search = None
+        if config.density_target is not None:
+            target = config.density_target
+            dep, self.density_search = with_density(
+                config.deposit,
+                packing_fraction_target=target.get("packing_fraction_target"),
+                relative_density=target.get("relative_density"),
+                progress=progress,
+            )
+            config = replace(config, deposit=dep)
         self.config = config
         dep = config.deposit
         state, self.from_cache = load_or_settle(dep, use_cache=use_cache, progress=progress)
@@ -177,6 +175,9 @@ class SoilModel:
         # The settled state as a geotechnical engineer describes it (soil_fmu.measure; ms).
         thickness = dep.disk_thickness_m if dep.mass_model == "disk" else d_mean
         self.deposit_state = measure_deposit(s, len(dep.layers), self.surface_height_m, thickness)
+        self.deposit_state["settle_friction"] = dep.settle_friction
+        if self.density_search is not None:
+            self.deposit_state["density_target"] = self.density_search
         self._band_y0 = float(self._gy0[0])
         self.surface_band_height_m = self._band_y0
         self.probe_height_m = self._gy0[1:].copy()

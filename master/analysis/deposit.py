@@ -23,6 +23,13 @@ def _fmt(x, spec: str) -> str:
 def describe_deposit(state: dict) -> str:
     """One line: the sand a run stands on (a record of soil_fmu.measure's form)."""
     rattlers = state.get("rattler_fraction")
+    target = state.get("density_target")
+    asked = ""
+    if target:
+        asked = (
+            f" [asked {target['asked']}: settling friction {target['settle_friction']:.4g}, found in "
+            f"{len(target['settlings'])} settlings]"
+        )
     return (
         f"bulk packing fraction {_fmt(state.get('packing_fraction'), '.3f')} "
         f"(void ratio {_fmt(state.get('void_ratio'), '.3f')}), coordination "
@@ -31,5 +38,5 @@ def describe_deposit(state: dict) -> str:
         f"{_fmt(None if rattlers is None else 100 * rattlers, '.0f')} % rattlers), "
         f"K0 {_fmt(state.get('k0'), '.2f')}, stress / overburden "
         f"{_fmt(state.get('stress_over_overburden'), '.3f')}, settled height "
-        f"{_fmt(state.get('settled_height_m'), '.3f')} m"
+        f"{_fmt(state.get('settled_height_m'), '.3f')} m{asked}"
     )

@@ -98,7 +98,7 @@ def test_the_fmu_reports_the_settled_deposit_as_the_core_measures_it(soil_fmu_pa
         packed = comp.get_string(["deposit_state"])[0]
         state = unpack_deposit(packed)
         assert "," not in packed and '"' not in packed  # CSV-safe for hosts that log Strings unquoted
-        scalars = comp.get(["packing_fraction", "void_ratio", "coordination_number"])
+        scalars = comp.get(["settled_packing_fraction", "settled_void_ratio", "settled_coordination_number"])
     core = SoilModel(core_config()).deposit_state
     assert state["packing_fraction"] == pytest.approx(core["packing_fraction"], rel=1e-12)
     assert scalars == pytest.approx(
