@@ -19,9 +19,39 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
 )
 
-from sandframe_common.errors import ConfigError, SimulationError
+from sandframe_common.errors import ConfigError, SetupError, SimulationError
 
 FMI_STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+
+
+_LOADED_CODE: dict[str, tuple] = {}  # model identifier -> the Python code of the first one loaded
+
+
+def _code_of(path) -> tuple:
+    """The Python sources an FMU carries in resources/ (names and CRCs, from the zip index)."""
+    import zipfile
+
+    with zipfile.ZipFile(path) as zf:
+        items = zf.infolist()
+    return tuple(sorted((i.filename, i.CRC) for i in items if i.filename.startswith("resources/")
+                        and i.filename.endswith(".py")))  # fmt: skip
+
+
+def check_same_code(path, model_identifier: str) -> None:
+    """Refuse an FMU whose Python code differs from the one this process already loaded under
+    the same model identifier. pythonfmu keeps one interpreter per process and imports the
+    slave module once by name, so a second, rebuilt FMU would run with the first one's code
+    against its own variable numbering (seen: 'ramp_cycles is not a Real' after the soil FMU
+    was rebuilt between two runs of one command). Builds of the same code pass."""
+    code = _code_of(path)
+    first = _LOADED_CODE.setdefault(model_identifier, code)
+    if first != code:
+        raise SetupError(
+            f"{path}: this process already ran another build of {model_identifier} (its Python code "
+            "differs: the FMU was rebuilt since, e.g. by `sandframe build-fmus` or a source edit); pythonfmu "
+            "runs one copy of a model's code per process, so this one would run the old code. Run again "
+            "in a new process"
+        )
 
 
 class FmuStepError(SimulationError):
@@ -90,6 +120,7 @@ class Component:
 
     def open(self, start_time: float = 0.0, stop_time: float | None = None) -> None:
         """Unzip, instantiate and initialise the FMU with the parameters (refused parameters raise)."""
+        check_same_code(self.path, self.md.coSimulation.modelIdentifier)
         self._unzip = extract(str(self.path))
         self._fmu = FMU2Slave(
             guid=self.md.guid,

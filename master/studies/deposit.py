@@ -104,8 +104,24 @@ def _resolution_nperseg(n_samples: int, step_s: float, resolution_hz: float) -> 
     return int(min(want, cap))
 
 
-def _run(plan: Plan, out_dir: Path, progress: bool):
-    res = run_cosim(plan, progress)
+def _pin_soil_fmu(out_dir: Path) -> dict:
+    """The soil FMU, built if stale, copied into the output folder and used for every run of
+    this command. One process keeps the first instance's slave code (pythonfmu: one interpreter,
+    one module per name), so an FMU rebuilt between two runs - by an edit, or by another
+    process's `sandframe build-fmus` - would be read with the new variable numbering and run
+    with the old code (seen: 'ramp_cycles is not a Real'). The copy also records what ran."""
+    import shutil
+
+    from master.fmu.build import SOIL, ensure_fmu
+
+    pinned = out_dir / "fmus" / f"{SOIL.model_name}.fmu"
+    pinned.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(ensure_fmu(SOIL), pinned)
+    return {SOIL.model_name: str(pinned)}
+
+
+def _run(plan: Plan, out_dir: Path, progress: bool, fmus: dict):
+    res = run_cosim(plan, progress, fmus=fmus)
     folder = out_dir / plan.name
     folder.mkdir(parents=True, exist_ok=True)
     write_run(res, folder, plots=True)
@@ -131,7 +147,8 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
         )
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    noise = _run(noise_plan(plan, duration_s, rms_m_s2, band, seed), out_dir, progress)
+    fmus = _pin_soil_fmu(out_dir)
+    noise = _run(noise_plan(plan, duration_s, rms_m_s2, band, seed), out_dir, progress, fmus)
     info, sig = noise.info, noise.signals
     deposit = info["deposit"]
     height = float(info["settled_height_m"])
@@ -171,11 +188,13 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
         travel = height / v_4h
         period = travel / 4.0
         record = out_dir / "pulse.csv"
-        pulse = _run(pulse_plan(plan, record, period, travel, PULSE_PEAK_M_S2), out_dir, progress)
+        pulse = _run(pulse_plan(plan, record, period, travel, PULSE_PEAK_M_S2), out_dir, progress, fmus)
         # The settled deposit is never quite still (residual motion of order 1e-3 m/s2 here): the
         # same run with the base at rest, subtracted, leaves the pulse's own response.
         still = out_dir / "rest.csv"
-        rest = _run(pulse_plan(plan, still, period, travel, PULSE_PEAK_M_S2, rest=True), out_dir, progress)
+        rest = _run(
+            pulse_plan(plan, still, period, travel, PULSE_PEAK_M_S2, rest=True), out_dir, progress, fmus
+        )
         pts = [("bedrock", 0.0, "bedrock_acceleration")]
         heights = pulse.info.get("probe_heights_m") or []
         pts += [(f"probe{k + 1}", float(h), f"probe{k + 1}_acceleration") for k, h in enumerate(heights)]

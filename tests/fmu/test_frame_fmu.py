@@ -130,3 +130,31 @@ def test_output_node_count_is_set_at_build(tmp_path):
     assert {"node1.displacement", "node2.displacement"} <= names and "node3.displacement" not in names
     with Component(path, "two", {"structure_kind": "column", "column_elements": 6}) as comp:
         assert comp.get(["node1.height_m", "node2.height_m"]) == pytest.approx([1.5, 3.0])
+
+
+def test_a_rebuilt_fmu_with_other_code_is_refused_in_a_process_that_ran_the_first(
+    frame_fmu_path, tmp_path, monkeypatch
+):
+    """pythonfmu imports a model's slave code once per process: a second build with other code
+    would run the first one's code against its own variable numbering."""
+    import shutil
+    import zipfile
+
+    from master.cosim import component
+    from master.fmu.binary import replace_members
+    from sandframe_common.errors import SetupError
+
+    monkeypatch.setattr(component, "_LOADED_CODE", {})
+    same = tmp_path / "same" / "CrackedFrame.fmu"
+    same.parent.mkdir()
+    shutil.copy(frame_fmu_path, same)
+    other = tmp_path / "CrackedFrame.fmu"
+    shutil.copy(frame_fmu_path, other)
+    name = next(n for n in zipfile.ZipFile(other).namelist() if n.endswith("frame_fmu/model.py"))
+    replace_members(other, {name: zipfile.ZipFile(other).read(name) + b"\n# edited\n"})
+    with Component(frame_fmu_path, "first", {}):
+        pass
+    with Component(same, "same code, another file", {}):
+        pass
+    with pytest.raises(SetupError, match="another build of CrackedFrame"):
+        Component(other, "rebuilt", {}).__enter__()
