@@ -309,6 +309,9 @@ class SoilConfig:
             seed=p["seed"],
         )
         deposit = apply_preset(deposit, p["preset"])
+        if p["settle_friction"] != -1.0:  # the preparation asked for directly, not the preset's
+            require_range("settle_friction", p["settle_friction"], 0.0, 10.0, "(-1: the preset's)")
+            deposit = replace(deposit, settle_friction=p["settle_friction"])
         kind = p["excitation_kind"]
         rec_t, rec_a = (), ()
         if kind == "record":
@@ -446,6 +449,12 @@ PARAMETERS = (
     Param("disk_thickness_m", "real", 1.0, "disk thickness t for mass_model='disk' [m]"),
     Param("gravity_m_s2", "real", 9.81, "gravitational acceleration, 0 < g <= 100 [m/s2]"),
     Param("seed", "integer", 1, "random seed of the deposit generation (the packing sample) [-]"),
+    Param(
+        "settle_friction",
+        "real",
+        -1.0,
+        "friction while the deposit settles (its preparation; 0 packs densest), -1 = the preset's [-]",
+    ),
     Param(
         "packing_fraction",
         "real",

@@ -83,6 +83,7 @@ def run_job(job: dict, fmus: dict[str, bytes], _settled=None) -> dict:
                     "stepping_wall_s",
                     "probe_heights_m",
                     "surface_band_height_m",
+                    "deposit",
                 )  # fmt: skip
                 if k in info
             },

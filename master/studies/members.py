@@ -26,10 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
+from master.analysis.column import resonance_summary
 from master.analysis.signals import peak, rms
 from master.analysis.site import depth_profile
 from master.cosim.scene import SCHEMA, SceneError, core_tables, plan_from_dict
 from sandframe_common.atomic import atomic_write
+from sandframe_common.broadband import BROADBAND_KINDS
 from sandframe_common.errors import ConfigError, warn
 from sandframe_common.params import did_you_mean
 
@@ -284,9 +286,13 @@ def split_job_result(job: dict, res: dict) -> dict[str, dict]:
     return out
 
 
-def member_metrics(signals: dict, time_s=None, geometry: dict | None = None) -> dict:
+def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, broadband: bool = False) -> dict:
     """The summary numbers a study compares (units in the names); with probes (``geometry``:
-    the run's probe heights) also the depth profile's peak accelerations and layer strains."""
+    the run's info: probe heights) also the depth profile's peak accelerations and layer
+    strains; with the run's measured deposit (``geometry['deposit']``) its packing fraction,
+    void ratio, coordination and K0; with a broadband base motion (``broadband``: white noise or
+    a sweep, so that H1 means something across the band) f1, its half-power damping and
+    v_p = 4 H f1 (H: the settled height)."""
 
     def peak_of(s):
         return peak(signals[s]) if s in signals else None
@@ -316,7 +322,30 @@ def member_metrics(signals: dict, time_s=None, geometry: dict | None = None) -> 
             out[f"{p['point']}_peak_acceleration_m_s2"] = p["peak_acceleration_m_s2"]
         for layer in (profile or {}).get("layers", []):
             out[f"layer{layer['layer']}_peak_strain"] = layer.get("peak_strain")
+    deposit = (geometry or {}).get("deposit") or {}
+    for key in ("packing_fraction", "void_ratio", "coordination_number", "mechanical_coordination_number",
+                "rattler_fraction", "k0"):  # fmt: skip
+        if deposit.get(key) is not None:
+            out[f"deposit_{key}"] = float(deposit[key])
+    if (
+        broadband
+        and time_s is not None
+        and "surface_acceleration" in signals
+        and "bedrock_acceleration" in signals
+    ):
+        found = resonance_summary(time_s, signals["surface_acceleration"], signals["bedrock_acceleration"])
+        first = (found["resonances"] or [None])[0]
+        if first is not None and first["coherent"]:
+            out["f1_hz"] = first["frequency_hz"]
+            out["f1_damping_ratio_half_power"] = first["damping_ratio_half_power"]
+            height = (geometry or {}).get("settled_height_m")
+            if height:
+                out["v_p_4Hf1_m_s"] = 4.0 * float(height) * first["frequency_hz"]
     return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
+
+
+def _broadband(scene: dict) -> bool:
+    return (scene.get("bedrock") or {}).get("kind") in BROADBAND_KINDS
 
 
 def write_member(folder: Path, member: Member, res: dict) -> dict:
@@ -337,7 +366,9 @@ def write_member(folder: Path, member: Member, res: dict) -> dict:
         "worker_pid": res.get("worker_pid"),
         "timing_unix_s": {k: res.get(f"{k}_unix_s") for k in ("started", "ended", "received")},
         "info": res.get("info", {}),
-        "metrics": member_metrics(signals, res.get("time_s"), res.get("info")) if status == "ok" else {},
+        "metrics": member_metrics(signals, res.get("time_s"), res.get("info"), _broadband(member.data))
+        if status == "ok"
+        else {},
         "scene": member.data,
     }
     if signals:

@@ -72,3 +72,12 @@ def test_the_soil_model_settles_to_the_target_and_says_how(deposit, span):
     plain = SoilModel(SoilConfig.from_parameters(SMALL_SOIL))
     assert "density_target" not in plain.deposit_state
     assert replace(model.config.deposit, settle_friction=0.0) == plain.config.deposit
+
+
+def test_the_settling_friction_can_be_asked_for_directly():
+    assert SoilConfig.from_parameters(SMALL_SOIL).deposit.settle_friction == 0.0  # the dense preset's
+    assert SoilConfig.from_parameters({**SMALL_SOIL, "preset": "loose"}).deposit.settle_friction == 0.8
+    cfg = SoilConfig.from_parameters({**SMALL_SOIL, "preset": "loose", "settle_friction": 0.25})
+    assert cfg.deposit.settle_friction == 0.25
+    with pytest.raises(ConfigError, match="settle_friction"):
+        SoilConfig.from_parameters({**SMALL_SOIL, "settle_friction": -0.5})

@@ -1,0 +1,39 @@
+"""A study member's metrics (master.studies.members.member_metrics): the deposit's measured
+state and, under a broadband base motion, f1, its damping and v_p = 4 H f1."""
+
+import numpy as np
+import pytest
+
+from master.analysis.column import continuum_transfer
+from master.studies.members import member_metrics
+
+H, V, ZETA = 0.4, 170.0, 0.02
+
+
+def signals(n=8192, fs=1000.0):
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal(n)
+    f = np.fft.rfftfreq(n, 1 / fs)
+    y = np.fft.irfft(np.fft.rfft(x) * continuum_transfer(f, [(H, V, ZETA, 1500.0)]), n)
+    return np.arange(n) / fs, {"surface_acceleration": y, "bedrock_acceleration": x}
+
+
+def test_a_broadband_member_reports_f1_damping_and_the_quarter_wave_velocity():
+    t, sig = signals()
+    info = {
+        "settled_height_m": H,
+        "deposit": {"packing_fraction": 0.83, "coordination_number": 4.1, "k0": None},
+    }
+    m = member_metrics(sig, t, info, broadband=True)
+    assert m["f1_hz"] == pytest.approx(V / (4 * H), rel=0.01)
+    assert m["v_p_4Hf1_m_s"] == pytest.approx(V, rel=0.01)
+    assert m["f1_damping_ratio_half_power"] == pytest.approx(ZETA, rel=0.15)
+    assert m["deposit_packing_fraction"] == 0.83 and m["deposit_coordination_number"] == 4.1
+    assert "deposit_k0" not in m  # not measured: left out, not invented
+
+
+def test_a_harmonic_member_reports_no_resonance():
+    t, sig = signals()
+    m = member_metrics(sig, t, {"settled_height_m": H}, broadband=False)
+    assert "f1_hz" not in m and "v_p_4Hf1_m_s" not in m
+    assert m["amplification_peak"] > 0
