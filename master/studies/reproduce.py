@@ -133,6 +133,7 @@ def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duratio
     )
     rows["steady_from_s"] = steady_from
     rows["steady"] = {k: v for k, v in trend_rows(runs, duration, steady_from).items() if k in STEADY_KEYS}
+    rows["preset_density"] = {p: _density_of([runs[p].info.get("deposit")]) for p in PRESETS}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "reproduce.json").write_text(json.dumps(rows, indent=2))
     (out_dir / "reproduce.md").write_text(table(rows))
@@ -266,6 +267,12 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
         per_seed.append(trend_rows(runs, duration))
         per_seed_steady.append(trend_rows(runs, duration, steady_from))
     rows = _seeded_rows(per_seed, "") + _seeded_rows(per_seed_steady, f" [steady, from {steady_from:.3g} s]")
+    density = {
+        p: _density_of(
+            [(results[f"{p}-seed{s}"].get("info") or {}).get("deposit") for s in range(1, seeds + 1)]
+        )
+        for p in PRESETS
+    }
     b = per_seed[0]
     out = {
         "seeds": seeds,
@@ -280,11 +287,40 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
             for k in ("frame_damaged_vs_intact_bedrock_pct", "frame_acc_damaged_vs_intact_bedrock_pct")
         },
         "frequencies_hz": b["frequencies_hz"],
+        "preset_density": density,
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "reproduce-seeds.json").write_text(json.dumps(out, indent=2, default=float))
     (out_dir / "reproduce-seeds.md").write_text(seeds_table(out))
     return out
+
+
+DENSITY_KEYS = ("packing_fraction", "void_ratio", "coordination_number")
+
+
+def _density_of(deposits: list) -> dict:
+    """Mean +- 95 % CI over seeds of the presets' measured bulk state (soil_fmu.measure)."""
+    found = [d for d in deposits if d]
+    out = {}
+    for k in DENSITY_KEYS:
+        values = [float(d[k]) for d in found if d.get(k) is not None]
+        out[k] = {**mean_ci(values), "values": values}
+    return out
+
+
+def density_line(density: dict) -> str:
+    """'dense: phi 0.841 +- 0.002 (e 0.189), ...' for the tables (a single run: no interval)."""
+
+    def show(s):
+        if s.get("mean") is None:
+            return "n/a"
+        return f"{s['mean']:.3f}" + (f" +- {s['half_width']:.3f}" if s.get("half_width") is not None else "")
+
+    return "; ".join(
+        f"{p}: packing fraction {show(d['packing_fraction'])}, void ratio {show(d['void_ratio'])}, "
+        f"coordination {show(d['coordination_number'])}"
+        for p, d in density.items()
+    )
 
 
 def _seeded_rows(per_seed: list[dict], suffix: str) -> list[dict]:
@@ -331,6 +367,10 @@ def seeds_table(out: dict) -> str:
             else "no (CI contains {:g})".format(r["reference"])
         )
         lines.append(f"| {r['trend']} | {r['paper']} | {ours} | {verdict} |")
+    if out.get("preset_density"):
+        lines.append("")
+        lines.append(f"The presets' measured bulk state (mean +- 95 % CI over {n} seeds): "
+                     + density_line(out["preset_density"]) + ".")  # fmt: skip
     bo = out["bedrock_only"]
     lines.append("")
     lines.append(
@@ -386,6 +426,13 @@ def table(rows) -> str:
     if "bedrock_start" in rows:
         lines.append("")
         lines.append(f"Bedrock start: {rows['bedrock_start']}; {rows['duration_s']:g} s per run.")
+    if rows.get("preset_density"):
+        lines.append("")
+        lines.append(
+            "The presets' measured bulk state (one packing each): "
+            + density_line(rows["preset_density"])
+            + "."
+        )
     if f:
         lines.append("")
         lines.append(

@@ -61,6 +61,9 @@ def test_reproduce_quick_writes_the_trend_table(tmp_path, capsys):
     )
     assert all(0 < steady[k] <= whole[k] for k in whole)
     assert rows["bedrock_start"].startswith("impulsive")
+    # each preset beside its measured density: the frictionless (dense) preparation packs densest
+    dens = {p: rows["preset_density"][p]["packing_fraction"]["mean"] for p in ("dense", "medium", "loose")}
+    assert dens["dense"] > dens["loose"] and "The presets' measured bulk state" in table
 
 
 def test_reproduce_with_a_ramped_start_and_a_bad_window(tmp_path, capsys):

@@ -294,6 +294,11 @@ def test_reproduce_over_seeds_agrees_with_the_single_run_for_seed_one(tmp_path):
     r = rows["dense vs loose, damaged frame peak disp. [%] [steady, from 0.05 s]"]
     assert r["values"][0] == pytest.approx(single["steady"]["dense_vs_loose_pct"], rel=1e-12)
     assert len(seeded["rows"]) == 2 * len({t.split(" [steady")[0] for t in rows})
+    # the presets' measured density over the seeds; seed 1's is the single run's packing
+    for preset in ("dense", "medium", "loose"):
+        d = seeded["preset_density"][preset]["packing_fraction"]
+        assert d["n"] == 2 and d["values"][0] == single["preset_density"][preset]["packing_fraction"]["mean"]
+    assert "measured bulk state (mean +- 95 % CI over 2 seeds)" in table
 
 
 ACCURACY_SCENE = (
