@@ -30,6 +30,7 @@ import numpy as np
 from .site import COHERENCE_MIN, transfer_function
 
 PEAK_PROMINENCE = 2.0  # a resonance at least doubles |H1| over the valleys beside it
+EXCITED_POWER = 0.01  # a bin where the base's power is below 1 % of its peak holds no input
 HALF_POWER_MIN_BINS = 6.0  # narrower half-power bands are the Welch window's, not the column's
 
 
@@ -85,7 +86,7 @@ def _half_power_damping(f, amp, k) -> float | None:
 
 
 def resonances(f_hz, amplitude, coherence, n_max: int = 3, coherence_min: float = COHERENCE_MIN,
-               f_max: float | None = None) -> list:  # fmt: skip
+               f_max: float | None = None, excited=None) -> list:  # fmt: skip
     """The transfer function's resonances in order of frequency (see the module docstring).
 
     A peak counts where |H1| stands at least a factor PEAK_PROMINENCE above the higher of the
@@ -94,7 +95,10 @@ def resonances(f_hz, amplitude, coherence, n_max: int = 3, coherence_min: float 
     passes ``coherence_min`` within 4 bins of it. Its own coherence (the best of the peak bin
     and its neighbours) may not: Welch's leakage at a coarse resolution lowers the coherence at
     a sharp peak first. Such a peak is kept in its place, marked ``coherent: False``, so that
-    the order f1, f2, f3 stays true (skipping it would call f2 the first resonance)."""
+    the order f1, f2, f3 stays true (skipping it would call f2 the first resonance).
+    ``excited`` (a mask over the bins): only where the base holds energy - below a white
+    noise's band |H1| is noise even next to coherent bins (seen: a 'resonance' at 2 Hz under
+    a 5-200 Hz input)."""
     from scipy import signal
 
     f, amp, coh = (np.asarray(x, dtype=float) for x in (f_hz, amplitude, coherence))
@@ -103,7 +107,7 @@ def resonances(f_hz, amplitude, coherence, n_max: int = 3, coherence_min: float 
     out = []
     df = float(f[1] - f[0])
     for k in peaks:
-        if f[k] <= 0 or (f_max is not None and f[k] > f_max):
+        if f[k] <= 0 or (f_max is not None and f[k] > f_max) or (excited is not None and not excited[k]):
             continue
         if float(coh[max(k - 4, 0) : k + 5].max()) <= coherence_min:
             continue  # outside the coherent band: noise, not the column
@@ -162,9 +166,11 @@ def fit_uniform(f_hz, amplitude, coherence, height_m: float, density: float, v0:
 
 
 def identify_column(f_hz, amplitude, coherence, height_m: float, density: float,
-                    coherence_min: float = COHERENCE_MIN, f_max: float | None = None) -> dict:  # fmt: skip
-    """The column's small-strain properties from its H1 and coherence (module docstring)."""
-    found = resonances(f_hz, amplitude, coherence, coherence_min=coherence_min, f_max=f_max)
+                    coherence_min: float = COHERENCE_MIN, f_max: float | None = None,
+                    excited=None) -> dict:  # fmt: skip
+    """The column's small-strain properties from its H1 and coherence (module docstring);
+    ``excited``: the bins where the base holds energy (see :func:`resonances`)."""
+    found = resonances(f_hz, amplitude, coherence, coherence_min=coherence_min, f_max=f_max, excited=excited)
     out = {"resonances": found, "height_m": height_m, "density_kg_m3": density}
     if not found:
         out["note"] = (
@@ -240,6 +246,8 @@ def resonance_summary(t_s, surface, bedrock, n_max: int = 3, coherence_min: floa
     at the finest resolution that resolves f1: H1 with segments of a quarter of the record (7
     averages with half overlap), and if f1's peak is not coherent or its half-power band not
     resolved there, of half the record (3 averages). Says which, and what stays unresolved."""
+    from scipy import signal
+
     from .site import sample_step
 
     n = len(t_s)
@@ -247,7 +255,10 @@ def resonance_summary(t_s, surface, bedrock, n_max: int = 3, coherence_min: floa
     out = None
     for nperseg in dict.fromkeys((quarter, min(2 * quarter, n))):
         tf = transfer_function(t_s, surface, bedrock, nperseg=nperseg)
-        found = resonances(tf["frequency_hz"], tf["amplitude"], tf["coherence"], n_max, coherence_min)
+        _, pxx = signal.welch(np.asarray(bedrock, dtype=float), fs=1.0 / sample_step(t_s), nperseg=nperseg)
+        excited = pxx >= EXCITED_POWER * float(pxx.max())
+        found = resonances(tf["frequency_hz"], tf["amplitude"], tf["coherence"], n_max, coherence_min,
+                           excited=excited)  # fmt: skip
         out = {
             "resonances": found,
             "nperseg": int(nperseg),

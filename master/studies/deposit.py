@@ -31,7 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
-from master.analysis.column import arrival_speed, continuum_transfer, identify_column, travel_time
+from master.analysis.column import (
+    EXCITED_POWER,
+    arrival_speed,
+    continuum_transfer,
+    identify_column,
+    travel_time,
+)
 from master.analysis.site import COHERENCE_MIN, transfer_function
 from master.cosim.run import run_cosim
 from master.cosim.scene import Plan, plan_from_dict
@@ -156,7 +162,12 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
     t = noise.time_s
     nperseg = _resolution_nperseg(t.size, plan.step_s, resolution_hz)
     tf = transfer_function(t, sig["surface_acceleration"], sig["bedrock_acceleration"], nperseg=nperseg)
-    ident = identify_column(tf["frequency_hz"], tf["amplitude"], tf["coherence"], height, rho, f_max=band[1])
+    from scipy import signal
+
+    _, pxx = signal.welch(np.asarray(sig["bedrock_acceleration"]), fs=1.0 / plan.step_s, nperseg=nperseg)
+    excited = pxx >= EXCITED_POWER * float(pxx.max())
+    ident = identify_column(tf["frequency_hz"], tf["amplitude"], tf["coherence"], height, rho, f_max=band[1],
+                            excited=excited)  # fmt: skip
     surface_peak = float(np.max(np.abs(sig["surface_acceleration"])))
     small_strain = surface_peak < SMALL_STRAIN_SURFACE_G * G
     result = {

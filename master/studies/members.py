@@ -335,7 +335,9 @@ def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, bro
     ):
         found = resonance_summary(time_s, signals["surface_acceleration"], signals["bedrock_acceleration"])
         first = (found["resonances"] or [None])[0]
-        if first is not None and first["coherent"]:
+        # f1 even where its own peak bin's coherence dips (Welch leakage at a sharp peak): it
+        # lies inside the coherent band, and its frequency is still the column's first mode
+        if first is not None:
             out["f1_hz"] = first["frequency_hz"]
             out["f1_damping_ratio_half_power"] = first["damping_ratio_half_power"]
             height = (geometry or {}).get("settled_height_m")
