@@ -189,7 +189,20 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
             k: np.asarray(tf[k]).tolist() for k in ("frequency_hz", "amplitude", "coherence")
         },
     }
-    if not small_strain:
+    # A packing that is not stable under the run's contact law compacts as soon as it is shaken:
+    # then the test measures a collapse, not a column (seen: the loose preset, settled with more
+    # friction than it is shaken with, sank 71 mm of 1.9 m in the first second).
+    settle = float(np.mean(sig["surface_displacement"][t >= 0.75 * t[-1]]))
+    d_mean = float(deposit.get("mean_diameter_m") or 0.0)
+    result["white_noise"]["surface_settlement_m"] = -settle
+    if d_mean and -settle > 0.5 * d_mean:
+        result["white_noise"]["collapsed"] = True
+        result["white_noise"]["note"] = (
+            f"the surface sank {-settle * 1e3:.3g} mm during the test (more than half a grain): the packing "
+            "compacted under the test, so what was measured is not a small-strain column; a deposit "
+            "settled with more friction than it is shaken with does this (settle_friction <= friction)"
+        )
+    elif not small_strain:
         result["white_noise"]["note"] = (
             f"the surface reached {surface_peak:.3g} m/s2, over half of g: the contacts left their "
             "small-strain regime (f1 falls with amplitude); use a smaller --rms"
@@ -295,4 +308,6 @@ def summary_lines(result: dict) -> list[str]:
         lines.append(f"  layered continuum from the pulse: {rms_log:.3f} decades RMS")
     if ident.get("note"):
         lines.append(f"  note: {ident['note']}")
+    if wn.get("note"):
+        lines.append(f"  note: {wn['note']}")
     return lines

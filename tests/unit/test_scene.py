@@ -103,3 +103,17 @@ def test_a_long_run_asked_for_explicitly_is_accepted():
     data = {"run": {"duration_s": 3000, "output_interval_steps": 1000, "max_grain_steps": 1e13},
             "soil": {"n_grains": 4000}, "structure": {}}  # fmt: skip
     assert plan_from_dict(data).max_grain_steps == 1e13
+
+
+def test_a_deposit_settled_with_more_friction_than_it_is_shaken_with_is_warned_of():
+    from master.cosim.scene import plan_from_dict
+    from tests.deposits import SMALL_SOIL
+
+    loose = plan_from_dict({"soil": {**SMALL_SOIL, "preset": "loose"}})  # settles at 0.8, shaken at 0.5
+    assert any("compacts when the run starts" in w for w in loose.warnings)
+    for soil in (
+        {**SMALL_SOIL},
+        {**SMALL_SOIL, "preset": "medium"},
+        {**SMALL_SOIL, "preset": "loose", "friction": 0.8},
+    ):
+        assert not any("compacts" in w for w in plan_from_dict({"soil": soil}).warnings)
