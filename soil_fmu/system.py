@@ -384,9 +384,68 @@ class GrainSystem:
         m = overlap > 0.0
         return i[m], j[m], d[m] / dist[m, None], overlap[m]
 
+    def stiffness_operator(self):
+        """(K, m): the contact network's linearised stiffness over (x, y, theta) of every grain
+        (scipy CSR, 3n x 3n) and the matching masses and inertias (3n,). Normal springs along
+        n; with friction the tangential springs, coupled to the spins by the radii; grains within
+        a skin of the base get its springs (a contact that comes and goes), as in the Gershgorin
+        bound, which uses the same coefficients."""
+        from scipy.sparse import coo_matrix
+
+        n = self.n
+        i, j, nvec, _ = self.contact_pairs()
+        a, b = self.mat[i], self.mat[j]
+        rows, cols, vals = [], [], []
+
+        def add(k, dofs, coeff):
+            q = dofs.shape[1]
+            rows.append(np.repeat(dofs, q, axis=1).ravel())
+            cols.append(np.tile(dofs, (1, q)).ravel())
+            vals.append((k[:, None, None] * coeff[:, :, None] * coeff[:, None, :]).ravel())
+
+        dofs = np.stack([3 * i, 3 * i + 1, 3 * j, 3 * j + 1], axis=1)
+        add(self.kn[a, b], dofs, np.concatenate([-nvec, nvec], axis=1))
+        wall = self.kn.shape[0] - 1
+        near = np.flatnonzero(self.pos[:, 1] - self.radius - self.base[0] < self.skin)
+        add(self.kn[self.mat[near], wall], (3 * near + 1)[:, None], np.ones((near.size, 1)))
+        if self.tangential:
+            t = np.stack([-nvec[:, 1], nvec[:, 0]], axis=1)
+            dofs_t = np.concatenate([dofs, np.stack([3 * i + 2, 3 * j + 2], axis=1)], axis=1)
+            coeff_t = np.concatenate([-t, t, -self.radius[i, None], -self.radius[j, None]], axis=1)
+            add(self.ks[a, b], dofs_t, coeff_t)
+            add(self.ks[self.mat[near], wall], np.stack([3 * near, 3 * near + 2], axis=1),
+                np.stack([np.ones(near.size), self.radius[near]], axis=1))  # fmt: skip
+        k = coo_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * n, 3 * n)
+        )
+        m = np.stack([self.mass, self.mass, self.inertia], axis=1).ravel()
+        return k.tocsr(), m
+
     def stability_limit(self) -> float:
         """Largest stable velocity-Verlet step [s] for the current contact network.
 
+        The largest eigenvalue lambda of M^-1/2 K M^-1/2 (:meth:`stiffness_operator`) by
+        Lanczos iteration (scipy's eigsh; dense for tiny systems), where the Gershgorin bound
+        (:meth:`stability_bound_gershgorin`) only bounds it from above: on the paper's settled
+        deposit the two differ by DOC_GERSHGORIN_RATIO. A damped oscillator under leapfrog is
+        stable for w dt < 2 (sqrt(1 + z^2) - z), z the largest contact damping ratio. Never
+        below one isolated contact of the stiffest pair (w^2 = k / m_eff, m_eff = m / 2), so a
+        deposit with no contacts yet (or a test of one grain) still gets a finite limit."""
+        k, m = self.stiffness_operator()
+        scale = 1.0 / np.sqrt(m)
+        op = k.multiply(scale[:, None]).multiply(scale[None, :]).tocsr()
+        if op.shape[0] <= 60:
+            lam = float(np.linalg.eigvalsh(op.toarray())[-1])
+        else:
+            from scipy.sparse.linalg import eigsh
+
+            lam = float(eigsh(op, k=1, which="LA", tol=1e-8, return_eigenvectors=False)[0])
+        lam = max(lam, 2.0 * float(self.kn.max()) / float(self.mass.min()))
+        zeta = float(self.beta.max())
+        return 2.0 * (math.sqrt(1.0 + zeta**2) - zeta) / math.sqrt(lam)
+
+    def stability_bound_gershgorin(self) -> float:
+        """A safe (low) velocity-Verlet step bound [s] for the current contact network: the
         Gershgorin bound on the mass-normalised contact stiffness (normal springs, and
         tangential springs with their rotational coupling when friction is on):
         lambda_max <= max_p sum_c k_c |b_p| sum_q |b_q| / sqrt(M_p M_q). A damped oscillator

@@ -137,10 +137,13 @@ def chain_limit_case(factor, e=1.0):
 
 
 def test_stability_limit_of_chain_is_the_verlet_bound():
-    # Gershgorin on a chain gives lambda <= 4 k/m: limit 2/sqrt(4 k/m) = sqrt(m/k), which the
-    # true highest chain frequency (sin(n pi/(2n+1)) = 0.9972 of it for n = 10) almost meets.
+    # The fixed-free chain's highest mode, w_n = 2 sqrt(k/m) sin((2n - 1) pi / (2 (2n + 1))),
+    # gives the Verlet limit 2 / w_n exactly; Gershgorin bounds it by sqrt(m/k) (lambda <= 4 k/m).
     sys_, _, limit = chain_limit_case(1.0)
-    assert limit == pytest.approx(math.sqrt(M / KN), rel=1e-12)
+    w_max = 2 * math.pi * chain_frequency(10, 10)
+    assert limit == pytest.approx(2 / w_max, rel=1e-9)
+    assert sys_.stability_bound_gershgorin() == pytest.approx(math.sqrt(M / KN), rel=1e-12)
+    assert limit > sys_.stability_bound_gershgorin()
 
 
 def test_step_at_0_9_of_limit_runs_bounded():

@@ -208,9 +208,11 @@ def test_step_statistics_survive_a_neighbour_buffer_overflow():
     cfg = SoilConfig.from_parameters({**SMALL_SOIL, "amplitude": 2e-3, "frequency_hz": 10.0})
     plain, tight = SoilModel(cfg), SoilModel(cfg)
     s = tight.system
-    # The kernel may use only the list entries it has now: the next rebuild that needs more
-    # overflows, the Python layer grows the buffers and the kernel resumes mid-step.
-    s.capacity = int(s.live()[0][-1])
+    # The kernel may use only fewer list entries than it has now: the next rebuild overflows
+    # (a capacity of exactly the live count overflowed only when the shaking happened to add
+    # pairs before the next rebuild - round-off of the contact law decided it), the Python
+    # layer grows the buffers and the kernel resumes mid-step.
+    s.capacity = int(s.live()[0][-1]) - 20
     for k in range(40):
         plain.advance(k * 1e-3, 1e-3)
         cap = s.capacity
@@ -231,3 +233,30 @@ def test_a_communication_step_of_a_million_dem_steps_is_refused_before_any_work(
         ConfigError, match=r"h = 100 s is not allowed: .* DEM steps .* expected at most 1e\+06"
     ):
         settled.advance(0.0, 100.0)
+
+
+def test_the_sharp_stability_limit_holds_on_a_settled_deposit_and_is_not_far_below_the_truth():
+    """The Lanczos limit on a settled, damped, frictional deposit: 0.9 x runs 200 ms at rest
+    with the overlaps of the settled state; 2.5 x (measured: unstable from 1.7-1.85 x, the
+    damping and the base-proximity springs keep the limit conservative) is caught. The
+    Gershgorin bound, which used to be the limit, is 1.5x lower."""
+    from soil_fmu.config import Excitation, Numerics
+    from soil_fmu.model import SoilModel
+    from soil_fmu.system import SoilInstabilityError
+    from tests.deposits import small_config
+
+    rest = Excitation(kind="none")
+    lim = SoilModel(small_config(excitation=rest)).stability_limit_s
+    stable = SoilModel(small_config(excitation=rest, numerics=Numerics(dt_s=0.9 * lim, allow_unstable=True)))
+    assert stable.system.stability_bound_gershgorin() < lim / 1.4
+    overlap0 = None
+    for k in range(200):
+        stable.advance(k * 1e-3, 1e-3)
+        overlap0 = overlap0 or stable.max_overlap_ratio
+    assert stable.max_overlap_ratio < 1.5 * overlap0
+    unstable = SoilModel(
+        small_config(excitation=rest, numerics=Numerics(dt_s=2.5 * lim, allow_unstable=True))
+    )
+    with pytest.raises(SoilInstabilityError):
+        for k in range(200):
+            unstable.advance(k * 1e-3, 1e-3)
