@@ -30,6 +30,7 @@ import numpy as np
 from .site import COHERENCE_MIN, transfer_function
 
 PEAK_PROMINENCE = 2.0  # a resonance at least doubles |H1| over the valleys beside it
+RELATIVE_PEAK_MIN = 0.1  # of the tallest resonance's |H1|
 EXCITED_POWER = 0.01  # a bin where the base's power is below 1 % of its peak holds no input
 HALF_POWER_MIN_BINS = 6.0  # narrower half-power bands are the Welch window's, not the column's
 
@@ -123,8 +124,13 @@ def resonances(f_hz, amplitude, coherence, n_max: int = 3, coherence_min: float 
                 "half_power_resolved": zeta is not None,
             }
         )
-        if len(out) == n_max:
+        if len(out) == 2 * n_max:  # some may fall to the relative-height rule below
             break
+    # A column's resonances fall off as 1, 1/3, 1/5 of f1's |H| (a uniform viscoelastic column):
+    # a "peak" under a tenth of the tallest is a wiggle of the estimate (seen: |H1| 1.7 at 11 Hz
+    # under a granular column's f1 at 82 Hz with |H1| 18, its surface near g)
+    tallest = max((r["amplitude"] for r in out), default=0.0)
+    out = [r for r in out if r["amplitude"] >= RELATIVE_PEAK_MIN * tallest][:n_max]
     for r in out:
         r["resolution_hz"] = df
     return out
