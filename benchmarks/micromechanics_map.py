@@ -21,7 +21,8 @@ BASE = {"soil.friction": 0.5, "soil.k_n": 1.2e6, "soil.restitution": 0.5}
 AXES = (("soil.friction", "contact friction mu (settled with it too)", 1.0),
         ("soil.k_n", "contact stiffness / base (k_n, k_s together)", 1.2e6),
         ("soil.restitution", "restitution e_n", 1.0))  # fmt: skip
-ROWS = (("deposit_packing_fraction", "bulk packing fraction"), ("deposit_coordination_number", "coordination"),
+ROWS = (("deposit_packing_fraction", "bulk packing fraction"),
+        ("deposit_coordination_number", "coordination"),
         ("v_p_4Hf1_m_s", "v_p = 4 H f1 [m/s]"))  # fmt: skip
 
 
