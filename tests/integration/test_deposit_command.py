@@ -9,6 +9,7 @@ from master.cli import main
 from tests.deposits import soil_table
 
 
+@pytest.mark.slow  # two soil runs end to end (about 15 s from a cold cache): .ci/run runs it
 def test_the_deposit_command_identifies_a_small_column_two_ways(tmp_path, capsys):
     scene = tmp_path / "small.toml"
     scene.write_text("[run]\nstep_s = 1e-3\n\n" + soil_table())
