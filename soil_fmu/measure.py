@@ -121,12 +121,11 @@ def measure_deposit(
     y = pos[:, 1] - base
     d_mean = 2.0 * float(np.mean(r))
     width = s.width
-    i, j, nvec, overlap = s.contact_pairs()
+    i, j, nvec, overlap, m = s.contact_pairs(with_mask=True)
     a, b = mat[i], mat[j]
     # Static contact forces on j from i: f_n n - f_t t (the kernel's force on i is -f_n n + f_t t).
     start, _, hist = s.live()
     fn = s.kn[a, b] * overlap
-    m = _contact_mask(s)
     ft = s.ks[a, b] * hist[: start[-1], 0][m] if s.tangential else np.zeros_like(fn)
     ft = np.clip(ft, -s.mu[a, b] * fn, s.mu[a, b] * fn)
     tx, ty = -nvec[:, 1], nvec[:, 0]
@@ -224,14 +223,3 @@ def measure_deposit(
         out["k0"] = out["stress_over_overburden"] = float("nan")
     out["settled_height_m"] = float(surface_height_m)
     return out
-
-
-def _contact_mask(s) -> np.ndarray:
-    """Which live neighbour-list entries are contacts now (as GrainSystem.contact_pairs selects)."""
-    start, nbj, _ = s.live()
-    counts = np.diff(start)
-    i = np.repeat(np.arange(s.n), counts)
-    j = nbj[: start[-1]]
-    d = s.pos[j] - s.pos[i]
-    d[:, 0] -= s.width * np.floor(d[:, 0] / s.width + 0.5)
-    return s.radius[i] + s.radius[j] - np.hypot(d[:, 0], d[:, 1]) > 0.0

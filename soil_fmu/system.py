@@ -371,8 +371,10 @@ class GrainSystem:
         self.force[:], self.torque[:] = force, torque
         return e
 
-    def contact_pairs(self):
-        """(i, j, n (m,2), overlap) of the grain-grain contacts now; for diagnostics and tests."""
+    def contact_pairs(self, with_mask: bool = False):
+        """(i, j, n (m,2), overlap) of the grain-grain contacts now; for diagnostics, tests and
+        soil_fmu.measure. ``with_mask``: also which live neighbour-list entries they are (to
+        read their contact history)."""
         start, nbj, _ = self.live()
         counts = np.diff(start)
         i = np.repeat(np.arange(self.n), counts)
@@ -382,7 +384,8 @@ class GrainSystem:
         dist = np.hypot(d[:, 0], d[:, 1])
         overlap = self.radius[i] + self.radius[j] - dist
         m = overlap > 0.0
-        return i[m], j[m], d[m] / dist[m, None], overlap[m]
+        out = (i[m], j[m], d[m] / dist[m, None], overlap[m])
+        return (*out, m) if with_mask else out
 
     def stiffness_operator(self):
         """(K, m): the contact network's linearised stiffness over (x, y, theta) of every grain
