@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from .site import COHERENCE_MIN, transfer_function
+from .site import COHERENCE_MIN, half_power_band, transfer_function
 
 PEAK_PROMINENCE = 2.0  # a resonance at least doubles |H1| over the valleys beside it
 RELATIVE_PEAK_MIN = 0.1  # of the tallest resonance's |H1|
@@ -71,12 +71,7 @@ def _half_power_damping(f, amp, k) -> float | None:
     zeta = 0.001, true band 0.2 bins, read as 3.4), and the widths add about in quadrature, so
     below 6 bins the width is more the window's than the column's."""
     half = amp[k] / math.sqrt(2.0)
-    lo = k
-    while lo > 0 and amp[lo] > half:
-        lo -= 1
-    hi = k
-    while hi < amp.size - 1 and amp[hi] > half:
-        hi += 1
+    lo, hi = half_power_band(amp, k)
     if amp[lo] > half or amp[hi] > half:
         return None
     fa = np.interp(half, [amp[lo], amp[lo + 1]], [f[lo], f[lo + 1]])

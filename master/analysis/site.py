@@ -222,6 +222,19 @@ def site_response(t_s, surface, bedrock, damping: float = 0.05, smoothing_b: flo
 # --------------------------------------------------------------------------- the steady window
 
 
+def half_power_band(amp, k: int) -> tuple[int, int]:
+    """(lo, hi): the nearest bins on either side of peak ``k`` where |H| falls to 1/sqrt(2)
+    of the peak or below (or the grid's ends)."""
+    half = amp[k] / math.sqrt(2.0)
+    lo = k
+    while lo > 0 and amp[lo] > half:
+        lo -= 1
+    hi = k
+    while hi < amp.size - 1 and amp[hi] > half:
+        hi += 1
+    return lo, hi
+
+
 def first_mode(tf: dict) -> tuple[float | None, float | None]:
     """(f1 [Hz], damping ratio) of the transfer function's first coherent peak: the largest
     |H1| where the coherence exceeds COHERENCE_MIN, its damping from the half-power bandwidth
@@ -231,13 +244,7 @@ def first_mode(tf: dict) -> tuple[float | None, float | None]:
     if not ok.any():
         return None, None
     k = int(np.flatnonzero(ok)[np.argmax(amp[ok])])
-    half = amp[k] / math.sqrt(2.0)
-    lo = k
-    while lo > 0 and amp[lo] > half:
-        lo -= 1
-    hi = k
-    while hi < amp.size - 1 and amp[hi] > half:
-        hi += 1
+    lo, hi = half_power_band(amp, k)
     if lo == 0 or hi == amp.size - 1 or hi - lo < 3:
         return float(f[k]), None
     return float(f[k]), float((f[hi] - f[lo]) / (2.0 * f[k]))
