@@ -27,6 +27,7 @@ the two runs' folders beside them.
 
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +40,7 @@ from master.analysis.column import (
     travel_time,
 )
 from master.analysis.site import COHERENCE_MIN, transfer_function
+from master.cosim.interrupt import interruptible
 from master.cosim.run import run_cosim
 from master.cosim.scene import Plan, plan_from_dict
 from master.output.plots import plot_column_identification
@@ -127,10 +129,15 @@ def _pin_soil_fmu(out_dir: Path) -> dict:
 
 
 def _run(plan: Plan, out_dir: Path, progress: bool, fmus: dict):
-    res = run_cosim(plan, progress, fmus=fmus)
+    with interruptible():  # Ctrl-C / SIGTERM: stop at a step boundary, the partial run kept
+        res = run_cosim(plan, progress, fmus=fmus)
     folder = out_dir / plan.name
     folder.mkdir(parents=True, exist_ok=True)
     write_run(res, folder, plots=True)
+    if res.interrupted:  # Ctrl-C or SIGTERM: the partial run is kept, marked incomplete; no deposit.json
+        print(f"sandframe: deposit: {plan.name} interrupted at its partial run ({folder}); "
+              "nothing identified", file=sys.stderr)  # fmt: skip
+        raise KeyboardInterrupt
     if not res.complete:
         raise SimulationError(f"deposit: the run {plan.name} did not complete: {res.message} ({folder})")
     return res
