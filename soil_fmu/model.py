@@ -225,36 +225,6 @@ class SoilModel:
         return pack_json(self.deposit_state_json)
 
     @property
-    def packing_fraction(self) -> float:
-        """Bulk packing fraction (2D area fraction) of the settled deposit [-]."""
-        return self.deposit_state["packing_fraction"]
-
-    @property
-    def void_ratio(self) -> float:
-        """Bulk void ratio (1 - phi) / phi of the settled deposit [-]."""
-        return self.deposit_state["void_ratio"]
-
-    @property
-    def coordination_number(self) -> float:
-        """Mean contacts per grain in the bulk of the settled deposit [-]."""
-        return self.deposit_state["coordination_number"]
-
-    @property
-    def mechanical_coordination_number(self) -> float:
-        """Mean contacts per grain in the bulk, rattlers excluded [-]."""
-        return self.deposit_state["mechanical_coordination_number"]
-
-    @property
-    def rattler_fraction(self) -> float:
-        """Fraction of the bulk's grains that are rattlers [-]."""
-        return self.deposit_state["rattler_fraction"]
-
-    @property
-    def k0(self) -> float:
-        """Lateral / vertical stress ratio of the settled bulk [-]."""
-        return self.deposit_state["k0"]
-
-    @property
     def deposit_height_m(self) -> float:
         """Settled free-surface height above the base [m]."""
         return self.surface_height_m

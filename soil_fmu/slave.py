@@ -35,15 +35,15 @@ _LOCALS = (
      "surface_band_height_m"),
     ("probes_total", Integer, "layer-interface probes measured (0 unless record_probes) [-]", "n_probes"),
     ("settled_packing_fraction", Real, "bulk packing fraction (2D area fraction) of the settled deposit [-]",
-     "packing_fraction"),
-    ("settled_void_ratio", Real, "bulk void ratio of the settled deposit [-]", "void_ratio"),
+     "deposit_state:packing_fraction"),
+    ("settled_void_ratio", Real, "bulk void ratio of the settled deposit [-]", "deposit_state:void_ratio"),
     ("settled_coordination_number", Real, "mean contacts per grain in the settled deposit's bulk [-]",
-     "coordination_number"),
+     "deposit_state:coordination_number"),
     ("settled_mechanical_coordination_number", Real, "contacts per grain, rattlers excluded, in the bulk [-]",
-     "mechanical_coordination_number"),
+     "deposit_state:mechanical_coordination_number"),
     ("settled_rattler_fraction", Real, "fraction of the bulk's grains that are rattlers (< 2 contacts) [-]",
-     "rattler_fraction"),
-    ("settled_k0", Real, "lateral / vertical stress ratio K0 of the settled bulk [-]", "k0"),
+     "deposit_state:rattler_fraction"),
+    ("settled_k0", Real, "lateral / vertical stress ratio K0 of the settled bulk [-]", "deposit_state:k0"),
     ("deposit_state", String, "the settled deposit measured: JSON (packing fraction, void ratio, "
      "coordination, rattlers, stress profile, K0, per layer; soil_fmu.measure), zlib-compressed, "
      "base64", "deposit_state_packed"),
@@ -123,7 +123,9 @@ class SoilDeposit(GuardedSlave):
 
         m = SoilModel(SoilConfig.from_parameters(values), progress=SettleProgress(self.instance_name))
         for name, kind, _, attr in _LOCALS:
-            setattr(self, name, _CAST[kind](getattr(m, attr)))
+            # "deposit_state:key": a number of the measured deposit record (soil_fmu.measure)
+            value = m.deposit_state[attr[14:]] if attr.startswith("deposit_state:") else getattr(m, attr)
+            setattr(self, name, _CAST[kind](value))
         for k, height in enumerate(m.probe_height_m):
             setattr(self, _PROBE_HEIGHTS[k][0], float(height))
         self._probe_names = tuple((f"probe{k}_acceleration", f"probe{k}_displacement")
