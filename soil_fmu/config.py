@@ -99,12 +99,36 @@ def default_layers(
     require("n_grains", n_grains, f"an integer >= n_layers = {n_layers}", n_grains >= n_layers)
     require_positive("deposit_height_m", height_m)
     require_positive("width_m", width_m)
-    mean_r2_factor = 1.0 + 0.4**2 / 12.0  # E[r^2] / rbar^2 for r uniform in [0.8, 1.2] rbar
-    rbar = math.sqrt(width_m * height_m * ASSUMED_PACKING_FRACTION / (n_grains * math.pi * mean_r2_factor))
+    rbar = grain_mean_radius_m(n_grains, height_m, width_m)
     per = [n_grains // n_layers + (1 if k < n_grains % n_layers else 0) for k in range(n_layers)]
     return tuple(
         Layer(n_grains=p, radius_min_m=0.8 * rbar, radius_max_m=1.2 * rbar, **overrides) for p in per
     )
+
+
+def grain_mean_radius_m(n_grains: int, height_m: float = 1.9, width_m: float = 1.0) -> float:
+    """Mean radius [m] of the grains (radii uniform in [0.8, 1.2] x mean) that ``n_grains``
+    need to fill ``height_m`` x ``width_m`` at ASSUMED_PACKING_FRACTION."""
+    mean_r2_factor = 1.0 + 0.4**2 / 12.0  # E[r^2] / rbar^2 for r uniform in [0.8, 1.2] rbar
+    return math.sqrt(width_m * height_m * ASSUMED_PACKING_FRACTION / (n_grains * math.pi * mean_r2_factor))
+
+
+def stiffness_at_radius(layers: tuple[Layer, ...], reference_radius_m: float) -> tuple[Layer, ...]:
+    """Layers whose k_n and k_s, given for grains of mean radius ``reference_radius_m``, are
+    scaled to their own mean radius r: k x r / r_ref.
+
+    Why: with sphere mass m ~ r^3 and a fixed k, a wave crosses a grain in sqrt(m / k) ~ r^1.5,
+    so v_p ~ r^-1/2 and smaller grains make a stiffer sand, not a finer model of the same one.
+    With k ~ r the sand is a fixed continuum: seen as a slab one diameter 2r thick, its density
+    m / (pi r^2 2r) and its modulus k / 2r do not depend on r, and v_p ~ 2r sqrt(k / m) stays.
+    (Disk mass at a fixed thickness keeps the continuum with a fixed k: nothing to scale.)"""
+    out = []
+    for L in layers:
+        s = 0.5 * (L.radius_min_m + L.radius_max_m) / reference_radius_m
+        if abs(s - 1.0) < 1e-12:  # the reference's own grains: k exactly as given
+            s = 1.0
+        out.append(replace(L, k_n=L.k_n * s, k_s=L.k_s * s))
+    return tuple(out)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -300,6 +324,18 @@ class SoilConfig:
                 for k in ("density_kg_m3", "k_n", "k_s", "restitution", "friction", "rolling_friction")
             },
         )
+        r_ref = p["stiffness_reference_radius_m"]
+        if r_ref != 0.0:
+            require_range("stiffness_reference_radius_m", r_ref, 0.0, 1.0, "m (0: k_n, k_s as given)",
+                          lo_open=True)  # fmt: skip
+            require(
+                "stiffness_reference_radius_m",
+                r_ref,
+                "0 with mass_model='disk' (disk mass at a fixed thickness keeps the continuum with a "
+                "fixed k: scaling k with the radius would change it)",
+                p["mass_model"] == "sphere",
+            )
+            layers = stiffness_at_radius(layers, r_ref)
         deposit = Deposit(
             width_m=p["width_m"],
             layers=layers,
@@ -445,6 +481,14 @@ PARAMETERS = (
     Param("restitution", "real", 0.5, "normal restitution coefficient e_n, 0 < e_n <= 1 [-]"),
     Param("friction", "real", 0.5, "dynamic friction coefficient mu_d >= 0 [-] (0 skips tangential work)"),
     Param("rolling_friction", "real", 0.0, "rolling resistance coefficient >= 0 [-] (0 = off)"),
+    Param(
+        "stiffness_reference_radius_m",
+        "real",
+        0.0,
+        "k_n, k_s are those of grains of this mean radius; other sizes get k x r / r_ref, so a "
+        "grain-count refinement keeps the sand's density, modulus and wave velocity (sphere mass); "
+        "0 = k as given [m]",
+    ),
     Param("mass_model", "string", "sphere", "'sphere' (4/3 pi r^3 rho) or 'disk' (pi r^2 t rho)"),
     Param("disk_thickness_m", "real", 1.0, "disk thickness t for mass_model='disk' [m]"),
     Param("gravity_m_s2", "real", 9.81, "gravitational acceleration, 0 < g <= 100 [m/s2]"),

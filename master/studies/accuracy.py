@@ -10,7 +10,8 @@ memory (tracemalloc) of each run.
 
 Knobs: comm_step_s (h), dem_dt_fraction (of the contact period), frame_substep
 (Newmark steps per communication step), column_elements (columns only), n_grains (the
-same deposit height with smaller grains).
+same deposit height with smaller grains, the same sand: k_n and k_s scale with the radius
+under sphere mass, see :func:`consistent_material`).
 """
 
 import json
@@ -27,6 +28,7 @@ from master.cosim.monolithic import run_monolithic
 from master.cosim.scene import Plan
 from master.output.plots import plot_accuracy_pareto
 from sandframe_common.errors import ConfigError, SimulationError
+from soil_fmu.config import grain_mean_radius_m
 
 from .executor import map_tasks
 
@@ -64,7 +66,7 @@ def variant(plan: Plan, knob: str, value) -> Plan:
     if knob == "dem_dt_fraction":
         return plan.with_changes(soil={**plan.soil, "dt_fraction": float(value)})
     if knob == "n_grains":
-        return plan.with_changes(soil={**plan.soil, "n_grains": int(value)})
+        return plan.with_changes(soil={**consistent_material(plan.soil), "n_grains": int(value)})
     if knob == "frame_substep":
         return plan.with_changes(
             structure={**plan.structure, "max_internal_step_s": plan.step_s / int(value) * (1 + 1e-9)}
@@ -75,6 +77,20 @@ def variant(plan: Plan, knob: str, value) -> Plan:
         f"accuracy knob {knob!r} is not known: expected comm_step_s, dem_dt_fraction, n_grains, "
         "frame_substep or column_elements"
     )
+
+
+def consistent_material(soil: dict) -> dict:
+    """The soil parameters with the scene's sand held fixed under a grain-count refinement:
+    k_n and k_s given for the scene's own grain size (``stiffness_reference_radius_m``, unless
+    the scene set one), so smaller grains get k x r / r_ref. Under sphere mass a fixed k would
+    make smaller grains a stiffer sand (v_p ~ r^-1/2): the ladder would then measure a change of
+    material, not of resolution. Disk mass at a fixed thickness needs nothing."""
+    if soil.get("mass_model", "sphere") != "sphere" or soil.get("stiffness_reference_radius_m", 0.0):
+        return dict(soil)
+    r_ref = grain_mean_radius_m(
+        int(soil.get("n_grains", 4000)), soil.get("deposit_height_m", 1.9), soil.get("width_m", 1.0)
+    )
+    return {**soil, "stiffness_reference_radius_m": r_ref}
 
 
 def quantities(result) -> dict[str, float]:

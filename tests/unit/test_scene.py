@@ -1,6 +1,7 @@
 """Scenes: keys, types and ranges refused with the key path before anything runs; warnings."""
 
 import warnings
+from pathlib import Path
 
 import pytest
 
@@ -117,3 +118,21 @@ def test_a_deposit_settled_with_more_friction_than_it_is_shaken_with_is_warned_o
         {**SMALL_SOIL, "preset": "loose", "friction": 0.8},
     ):
         assert not any("compacts" in w for w in plan_from_dict({"soil": soil}).warnings)
+
+
+SHIPPED_SCENES = sorted((Path(__file__).resolve().parents[2] / "master" / "scenes").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", SHIPPED_SCENES, ids=lambda p: p.stem)
+def test_every_shipped_scene_and_its_study_validate(path):
+    """A shipped scene that fails at its first run is a broken promise: each one (and each of its
+    study members, soil and structure checked by their cores) must validate as it ships."""
+    import tomllib
+
+    from master.studies.members import parse_study
+
+    data = tomllib.loads(path.read_text())
+    plan = plan_from_dict(data, name=path.stem, base_dir=path.parent)
+    assert plan.name == path.stem
+    if "study" in data:
+        assert len(parse_study(data, path.stem, path.parent).points) >= 1
