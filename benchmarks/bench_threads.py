@@ -1,11 +1,12 @@
-"""Threads A/B, idle and beside a busy process: grain-steps per second of the 4000-grain deposit.
+"""Threads A/B, idle and beside a busy process, as a run uses them: grain-steps per second.
 
-    python benchmarks/bench_threads.py [--repeats 3] [--steps 400]
+    python benchmarks/bench_threads.py [--grains 4000] [--repeats 3] [--duration 0.1]
 
-Each variant runs in its own process (libgomp reads its environment when it loads), the
-variants alternated ``repeats`` times, best kept: threads = 1; threads = 2 with libgomp's
-default spinning (GOMP_SPINCOUNT unset by us: we pass the library default 300000); threads = 2
-with GOMP_SPINCOUNT=0 (the second thread sleeps while it waits); threads = 0 (automatic). 'loaded' runs the
+Each variant runs in its own process, a soil run advanced one 1 ms communication step at a time
+(SoilModel.advance, as the FMU and the master do) for ``duration`` seconds of simulated time;
+the variants alternated ``repeats`` times, best kept: the plain serial pass (chunks = 1, what
+threads = 1 ran before the chunked pass), threads = 1, threads = 2 and automatic (threads = 0:
+soil_fmu.threads), whose share of threaded calls and switches are shown. 'loaded' runs the
 same beside one `yes > /dev/null` process (a second terminal, a study worker, a CI neighbour).
 """
 
@@ -18,64 +19,81 @@ import time
 
 CHILD = r"""
 import json, sys, time
-from soil_fmu.config import SoilConfig, Numerics
+from soil_fmu.config import SoilConfig
 from soil_fmu.model import SoilModel
-threads, steps = int(sys.argv[1]), int(sys.argv[2])
-m = SoilModel(SoilConfig(numerics=Numerics(threads=threads)))
-m.advance(0.0, 20 * m.dt_s)  # JIT and first list build out of the timing
+threads, grains, duration = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3])
+plain = threads < 0
+p = {"threads": max(threads, 0), "excitation_kind": "displacement"}
+if grains != 4000:  # the paper's deposit, or a small column of the default scene's sand
+    p.update(n_grains=grains, deposit_height_m=0.4 * grains / 400, width_m=0.3)
+m = SoilModel(SoilConfig.from_parameters(p))
 s = m.system
+if plain:
+    s.set_threads(1, chunks=1)
+h = 1e-3
+for k in range(5):  # JIT and first list builds out of the timing
+    m.advance(m.time_s, h)
+steps0 = m.grain_steps
 t0 = time.perf_counter()
-s.run(steps, m.time_s, m.dt_s, 0, 4e-4, 2 * 3.141592653589793 * 20.0)
+for k in range(round(duration / h)):
+    m.advance(m.time_s, h)
 wall = time.perf_counter() - t0
-print(json.dumps({"threads_used": s.threads, "grain_steps_per_s": steps * s.n / wall}))
+ch = s.chooser
+out = {"grain_steps_per_s": (m.grain_steps - steps0) / wall}
+if ch is not None:
+    calls = sum(ch.calls.values())
+    out.update(threaded_share=ch.calls[True] / max(calls, 1), switches=ch.switches, trials=ch.trials)
+print(json.dumps(out))
 """
 
 VARIANTS = {
-    "1 thread": ("1", {}),
-    "2 threads, libgomp spins": ("2", {"GOMP_SPINCOUNT": "300000"}),
-    "2 threads, GOMP_SPINCOUNT=0": ("2", {"GOMP_SPINCOUNT": "0"}),
-    "automatic (threads = 0)": ("0", {}),
+    "plain serial pass": "-1",
+    "threads = 1": "1",
+    "threads = 2": "2",
+    "automatic (threads = 0)": "0",
 }
 
 
-def measure(threads: str, env_extra: dict, steps: int) -> dict:
-    env = {**os.environ, **env_extra}
+def measure(threads: str, grains: int, duration: float) -> dict:
+    env = {**os.environ}
     env.pop("OMP_NUM_THREADS", None)
-    out = subprocess.run([sys.executable, "-c", CHILD, threads, str(steps)], env=env, capture_output=True,
-                         text=True, check=True)  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", CHILD, threads, str(grains), str(duration)], env=env,
+                         capture_output=True, text=True, check=True)  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
+    ap.add_argument("--grains", type=int, default=4000)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--duration", type=float, default=0.1, help="simulated seconds per variant")
     args = ap.parse_args()
-    measure("1", {}, 10)  # settle and cache the deposit, compile
+    measure("1", args.grains, 0.005)  # settle and cache the deposit, compile
     table = {}
     for load in ("idle", "loaded"):
         busy = subprocess.Popen(["yes"], stdout=subprocess.DEVNULL) if load == "loaded" else None
         try:
             time.sleep(0.5)
-            best = {k: 0.0 for k in VARIANTS}
-            used = {}
+            best = {}
             for _ in range(args.repeats):
-                for name, (threads, env) in VARIANTS.items():
-                    r = measure(threads, env, args.steps)
-                    best[name] = max(best[name], r["grain_steps_per_s"])
-                    used[name] = r["threads_used"]
-            table[load] = {k: {"grain_steps_per_s": v, "threads": used[k]} for k, v in best.items()}
+                for name, threads in VARIANTS.items():
+                    r = measure(threads, args.grains, args.duration)
+                    if name not in best or r["grain_steps_per_s"] > best[name]["grain_steps_per_s"]:
+                        best[name] = r
+            table[load] = best
         finally:
             if busy:
                 busy.kill()
-    print(json.dumps(table, indent=2))
+    print(json.dumps({"grains": args.grains, **table}, indent=2))
     for load, rows in table.items():
-        base = rows["1 thread"]["grain_steps_per_s"]
+        base = rows["threads = 1"]["grain_steps_per_s"]
         for name, r in rows.items():
             g = r["grain_steps_per_s"]
-            ratio = g / base
-            used = r["threads"]
-            print(f"{load:7s} {name:30s} {g:10.3e} grain-steps/s  {ratio:5.2f} x one thread  ({used} used)")
+            extra = ""
+            if "threaded_share" in r:
+                extra = f"  ({100 * r['threaded_share']:.0f} % of calls threaded, {r['switches']} switches)"
+            print(f"{args.grains:6d} grains {load:7s} {name:26s} {g:10.3e} grain-steps/s  "
+                  f"{g / base:5.2f} x threads = 1{extra}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -227,9 +227,9 @@ class Numerics:
     refused unless ``allow_unstable`` (then instability is detected and stopped).
     ``skin_ratio``: Verlet skin as a fraction of the mean radius.
     ``max_overlap_ratio``: overlap / radius that stops a run as unstable.
-    ``threads``: force-pass threads; 0 = automatic (one thread: see
-    :func:`soil_fmu.model.auto_threads` for the measurement behind it). Results depend on the
-    thread count at round-off level (the force sums are added in another order).
+    ``threads``: force-pass threads; 0 = automatic (one or two, whichever is faster as the
+    machine's load comes and goes: soil_fmu.threads). Threads 0, 1 and 2 give the same bits
+    (the force sums go in the same chunks); 3 or more add them in more chunks (round-off).
     ``max_grains``: the largest deposit accepted (a bound on work and memory: about 0.4 kB
     and 40 ns per grain-step; 200 000 grains settle in minutes). Raise it knowingly.
     """
@@ -554,7 +554,12 @@ PARAMETERS = (
         False,
         "allow dt_s above the stability limit (instability is then stopped)",
     ),
-    Param("threads", "integer", 0, "force-pass threads, 0 = automatic (= 1; 2 pays only on an idle machine)"),
+    Param(
+        "threads",
+        "integer",
+        0,
+        "force-pass threads, 0 = automatic (1 or 2, whichever is faster now; 0-2 give the same bits)",
+    ),
     Param("max_grains", "integer", 200_000, "largest deposit accepted (work and memory bound) [-]"),
     Param("surface_band_diameters", "real", 2.0, "surface band thickness in mean grain diameters [-]"),
     Param("record_energy", "boolean", False, "compute the kinetic energy output each step"),

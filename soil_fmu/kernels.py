@@ -237,8 +237,9 @@ def _contact(
 
 @njit(cache=True, inline="always", error_model="numpy")
 def compute_forces(
-    grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats
-):
+    grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats,
+    n_chunks, hold_f, hold_t,
+):  # fmt: skip
     """Contact and gravity forces into the grains' ``force`` (n, 2) and ``torque`` (n,).
 
     grains : (pos, vel, omega, force, torque, radius, mass, inertia, mat), as in run_steps
@@ -248,6 +249,10 @@ def compute_forces(
     stats : (N_FORCE_STATS,) receives the FORCE_* slots: largest overlap / radius, total
         normal force on the base [N] (downward on the base), number of contacts, energy in the
         contact springs [J].
+    n_chunks, hold_f (n, 2), hold_t (n,): 1 (the holds unused, any shape) sums every term onto
+        gravity as it comes; k > 1 sums the grains in k chunks, each chunk's terms from zero,
+        then onto gravity chunk after chunk (in the holds): the sums of
+        :func:`compute_forces_parallel` with k chunks, bit for bit, on one thread.
     """
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
@@ -256,6 +261,7 @@ def compute_forces(
     _serial_forces(
         pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
         nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, force, torque, stats,
+        n_chunks, hold_f, hold_t,
     )  # fmt: skip
 
 
@@ -263,6 +269,7 @@ def compute_forces(
 def _serial_forces(
     pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
     nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, force, torque, stats,
+    n_chunks, hold_f, hold_t,
 ):  # fmt: skip
     """The serial force pass over flat arrays, which :func:`compute_forces` unpacks its bundles
     into. Measured (benchmarks/bench_kernel_ab.py, 4000 grains, ABBA x 10, best of each):
@@ -281,93 +288,117 @@ def _serial_forces(
         force[i, 0] = 0.0
         force[i, 1] = -mass[i] * gravity
         torque[i] = 0.0
-    for i in range(n):
-        ri = radius[i]
-        xi, yi = pos[i, 0], pos[i, 1]
-        a = mat[i]
-        for p in range(nb_start[i], nb_start[i + 1]):
-            j = nb_j[p]
-            dx = pos[j, 0] - xi
-            dx -= width * math.floor(dx * inv_w + 0.5)
-            dy = pos[j, 1] - yi
-            rj = radius[j]
-            d2 = dx * dx + dy * dy
-            rs = ri + rj
-            if d2 >= rs * rs:
-                nb_hist[p, 0] = 0.0
-                nb_hist[p, 1] = 0.0
-                continue
-            d = math.sqrt(d2)
-            inv_d = 1.0 / d
-            overlap = rs - d
-            b = mat[j]
-            fx, fy, ti, tj, fn, e, m_r = _contact(
-                overlap,
-                dx * inv_d,
-                dy * inv_d,
-                vel[j, 0] - vel[i, 0],
-                vel[j, 1] - vel[i, 1],
-                omega[i] * ri + omega[j] * rj,
-                omega[j] - omega[i],
-                ri * rj / rs if rolling else 0.0,
-                kn_t[a, b],
-                nb_cn[p],
-                ks_t[a, b],
-                mu_t[a, b],
-                mur_t[a, b],
-                nb_hist,
-                p,
-                dt,
-                tangential,
-                rolling,
-            )
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[j, 0] -= fx
-            force[j, 1] -= fy
-            if tangential:
-                torque[i] += ri * ti + m_r
-                torque[j] += rj * tj - m_r
-            energy += e
-            n_contacts += 1
-            rmin = min(ri, rj)
-            if overlap > max_ratio * rmin:
-                max_ratio = overlap / rmin
-        # The base: a rigid plane below, n = (0, -1), contact point velocity (0, base_v).
-        overlap = ri - (yi - base_y)
-        if overlap > 0.0:
-            fx, fy, ti, tj, fn, e, m_r = _contact(
-                overlap,
-                0.0,
-                -1.0,
-                -vel[i, 0],
-                base_v - vel[i, 1],
-                omega[i] * ri,
-                -omega[i],
-                ri,
-                kn_t[a, wall],
-                wall_cn[i],
-                ks_t[a, wall],
-                mu_t[a, wall],
-                mur_t[a, wall],
-                wall_hist,
-                i,
-                dt,
-                tangential,
-                rolling,
-            )
-            force[i, 0] += fx
-            force[i, 1] += fy
-            if tangential:
-                torque[i] += ri * ti + m_r
-            base_force += fn
-            energy += e
-            n_contacts += 1
-            if overlap > max_ratio * ri:
-                max_ratio = overlap / ri
-        else:
-            wall_hist[i, 0] = 0.0
-            wall_hist[i, 1] = 0.0
+    for c in range(n_chunks):
+        for i in range(c * n // n_chunks, (c + 1) * n // n_chunks):
+            ri = radius[i]
+            xi, yi = pos[i, 0], pos[i, 1]
+            a = mat[i]
+            for p in range(nb_start[i], nb_start[i + 1]):
+                j = nb_j[p]
+                dx = pos[j, 0] - xi
+                dx -= width * math.floor(dx * inv_w + 0.5)
+                dy = pos[j, 1] - yi
+                rj = radius[j]
+                d2 = dx * dx + dy * dy
+                rs = ri + rj
+                if d2 >= rs * rs:
+                    nb_hist[p, 0] = 0.0
+                    nb_hist[p, 1] = 0.0
+                    continue
+                d = math.sqrt(d2)
+                inv_d = 1.0 / d
+                overlap = rs - d
+                b = mat[j]
+                fx, fy, ti, tj, fn, e, m_r = _contact(
+                    overlap,
+                    dx * inv_d,
+                    dy * inv_d,
+                    vel[j, 0] - vel[i, 0],
+                    vel[j, 1] - vel[i, 1],
+                    omega[i] * ri + omega[j] * rj,
+                    omega[j] - omega[i],
+                    ri * rj / rs if rolling else 0.0,
+                    kn_t[a, b],
+                    nb_cn[p],
+                    ks_t[a, b],
+                    mu_t[a, b],
+                    mur_t[a, b],
+                    nb_hist,
+                    p,
+                    dt,
+                    tangential,
+                    rolling,
+                )
+                force[i, 0] += fx
+                force[i, 1] += fy
+                force[j, 0] -= fx
+                force[j, 1] -= fy
+                if tangential:
+                    torque[i] += ri * ti + m_r
+                    torque[j] += rj * tj - m_r
+                energy += e
+                n_contacts += 1
+                rmin = min(ri, rj)
+                if overlap > max_ratio * rmin:
+                    max_ratio = overlap / rmin
+            # The base: a rigid plane below, n = (0, -1), contact point velocity (0, base_v).
+            overlap = ri - (yi - base_y)
+            if overlap > 0.0:
+                fx, fy, ti, tj, fn, e, m_r = _contact(
+                    overlap,
+                    0.0,
+                    -1.0,
+                    -vel[i, 0],
+                    base_v - vel[i, 1],
+                    omega[i] * ri,
+                    -omega[i],
+                    ri,
+                    kn_t[a, wall],
+                    wall_cn[i],
+                    ks_t[a, wall],
+                    mu_t[a, wall],
+                    mur_t[a, wall],
+                    wall_hist,
+                    i,
+                    dt,
+                    tangential,
+                    rolling,
+                )
+                force[i, 0] += fx
+                force[i, 1] += fy
+                if tangential:
+                    torque[i] += ri * ti + m_r
+                base_force += fn
+                energy += e
+                n_contacts += 1
+                if overlap > max_ratio * ri:
+                    max_ratio = overlap / ri
+            else:
+                wall_hist[i, 0] = 0.0
+                wall_hist[i, 1] = 0.0
+        if n_chunks > 1:
+            # Sum as compute_forces_parallel reduces its buffers, ((chunk 0 + chunk 1) + ...), each
+            # chunk's terms from zero: the rows this chunk starts are final now; the rows of the
+            # chunks after it keep the sum so far in the holds and start again from zero.
+            lo = c * n // n_chunks
+            hi = (c + 1) * n // n_chunks
+            if c > 0:
+                for k in range(lo, hi):
+                    force[k, 0] = hold_f[k, 0] + force[k, 0]
+                    force[k, 1] = hold_f[k, 1] + force[k, 1]
+                    torque[k] = hold_t[k] + torque[k]
+            for k in range(hi, n):
+                if c == 0:
+                    hold_f[k, 0] = force[k, 0]
+                    hold_f[k, 1] = force[k, 1]
+                    hold_t[k] = torque[k]
+                else:
+                    hold_f[k, 0] = hold_f[k, 0] + force[k, 0]
+                    hold_f[k, 1] = hold_f[k, 1] + force[k, 1]
+                    hold_t[k] = hold_t[k] + torque[k]
+                force[k, 0] = 0.0
+                force[k, 1] = 0.0
+                torque[k] = 0.0
     stats[FORCE_MAX_OVERLAP] = max_ratio
     stats[FORCE_BASE_FORCE] = base_force
     stats[FORCE_CONTACTS] = n_contacts
@@ -414,9 +445,9 @@ def _parallel_forces(
     for c in prange(n_chunks):
         fb = fbuf[c]
         tb = tbuf[c]
-        for i in range(n):
+        for i in range(n):  # chunk 0 starts from gravity, as the one-thread pass does
             fb[i, 0] = 0.0
-            fb[i, 1] = 0.0
+            fb[i, 1] = -mass[i] * gravity if c == 0 else 0.0
             tb[i] = 0.0
         max_ratio = 0.0
         base_force = 0.0
@@ -514,10 +545,10 @@ def _parallel_forces(
         cstats[c, FORCE_CONTACTS] = n_contacts
         cstats[c, FORCE_SPRINGS] = energy
     for i in prange(n):
-        fx = 0.0
-        fy = -mass[i] * gravity
-        tq = 0.0
-        for c in range(n_chunks):
+        fx = fbuf[0, i, 0]
+        fy = fbuf[0, i, 1]
+        tq = tbuf[0, i]
+        for c in range(1, n_chunks):
             fx += fbuf[c, i, 0]
             fy += fbuf[c, i, 1]
             tq += tbuf[c, i]
@@ -632,18 +663,24 @@ def _force_pass(
 ):
     """Forces at the new positions, serial or threaded (by the scratch buffers' chunk count)."""
     bufs_start, bufs_j, bufs_hist, bufs_cn, current, ref_pos = lists
-    fbuf, tbuf, cstats, fstats = scratch
+    fbuf, tbuf, cstats, fstats, threaded = scratch
     cur = current[0]
     pairs = (bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_cn[cur])
-    if fbuf.shape[0] > 1:
+    if fbuf.shape[0] > 1 and threaded[0] != 0:
         compute_forces_parallel(
             grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, fstats,
             (fbuf, tbuf, cstats),
         )  # fmt: skip
+    elif fbuf.shape[0] > 1:  # the same chunks on this thread: the same bits as the threads give
+        compute_forces(
+            grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, fstats,
+            fbuf.shape[0], fbuf[0], tbuf[0],
+        )  # fmt: skip
     else:
         compute_forces(
-            grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, fstats
-        )
+            grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, fstats,
+            1, fbuf[0], tbuf[0],
+        )  # fmt: skip
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -55,18 +55,6 @@ def _finite(x):
     return x
 
 
-def auto_threads() -> int:
-    """The automatic force-pass thread count: one.
-
-    Measured side by side (benchmarks/bench_threads.py, 4000 grains, this 2-core machine):
-    libgomp (numba's OpenMP layer) either spins while it waits - 1.29-1.59x one thread when
-    the machine is idle, 0.17-0.31x beside one busy process - or sleeps (GOMP_SPINCOUNT=0) -
-    1.13x loaded but 0.51x idle. No setting wins both, and a study's workers, a second
-    terminal or a CI neighbour are the usual case, so automatic never threads; ask for
-    ``threads = 2`` on a machine you have to yourself (the cost of this choice when idle)."""
-    return 1
-
-
 class SoilModel:
     """The deposit, settled (or loaded from the cache), ready to be shaken.
 
@@ -120,10 +108,7 @@ class SoilModel:
         s = self.system
         K.transfer_history(s.n, state["nb_start"], state["nb_j"], state["nb_hist"], *s.live())
         s.wall_hist[:] = state["wall_hist"]
-        threads = config.numerics.threads
-        if threads == 0:
-            threads = auto_threads()
-        s.set_threads(threads)
+        s.set_threads(config.numerics.threads)
         self.contact_period_s = contact_period(s.mass, s.kn)
         self.stability_limit_s = s.stability_limit()
         num = config.numerics

@@ -5,13 +5,16 @@ call advances many steps inside the numba kernel; nothing here loops over grains
 """
 
 import math
+import time
 
+import numba
 import numpy as np
 
 from sandframe_common.errors import SimulationError
 from sandframe_common.mechanics import springs_in_series
 
 from . import kernels as K
+from .threads import FORCE_CHUNKS, ThreadChooser, cores_available
 
 # At most this much work in one kernel call (about 2 s at 40 ns per grain-step): the longest a
 # second Ctrl-C waits for Python. Settling calls the kernel in chunks of the same size.
@@ -117,19 +120,32 @@ class GrainSystem:
         self.capacity = 0
         self._energy = None
         self._pe_start = 0.0
-        self.set_threads(1)
+        self.set_threads(1, chunks=1)
         self._allocate(max(16, 4 * n))
         self.rebuild()
 
-    def set_threads(self, threads: int) -> None:
-        """Force-pass threads: 1 = serial kernel; k > 1 = k chunks with their own buffers."""
-        k = max(1, int(threads))
+    def set_threads(self, threads: int, chunks: int | None = None) -> None:
+        """Force-pass threads: 0 = automatic (one or two, whichever is faster now:
+        soil_fmu.threads), 1 = this thread, k > 1 = k threads. The grains are summed in
+        ``chunks`` chunks (default: FORCE_CHUNKS for threads 0-2, else k), so threads 0, 1 and 2
+        give the same bits; ``chunks = 1`` is the plain serial pass (settling uses it, so the
+        cached deposits are those it always made)."""
+        k = max(0, int(threads))
+        if chunks is None:
+            chunks = FORCE_CHUNKS if k <= FORCE_CHUNKS else k
+        chunks = max(1, int(chunks))
         n = self.radius.size
         self.threads = k
-        self._fbuf = np.zeros((k if k > 1 else 1, n if k > 1 else 1, 2))
-        self._tbuf = np.zeros((k if k > 1 else 1, n if k > 1 else 1))
-        self._cstats = np.zeros((k if k > 1 else 1, K.N_FORCE_STATS))
-        self._scratch = (self._fbuf, self._tbuf, self._cstats, np.zeros(K.N_FORCE_STATS))
+        self.chunks = chunks
+        rows = n if chunks > 1 else 1
+        self._fbuf = np.zeros((chunks, rows, 2))
+        self._tbuf = np.zeros((chunks, rows))
+        self._cstats = np.zeros((chunks, K.N_FORCE_STATS))
+        # chunks > 1: 1 = the threads run the chunks, 0 = this thread runs them one after another
+        self._threaded = np.array([1 if k > 1 and chunks > 1 else 0], np.int64)
+        self._scratch = (self._fbuf, self._tbuf, self._cstats, np.zeros(K.N_FORCE_STATS), self._threaded)
+        can = chunks > 1 and cores_available() >= 2 and numba.config.NUMBA_NUM_THREADS >= 2
+        self.chooser = ThreadChooser(can) if k == 0 else None
 
     # The kernels' argument bundles (soil_fmu.kernels.run_steps documents each tuple's order).
     def grains(self) -> tuple:
@@ -214,7 +230,7 @@ class GrainSystem:
         fstats = np.zeros(K.N_FORCE_STATS)
         K.compute_forces(
             self.grains(), self.tables(), self.pairs(), self.wall(), self.gravity, self.width, self.base[0],
-            self.base[1], dt, self.tangential, self.rolling, fstats,
+            self.base[1], dt, self.tangential, self.rolling, fstats, 1, self._fbuf[0], self._tbuf[0],
         )  # fmt: skip
         self._energy = self.kinetic_energy() + self.potential_energy() + float(fstats[K.FORCE_SPRINGS])
         return fstats
@@ -253,7 +269,12 @@ class GrainSystem:
         # calls (a long call held it for seconds). Below that, one call, as always (splitting a
         # call changes the round-off: two half kicks instead of one).
         chunk = max(1, int(KERNEL_CALL_GRAIN_STEPS // max(self.n, 1)))
+        chooser = self.chooser
         while done < n_steps:
+            if chooser is not None:
+                threaded = chooser.threaded()
+                self._threaded[0] = 1 if threaded else 0
+                t_call = time.perf_counter()
             K.run_steps(
                 min(n_steps - done, chunk), t0 + done * dt, dt, self.grains(), self.tables(), self.lists(),
                 self.wall(),
@@ -263,6 +284,8 @@ class GrainSystem:
                 self.stats, self.status, self._scratch,
             )  # fmt: skip
             steps = int(self.status[K.STATUS_STEPS])
+            if chooser is not None:
+                chooser.record(threaded, (time.perf_counter() - t_call) / max(steps * self.n, 1))
             done += steps
             work += float(self.stats[K.STAT_BASE_WORK])
             max_ratio = max(max_ratio, float(self.stats[K.STAT_MAX_OVERLAP]))

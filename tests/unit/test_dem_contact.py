@@ -123,7 +123,7 @@ def brute_force_forces(sys_, dt):
     grains = (sys_.pos, sys_.vel, sys_.omega, force, torque, sys_.radius, sys_.mass, sys_.inertia, sys_.mat)
     K.compute_forces(
         grains, sys_.tables(), (start, nbj, hist, cn), (np.zeros((n, 2)), sys_.wall_cn), sys_.gravity,
-        sys_.width, 0.0, 0.0, dt, sys_.tangential, sys_.rolling, stats,
+        sys_.width, 0.0, 0.0, dt, sys_.tangential, sys_.rolling, stats, 1, force, torque,
     )  # fmt: skip
     return force, torque
 

@@ -194,13 +194,6 @@ def test_ten_million_grains_are_refused_at_once():
         SoilConfig.from_parameters({"n_grains": 10_000_000})
 
 
-def test_automatic_threads_is_one_for_any_deposit_size():
-    # benchmarks/bench_threads.py: two threads lost 3-6x beside one busy process (spinning) or
-    # 2x on an idle machine (sleeping); automatic therefore never threads.
-    small, large = SoilModel(small_config(n_grains=100)), SoilModel(small_config(n_grains=600))
-    assert small.system.threads == large.system.threads == 1
-
-
 def test_step_statistics_survive_a_neighbour_buffer_overflow():
     from soil_fmu.config import SoilConfig
     from soil_fmu.model import SoilModel

@@ -1,0 +1,122 @@
+"""Automatic threads (soil_fmu.threads): the force pass gives the same bits on one thread or two,
+a switch mid-run keeps the run's state and energy balance, and the chooser follows the timings."""
+
+import numpy as np
+import pytest
+
+from soil_fmu import kernels as K
+from soil_fmu.config import Numerics
+from soil_fmu.model import SoilModel
+from soil_fmu.threads import BUDGET, SURGE, TRIAL_FIRST, WIN, ThreadChooser
+from tests.deposits import small_config
+
+
+def run(threads, switch_every=0, steps=40, calls=6):
+    """A small deposit shaken for ``calls`` kernel calls; ``switch_every`` > 0 flips the pass
+    between this thread and the threads every that many calls (as the chooser may)."""
+    m = SoilModel(small_config())
+    s = m.system
+    s.set_threads(threads)
+    s.chooser = None
+    for c in range(calls):
+        if switch_every:
+            s._threaded[0] = (c // switch_every) % 2
+        s.run(steps, m.time_s + c * steps * m.dt_s, m.dt_s, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4,
+              2 * np.pi * 20.0)  # fmt: skip
+    return s
+
+
+def test_one_thread_two_threads_and_switching_give_the_same_bits():
+    one, two, mixed = run(1), run(2), run(0, switch_every=1)
+    assert one.chunks == two.chunks == mixed.chunks == 2
+    assert one._threaded[0] == 0 and two._threaded[0] == 1
+    for a in ("pos", "vel", "omega", "force", "torque", "wall_hist"):
+        np.testing.assert_array_equal(getattr(one, a), getattr(two, a), err_msg=a)
+        np.testing.assert_array_equal(getattr(one, a), getattr(mixed, a), err_msg=a)
+    assert np.isfinite(mixed.pos).all() and mixed.kinetic_energy() > 0.0
+
+
+def test_the_chunked_pass_equals_the_plain_serial_pass_to_round_off():
+    chunked = SoilModel(small_config()).system
+    chunked.set_threads(1)
+    plain = SoilModel(small_config()).system
+    plain.set_threads(1, chunks=1)
+    a, b = chunked.compute_forces(1e-6), plain.compute_forces(1e-6)
+    # compute_forces (the start of a run) is the plain pass in both: the chunks are the kernel's
+    np.testing.assert_array_equal(a, b)
+    for s in (chunked, plain):
+        s.run(20, 0.0, 1e-6, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, 2 * np.pi * 20.0)
+    scale = float(np.max(np.abs(plain.force)))
+    np.testing.assert_allclose(chunked.force, plain.force, rtol=0, atol=1e-12 * scale)
+
+
+def test_a_switch_mid_run_keeps_the_energy_balance():
+    # GrainSystem.run checks the balance over each call (raises when the energy grows more than
+    # the base's work): a run switching every call must pass it and end finite.
+    s = run(0, switch_every=1, steps=200, calls=10)
+    assert np.isfinite(s.vel).all() and np.isfinite(s._energy)
+
+
+def test_the_automatic_run_reports_its_choice():
+    m = SoilModel(small_config(numerics=Numerics(threads=0)))
+    assert m.system.threads == 0 and m.system.chooser is not None
+    m.advance(0.0, 0.01)
+    ch = m.system.chooser
+    assert sum(ch.calls.values()) >= 1
+
+
+def feed(ch, cost_of, calls):
+    """Drive the chooser ``calls`` times with per-setting costs ``cost_of(call, threaded)``."""
+    picks = []
+    for c in range(calls):
+        t = ch.threaded()
+        picks.append(t)
+        ch.record(t, cost_of(c, t))
+    return picks
+
+
+def test_the_chooser_takes_two_threads_when_they_pay():
+    ch = ThreadChooser(True, cores=2, load=lambda: 1.0)
+    picks = feed(ch, lambda c, t: 0.7 if t else 1.0, 100)
+    assert not picks[0] and ch.current is True and ch.switches == 1
+    assert sum(picks) >= 90  # after the first trial, threaded (trials of one thread lose)
+
+
+@pytest.mark.parametrize("collapse", [1.2, 5.0, 40.0])
+def test_the_chooser_keeps_one_thread_when_two_collapse_and_tries_ever_less_often(collapse):
+    # Two threads beside a busy process: 1/5 to 1/40 of one thread here (soil_fmu.threads).
+    ch = ThreadChooser(True, cores=2, load=lambda: 1.0)
+    picks = feed(ch, lambda c, t: collapse if t else 1.0, 3000)
+    assert ch.current is False and ch.switches == 0
+    trials = [c for c, t in enumerate(picks) if t]
+    assert trials[0] == TRIAL_FIRST - 1
+    assert (np.diff(trials) >= 2 * TRIAL_FIRST * 2 ** np.arange(len(trials) - 1)).all()
+    assert np.diff(trials).min() >= (collapse - 1) / BUDGET or len(trials) <= 2
+    cost = sum(collapse if t else 1.0 for t in picks) / len(picks)
+    assert cost < 1.0 / 0.95  # within 5 % of one thread over a 3000-call run (the paper's run)
+
+
+def test_no_trial_of_two_threads_while_every_core_is_busy():
+    ch = ThreadChooser(True, cores=2, load=lambda: 2.1)  # this run and a competitor
+    assert not any(feed(ch, lambda c, t: 0.5 if t else 1.0, 200)) and ch.trials == 0
+
+
+def test_a_competitor_that_starts_sends_the_chooser_back_to_one_thread_at_once():
+    ch = ThreadChooser(True, cores=2, load=lambda: 1.0)
+    busy_from = 200
+    picks = feed(ch, lambda c, t: (0.7 if c < busy_from else 0.7 * 10 * SURGE) if t else 1.0, 400)
+    assert sum(picks[50:busy_from]) >= 0.9 * (busy_from - 50)  # threaded, bar trials of one
+    assert not any(picks[busy_from + 2 :])  # back within two calls, and no new trial soon after
+    assert ch.current is False and ch.interval >= (10 * SURGE * 0.7 - 1) / BUDGET
+
+
+def test_no_second_core_no_trials():
+    ch = ThreadChooser(False, cores=2, load=lambda: 1.0)
+    assert not any(feed(ch, lambda c, t: 0.1 if t else 1.0, 50)) and ch.trials == 0
+
+
+@pytest.mark.parametrize("gain", [0.97, 1.02])
+def test_a_trial_must_win_clearly(gain):
+    ch = ThreadChooser(True, cores=2, load=lambda: 1.0)
+    feed(ch, lambda c, t: gain if t else 1.0, 50)
+    assert ch.current is (gain < WIN)
