@@ -90,6 +90,7 @@ class SoilModel:
         dep = config.deposit
         state, self.from_cache = load_or_settle(dep, use_cache=use_cache, progress=progress)
         self.settle_time_s = float(state.get("settle_time_s", np.nan))
+        self.settle_releases = int(state.get("settle_releases", 0))
         tables = pair_tables(dep.layers)
         skin = config.numerics.skin_ratio * dep.mean_radius_m
         self.system = GrainSystem(
@@ -161,6 +162,8 @@ class SoilModel:
         thickness = dep.disk_thickness_m if dep.mass_model == "disk" else d_mean
         self.deposit_state = measure_deposit(s, len(dep.layers), self.surface_height_m, thickness)
         self.deposit_state["settle_friction"] = dep.settle_friction
+        # how often settling was released and moved on (soil_fmu.packing.release_check)
+        self.deposit_state["settle_releases"] = int(self.settle_releases)
         if self.density_search is not None:
             self.deposit_state["density_target"] = self.density_search
         self._band_y0 = float(self._gy0[0])

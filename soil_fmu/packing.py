@@ -4,7 +4,8 @@ Grains are drawn layer by layer (bottom layer first) with radii uniform in
 [radius_min, radius_max], placed without overlap on a loose jittered lattice, then
 settled under gravity with the layers' contact law, the preset's settling friction
 and Cundall's local non-viscous damping (alpha = 0.3) that only speeds settling up. Settling ends when the
-kinetic energy is below ``settle_ke_ratio`` x sum(m g r) and at least 0.2 s has passed.
+kinetic energy is below ``settle_ke_ratio`` x sum(m g r), at least 0.2 s has passed, and the
+deposit, released (no local damping, velocities zeroed), stays put for RELEASE_CHECK_S.
 The same parameters and seed give the same deposit; the settled state is stored as
 ``<cache>/deposit-<hash>.npz`` (cache: $SANDFRAME_CACHE or ~/.cache/sandframe).
 """
@@ -25,12 +26,17 @@ from . import kernels as K
 from .config import Deposit, Numerics
 from .system import KERNEL_CALL_GRAIN_STEPS, GrainSystem, pair_tables
 
-PACKING_VERSION = "2"
+PACKING_VERSION = "3"  # 3: the release check (a deposit that moves when released settles on)
 SETTLE_LOCAL_DAMPING = 0.3  # Cundall's non-viscous damping coefficient, settling only
 # Settling's own step and skin, fixed (not the run's): a run's dt_fraction ladder must shake the
 # same deposit. A change here changes every deposit: bump PACKING_VERSION with it.
 SETTLE_NUMERICS = Numerics(dt_fraction=0.02, skin_ratio=0.3)
 SETTLE_MAX_TIME_S = 30.0
+# A settled deposit is released (velocities zeroed, no local damping, as a run starts it) for
+# this long and must not move a grain farther than RELEASE_MAX_MOVE mean radii: else it was a
+# pause between avalanches, and settling goes on (see release_check).
+RELEASE_CHECK_S = 0.1
+RELEASE_MAX_MOVE = 0.01
 
 
 def cache_dir() -> Path:
@@ -88,6 +94,36 @@ def initial_grains(deposit: Deposit):
     return pos, radius, mat, density
 
 
+def release_check(sys_: GrainSystem, t: float, dt: float, held: dict) -> float:
+    """How far [m] the farthest grain moves when the deposit, its velocities zeroed as a run
+    starts it, is left for RELEASE_CHECK_S without the settling's local damping. On return the
+    system is back where it was (``held``: the buffers of the saved state) when nothing moved,
+    and released (the grains where the check left them, at rest again) when it did.
+
+    Why: settling stops on a low kinetic energy, and a frictional packing's settling is
+    intermittent - it pauses between avalanches. A pause passed the energy test, and the
+    paper's 4000-grain deposit settled with friction 0.5 then sank 37 mm in its first 0.5 s at
+    rest (seed 6), so every member of a study built on it measured a collapse, not a column."""
+    sys_.save_state(held)
+    sys_.vel[:] = 0.0
+    sys_.omega[:] = 0.0
+    start = sys_.pos.copy()
+    steps = max(1, round(RELEASE_CHECK_S / dt))
+    chunk = max(1, int(KERNEL_CALL_GRAIN_STEPS / sys_.n))
+    done = 0
+    while done < steps:
+        sys_.run(min(chunk, steps - done), t + done * dt, dt, K.MOTION_CONSTANT_ACCELERATION)
+        done += min(chunk, steps - done)
+    d = sys_.pos - start
+    d[:, 0] -= sys_.width * np.round(d[:, 0] / sys_.width)
+    moved = float(np.max(np.hypot(d[:, 0], d[:, 1])))
+    if moved <= RELEASE_MAX_MOVE * float(np.mean(sys_.radius)):
+        sys_.restore_state(held)
+    sys_.vel[:] = 0.0
+    sys_.omega[:] = 0.0
+    return moved
+
+
 def settle(deposit: Deposit, progress=None) -> GrainSystem:
     """Generate the deposit's grains and settle them under gravity (see the module docstring)."""
     pos, radius, mat, density = initial_grains(deposit)
@@ -119,6 +155,9 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
     if chunk * radius.size > KERNEL_CALL_GRAIN_STEPS:
         chunk = max(1, int(KERNEL_CALL_GRAIN_STEPS / radius.size))
     t = 0.0
+    held = sys_.new_state()
+    mean_r = float(np.mean(radius))
+    releases = 0  # release checks the packing failed (it moved on)
     while True:
         sys_.run(chunk, t, dt, K.MOTION_CONSTANT_ACCELERATION, local_damping=SETTLE_LOCAL_DAMPING)
         t += chunk * dt
@@ -126,7 +165,13 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
         if progress is not None:
             progress(t, ke / scale)
         if t >= 0.2 and ke < deposit.settle_ke_ratio * scale and len(sys_.contact_pairs()[0]) > 0:
-            break
+            moved = release_check(sys_, t, dt, held)
+            if moved <= RELEASE_MAX_MOVE * mean_r:
+                break  # at rest: the state as it settled, not as it was released
+            # A pause between two avalanches (frictional settling is intermittent): released,
+            # the packing moved on. Settle on from there.
+            t += RELEASE_CHECK_S
+            releases += 1
         if t > SETTLE_MAX_TIME_S:
             raise SimulationError(
                 f"deposit did not settle within {SETTLE_MAX_TIME_S} s simulated "
@@ -135,6 +180,7 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
     sys_.vel[:] = 0.0
     sys_.omega[:] = 0.0
     sys_.settle_time_s = t
+    sys_.settle_releases = releases
     return sys_
 
 
@@ -163,6 +209,7 @@ def load_or_settle(deposit: Deposit, use_cache: bool = True, progress=None):
         nb_j=nbj[: start[-1]],
         nb_hist=hist[: start[-1]],
         settle_time_s=np.array(sys_.settle_time_s),
+        settle_releases=np.array(sys_.settle_releases),
     )
     if use_cache:
         _write_cached(path, state)
