@@ -264,6 +264,10 @@ def job_plan(job: dict):
             if s.split("/", 1)[-1] in chosen or plan.signals_are_default
         )
         plan = plan.with_changes(variants=dict(variants), signals=signals)
+    if plan.soil is not None and "threads" not in plan.soil:
+        # A study's workers fill the cores one process each: automatic threads would only try
+        # a second thread to find it taken. Threads 0, 1 and 2 give the same bits.
+        plan = plan.with_changes(soil={**plan.soil, "threads": 1})
     return plan
 
 

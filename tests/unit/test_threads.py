@@ -120,3 +120,14 @@ def test_a_trial_must_win_clearly(gain):
     ch = ThreadChooser(True, cores=2, load=lambda: 1.0)
     feed(ch, lambda c, t: gain if t else 1.0, 50)
     assert ch.current is (gain < WIN)
+
+
+@pytest.mark.parametrize("asked, used", [(None, 1), (2, 2), (0, 0)])
+def test_study_workers_run_one_thread_unless_the_scene_says(asked, used):
+    from master.studies.members import job_plan
+    from tests.deposits import SMALL_SOIL
+
+    soil = dict(SMALL_SOIL) if asked is None else {**SMALL_SOIL, "threads": asked}
+    plan = job_plan({"data": {"run": {"duration_s": 0.01, "step_s": 1e-3}, "soil": soil}, "name": "m",
+                     "base_dir": None})  # fmt: skip
+    assert plan.soil["threads"] == used
