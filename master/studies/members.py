@@ -305,6 +305,11 @@ def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, bro
         return rms(signals[s]) if s in signals else None
 
     out = {}
+    if "surface_displacement" in signals and "bedrock_displacement" in signals:
+        # How far the surface sank towards the base over the run (compaction; a small-strain
+        # test whose deposit settles this much measured a collapse, not a column) [m]
+        rel = np.asarray(signals["bedrock_displacement"]) - np.asarray(signals["surface_displacement"])
+        out["surface_settlement_m"] = float(rel[-1] - rel[0]) if len(rel) else None
     if "surface_acceleration" in signals:
         out["surface_peak_acceleration_m_s2"] = peak_of("surface_acceleration")
         out["surface_rms_acceleration_m_s2"] = rms_of("surface_acceleration")

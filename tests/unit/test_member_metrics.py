@@ -37,3 +37,11 @@ def test_a_harmonic_member_reports_no_resonance():
     m = member_metrics(sig, t, {"settled_height_m": H}, broadband=False)
     assert "f1_hz" not in m and "v_p_4Hf1_m_s" not in m
     assert m["amplification_peak"] > 0
+
+
+def test_the_surface_settlement_is_the_sinking_relative_to_the_base():
+    t = np.linspace(0.0, 1.0, 1001)
+    base = 1e-4 * np.sin(2 * np.pi * 5 * t)  # the base ends where it began
+    surface = base * 2.0 - 0.003 * t  # amplified, and sinking 3 mm over the run
+    m = member_metrics({"bedrock_displacement": base, "surface_displacement": surface}, t)
+    assert m["surface_settlement_m"] == pytest.approx(0.003, rel=1e-9)
