@@ -1,6 +1,6 @@
 """The map from micromechanics to the sand users know, from `sandframe study micromechanics`.
 
-python benchmarks/micromechanics_map.py STUDY_DIR [--out docs/micromechanics/map.png]
+python benchmarks/micromechanics_map.py STUDY_DIR [--out docs/micromechanics/map.png] [--table]
 
 Rows: bulk packing fraction, coordination, v_p = 4 H f1; columns: contact friction (the sand
 settled with its own friction), contact stiffness (k_n and k_s together, as a factor on the
@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -32,7 +33,10 @@ def main():
     ap.add_argument(
         "--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "micromechanics" / "map.png")
     )
+    ap.add_argument("--table", action="store_true", help="print the README table too")
     args = ap.parse_args()
+    if args.table:
+        print_table(Path(args.study))
     stats = json.loads((Path(args.study) / "stats.json").read_text())
     points = stats["points"]
     fig, axes = plt.subplots(len(ROWS), len(AXES), figsize=(11, 8), sharey="row")
@@ -59,6 +63,55 @@ def main():
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=110)
     print(f"wrote {args.out}")
+
+
+LABELS = (
+    (
+        {"soil.friction": 0.5, "soil.k_n": 1.2e6, "soil.restitution": 0.5},
+        "base (mu 0.5, k_n 1.2e6 N/m, e_n 0.5)",
+    ),
+    ({"soil.friction": 0.2}, "friction 0.2"),
+    ({"soil.friction": 0.8}, "friction 0.8"),
+    ({"soil.k_n": 6e5}, "stiffness x0.5"),
+    ({"soil.k_n": 2.4e6}, "stiffness x2"),
+    ({"soil.restitution": 0.2}, "restitution 0.2"),
+    ({"soil.restitution": 0.8}, "restitution 0.8"),
+)
+TABLE = (("deposit_packing_fraction", 3), ("deposit_void_ratio", 3), ("deposit_coordination_number", 2),
+         ("f1_hz", 2), ("v_p_4Hf1_m_s", 0))  # fmt: skip
+
+
+def print_table(study: Path) -> None:
+    """The README table from the members' records (see the module docstring)."""
+    from master.analysis.stats import mean_ci
+
+    records = [json.loads(f.read_text()) for f in sorted((study / "members").glob("*.json"))]
+    cols = ["point", "packing fraction", "void ratio", "coordination", "f1 [Hz]", "v_p = 4 H f1 [m/s]",
+            "sank > 1 mm"]  # fmt: skip
+    print("| " + " | ".join(cols) + " |")
+    print("|---|---|---|---|---|---|---|")
+    for where, label in LABELS:
+        want = {**BASE, **where}
+        mine = [r for r in records if r["status"] == "ok" and all(
+            abs(r["point"][k] - v) < 1e-9 * max(1.0, abs(v)) for k, v in want.items())]  # fmt: skip
+        sunk = set()
+        for r in mine:
+            z = np.load(study / "members" / f"{r['key']}.npz")
+            rel = z["bedrock_displacement"] - z["surface_displacement"]
+            if rel[-1] - rel[0] > 1e-3:
+                sunk.add(r["key"])
+        cells = []
+        for key, digits in TABLE:
+            # f1 and v_p only where the small-strain test measured a column, not a compaction
+            use = [r for r in mine if key.startswith("deposit_") or r["key"] not in sunk]
+            c = mean_ci([r["metrics"].get(key) for r in use])
+            if c["mean"] is None:
+                cells.append("-")
+                continue
+            hw = f" +- {c['half_width']:.{digits}f}" if c["half_width"] is not None else ""
+            cells.append(f"{c['mean']:.{digits}f}{hw}" + (f" (n={c['n']})" if c["n"] < len(mine) else ""))
+        sank = len(sunk)
+        print(f"| {label} | " + " | ".join(cells) + f" | {sank} of {len(mine)} |")
 
 
 if __name__ == "__main__":
