@@ -229,7 +229,8 @@ class Numerics:
     ``max_overlap_ratio``: overlap / radius that stops a run as unstable.
     ``threads``: force-pass threads; 0 = automatic (one or two, whichever is faster as the
     machine's load comes and goes: soil_fmu.threads). Threads 0, 1 and 2 give the same bits
-    (the force sums go in the same chunks); 3 or more add them in more chunks (round-off).
+    (the force sums go in the same chunks; under 3000 grains 0 and 1 run the plain one-chunk
+    pass and never thread); 3 or more add them in more chunks (round-off).
     ``max_grains``: the largest deposit accepted (a bound on work and memory: about 0.4 kB
     and 40 ns per grain-step; 200 000 grains settle in minutes). Raise it knowingly.
     """
@@ -558,7 +559,7 @@ PARAMETERS = (
         "threads",
         "integer",
         0,
-        "force-pass threads, 0 = automatic (1 or 2, whichever is faster now; 0-2 give the same bits)",
+        "force-pass threads, 0 = automatic (1 or 2, whichever is faster now, the same bits) [-]",
     ),
     Param("max_grains", "integer", 200_000, "largest deposit accepted (work and memory bound) [-]"),
     Param("surface_band_diameters", "real", 2.0, "surface band thickness in mean grain diameters [-]"),

@@ -14,7 +14,7 @@ from sandframe_common.errors import SimulationError
 from sandframe_common.mechanics import springs_in_series
 
 from . import kernels as K
-from .threads import FORCE_CHUNKS, ThreadChooser, cores_available
+from .threads import CHUNKED_MIN_GRAINS, FORCE_CHUNKS, ThreadChooser, cores_available
 
 # At most this much work in one kernel call (about 2 s at 40 ns per grain-step): the longest a
 # second Ctrl-C waits for Python. Settling calls the kernel in chunks of the same size.
@@ -127,14 +127,18 @@ class GrainSystem:
     def set_threads(self, threads: int, chunks: int | None = None) -> None:
         """Force-pass threads: 0 = automatic (one or two, whichever is faster now:
         soil_fmu.threads), 1 = this thread, k > 1 = k threads. The grains are summed in
-        ``chunks`` chunks (default: FORCE_CHUNKS for threads 0-2, else k), so threads 0, 1 and 2
-        give the same bits; ``chunks = 1`` is the plain serial pass (settling uses it, so the
-        cached deposits are those it always made)."""
+        ``chunks`` chunks (default: FORCE_CHUNKS for threads 0-2, else k; below
+        CHUNKED_MIN_GRAINS one chunk for threads 0 and 1), so threads 0, 1 and 2 give the same
+        bits (0 and 1 below CHUNKED_MIN_GRAINS); ``chunks = 1`` is the plain serial pass
+        (settling uses it, so the cached deposits are those it always made)."""
         k = max(0, int(threads))
-        if chunks is None:
-            chunks = FORCE_CHUNKS if k <= FORCE_CHUNKS else k
-        chunks = max(1, int(chunks))
         n = self.radius.size
+        if chunks is None:
+            if k <= 1 and n < CHUNKED_MIN_GRAINS:
+                chunks = 1  # a small deposit: threads never pay, the plain pass is the fastest
+            else:
+                chunks = FORCE_CHUNKS if k <= FORCE_CHUNKS else k
+        chunks = max(1, int(chunks))
         self.threads = k
         self.chunks = chunks
         rows = n if chunks > 1 else 1
@@ -145,7 +149,7 @@ class GrainSystem:
         self._threaded = np.array([1 if k > 1 and chunks > 1 else 0], np.int64)
         self._scratch = (self._fbuf, self._tbuf, self._cstats, np.zeros(K.N_FORCE_STATS), self._threaded)
         can = chunks > 1 and cores_available() >= 2 and numba.config.NUMBA_NUM_THREADS >= 2
-        self.chooser = ThreadChooser(can) if k == 0 else None
+        self.chooser = ThreadChooser(can) if k == 0 and chunks > 1 else None
 
     # The kernels' argument bundles (soil_fmu.kernels.run_steps documents each tuple's order).
     def grains(self) -> tuple:

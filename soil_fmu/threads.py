@@ -2,14 +2,15 @@
 reproducibility.
 
 Why a choice at run time: on this 2-core machine numba's OpenMP layer (GNU libgomp) spin-waits,
-so two threads give 1.3-1.6x one thread when the machine is idle and collapse to 1/5-1/40 of it
-beside any busy process (a second terminal, a study worker, a CI neighbour), and below about a
-thousand grains a parallel region's start costs more than a step. No fixed setting wins both.
+so two threads give 1.3-1.7x one thread when the machine is idle and collapse to 1/7-1/40 of it
+beside any busy process (a second terminal, a study worker, a CI neighbour), and on small
+deposits a parallel region costs more than it saves. No fixed setting wins both.
 
-Why it is free: the force pass sums the grains in FORCE_CHUNKS chunks whichever runs them - the
-threads, one chunk each, or this thread, chunk after chunk (soil_fmu.kernels.compute_forces with
-n_chunks) - so a run's numbers are bit-identical with one thread or two, and the choice may
-follow the load without a result depending on it (tests/unit/test_threads.py).
+Why it is free: from CHUNKED_MIN_GRAINS grains the force pass sums the grains in FORCE_CHUNKS
+chunks whichever runs them - the threads, one chunk each, or this thread, chunk after chunk
+(soil_fmu.kernels.compute_forces with n_chunks) - so a run's numbers are bit-identical with one
+thread or two, and the choice may follow the load without a result depending on it
+(tests/unit/test_threads.py).
 
 How it chooses (:class:`ThreadChooser`): it times every kernel call per grain-step; now and then
 one call runs with the other setting (a trial), which is kept when it takes less than WIN x the
@@ -26,6 +27,12 @@ import math
 import os
 
 FORCE_CHUNKS = 2  # the force pass's summation order for threads = 0, 1 and 2 (one per core here)
+# Below this many grains two threads did not pay on an idle machine and the plain one-chunk pass
+# was the fastest (benchmarks/bench_threads.py, idle, best of 2-3: two threads 0.81x, 0.82x and
+# 0.95x one at 500, 1000 and 2000 grains, 1.68x at 4000; the chunked pass 0.88x and 0.93x the
+# plain one at 500 and 1000 grains), so threads 0 and 1 run the plain pass there and automatic
+# never threads: every small deposit's numbers are those it always gave.
+CHUNKED_MIN_GRAINS = 3000
 TRIAL_FIRST = 4  # calls before the first trial, and after a switch
 TRIAL_MAX = 4096  # calls between trials at most (about 90 s at 4000 grains)
 BUDGET = 0.02  # the share of a run that lost trials may cost

@@ -7,8 +7,9 @@ import pytest
 from soil_fmu import kernels as K
 from soil_fmu.config import Numerics
 from soil_fmu.model import SoilModel
-from soil_fmu.threads import BUDGET, SURGE, TRIAL_FIRST, WIN, ThreadChooser
+from soil_fmu.threads import BUDGET, CHUNKED_MIN_GRAINS, SURGE, TRIAL_FIRST, WIN, ThreadChooser
 from tests.deposits import small_config
+from tests.unit.dem_helpers import system
 
 
 def run(threads, switch_every=0, steps=40, calls=6):
@@ -16,7 +17,7 @@ def run(threads, switch_every=0, steps=40, calls=6):
     between this thread and the threads every that many calls (as the chooser may)."""
     m = SoilModel(small_config())
     s = m.system
-    s.set_threads(threads)
+    s.set_threads(threads, chunks=2)  # the pass of a deposit of CHUNKED_MIN_GRAINS or more
     s.chooser = None
     for c in range(calls):
         if switch_every:
@@ -38,7 +39,7 @@ def test_one_thread_two_threads_and_switching_give_the_same_bits():
 
 def test_the_chunked_pass_equals_the_plain_serial_pass_to_round_off():
     chunked = SoilModel(small_config()).system
-    chunked.set_threads(1)
+    chunked.set_threads(1, chunks=2)
     plain = SoilModel(small_config()).system
     plain.set_threads(1, chunks=1)
     a, b = chunked.compute_forces(1e-6), plain.compute_forces(1e-6)
@@ -59,10 +60,26 @@ def test_a_switch_mid_run_keeps_the_energy_balance():
 
 def test_the_automatic_run_reports_its_choice():
     m = SoilModel(small_config(numerics=Numerics(threads=0)))
+    m.system.set_threads(0, chunks=2)
     assert m.system.threads == 0 and m.system.chooser is not None
     m.advance(0.0, 0.01)
     ch = m.system.chooser
     assert sum(ch.calls.values()) >= 1
+
+
+@pytest.mark.parametrize("n, threads, chunks, chooser", [
+    (240, 0, 1, False), (240, 1, 1, False), (240, 2, 2, False),
+    (CHUNKED_MIN_GRAINS, 0, 2, True), (CHUNKED_MIN_GRAINS, 1, 2, False), (CHUNKED_MIN_GRAINS, 2, 2, False),
+    (CHUNKED_MIN_GRAINS, 3, 3, False),
+])  # fmt: skip
+def test_small_deposits_keep_the_plain_pass_and_large_ones_sum_in_two_chunks(n, threads, chunks, chooser):
+    # Below CHUNKED_MIN_GRAINS two threads never pay (500 grains: 0.81x), and the plain pass is
+    # the fastest one-thread pass: threads 0 and 1 run it, and automatic never tries threads.
+    side = int(np.ceil(np.sqrt(n)))
+    pos = np.array([(0.021 * (k % side) + 0.011, 0.021 * (k // side) + 0.011) for k in range(n)])
+    s = system(pos, np.full(n, 0.01), width=0.021 * side)
+    s.set_threads(threads)
+    assert s.chunks == chunks and (s.chooser is not None) is chooser
 
 
 def feed(ch, cost_of, calls):
