@@ -94,8 +94,8 @@ def initial_grains(deposit: Deposit):
     return pos, radius, mat, density
 
 
-def release_check(sys_: GrainSystem, t: float, dt: float, held: dict) -> float:
-    """How far [m] the farthest grain moves when the deposit, its velocities zeroed as a run
+def release_check(sys_: GrainSystem, t: float, dt: float, held: dict) -> tuple[bool, float]:
+    """(at rest, how far [m] the farthest grain moved) when the deposit, its velocities zeroed as a run
     starts it, is left for RELEASE_CHECK_S without the settling's local damping. On return the
     system is back where it was (``held``: the buffers of the saved state) when nothing moved,
     and released (the grains where the check left them, at rest again) when it did.
@@ -108,20 +108,16 @@ def release_check(sys_: GrainSystem, t: float, dt: float, held: dict) -> float:
     sys_.vel[:] = 0.0
     sys_.omega[:] = 0.0
     start = sys_.pos.copy()
-    steps = max(1, round(RELEASE_CHECK_S / dt))
-    chunk = max(1, int(KERNEL_CALL_GRAIN_STEPS / sys_.n))
-    done = 0
-    while done < steps:
-        sys_.run(min(chunk, steps - done), t + done * dt, dt, K.MOTION_CONSTANT_ACCELERATION)
-        done += min(chunk, steps - done)
+    sys_.run(max(1, round(RELEASE_CHECK_S / dt)), t, dt, K.MOTION_CONSTANT_ACCELERATION)
     d = sys_.pos - start
     d[:, 0] -= sys_.width * np.round(d[:, 0] / sys_.width)
     moved = float(np.max(np.hypot(d[:, 0], d[:, 1])))
-    if moved <= RELEASE_MAX_MOVE * float(np.mean(sys_.radius)):
+    at_rest = moved <= RELEASE_MAX_MOVE * float(np.mean(sys_.radius))
+    if at_rest:
         sys_.restore_state(held)
     sys_.vel[:] = 0.0
     sys_.omega[:] = 0.0
-    return moved
+    return at_rest, moved
 
 
 def settle(deposit: Deposit, progress=None) -> GrainSystem:
@@ -156,7 +152,6 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
         chunk = max(1, int(KERNEL_CALL_GRAIN_STEPS / radius.size))
     t = 0.0
     held = sys_.new_state()
-    mean_r = float(np.mean(radius))
     releases = 0  # release checks the packing failed (it moved on)
     while True:
         sys_.run(chunk, t, dt, K.MOTION_CONSTANT_ACCELERATION, local_damping=SETTLE_LOCAL_DAMPING)
@@ -165,8 +160,8 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
         if progress is not None:
             progress(t, ke / scale)
         if t >= 0.2 and ke < deposit.settle_ke_ratio * scale and len(sys_.contact_pairs()[0]) > 0:
-            moved = release_check(sys_, t, dt, held)
-            if moved <= RELEASE_MAX_MOVE * mean_r:
+            at_rest, _ = release_check(sys_, t, dt, held)
+            if at_rest:
                 break  # at rest: the state as it settled, not as it was released
             # A pause between two avalanches (frictional settling is intermittent): released,
             # the packing moved on. Settle on from there.

@@ -53,6 +53,6 @@ def test_a_deposit_that_passes_at_once_is_the_deposit_as_it_settled():
     assert sys_.settle_releases == 0
     held = sys_.new_state()
     before = sys_.pos.copy()
-    moved = packing.release_check(sys_, 0.0, 1e-5, held)
-    assert 0.0 < moved < packing.RELEASE_MAX_MOVE * float(np.mean(sys_.radius))
+    at_rest, moved = packing.release_check(sys_, 0.0, 1e-5, held)
+    assert at_rest and 0.0 < moved < packing.RELEASE_MAX_MOVE * float(np.mean(sys_.radius))
     np.testing.assert_array_equal(sys_.pos, before)
