@@ -2,7 +2,8 @@
 
 python benchmarks/micromechanics_map.py STUDY_DIR [--out docs/micromechanics/map.png] [--table]
 
-Rows: bulk packing fraction, coordination, v_p = 4 H f1; columns: contact friction (the sand
+Rows: bulk packing fraction, coordination, v_p = 4 H f1, f1's damping ratio from the ring-down
+after the noise (members whose scene stops the noise before the run ends); columns: contact friction (the sand
 settled with its own friction), contact stiffness (k_n and k_s together, as a factor on the
 base) and restitution, each varied one at a time from the base row; mean and 95 % CI over the
 study's seeds (its stats.json).
@@ -24,7 +25,8 @@ AXES = (("soil.friction", "contact friction mu (settled with it too)", 1.0),
         ("soil.restitution", "restitution e_n", 1.0))  # fmt: skip
 ROWS = (("deposit_packing_fraction", "bulk packing fraction"),
         ("deposit_coordination_number", "coordination"),
-        ("v_p_4Hf1_m_s", "v_p = 4 H f1 [m/s]"))  # fmt: skip
+        ("v_p_4Hf1_m_s", "v_p = 4 H f1 [m/s]"),
+        ("f1_damping_ratio_free_decay", "f1 damping ratio (ring-down)"))  # fmt: skip
 
 
 def main():
@@ -78,7 +80,7 @@ LABELS = (
     ({"soil.restitution": 0.8}, "restitution 0.8"),
 )
 TABLE = (("deposit_packing_fraction", 3), ("deposit_void_ratio", 3), ("deposit_coordination_number", 2),
-         ("f1_hz", 2), ("v_p_4Hf1_m_s", 0))  # fmt: skip
+         ("f1_hz", 2), ("v_p_4Hf1_m_s", 0), ("f1_damping_ratio_free_decay", 4))  # fmt: skip
 
 
 def print_table(study: Path) -> None:
@@ -87,9 +89,9 @@ def print_table(study: Path) -> None:
 
     records = [json.loads(f.read_text()) for f in sorted((study / "members").glob("*.json"))]
     cols = ["point", "packing fraction", "void ratio", "coordination", "f1 [Hz]", "v_p = 4 H f1 [m/s]",
-            "sank > 1 mm"]  # fmt: skip
+            "f1 damping (ring-down)", "sank > 1 mm"]  # fmt: skip
     print("| " + " | ".join(cols) + " |")
-    print("|---|---|---|---|---|---|---|")
+    print("|" + "---|" * len(cols))
     for where, label in LABELS:
         want = {**BASE, **where}
         mine = [r for r in records if r["status"] == "ok" and all(
@@ -102,7 +104,7 @@ def print_table(study: Path) -> None:
                 sunk.add(r["key"])
         cells = []
         for key, digits in TABLE:
-            # f1 and v_p only where the small-strain test measured a column, not a compaction
+            # f1, v_p, damping only where the small-strain test measured a column, not a compaction
             use = [r for r in mine if key.startswith("deposit_") or r["key"] not in sunk]
             c = mean_ci([r["metrics"].get(key) for r in use])
             if c["mean"] is None:

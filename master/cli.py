@@ -417,6 +417,7 @@ def cmd_deposit(args) -> int:
     result = identify_deposit(
         plan, out, duration_s=args.duration, rms_m_s2=args.rms, band=(args.band_low, args.band_high),
         resolution_hz=args.resolution, seed=args.noise_seed, progress=not args.quiet,
+        ring_down_s=args.ring_down,
     )  # fmt: skip
     print(f"wrote {out / 'deposit.json'} and {out / 'deposit.png'}")
     for line in summary_lines(result):
@@ -630,6 +631,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--resolution", type=positive, default=1.0, help="frequency resolution of H1 [Hz] (1)")
     p.add_argument("--noise-seed", type=count(0), default=1, help="seed of the white noise (1)")
+    p.add_argument(
+        "--ring-down", type=nonnegative, default=1.0,
+        help="the base at rest this long after the noise [s]: f1's damping from the ring-down (1; 0: none)",
+    )  # fmt: skip
     p.add_argument("--out", help="output folder (default runs/deposit-SCENE-TIME)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=cmd_deposit)

@@ -32,6 +32,7 @@ from .site import COHERENCE_MIN, half_power_band, transfer_function
 PEAK_PROMINENCE = 2.0  # a resonance at least doubles |H1| over the valleys beside it
 RELATIVE_PEAK_MIN = 0.1  # of the tallest resonance's |H1|
 EXCITED_POWER = 0.01  # a bin where the base's power is below 1 % of its peak holds no input
+DAMPING_FROM_FIT = "damping comes from the continuum fit only (a longer record resolves it)"
 HALF_POWER_MIN_BINS = 6.0  # narrower half-power bands are the Welch window's, not the column's
 
 
@@ -201,8 +202,7 @@ def identify_column(f_hz, amplitude, coherence, height_m: float, density: float,
     if not found[0]["half_power_resolved"]:
         notes.append(
             f"the half-power band of f1 spans fewer than {HALF_POWER_MIN_BINS:g} bins of "
-            f"{found[0]['resolution_hz']:.3g} Hz: its "
-            "damping comes from the continuum fit only (a longer record resolves it)"
+            f"{found[0]['resolution_hz']:.3g} Hz: its " + DAMPING_FROM_FIT
         )
     if notes:
         out["note"] = "; ".join(notes)
@@ -275,4 +275,106 @@ def resonance_summary(t_s, surface, bedrock, n_max: int = 3, coherence_min: floa
     else:
         out["note"] = (f"f1's half-power band is not resolved at {out['resolution_hz']:.3g} Hz: its damping "
                        "needs a longer record")  # fmt: skip
+    return out
+
+
+FREE_DECAY_BAND = (0.7, 1.4)  # of f1: the pass band that isolates the first mode's ring-down
+FREE_DECAY_MIN_CYCLES = 4.0  # a decay rate read over fewer cycles than this is not given
+FREE_DECAY_FLOOR = 0.05  # the fit stops where the envelope has fallen to 5 % of its start
+FREE_DECAY_MIN_R2 = 0.9  # of the log-envelope line: below it the tail is not one decaying mode
+
+
+def free_decay_damping(t_s, acceleration, f1_hz: float, rest_from_s: float) -> dict:
+    """The first mode's damping ratio from the free ring-down after the base came to rest.
+
+    A white-noise record that ends at rest (the broadband kinds taper to zero and stop at their
+    ``signal_duration_s``) leaves the column ringing at its modes. Band-passed around f1
+    (FREE_DECAY_BAND; a zero-phase Butterworth of order 4 over the whole record), the tail is
+    one mode's decaying cosine a e^{-sigma t} cos(omega_d t); sigma is the slope of the log of
+    its Hilbert envelope, fitted by least squares from three filter time constants after
+    ``rest_from_s`` (the filter's smear of the forced part) until the envelope falls to
+    FREE_DECAY_FLOOR of its start or the record ends; omega_d from the tail's zero crossings;
+    zeta = sigma / sqrt(sigma^2 + omega_d^2).
+
+    Why: the half-power band of a lightly damped column (zeta ~ 0.01 at 16 Hz: 0.3 Hz wide) needs
+    a record of 30-60 s to be resolved by Welch bins; its ring-down needs a second or two.
+    Returns {'damping_ratio', 'damping_ratio_ci95', 'frequency_hz', 'cycles', 'r2',
+    'window_s'} or, when it cannot be read, {'damping_ratio': None, 'note'} with the reason."""
+    from scipy import signal
+
+    from .site import sample_step
+
+    t, a = np.asarray(t_s, dtype=float), np.asarray(acceleration, dtype=float)
+    h = sample_step(t)
+    out: dict = {"damping_ratio": None, "rest_from_s": float(rest_from_s)}
+    nyquist = 0.5 / h
+    lo, hi = FREE_DECAY_BAND[0] * f1_hz, FREE_DECAY_BAND[1] * f1_hz
+    if not (f1_hz > 0 and hi < nyquist):
+        out["note"] = f"f1 = {f1_hz!r} Hz: expected 0 < {FREE_DECAY_BAND[1]} f1 < the Nyquist {nyquist:g} Hz"
+        return out
+    settle_s = 3.0 / (math.pi * (hi - lo))  # three time constants of the band-pass
+    start = rest_from_s + settle_s
+    tail = t >= start
+    if tail.sum() < 8 or (t[-1] - start) * f1_hz < FREE_DECAY_MIN_CYCLES:
+        out["note"] = (
+            f"the record runs {max(t[-1] - rest_from_s, 0.0):.3g} s past the base's rest at "
+            f"{rest_from_s:.4g} s: a ring-down read over {FREE_DECAY_MIN_CYCLES:g} cycles of f1 after "
+            f"the filter settles needs {settle_s + FREE_DECAY_MIN_CYCLES / f1_hz:.3g} s"
+        )
+        return out
+    sos = signal.butter(2, [lo, hi], btype="bandpass", fs=1.0 / h, output="sos")
+    x = signal.sosfiltfilt(sos, a - float(np.mean(a)))
+    env = np.abs(signal.hilbert(x))
+    # the Hilbert envelope is off at the record's end (the transform is circular): stop a cycle short
+    use = tail & (t <= t[-1] - 1.0 / f1_hz)
+    e = env[use]
+    if e.size < 8 or not e[0] > 0:
+        out["note"] = "no ring-down: the band-passed tail is zero"
+        return out
+    below = np.nonzero(e < FREE_DECAY_FLOOR * e[0])[0]
+    stop = int(below[0]) if below.size else e.size
+    tw, ew, xw = t[use][:stop], e[:stop], x[use][:stop]
+    cycles = (tw[-1] - tw[0]) * f1_hz if tw.size > 1 else 0.0
+    if cycles < FREE_DECAY_MIN_CYCLES:
+        out["note"] = (f"the ring-down falls to {FREE_DECAY_FLOOR:g} of its start within {cycles:.2g} cycles "
+                       "of f1: too fast to read (or no mode at f1)")  # fmt: skip
+        return out
+    y = np.log(ew)
+    (slope, icept), cov = np.polyfit(tw, y, 1, cov=True)
+    resid = y - (slope * tw + icept)
+    r2 = 1.0 - float(np.sum(resid**2)) / max(float(np.sum((y - y.mean()) ** 2)), 1e-300)
+    crossings = np.nonzero(np.signbit(xw[1:]) != np.signbit(xw[:-1]))[0]
+    f_d = (0.5 * (crossings.size - 1) / (tw[crossings[-1]] - tw[crossings[0]])
+           if crossings.size >= 3 else float(f1_hz))  # fmt: skip
+    sigma, w_d = -float(slope), 2.0 * math.pi * float(f_d)
+    # The residuals are correlated over about a period, so the line's own standard error is
+    # too small by about sqrt(samples per period): widened by that factor.
+    per_period = 1.0 / (f_d * h)
+    se = math.sqrt(float(cov[0, 0]) * per_period)
+    out.update(
+        frequency_hz=float(f_d),
+        decay_rate_1_s=sigma,
+        cycles=float(cycles),
+        r2=float(r2),
+        window_s=[float(tw[0]), float(tw[-1])],
+        envelope_start_m_s2=float(ew[0]),
+    )
+    if not sigma > 0:
+        out["note"] = f"the band-passed tail does not decay (rate {sigma:.3g} 1/s): no ring-down at f1"
+        return out
+    if r2 < FREE_DECAY_MIN_R2:
+        out["note"] = (
+            f"the tail's log envelope is not a line (r2 = {r2:.2f} < {FREE_DECAY_MIN_R2}): "
+            "more than one mode in the band, or the deposit's own motion; no damping read"
+        )
+        return out
+
+    def zeta_of(s):
+        return s / math.hypot(s, w_d)
+
+    out["damping_ratio"] = float(zeta_of(sigma))
+    out["damping_ratio_ci95"] = [
+        float(zeta_of(max(sigma - 1.96 * se, 0.0))),
+        float(zeta_of(sigma + 1.96 * se)),
+    ]
     return out

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from master.analysis.column import resonance_summary
+from master.analysis.column import free_decay_damping, resonance_summary
 from master.analysis.signals import peak, rms, unit_of
 from master.analysis.site import MIN_SAMPLES, depth_profile, site_response, steady_from, window_metrics
 from sandframe_common.atomic import atomic_write
@@ -79,7 +79,8 @@ def summary(result) -> dict:
         out["amplification_peak_surface_over_bedrock"] = (
             peaks["surface_acceleration"] / peaks["bedrock_acceleration"]
         )
-    site = site_summary(result.time_s, result.signals, result.plan.analysis, geometry=result.info)
+    site = site_summary(result.time_s, result.signals, result.plan.analysis, geometry=result.info,
+                        rest_from_s=broadband_rest_from(result.plan))  # fmt: skip
     if site is not None:
         out["site_response"] = site
     out.update(start_and_steady(result))
@@ -128,7 +129,19 @@ def start_and_steady(result) -> dict:
     return out
 
 
-def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = None) -> dict | None:
+def broadband_rest_from(plan) -> float | None:
+    """When a broadband base motion that stops before the run's end stops [s]: its
+    ``signal_duration_s`` (the base at rest after it); None for other kinds, a signal that
+    fills the run, or a run forked from a checkpoint (start_from: another clock)."""
+    b = plan.bedrock or {}
+    if b.get("kind") not in BROADBAND_KINDS or plan.start_from is not None:
+        return None
+    end = float(b.get("signal_duration_s", plan.duration_s))
+    return end if end < plan.duration_s else None
+
+
+def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = None,
+                 rest_from_s: float | None = None) -> dict | None:  # fmt: skip
     """Transfer function, response spectra and Arias intensity of a run with soil, and its
     depth profile where ``geometry`` (the run's info: probe heights) says it measured one;
     None when the run has no surface and bedrock record, or one too short or not finite, or
@@ -150,7 +163,24 @@ def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = Non
     ) else None  # fmt: skip
     if profile is not None:
         site["depth_profile"] = profile
-    site["resonances"] = resonance_summary(t_s, s, b)
+    t = np.asarray(t_s, dtype=float)
+    if rest_from_s is not None and t[0] < rest_from_s < t[-1]:
+        # H1 over the signal; the ring-down after it gives f1's damping (free_decay_damping)
+        forced = t <= rest_from_s
+        site["resonances"] = resonance_summary(t[forced], np.asarray(s)[forced], np.asarray(b)[forced])
+        first = (site["resonances"]["resonances"] or [None])[0]
+        site["resonances"]["free_decay"] = (
+            free_decay_damping(t, s, first["frequency_hz"], rest_from_s)
+            if first is not None
+            else {"damping_ratio": None, "rest_from_s": rest_from_s, "note": "no f1 to ring down at"}
+        )
+        note = site["resonances"].get("note", "")
+        if site["resonances"]["free_decay"]["damping_ratio"] is not None and "damping needs" in note:
+            site["resonances"]["note"] = note.split(": its damping")[0] + (
+                ": its damping is read from the ring-down after the signal (free_decay)"
+            )
+    else:
+        site["resonances"] = resonance_summary(t_s, s, b)
     return site
 
 
@@ -216,7 +246,10 @@ def recompute_site_response(run_dir: Path, analysis: dict) -> tuple[dict, list[P
         t_s, signals, summ = read_run(run_dir)
     except ValueError as err:
         raise ConfigError(f"report: {err}") from None
-    site = site_summary(t_s, signals, analysis, geometry=summ)
+    rest = (
+        ((summ.get("site_response") or {}).get("resonances") or {}).get("free_decay", {}).get("rest_from_s")
+    )
+    site = site_summary(t_s, signals, analysis, geometry=summ, rest_from_s=rest)
     if site is None:
         raise ConfigError(
             f"report: {run_dir} has no finite surface and bedrock accelerations of at least {MIN_SAMPLES} "

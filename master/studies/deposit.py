@@ -8,10 +8,13 @@ Two soil-only runs through the soil FMU, on the scene's own deposit (its [soil])
    half of g, no grain lifts off and the contacts stay in their small-strain regime - measured
    on the site_response deposit, f1 is 123.8, 123.5 and 119.2 Hz at 0.01, 0.05 and 0.3 m/s2 RMS,
    whose surface peaks are 0.03, 0.16 and 0.60 g), long enough for a fine frequency grid with many averages
-   (default 8 s at 1 Hz resolution). Its H1 and coherence give the resonances in order and
-   their damping (master.analysis.column): f1, f2, f3, then v_p = 4 H f1 (rigid base, free
-   top, H the settled free-surface height) and the uniform viscoelastic continuum (v_p, zeta)
-   fitted to |H1| over the coherent band.
+   (default 8 s at 1 Hz resolution), then the base at rest for ``ring_down_s`` (default 1 s).
+   H1 and coherence over the noise give the resonances in order and their damping
+   (master.analysis.column): f1, f2, f3, then v_p = 4 H f1 (rigid base, free top, H the
+   settled free-surface height) and the uniform viscoelastic continuum (v_p, zeta) fitted to
+   |H1| over the coherent band; the ring-down after the noise gives f1's damping from its
+   decay (free_decay_damping: a lightly damped column's half-power band is narrower than the
+   bins a record of seconds gives).
 2. **A pulse**: one period of a sine of base acceleration, a quarter of the travel time H / v_p
    long, recorded at the base, at each layer interface (the probes) and at the surface band;
    each point's delay behind the base (the peak of their cross-correlation over the incoming
@@ -33,9 +36,11 @@ from pathlib import Path
 import numpy as np
 
 from master.analysis.column import (
+    DAMPING_FROM_FIT,
     EXCITED_POWER,
     arrival_speed,
     continuum_transfer,
+    free_decay_damping,
     identify_column,
     travel_time,
 )
@@ -56,20 +61,25 @@ DEFAULTS = {
     "band_low_hz": 2.0,
     "band_high_hz": 200.0,
     "resolution_hz": 1.0,
+    "ring_down_s": 1.0,
 }
 MAX_PROBE_INTERFACES = 9
 
 
-def noise_plan(plan: Plan, duration_s: float, rms: float, band: tuple, seed: int) -> Plan:
-    """The white-noise test of ``plan``'s deposit: soil only, probes on where layers allow."""
+def noise_plan(
+    plan: Plan, duration_s: float, rms: float, band: tuple, seed: int, ring_down_s: float = 0.0
+) -> Plan:
+    """The white-noise test of ``plan``'s deposit: soil only, probes on where layers allow;
+    ``duration_s`` of noise, then the base at rest for ``ring_down_s``."""
     soil = dict(plan.soil)
     if 2 <= int(soil.get("n_layers", 4)) <= MAX_PROBE_INTERFACES + 1:
         soil["record_probes"] = True
     return plan_from_dict(
         {
-            "run": {"duration_s": duration_s, "step_s": plan.step_s},
+            "run": {"duration_s": duration_s + ring_down_s, "step_s": plan.step_s},
             "bedrock": {
                 "kind": "white_noise",
+                "signal_duration_s": duration_s,
                 "amplitude": rms,
                 "band_low_hz": band[0],
                 "band_high_hz": band[1],
@@ -148,8 +158,8 @@ BAND = (DEFAULTS["band_low_hz"], DEFAULTS["band_high_hz"])
 
 def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["duration_s"],
                      rms_m_s2: float = DEFAULTS["rms_m_s2"], band=BAND,
-                     resolution_hz: float = DEFAULTS["resolution_hz"], seed: int = 1,
-                     progress: bool = False) -> dict:  # fmt: skip
+                     resolution_hz: float = DEFAULTS["resolution_hz"], seed: int = 1, progress: bool = False,
+                     ring_down_s: float = DEFAULTS["ring_down_s"]) -> dict:  # fmt: skip
     """Both tests on ``plan``'s deposit; writes deposit.json and deposit.png into ``out_dir``."""
     if plan.soil is None:
         raise ConfigError(f"deposit: scene {plan.name!r} has no [soil]: nothing to identify")
@@ -161,20 +171,28 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     fmus = _pin_soil_fmu(out_dir)
-    noise = _run(noise_plan(plan, duration_s, rms_m_s2, band, seed), out_dir, progress, fmus)
+    noise = _run(noise_plan(plan, duration_s, rms_m_s2, band, seed, ring_down_s), out_dir, progress, fmus)
     info, sig = noise.info, noise.signals
     deposit = info["deposit"]
     height = float(info["settled_height_m"])
     rho = deposit.get("bulk_density_kg_m3")
     t = noise.time_s
-    nperseg = _resolution_nperseg(t.size, plan.step_s, resolution_hz)
-    tf = transfer_function(t, sig["surface_acceleration"], sig["bedrock_acceleration"], nperseg=nperseg)
+    forced = t <= duration_s  # H1 over the noise; the ring-down after it
+    surface, base = np.asarray(sig["surface_acceleration"]), np.asarray(sig["bedrock_acceleration"])
+    nperseg = _resolution_nperseg(int(forced.sum()), plan.step_s, resolution_hz)
+    tf = transfer_function(t[forced], surface[forced], base[forced], nperseg=nperseg)
     from scipy import signal
 
-    _, pxx = signal.welch(np.asarray(sig["bedrock_acceleration"]), fs=1.0 / plan.step_s, nperseg=nperseg)
+    _, pxx = signal.welch(base[forced], fs=1.0 / plan.step_s, nperseg=nperseg)
     excited = pxx >= EXCITED_POWER * float(pxx.max())
     ident = identify_column(tf["frequency_hz"], tf["amplitude"], tf["coherence"], height, rho, f_max=band[1],
                             excited=excited)  # fmt: skip
+    if ident.get("f1_hz") and ring_down_s > 0:
+        ident["free_decay"] = free_decay_damping(t, surface, ident["f1_hz"], duration_s)
+        if ident["free_decay"]["damping_ratio"] is not None and "note" in ident:
+            ident["note"] = ident["note"].replace(
+                DAMPING_FROM_FIT, "damping is read from the ring-down after the noise (free_decay)"
+            )
     surface_peak = float(np.max(np.abs(sig["surface_acceleration"])))
     small_strain = surface_peak < SMALL_STRAIN_SURFACE_G * G
     result = {
@@ -182,6 +200,7 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
         "deposit": deposit,
         "white_noise": {
             "duration_s": duration_s,
+            "ring_down_s": ring_down_s,
             "rms_m_s2": rms_m_s2,
             "band_hz": list(band),
             "seed": seed,
@@ -298,6 +317,15 @@ def summary_lines(result: dict) -> list[str]:
                 f"  uniform continuum fit: v_p {fit['v_p_m_s']:.1f} m/s, damping {fit['damping_ratio']:.3f}, "
                 f"agreement over the coherent band: {fit['rms_log10_ratio']:.3f} decades RMS"
             )
+        decay = ident.get("free_decay")
+        if decay and decay.get("damping_ratio") is not None:
+            lo, hi = decay["damping_ratio_ci95"]
+            lines.append(
+                f"  f1's ring-down after the noise: damping {decay['damping_ratio']:.4f} "
+                f"(95 % {lo:.4f}-{hi:.4f}), {decay['cycles']:.0f} cycles at {decay['frequency_hz']:.2f} Hz"
+            )
+        elif decay:
+            lines.append(f"  f1's ring-down: no damping read ({decay['note']})")
         if ident.get("f2_over_f1"):
             lines.append(f"  f2 / f1 = {ident['f2_over_f1']:.2f} (uniform continuum: 3)")
     if "pulse" in result:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from master.analysis.column import resonance_summary
+from master.analysis.column import free_decay_damping, resonance_summary
 from master.analysis.signals import peak, rms
 from master.analysis.site import depth_profile
 from master.cosim.scene import SCHEMA, SceneError, core_tables, plan_from_dict
@@ -290,13 +290,16 @@ def split_job_result(job: dict, res: dict) -> dict[str, dict]:
     return out
 
 
-def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, broadband: bool = False) -> dict:
+def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, broadband: bool = False,
+                   rest_from_s: float | None = None) -> dict:  # fmt: skip
     """The summary numbers a study compares (units in the names); with probes (``geometry``:
     the run's info: probe heights) also the depth profile's peak accelerations and layer
     strains; with the run's measured deposit (``geometry['deposit']``) its packing fraction,
     void ratio, coordination and K0; with a broadband base motion (``broadband``: white noise or
     a sweep, so that H1 means something across the band) f1, its half-power damping and
-    v_p = 4 H f1 (H: the settled height)."""
+    v_p = 4 H f1 (H: the settled height). When the broadband signal stops before the run ends
+    (``rest_from_s``: the base at rest from then on), H1 is read over the signal and f1's damping
+    from the ring-down after it (master.analysis.column.free_decay_damping)."""
 
     def peak_of(s):
         return peak(signals[s]) if s in signals else None
@@ -342,13 +345,23 @@ def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, bro
         and "surface_acceleration" in signals
         and "bedrock_acceleration" in signals
     ):
-        found = resonance_summary(time_s, signals["surface_acceleration"], signals["bedrock_acceleration"])
+        t = np.asarray(time_s, dtype=float)
+        tail = rest_from_s is not None and t[0] < rest_from_s < t[-1]
+        forced = t <= rest_from_s if tail else slice(None)
+        surface, base = (
+            np.asarray(signals["surface_acceleration"]),
+            np.asarray(signals["bedrock_acceleration"]),
+        )
+        found = resonance_summary(t[forced], surface[forced], base[forced])
         first = (found["resonances"] or [None])[0]
         # f1 even where its own peak bin's coherence dips (Welch leakage at a sharp peak): it
         # lies inside the coherent band, and its frequency is still the column's first mode
         if first is not None:
             out["f1_hz"] = first["frequency_hz"]
             out["f1_damping_ratio_half_power"] = first["damping_ratio_half_power"]
+            if tail:
+                decay = free_decay_damping(t, surface, first["frequency_hz"], rest_from_s)
+                out["f1_damping_ratio_free_decay"] = decay["damping_ratio"]
             height = (geometry or {}).get("settled_height_m")
             if height:
                 out["v_p_4Hf1_m_s"] = 4.0 * float(height) * first["frequency_hz"]
@@ -357,6 +370,20 @@ def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, bro
 
 def _broadband(scene: dict) -> bool:
     return (scene.get("bedrock") or {}).get("kind") in BROADBAND_KINDS
+
+
+def _rest_from(scene: dict) -> float | None:
+    """When a broadband base motion stops [s of the run] where the scene says it stops before the
+    run ends (``signal_duration_s``, zero after it); None otherwise (or after a start_from, whose
+    clock this does not follow)."""
+    bedrock, run = scene.get("bedrock") or {}, scene.get("run") or {}
+    if (
+        bedrock.get("kind") not in BROADBAND_KINDS
+        or "signal_duration_s" not in bedrock
+        or "start_from" in run
+    ):
+        return None
+    return float(bedrock["signal_duration_s"])
 
 
 def write_member(folder: Path, member: Member, res: dict) -> dict:
@@ -377,7 +404,9 @@ def write_member(folder: Path, member: Member, res: dict) -> dict:
         "worker_pid": res.get("worker_pid"),
         "timing_unix_s": {k: res.get(f"{k}_unix_s") for k in ("started", "ended", "received")},
         "info": res.get("info", {}),
-        "metrics": member_metrics(signals, res.get("time_s"), res.get("info"), _broadband(member.data))
+        "metrics": member_metrics(
+            signals, res.get("time_s"), res.get("info"), _broadband(member.data), _rest_from(member.data)
+        )
         if status == "ok"
         else {},
         "scene": member.data,

@@ -27,6 +27,13 @@ def test_the_deposit_command_identifies_a_small_column_two_ways(tmp_path, capsys
     assert ident["continuum_fit"]["rms_log10_ratio"] < 0.15
     assert (out / "deposit.png").stat().st_size > 10_000
     assert result["deposit"]["packing_fraction"] > 0.7
+    # the ring-down after the noise: one decaying mode at f1 (its log envelope a line), whose
+    # damping the 2 Hz bins cannot resolve as a half-power band
+    decay = ident["free_decay"]
+    assert decay["r2"] > 0.99 and decay["cycles"] >= 10
+    assert decay["frequency_hz"] == pytest.approx(ident["f1_hz"], rel=0.05)
+    assert 1e-3 < decay["damping_ratio"] < 0.2
+    assert "ring-down after the noise: damping" in text
 
 
 def test_the_deposit_command_refuses_a_scene_without_soil_and_a_band_above_nyquist(tmp_path, capsys):

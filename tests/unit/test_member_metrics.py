@@ -45,3 +45,47 @@ def test_the_surface_settlement_is_the_sinking_relative_to_the_base():
     surface = base * 2.0 - 0.003 * t  # amplified, and sinking 3 mm over the run
     m = member_metrics({"bedrock_displacement": base, "surface_displacement": surface}, t)
     assert m["surface_settlement_m"] == pytest.approx(0.003, rel=1e-9)
+
+
+def test_a_member_whose_noise_stops_reads_f1_over_the_noise_and_its_damping_from_the_ring_down():
+    """White noise for 6 s, then the base at rest to 8 s: f1 from H1 over the noise, and the
+    damping from the ring-down (the half-power band of 1 Hz bins does not resolve 0.005)."""
+    fs, n, zeta = 1000.0, 16384, 0.005
+    t = np.arange(n) / fs
+    x = np.random.default_rng(8).standard_normal(n) * (t < 6.0)
+    f = np.fft.rfftfreq(n, 1 / fs)
+    y = np.fft.irfft(np.fft.rfft(x) * continuum_transfer(f, [(H, V, zeta, 1500.0)]), n)
+    keep = t <= 8.0
+    sig = {"surface_acceleration": y[keep], "bedrock_acceleration": x[keep]}
+    m = member_metrics(sig, t[keep], {"settled_height_m": H}, broadband=True, rest_from_s=6.0)
+    assert m["f1_hz"] == pytest.approx(V / (4 * H), rel=0.01)
+    assert m["f1_damping_ratio_free_decay"] == pytest.approx(zeta, rel=0.05)
+    # without the rest time the tail is read as part of the noise and no ring-down is looked for
+    assert "f1_damping_ratio_free_decay" not in member_metrics(sig, t[keep], {"settled_height_m": H}, True)
+
+
+def test_the_rest_time_is_the_broadband_signal_end_when_the_scene_stops_it_early():
+    from master.studies.members import _rest_from
+
+    noise = {"kind": "white_noise", "signal_duration_s": 4.0}
+    assert _rest_from({"run": {"duration_s": 5.0}, "bedrock": noise}) == 4.0
+    assert _rest_from({"run": {"duration_s": 5.0}, "bedrock": {"kind": "white_noise"}}) is None  # fills it
+    assert _rest_from({"bedrock": {"kind": "sine", "signal_duration_s": 4.0}}) is None
+    assert _rest_from({"run": {"start_from": "runs/x@1.0"}, "bedrock": noise}) is None
+
+
+def test_a_runs_site_summary_reads_the_ring_down_after_a_noise_that_stops():
+    from master.output.rundir import site_summary
+
+    fs, n, zeta = 1000.0, 16384, 0.005
+    t = np.arange(n) / fs
+    x = np.random.default_rng(9).standard_normal(n) * (t < 6.0)
+    f = np.fft.rfftfreq(n, 1 / fs)
+    y = np.fft.irfft(np.fft.rfft(x) * continuum_transfer(f, [(H, V, zeta, 1500.0)]), n)
+    keep = t <= 8.0
+    sig = {"surface_acceleration": y[keep], "bedrock_acceleration": x[keep]}
+    site = site_summary(t[keep], sig, {}, rest_from_s=6.0)
+    assert site["resonances"]["resonances"][0]["frequency_hz"] == pytest.approx(V / (4 * H), rel=0.01)
+    assert site["resonances"]["free_decay"]["damping_ratio"] == pytest.approx(zeta, rel=0.05)
+    assert "ring-down" in site["resonances"]["note"]
+    assert "free_decay" not in site_summary(t[keep], sig, {})["resonances"]
