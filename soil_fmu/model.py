@@ -88,7 +88,9 @@ class SoilModel:
             config = replace(config, deposit=dep)
         self.config = config
         dep = config.deposit
-        state, self.from_cache = load_or_settle(dep, use_cache=use_cache, progress=progress)
+        state, self.from_cache = load_or_settle(
+            dep, use_cache=use_cache, progress=progress, threads=config.numerics.threads
+        )
         self.settle_time_s = float(state.get("settle_time_s", np.nan))
         self.settle_releases = int(state.get("settle_releases", 0))
         tables = pair_tables(dep.layers)

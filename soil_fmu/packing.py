@@ -25,12 +25,18 @@ from sandframe_common.errors import ConfigError, SimulationError, warn
 from . import kernels as K
 from .config import Deposit, Numerics
 from .system import KERNEL_CALL_GRAIN_STEPS, GrainSystem, pair_tables
+from .threads import CHUNKED_MIN_GRAINS, FORCE_CHUNKS
 
-PACKING_VERSION = "3"  # 3: the release check (a deposit that moves when released settles on)
+# 3: the release check (a deposit that moves when released settles on); 4: settling at
+# dt_fraction 0.05 (from 0.02), deposits of CHUNKED_MIN_GRAINS or more in the two-chunk force
+# pass (so one thread or two give the same deposit, and settling may use the second core)
+PACKING_VERSION = "4"
 SETTLE_LOCAL_DAMPING = 0.3  # Cundall's non-viscous damping coefficient, settling only
 # Settling's own step and skin, fixed (not the run's): a run's dt_fraction ladder must shake the
 # same deposit. A change here changes every deposit: bump PACKING_VERSION with it.
-SETTLE_NUMERICS = Numerics(dt_fraction=0.02, skin_ratio=0.3)
+# Why 0.05: 2.5x fewer steps; on the paper's dense deposit the 8 seeds' packing fraction,
+# coordination and height stay within sampling noise of 0.02's (README, "Settling").
+SETTLE_NUMERICS = Numerics(dt_fraction=0.05, skin_ratio=0.3)
 SETTLE_MAX_TIME_S = 30.0
 # A settled deposit is released (velocities zeroed, no local damping, as a run starts it) for
 # this long and must not move a grain farther than RELEASE_MAX_MOVE mean radii: else it was a
@@ -120,8 +126,10 @@ def release_check(sys_: GrainSystem, t: float, dt: float, held: dict) -> tuple[b
     return at_rest, moved
 
 
-def settle(deposit: Deposit, progress=None) -> GrainSystem:
-    """Generate the deposit's grains and settle them under gravity (see the module docstring)."""
+def settle(deposit: Deposit, progress=None, threads: int = 0) -> GrainSystem:
+    """Generate the deposit's grains and settle them under gravity (see the module docstring).
+    ``threads``: the force pass's (0 automatic, soil_fmu.threads); the deposit is the same
+    whichever (a fixed chunk count: FORCE_CHUNKS from CHUNKED_MIN_GRAINS grains, else one)."""
     pos, radius, mat, density = initial_grains(deposit)
     mass, inertia = grain_mass(deposit, radius, density)
     tables = pair_tables(deposit.layers, friction_override=deposit.settle_friction)
@@ -140,6 +148,7 @@ def settle(deposit: Deposit, progress=None) -> GrainSystem:
         tangential=tangential,
         rolling=False,
     )
+    sys_.set_threads(max(0, int(threads)), chunks=FORCE_CHUNKS if radius.size >= CHUNKED_MIN_GRAINS else 1)
     dt = SETTLE_NUMERICS.dt_fraction * contact_period(mass, tables[0])
     sys_.compute_forces(dt)
     scale = float(np.sum(mass * max(deposit.gravity_m_s2, 1e-3) * radius))
@@ -188,15 +197,15 @@ def contact_period(mass, kn_table) -> float:
 _STATE_FIELDS = ("pos", "radius", "mass", "inertia", "mat", "wall_hist")
 
 
-def load_or_settle(deposit: Deposit, use_cache: bool = True, progress=None):
+def load_or_settle(deposit: Deposit, use_cache: bool = True, progress=None, threads: int = 0):
     """Settled (pos, radius, mass, inertia, mat, wall_hist, nb_start, nb_j, nb_hist) and
-    whether it came from the cache."""
+    whether it came from the cache; ``threads`` settles (see :func:`settle`)."""
     path = cache_dir() / f"deposit-{deposit_key(deposit)}.npz"
     if use_cache and path.exists():
         state = _read_cached(path, deposit)
         if state is not None:
             return state, True
-    sys_ = settle(deposit, progress)
+    sys_ = settle(deposit, progress, threads)
     start, nbj, hist = sys_.live()
     state = {k: getattr(sys_, k) for k in _STATE_FIELDS}
     state.update(

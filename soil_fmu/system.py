@@ -129,8 +129,8 @@ class GrainSystem:
         soil_fmu.threads), 1 = this thread, k > 1 = k threads. The grains are summed in
         ``chunks`` chunks (default: FORCE_CHUNKS for threads 0-2, else k; below
         CHUNKED_MIN_GRAINS one chunk for threads 0 and 1), so threads 0, 1 and 2 give the same
-        bits (0 and 1 below CHUNKED_MIN_GRAINS); ``chunks = 1`` is the plain serial pass
-        (settling uses it, so the cached deposits are those it always made)."""
+        bits (0 and 1 below CHUNKED_MIN_GRAINS); ``chunks = 1`` is the plain serial pass.
+        Settling fixes the chunk count by the deposit's size alone (soil_fmu.packing.settle)."""
         k = max(0, int(threads))
         n = self.radius.size
         if chunks is None:

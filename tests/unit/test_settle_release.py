@@ -28,8 +28,9 @@ def released_motion(sys_, seconds, dt):
 
 @pytest.fixture(scope="module")
 def frictional():
-    """The small deposit settled with friction 0.5: its first two pauses were avalanches."""
-    dep = replace(small_deposit(), settle_friction=0.5)
+    """The small deposit settled with friction 0.5, seed 2: its first pause was an avalanche
+    (seeds 1, 3, 4 and 5 pass the energy test at rest; at friction 0.8 four of five do not)."""
+    dep = replace(small_deposit(), settle_friction=0.5, seed=2)
     sys_ = packing.settle(dep)
     dt = packing.SETTLE_NUMERICS.dt_fraction * packing.contact_period(sys_.mass, sys_.kn)
     return sys_, dt
@@ -47,7 +48,7 @@ def test_a_frictional_settling_is_released_until_it_stays_put(frictional):
 
 def test_a_deposit_that_passes_at_once_is_the_deposit_as_it_settled():
     # Frictionless settling has no arches to fall: the check restores the settled state, so
-    # the deposit is the one the energy test alone gave (PACKING_VERSION 2's, bit for bit).
+    # the deposit is the one the energy test alone gave, bit for bit.
     dep = small_deposit()
     sys_ = packing.settle(dep)
     assert sys_.settle_releases == 0
@@ -56,3 +57,16 @@ def test_a_deposit_that_passes_at_once_is_the_deposit_as_it_settled():
     at_rest, moved = packing.release_check(sys_, 0.0, 1e-5, held)
     assert at_rest and 0.0 < moved < packing.RELEASE_MAX_MOVE * float(np.mean(sys_.radius))
     np.testing.assert_array_equal(sys_.pos, before)
+
+
+def test_one_thread_two_threads_or_automatic_settle_the_same_deposit(monkeypatch):
+    """From CHUNKED_MIN_GRAINS grains settling sums the force pass in FORCE_CHUNKS chunks
+    whoever runs them: the cached deposit does not depend on the cores a run found free.
+    (The rule lowered to the small deposit's 240 grains, so that it settles in seconds.)"""
+    monkeypatch.setattr(packing, "CHUNKED_MIN_GRAINS", 100)
+    dep = small_deposit()
+    runs = [packing.settle(dep, threads=k) for k in (1, 2, 0)]
+    assert runs[0].chunks == packing.FORCE_CHUNKS
+    for other in runs[1:]:
+        np.testing.assert_array_equal(other.pos, runs[0].pos)
+        assert other.settle_time_s == runs[0].settle_time_s
