@@ -281,7 +281,12 @@ def resonance_summary(t_s, surface, bedrock, n_max: int = 3, coherence_min: floa
 FREE_DECAY_BAND = (0.7, 1.4)  # of f1: the pass band that isolates the first mode's ring-down
 FREE_DECAY_MIN_CYCLES = 4.0  # a decay rate read over fewer cycles than this is not given
 FREE_DECAY_FLOOR = 0.05  # the fit stops where the envelope has fallen to 5 % of its start
-FREE_DECAY_MIN_R2 = 0.9  # of the log-envelope line: below it the tail is not one decaying mode
+# The decay rate's 95 % CI half-width (the line's standard error widened for correlated
+# residuals) may be at most this fraction of the rate: else the tail does not say how fast it
+# decays (two modes beating, the deposit's own motion, or too slow a decay for the window).
+# Not r2: a slow decay (zeta 0.003 at 12 Hz falls 20 % in a second) has r2 0.7-0.9 even
+# noiseless, the wiggles of a neighbour mode against a small trend, yet its rate is known to 10 %.
+FREE_DECAY_MAX_REL_CI = 0.5
 
 
 def free_decay_damping(t_s, acceleration, f1_hz: float, rest_from_s: float) -> dict:
@@ -294,7 +299,8 @@ def free_decay_damping(t_s, acceleration, f1_hz: float, rest_from_s: float) -> d
     its Hilbert envelope, fitted by least squares from three filter time constants after
     ``rest_from_s`` (the filter's smear of the forced part) until the envelope falls to
     FREE_DECAY_FLOOR of its start or the record ends; omega_d from the tail's zero crossings;
-    zeta = sigma / sqrt(sigma^2 + omega_d^2).
+    zeta = sigma / sqrt(sigma^2 + omega_d^2), given when sigma's 95 % CI is within
+    FREE_DECAY_MAX_REL_CI of it.
 
     Why: the half-power band of a lightly damped column (zeta ~ 0.01 at 16 Hz: 0.3 Hz wide) needs
     a record of 30-60 s to be resolved by Welch bins; its ring-down needs a second or two.
@@ -362,10 +368,11 @@ def free_decay_damping(t_s, acceleration, f1_hz: float, rest_from_s: float) -> d
     if not sigma > 0:
         out["note"] = f"the band-passed tail does not decay (rate {sigma:.3g} 1/s): no ring-down at f1"
         return out
-    if r2 < FREE_DECAY_MIN_R2:
+    if 1.96 * se > FREE_DECAY_MAX_REL_CI * sigma:
         out["note"] = (
-            f"the tail's log envelope is not a line (r2 = {r2:.2f} < {FREE_DECAY_MIN_R2}): "
-            "more than one mode in the band, or the deposit's own motion; no damping read"
+            f"the decay rate {sigma:.3g} +- {1.96 * se:.2g} 1/s is not known to {FREE_DECAY_MAX_REL_CI:.0%}: "
+            "more than one mode in the band, the deposit's own motion, or a decay too slow for the "
+            "record (a longer ring-down); no damping read"
         )
         return out
 

@@ -43,6 +43,16 @@ def test_ring_down_of_an_exact_oscillator_gives_back_its_damping(zeta):
     assert res["cycles"] >= 4 and res["r2"] > 0.9
 
 
+@pytest.mark.parametrize("noise", [0.0, 0.2])
+def test_a_slow_ring_down_is_read_with_its_uncertainty(noise):
+    """zeta 0.003 at 11.7 Hz falls 20 % in the 1 s tail: the rate is read, its CI holds it."""
+    t, y = _two_modes((0.003, 0.03), (11.7, 33.0), t_rest=4.0, t_end=5.0, noise=noise)
+    res = free_decay_damping(t, y, 11.7, 4.0)
+    assert res["damping_ratio"] == pytest.approx(0.003, rel=0.15)
+    lo, hi = res["damping_ratio_ci95"]
+    assert lo < 0.003 < hi and hi - lo < 0.003
+
+
 def test_ring_down_of_the_continuum_column_gives_back_its_damping():
     """The deposit's own model (a hysteretic column, f1 = v / 4H) ringing after white noise: the
     decay rate of a mode of M (1 + 2 i zeta) is zeta omega_1 (to first order in zeta)."""
