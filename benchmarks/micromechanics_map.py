@@ -40,7 +40,7 @@ def main():
     if args.table:
         print_table(Path(args.study))
     stats = json.loads((Path(args.study) / "stats.json").read_text())
-    points = stats["points"]
+    points = member_stats(Path(args.study), [p["point"] for p in stats["points"]])
     fig, axes = plt.subplots(len(ROWS), len(AXES), figsize=(11, 8), sharey="row")
     for c, (axis, label, scale) in enumerate(AXES):
         # the points on this axis: the others at their base values
@@ -60,7 +60,8 @@ def main():
                 ax.set_ylabel(ylabel)
             if r == len(ROWS) - 1:
                 ax.set_xlabel(label)
-    fig.suptitle(f"micromechanics -> sand: mean and 95 % CI over {len(stats.get('seeds', []))} packing seeds")
+    fig.suptitle(f"micromechanics -> sand: mean and 95 % CI over {len(stats.get('seeds', []))} packing seeds "
+                 "(f1, v_p, damping: members whose surface did not sink > 1 mm)")  # fmt: skip
     fig.tight_layout()
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=110)
@@ -83,6 +84,37 @@ TABLE = (("deposit_packing_fraction", 3), ("deposit_void_ratio", 3), ("deposit_c
          ("f1_hz", 2), ("v_p_4Hf1_m_s", 0), ("f1_damping_ratio_free_decay", 4))  # fmt: skip
 
 
+def _sunk(study: Path, records) -> set:
+    """Keys of the members whose surface sank more than 1 mm towards the base (a compaction)."""
+    sunk = set()
+    for r in records:
+        z = np.load(study / "members" / f"{r['key']}.npz")
+        rel = z["bedrock_displacement"] - z["surface_displacement"]
+        if rel[-1] - rel[0] > 1e-3:
+            sunk.add(r["key"])
+    return sunk
+
+
+def member_stats(study: Path, points) -> list:
+    """Per point, each ROWS metric's mean and 95 % CI from the members' records: the deposit's
+    state over every member, f1, v_p and damping over those that did not sink (as the table)."""
+    from master.analysis.stats import mean_ci
+
+    records = [json.loads(f.read_text()) for f in sorted((study / "members").glob("*.json"))]
+    records = [r for r in records if r["status"] == "ok"]
+    sunk = _sunk(study, records)
+    out = []
+    for point in points:
+        mine = [r for r in records if all(abs(r["point"][k] - v) < 1e-9 * max(1.0, abs(v))
+                                          for k, v in point.items())]  # fmt: skip
+        metrics = {}
+        for key, _ in ROWS:
+            use = [r for r in mine if key.startswith("deposit_") or r["key"] not in sunk]
+            metrics[key] = mean_ci([r["metrics"].get(key) for r in use])
+        out.append({"point": point, "metrics": metrics})
+    return out
+
+
 def print_table(study: Path) -> None:
     """The README table from the members' records (see the module docstring)."""
     from master.analysis.stats import mean_ci
@@ -96,12 +128,7 @@ def print_table(study: Path) -> None:
         want = {**BASE, **where}
         mine = [r for r in records if r["status"] == "ok" and all(
             abs(r["point"][k] - v) < 1e-9 * max(1.0, abs(v)) for k, v in want.items())]  # fmt: skip
-        sunk = set()
-        for r in mine:
-            z = np.load(study / "members" / f"{r['key']}.npz")
-            rel = z["bedrock_displacement"] - z["surface_displacement"]
-            if rel[-1] - rel[0] > 1e-3:
-                sunk.add(r["key"])
+        sunk = _sunk(study, mine)
         cells = []
         for key, digits in TABLE:
             # f1, v_p, damping only where the small-strain test measured a column, not a compaction
