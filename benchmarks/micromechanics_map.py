@@ -36,7 +36,14 @@ def main():
         "--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "micromechanics" / "map.png")
     )
     ap.add_argument("--table", action="store_true", help="print the README table too")
+    ap.add_argument(
+        "--recompute-damping", action="store_true",
+        help="read f1's damping from each member's series with this code's free_decay_damping, not "
+        "the value its record holds (a study run before the reader changed)",
+    )  # fmt: skip
     args = ap.parse_args()
+    if args.recompute_damping:
+        recompute_damping(Path(args.study))
     if args.table:
         print_table(Path(args.study))
     stats = json.loads((Path(args.study) / "stats.json").read_text())
@@ -84,6 +91,35 @@ TABLE = (("deposit_packing_fraction", 3), ("deposit_void_ratio", 3), ("deposit_c
          ("f1_hz", 2), ("v_p_4Hf1_m_s", 0), ("f1_damping_ratio_free_decay", 4))  # fmt: skip
 
 
+RECOMPUTED: dict = {}  # member key -> f1's damping read again (--recompute-damping)
+
+
+def recompute_damping(study: Path) -> None:
+    """f1's ring-down damping of every ok member again from its series, with this code's reader
+    (master.analysis.column.free_decay_damping), f1 from its record, the rest time from its scene."""
+    from master.analysis.column import free_decay_damping
+    from master.studies.members import _rest_from
+
+    changed = 0
+    for f in sorted((study / "members").glob("*.json")):
+        r = json.loads(f.read_text())
+        f1, rest = r["metrics"].get("f1_hz"), _rest_from(r.get("scene") or {})
+        if r["status"] != "ok" or not f1 or rest is None:
+            continue
+        z = np.load(study / "members" / f"{r['key']}.npz")
+        value = free_decay_damping(z["time_s"], z["surface_acceleration"], f1, rest)["damping_ratio"]
+        RECOMPUTED[r["key"]] = value
+        changed += value != r["metrics"].get("f1_damping_ratio_free_decay")
+    print(f"f1's damping read again from {len(RECOMPUTED)} members' series "
+          f"({changed} differ from their records)")  # fmt: skip
+
+
+def _metric(r: dict, key: str):
+    if key == "f1_damping_ratio_free_decay" and r["key"] in RECOMPUTED:
+        return RECOMPUTED[r["key"]]
+    return r["metrics"].get(key)
+
+
 def _sunk(study: Path, records) -> set:
     """Keys of the members whose surface sank more than 1 mm towards the base (a compaction)."""
     sunk = set()
@@ -110,7 +146,7 @@ def member_stats(study: Path, points) -> list:
         metrics = {}
         for key, _ in ROWS:
             use = [r for r in mine if key.startswith("deposit_") or r["key"] not in sunk]
-            metrics[key] = mean_ci([r["metrics"].get(key) for r in use])
+            metrics[key] = mean_ci([_metric(r, key) for r in use])
         out.append({"point": point, "metrics": metrics})
     return out
 
@@ -133,7 +169,7 @@ def print_table(study: Path) -> None:
         for key, digits in TABLE:
             # f1, v_p, damping only where the small-strain test measured a column, not a compaction
             use = [r for r in mine if key.startswith("deposit_") or r["key"] not in sunk]
-            c = mean_ci([r["metrics"].get(key) for r in use])
+            c = mean_ci([_metric(r, key) for r in use])
             if c["mean"] is None:
                 cells.append("-")
                 continue
