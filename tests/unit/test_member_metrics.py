@@ -47,21 +47,28 @@ def test_the_surface_settlement_is_the_sinking_relative_to_the_base():
     assert m["surface_settlement_m"] == pytest.approx(0.003, rel=1e-9)
 
 
-def test_a_member_whose_noise_stops_reads_f1_over_the_noise_and_its_damping_from_the_ring_down():
-    """White noise for 6 s, then the base at rest to 8 s: f1 from H1 over the noise, and the
-    damping from the ring-down (the half-power band of 1 Hz bins does not resolve 0.005)."""
-    fs, n, zeta = 1000.0, 16384, 0.005
+def ringing(zeta, seed):
+    """(t, signals) of the continuum column under white noise for 6 s, then the base at rest
+    to 8 s (16.4 s computed, so the circular convolution does not wrap into the record)."""
+    fs, n = 1000.0, 16384
     t = np.arange(n) / fs
-    x = np.random.default_rng(8).standard_normal(n) * (t < 6.0)
+    x = np.random.default_rng(seed).standard_normal(n) * (t < 6.0)
     f = np.fft.rfftfreq(n, 1 / fs)
     y = np.fft.irfft(np.fft.rfft(x) * continuum_transfer(f, [(H, V, zeta, 1500.0)]), n)
     keep = t <= 8.0
-    sig = {"surface_acceleration": y[keep], "bedrock_acceleration": x[keep]}
-    m = member_metrics(sig, t[keep], {"settled_height_m": H}, broadband=True, rest_from_s=6.0)
+    return t[keep], {"surface_acceleration": y[keep], "bedrock_acceleration": x[keep]}
+
+
+def test_a_member_whose_noise_stops_reads_f1_over_the_noise_and_its_damping_from_the_ring_down():
+    """f1 from H1 over the noise, and the damping from the ring-down (the half-power band of
+    the 0.65 Hz bins does not resolve 0.005)."""
+    zeta = 0.005
+    t, sig = ringing(zeta, 8)
+    m = member_metrics(sig, t, {"settled_height_m": H}, broadband=True, rest_from_s=6.0)
     assert m["f1_hz"] == pytest.approx(V / (4 * H), rel=0.01)
     assert m["f1_damping_ratio_free_decay"] == pytest.approx(zeta, rel=0.05)
     # without the rest time the tail is read as part of the noise and no ring-down is looked for
-    assert "f1_damping_ratio_free_decay" not in member_metrics(sig, t[keep], {"settled_height_m": H}, True)
+    assert "f1_damping_ratio_free_decay" not in member_metrics(sig, t, {"settled_height_m": H}, True)
 
 
 def test_the_rest_time_is_the_broadband_signal_end_when_the_scene_stops_it_early():
@@ -77,15 +84,10 @@ def test_the_rest_time_is_the_broadband_signal_end_when_the_scene_stops_it_early
 def test_a_runs_site_summary_reads_the_ring_down_after_a_noise_that_stops():
     from master.output.rundir import site_summary
 
-    fs, n, zeta = 1000.0, 16384, 0.005
-    t = np.arange(n) / fs
-    x = np.random.default_rng(9).standard_normal(n) * (t < 6.0)
-    f = np.fft.rfftfreq(n, 1 / fs)
-    y = np.fft.irfft(np.fft.rfft(x) * continuum_transfer(f, [(H, V, zeta, 1500.0)]), n)
-    keep = t <= 8.0
-    sig = {"surface_acceleration": y[keep], "bedrock_acceleration": x[keep]}
-    site = site_summary(t[keep], sig, {}, rest_from_s=6.0)
+    zeta = 0.005
+    t, sig = ringing(zeta, 9)
+    site = site_summary(t, sig, {}, rest_from_s=6.0)
     assert site["resonances"]["resonances"][0]["frequency_hz"] == pytest.approx(V / (4 * H), rel=0.01)
     assert site["resonances"]["free_decay"]["damping_ratio"] == pytest.approx(zeta, rel=0.05)
     assert "ring-down" in site["resonances"]["note"]
-    assert "free_decay" not in site_summary(t[keep], sig, {})["resonances"]
+    assert "free_decay" not in site_summary(t, sig, {})["resonances"]
