@@ -338,7 +338,9 @@ def _seeded_rows(per_seed: list[dict], suffix: str) -> list[dict]:
     )
     for i in range(len(COLUMN_RATIOS) - 1):
         s = mean_ci(col[:, i + 1] - col[:, i])
-        resolved = s["ci_low"] is not None and s["ci_low"] > 0
+        # resolved either way, as every other row: a CI below 0 is a resolved shrink (the table
+        # says "yes (< 0)"), not "CI contains 0"
+        resolved = s["ci_low"] is not None and (s["ci_low"] > 0 or s["ci_high"] < 0)
         step = f"{COLUMN_RATIOS[i]:.1f} -> {COLUMN_RATIOS[i + 1]:.1f}"
         rows.append({"trend": f"column tip peak disp. change, a/h {step} [m] (dense){suffix}",
                      "paper": "grows", "reference": 0.0, **s, "resolved": bool(resolved),
