@@ -320,9 +320,10 @@ def summary_lines(result: dict) -> list[str]:
         decay = ident.get("free_decay")
         if decay and decay.get("damping_ratio") is not None:
             lo, hi = decay["damping_ratio_ci95"]
+            cycles, f_d = decay["cycles"], decay["frequency_hz"]
             lines.append(
                 f"  f1's ring-down after the noise: damping {decay['damping_ratio']:.4f} "
-                f"(95 % {lo:.4f}-{hi:.4f}), {decay['cycles']:.0f} cycles at {decay['frequency_hz']:.2f} Hz"
+                f"+- {(hi - lo) / 2:.1g} (95 %), {cycles:.0f} cycles at {f_d:.2f} Hz"
             )
         elif decay:
             lines.append(f"  f1's ring-down: no damping read ({decay['note']})")
