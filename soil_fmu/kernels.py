@@ -280,6 +280,7 @@ def _serial_forces(
     n = pos.shape[0]
     wall = kn_t.shape[0] - 1
     inv_w = 1.0 / width
+    half_w = 0.5 * width
     max_ratio = 0.0
     base_force = 0.0
     energy = 0.0
@@ -296,7 +297,8 @@ def _serial_forces(
             for p in range(nb_start[i], nb_start[i + 1]):
                 j = nb_j[p]
                 dx = pos[j, 0] - xi
-                dx -= width * math.floor(dx * inv_w + 0.5)
+                if dx > half_w or dx < -half_w:  # the minimum image, floor only for the few that cross
+                    dx -= width * math.floor(dx * inv_w + 0.5)
                 dy = pos[j, 1] - yi
                 rj = radius[j]
                 d2 = dx * dx + dy * dy
@@ -441,6 +443,7 @@ def _parallel_forces(
     n = pos.shape[0]
     n_chunks = fbuf.shape[0]
     inv_w = 1.0 / width
+    half_w = 0.5 * width
     wall = kn_t.shape[0] - 1
     for c in prange(n_chunks):
         fb = fbuf[c]
@@ -460,7 +463,8 @@ def _parallel_forces(
             for p in range(nb_start[i], nb_start[i + 1]):
                 j = nb_j[p]
                 dx = pos[j, 0] - xi
-                dx -= width * math.floor(dx * inv_w + 0.5)
+                if dx > half_w or dx < -half_w:  # the minimum image, floor only for the few that cross
+                    dx -= width * math.floor(dx * inv_w + 0.5)
                 dy = pos[j, 1] - yi
                 rj = radius[j]
                 d2 = dx * dx + dy * dy
