@@ -29,8 +29,11 @@ from .threads import CHUNKED_MIN_GRAINS, FORCE_CHUNKS
 
 # 3: the release check (a deposit that moves when released settles on); 4: settling at
 # dt_fraction 0.05 (from 0.02), deposits of CHUNKED_MIN_GRAINS or more in the two-chunk force
-# pass (so one thread or two give the same deposit, and settling may use the second core)
-PACKING_VERSION = "4"
+# pass (so one thread or two give the same deposit, and settling may use the second core);
+# 5: v4's recipe, the contact pass's round-off changed (the minimum image by a branch). Any edit
+# that changes a settling's round-off changes its deposit (chaos): bump this with it, or a cache
+# made by the old code passes for this code's (seen: the C-host test ran the FMU on a stale one)
+PACKING_VERSION = "5"
 SETTLE_LOCAL_DAMPING = 0.3  # Cundall's non-viscous damping coefficient, settling only
 # Settling's own step and skin, fixed (not the run's): a run's dt_fraction ladder must shake the
 # same deposit. A change here changes every deposit: bump PACKING_VERSION with it.
