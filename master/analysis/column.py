@@ -385,3 +385,23 @@ def free_decay_damping(t_s, acceleration, f1_hz: float, rest_from_s: float) -> d
         float(zeta_of(sigma + 1.96 * se)),
     ]
     return out
+
+
+def ring_down_summary(t_s, surface, bedrock, rest_from_s: float) -> dict:
+    """:func:`resonance_summary` of a broadband signal that stops at ``rest_from_s`` (H1 over
+    the signal only) with f1's damping from the ring-down after it (``free_decay``:
+    :func:`free_decay_damping`); where that damping is read, the note says so."""
+    t = np.asarray(t_s, dtype=float)
+    s = np.asarray(surface, dtype=float)
+    forced = t <= rest_from_s
+    out = resonance_summary(t[forced], s[forced], np.asarray(bedrock, dtype=float)[forced])
+    first = (out["resonances"] or [None])[0]
+    out["free_decay"] = (
+        free_decay_damping(t, s, first["frequency_hz"], rest_from_s)
+        if first is not None
+        else {"damping_ratio": None, "rest_from_s": float(rest_from_s), "note": "no f1 to ring down at"}
+    )
+    if out["free_decay"]["damping_ratio"] is not None and out.get("note", "").startswith("f1's half-power"):
+        out["note"] = (f"f1's half-power band is not resolved at {out['resolution_hz']:.3g} Hz: its damping "
+                       "is read from the ring-down after the signal (free_decay)")  # fmt: skip
+    return out

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from master.analysis.column import free_decay_damping, resonance_summary
+from master.analysis.column import resonance_summary, ring_down_summary
 from master.analysis.signals import peak, rms, unit_of
 from master.analysis.site import MIN_SAMPLES, depth_profile, site_response, steady_from, window_metrics
 from sandframe_common.atomic import atomic_write
@@ -163,22 +163,8 @@ def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = Non
     ) else None  # fmt: skip
     if profile is not None:
         site["depth_profile"] = profile
-    t = np.asarray(t_s, dtype=float)
-    if rest_from_s is not None and t[0] < rest_from_s < t[-1]:
-        # H1 over the signal; the ring-down after it gives f1's damping (free_decay_damping)
-        forced = t <= rest_from_s
-        site["resonances"] = resonance_summary(t[forced], np.asarray(s)[forced], np.asarray(b)[forced])
-        first = (site["resonances"]["resonances"] or [None])[0]
-        site["resonances"]["free_decay"] = (
-            free_decay_damping(t, s, first["frequency_hz"], rest_from_s)
-            if first is not None
-            else {"damping_ratio": None, "rest_from_s": rest_from_s, "note": "no f1 to ring down at"}
-        )
-        note = site["resonances"].get("note", "")
-        if site["resonances"]["free_decay"]["damping_ratio"] is not None and "damping needs" in note:
-            site["resonances"]["note"] = note.split(": its damping")[0] + (
-                ": its damping is read from the ring-down after the signal (free_decay)"
-            )
+    if rest_from_s is not None and t_s[0] < rest_from_s < t_s[-1]:
+        site["resonances"] = ring_down_summary(t_s, s, b, rest_from_s)
     else:
         site["resonances"] = resonance_summary(t_s, s, b)
     return site

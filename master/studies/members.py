@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from master.analysis.column import free_decay_damping, resonance_summary
+from master.analysis.column import resonance_summary, ring_down_summary
 from master.analysis.signals import peak, rms
 from master.analysis.site import depth_profile
 from master.cosim.scene import SCHEMA, SceneError, core_tables, plan_from_dict
@@ -345,14 +345,10 @@ def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, bro
         and "surface_acceleration" in signals
         and "bedrock_acceleration" in signals
     ):
-        t = np.asarray(time_s, dtype=float)
-        tail = rest_from_s is not None and t[0] < rest_from_s < t[-1]
-        forced = t <= rest_from_s if tail else slice(None)
-        surface, base = (
-            np.asarray(signals["surface_acceleration"]),
-            np.asarray(signals["bedrock_acceleration"]),
-        )
-        found = resonance_summary(t[forced], surface[forced], base[forced])
+        surface, base = signals["surface_acceleration"], signals["bedrock_acceleration"]
+        tail = rest_from_s is not None and time_s[0] < rest_from_s < time_s[-1]
+        found = (ring_down_summary(time_s, surface, base, rest_from_s) if tail
+                 else resonance_summary(time_s, surface, base))  # fmt: skip
         first = (found["resonances"] or [None])[0]
         # f1 even where its own peak bin's coherence dips (Welch leakage at a sharp peak): it
         # lies inside the coherent band, and its frequency is still the column's first mode
@@ -360,8 +356,7 @@ def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, bro
             out["f1_hz"] = first["frequency_hz"]
             out["f1_damping_ratio_half_power"] = first["damping_ratio_half_power"]
             if tail:
-                decay = free_decay_damping(t, surface, first["frequency_hz"], rest_from_s)
-                out["f1_damping_ratio_free_decay"] = decay["damping_ratio"]
+                out["f1_damping_ratio_free_decay"] = found["free_decay"]["damping_ratio"]
             height = (geometry or {}).get("settled_height_m")
             if height:
                 out["v_p_4Hf1_m_s"] = 4.0 * float(height) * first["frequency_hz"]
