@@ -11,6 +11,7 @@ The same parameters and seed give the same deposit; the settled state is stored 
 """
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -31,9 +32,13 @@ from .threads import CHUNKED_MIN_GRAINS, FORCE_CHUNKS
 # dt_fraction 0.05 (from 0.02), deposits of CHUNKED_MIN_GRAINS or more in the two-chunk force
 # pass (so one thread or two give the same deposit, and settling may use the second core);
 # 5: v4's recipe, the contact pass's round-off changed (the minimum image by a branch). Any edit
-# that changes a settling's round-off changes its deposit (chaos): bump this with it, or a cache
-# made by the old code passes for this code's (seen: the C-host test ran the FMU on a stale one)
+# that changes a settling's round-off changes its deposit (chaos), so a cache made by the old
+# code must not pass for this code's (seen: the C-host test ran the FMU on a stale one): the key
+# also holds a hash of the settling code itself (settling_code_hash), so no edit can forget it.
+# Bump this for a change of recipe.
 PACKING_VERSION = "5"
+# The code a settling runs: the kernels (and the base motion they compile), the grain system, this.
+SETTLING_SOURCES = ("kernels.py", "system.py", "packing.py", "threads.py")
 SETTLE_LOCAL_DAMPING = 0.3  # Cundall's non-viscous damping coefficient, settling only
 # Settling's own step and skin, fixed (not the run's): a run's dt_fraction ladder must shake the
 # same deposit. A change here changes every deposit: bump PACKING_VERSION with it.
@@ -53,10 +58,25 @@ def cache_dir() -> Path:
     return cache_root()
 
 
+@functools.cache
+def settling_code_hash() -> str:
+    """A hash of the source files a settling runs (SETTLING_SOURCES and the base motion): any
+    edit of them settles every deposit again (a comment too: cheaper than a stale deposit)."""
+    from sandframe_common import motion
+
+    h = hashlib.sha256()
+    for path in [Path(__file__).with_name(name) for name in SETTLING_SOURCES] + [Path(motion.__file__)]:
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def deposit_key(deposit: Deposit) -> str:
-    """Cache key of a deposit: a hash of its generation parameters and PACKING_VERSION."""
+    """Cache key of a deposit: a hash of its generation parameters, PACKING_VERSION and the
+    settling code (settling_code_hash)."""
     fields = dataclasses.asdict(deposit)
     fields["_version"] = PACKING_VERSION
+    fields["_code"] = settling_code_hash()
     blob = json.dumps(fields, sort_keys=True, default=str).encode()
     return hashlib.sha256(blob).hexdigest()[:20]
 
