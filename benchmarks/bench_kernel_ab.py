@@ -1,11 +1,13 @@
 """A/B of the DEM step kernel against an earlier revision's, in one process, alternated.
 
-    python benchmarks/bench_kernel_ab.py [REV] [--grains 4000] [--steps 300] [--repeats 5]
+    python benchmarks/bench_kernel_ab.py [REV] [--grains 4000] [--steps 300] [--repeats 5] [--tiles 1]
 
 REV (default HEAD: the committed kernel against the working tree's) is read with `git show`
 into a temporary module with its own numba cache; both kernels advance copies of the same
 settled deposit from the same state, one after the other, ``repeats`` times; the best time of
-each is reported in grain-steps per second, and the two end states are compared. A revision
+each is reported in grain-steps per second, and the two end states are compared. ``--tiles K``
+runs the settled deposit tiled K times across the periodic width (as ``sandframe bench`` builds
+its 16 000 and 64 000 grain deposits: the same packing, no long settling). A revision
 whose run_steps takes the tuple bundles (c50e2f9 and later) is called with the same bundles;
 db12a9a (42 positional arguments) is called the old way.
 """
@@ -40,6 +42,8 @@ def main() -> None:
     ap.add_argument("--grains", type=int, default=4000)
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--tiles", type=int, default=1, help="the deposit tiled this many times in x")
+    ap.add_argument("--threads", type=int, default=1, help="force-pass threads (2: the threaded pass)")
     args = ap.parse_args()
     from soil_fmu import kernels as K
     from soil_fmu.config import SoilConfig
@@ -47,16 +51,29 @@ def main() -> None:
 
     old = old_kernels(args.rev)
     model = SoilModel(SoilConfig.from_parameters({"n_grains": args.grains, "threads": 1}))
+    if args.tiles > 1:
+        from master.studies.bench import _system_from
+
+        model.system = _system_from(model, args.tiles, threads=1)
     s = model.system
-    start = s.new_state()
-    model.advance(0.0, 20 * model.dt_s)  # JIT out of the timing
-    s.save_state(start)
+    s.set_threads(args.threads)
+    s.chooser = None  # no automatic switching inside an A/B
     dt, w = model.dt_s, 2 * np.pi * 20.0
+    start = s.new_state()
+    s.run(20, 0.0, dt, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, w)  # JIT out of the timing
+    s.save_state(start)
+    t_start = 20 * dt
 
     def run_new():
-        s.run(args.steps, model.time_s, dt, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, w, check_energy=False)
+        s.run(args.steps, t_start, dt, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, w, check_energy=False)
 
     bundled = old.run_steps.py_func.__code__.co_argcount == 13
+    old_scratch = s._scratch
+    if not hasattr(old, "PACK_COLUMNS"):  # before the packed rows: (fbuf, tbuf, cstats, fstats, threaded)
+        chunks = s._acc.shape[0]
+        rows = s.n if chunks > 1 else 1
+        old_scratch = (np.zeros((chunks, rows, 2)), np.zeros((chunks, rows)), np.zeros_like(s._cstats),
+                       np.zeros(K.N_FORCE_STATS), s._threaded)  # fmt: skip
 
     def run_old():
         if bundled:
@@ -66,14 +83,14 @@ def main() -> None:
                 else (s._grains, s._tables(), s._lists(), (s.wall_hist, s.wall_cn))
             )  # a system before c50e2f9
             old.run_steps(
-                args.steps, model.time_s, dt, *bundles,
+                args.steps, t_start, dt, *bundles,
                 (K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, w, 0.0), s.base,
                 (s.gravity, s.width, s.skin, s.capacity, s.tangential, s.rolling, 0.0, 0.5),
-                s.stats, s.status, s._scratch,
+                s.stats, s.status, old_scratch,
             )  # fmt: skip
             return
         old.run_steps(
-            args.steps, model.time_s, dt, s.pos, s.vel, s.omega, s.force, s.torque, s.radius, s.mass,
+            args.steps, t_start, dt, s.pos, s.vel, s.omega, s.force, s.torque, s.radius, s.mass,
             s.inertia, s.mat, s.kn, s.ks, s.beta, s.mu, s.mur, s.gravity, s.width,
             K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, w, s.base, s.nb_start, s.nb_j, s.nb_hist, s.nb_cn,
             s.current, s.wall_hist, s.wall_cn, s.ref_pos, s.skin, s.capacity, s.tangential, s.rolling, 0.0,

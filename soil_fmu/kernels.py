@@ -235,10 +235,208 @@ def _contact(
     return fx, fy, ti, tj, fn, energy, 0.0
 
 
+# Within a kernel call the grains live in one packed row each, (x, y, vx, vy, omega, r, 1/m, I),
+# and their forces in one accumulator row each, (fx, fy, torque): in the force pass a neighbour
+# costs one cache line to read and one to write, where separate arrays cost seven (pos, vel,
+# omega, radius, mat, force, torque), and the integrator's sweep touches three lines a grain
+# (packed, accumulator, list reference) instead of eight arrays. A call packs the arrays at its
+# start (Python may have changed them) and writes them back at its end.
+PACK_COLUMNS = 8  # x, y, vx, vy, omega, r, 1/m, inertia: a row is one 64-byte line
+ACC_COLUMNS = 4  # fx, fy, torque, unused
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def pack_grains(grains, packed):
+    """The packed rows (PACK_COLUMNS) from the grain arrays (the start of a kernel call)."""
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    for i in range(pos.shape[0]):
+        packed[i, 0] = pos[i, 0]
+        packed[i, 1] = pos[i, 1]
+        packed[i, 2] = vel[i, 0]
+        packed[i, 3] = vel[i, 1]
+        packed[i, 4] = omega[i]
+        packed[i, 5] = radius[i]
+        packed[i, 6] = 1.0 / mass[i]
+        packed[i, 7] = inertia[i]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def unpack_positions(packed, pos):
+    """The grains' positions from the packed rows (a list rebuild reads them)."""
+    for i in range(pos.shape[0]):
+        pos[i, 0] = packed[i, 0]
+        pos[i, 1] = packed[i, 1]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def unpack_grains(packed, grains):
+    """The grains' positions, velocities and spins from the packed rows (the end of a call)."""
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    for i in range(pos.shape[0]):
+        pos[i, 0] = packed[i, 0]
+        pos[i, 1] = packed[i, 1]
+        vel[i, 0] = packed[i, 2]
+        vel[i, 1] = packed[i, 3]
+        omega[i] = packed[i, 4]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def unpack_forces(A, force, torque):
+    """The grains' force (n, 2) and torque (n,) from accumulator rows A (n, ACC_COLUMNS)."""
+    for i in range(A.shape[0]):
+        force[i, 0] = A[i, 0]
+        force[i, 1] = A[i, 1]
+        torque[i] = A[i, 2]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def load_forces(force, torque, A):
+    """Accumulator rows A from the grains' force and torque (the start of a kernel call)."""
+    for i in range(A.shape[0]):
+        A[i, 0] = force[i, 0]
+        A[i, 1] = force[i, 1]
+        A[i, 2] = torque[i]
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath=CONTACT_FASTMATH)
+def _grain_contacts(
+    lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_cn,
+    wall_hist, wall_cn, dt, tangential, rolling,
+):  # fmt: skip
+    """The listed pairs and the base contact of grains lo..hi-1, added into the accumulator rows
+    A (n, ACC_COLUMNS); returns (largest overlap / radius, normal force on the base [N], spring
+    energy [J], contacts). Grain i's own terms are summed in registers and added to its row
+    once: the rows of j > i are written as each pair comes. The one-thread and the threaded
+    passes both run this, so a chunk sums the same terms in the same order either way."""
+    wall = kn_t.shape[0] - 1
+    inv_w = 1.0 / width
+    half_w = 0.5 * width
+    max_ratio = 0.0
+    base_force = 0.0
+    energy = 0.0
+    n_contacts = 0
+    for i in range(lo, hi):
+        xi, yi = S[i, 0], S[i, 1]
+        vxi, vyi = S[i, 2], S[i, 3]
+        wi, ri = S[i, 4], S[i, 5]
+        a = mat[i]
+        fxi = 0.0
+        fyi = 0.0
+        tqi = 0.0
+        for p in range(nb_start[i], nb_start[i + 1]):
+            j = nb_j[p]
+            dx = S[j, 0] - xi
+            if dx > half_w or dx < -half_w:  # the minimum image, floor only for the few that cross
+                dx -= width * math.floor(dx * inv_w + 0.5)
+            dy = S[j, 1] - yi
+            rj = S[j, 5]
+            d2 = dx * dx + dy * dy
+            rs = ri + rj
+            if d2 >= rs * rs:
+                nb_hist[p, 0] = 0.0
+                if rolling:
+                    nb_hist[p, 1] = 0.0
+                continue
+            d = math.sqrt(d2)
+            inv_d = 1.0 / d
+            overlap = rs - d
+            b = mat[j]
+            fx, fy, ti, tj, fn, e, m_r = _contact(
+                overlap,
+                dx * inv_d,
+                dy * inv_d,
+                S[j, 2] - vxi,
+                S[j, 3] - vyi,
+                wi * ri + S[j, 4] * rj,
+                S[j, 4] - wi,
+                ri * rj / rs if rolling else 0.0,
+                kn_t[a, b],
+                nb_cn[p],
+                ks_t[a, b],
+                mu_t[a, b],
+                mur_t[a, b],
+                nb_hist,
+                p,
+                dt,
+                tangential,
+                rolling,
+            )
+            fxi += fx
+            fyi += fy
+            A[j, 0] -= fx
+            A[j, 1] -= fy
+            if tangential:
+                tqi += ri * ti + m_r
+                A[j, 2] += rj * tj - m_r
+            energy += e
+            n_contacts += 1
+            rmin = min(ri, rj)
+            if overlap > max_ratio * rmin:
+                max_ratio = overlap / rmin
+        # The base: a rigid plane below, n = (0, -1), contact point velocity (0, base_v).
+        overlap = ri - (yi - base_y)
+        if overlap > 0.0:
+            fx, fy, ti, tj, fn, e, m_r = _contact(
+                overlap,
+                0.0,
+                -1.0,
+                -vxi,
+                base_v - vyi,
+                wi * ri,
+                -wi,
+                ri,
+                kn_t[a, wall],
+                wall_cn[i],
+                ks_t[a, wall],
+                mu_t[a, wall],
+                mur_t[a, wall],
+                wall_hist,
+                i,
+                dt,
+                tangential,
+                rolling,
+            )
+            fxi += fx
+            fyi += fy
+            if tangential:
+                tqi += ri * ti + m_r
+            base_force += fn
+            energy += e
+            n_contacts += 1
+            if overlap > max_ratio * ri:
+                max_ratio = overlap / ri
+        else:
+            wall_hist[i, 0] = 0.0
+            wall_hist[i, 1] = 0.0
+        A[i, 0] += fxi
+        A[i, 1] += fyi
+        A[i, 2] += tqi
+    return max_ratio, base_force, energy, n_contacts
+
+
+@njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
+def _chunk_contacts(
+    lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_cn,
+    wall_hist, wall_cn, dt, tangential, rolling,
+):  # fmt: skip
+    """:func:`_grain_contacts` compiled for the scene's case (constant flags): a frictionless
+    scene does no tangential or rolling work at all, a scene without rolling no rolling work.
+    A compiled call of its own (not inlined): the threaded pass calls it in its parallel loop,
+    whose lowering does not keep an inlined loop's private sums (the torques came out wrong)."""
+    if rolling:
+        return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
+                               nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, True, True)  # fmt: skip
+    if tangential:
+        return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
+                               nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, True, False)  # fmt: skip
+    return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
+                           nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, False, False)  # fmt: skip
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def compute_forces(
     grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats,
-    n_chunks, hold_f, hold_t,
+    n_chunks, packed, acc,
 ):  # fmt: skip
     """Contact and gravity forces into the grains' ``force`` (n, 2) and ``torque`` (n,).
 
@@ -249,158 +447,62 @@ def compute_forces(
     stats : (N_FORCE_STATS,) receives the FORCE_* slots: largest overlap / radius, total
         normal force on the base [N] (downward on the base), number of contacts, energy in the
         contact springs [J].
-    n_chunks, hold_f (n, 2), hold_t (n,): 1 (the holds unused, any shape) sums every term onto
-        gravity as it comes; k > 1 sums the grains in k chunks, each chunk's terms from zero,
-        then onto gravity chunk after chunk (in the holds): the sums of
+    n_chunks : 1 sums every term onto gravity as it comes; k > 1 sums the grains in k chunks,
+        each chunk's terms from zero, then onto gravity chunk after chunk: the sums of
         :func:`compute_forces_parallel` with k chunks, bit for bit, on one thread.
+    packed (n, PACK_COLUMNS), acc (>= min(n_chunks, 2), n, ACC_COLUMNS): work rows, filled here.
     """
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    pack_grains(grains, packed)
+    _serial_forces(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
+                   rolling, stats, n_chunks, acc)  # fmt: skip
+    unpack_forces(acc[0], force, torque)
+
+
+@njit(cache=True, error_model="numpy")
+def _serial_forces(
+    S, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats,
+    n_chunks, acc,
+):  # fmt: skip
+    """The one-thread force pass from packed rows already filled (:func:`compute_forces`); the
+    forces are left in the accumulator rows acc[0] (fx, fy, torque)."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
     nb_start, nb_j, nb_hist, nb_cn = pairs
     wall_hist, wall_cn = wall
-    _serial_forces(
-        pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
-        nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, force, torque, stats,
-        n_chunks, hold_f, hold_t,
-    )  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
-def _serial_forces(
-    pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
-    nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, force, torque, stats,
-    n_chunks, hold_f, hold_t,
-):  # fmt: skip
-    """The serial force pass over flat arrays, which :func:`compute_forces` unpacks its bundles
-    into. Measured (benchmarks/bench_kernel_ab.py, 4000 grains, ABBA x 10, best of each):
-    bundles passed into this compiled function cost 16-17 % of the step, and so did these
-    arrays in another order (force and torque ahead of the read-only arrays); in this order,
-    the one the kernel always had, 0.98-0.99x, within noise. The x86-64 calling convention puts
-    the first arguments in registers: the hot read-only arrays go first."""
     n = pos.shape[0]
-    wall = kn_t.shape[0] - 1
-    inv_w = 1.0 / width
-    half_w = 0.5 * width
+    A = acc[0]
+    for i in range(n):
+        A[i, 0] = 0.0
+        A[i, 1] = -mass[i] * gravity
+        A[i, 2] = 0.0
     max_ratio = 0.0
     base_force = 0.0
     energy = 0.0
     n_contacts = 0
-    for i in range(n):
-        force[i, 0] = 0.0
-        force[i, 1] = -mass[i] * gravity
-        torque[i] = 0.0
     for c in range(n_chunks):
-        for i in range(c * n // n_chunks, (c + 1) * n // n_chunks):
-            ri = radius[i]
-            xi, yi = pos[i, 0], pos[i, 1]
-            a = mat[i]
-            for p in range(nb_start[i], nb_start[i + 1]):
-                j = nb_j[p]
-                dx = pos[j, 0] - xi
-                if dx > half_w or dx < -half_w:  # the minimum image, floor only for the few that cross
-                    dx -= width * math.floor(dx * inv_w + 0.5)
-                dy = pos[j, 1] - yi
-                rj = radius[j]
-                d2 = dx * dx + dy * dy
-                rs = ri + rj
-                if d2 >= rs * rs:
-                    nb_hist[p, 0] = 0.0
-                    nb_hist[p, 1] = 0.0
-                    continue
-                d = math.sqrt(d2)
-                inv_d = 1.0 / d
-                overlap = rs - d
-                b = mat[j]
-                fx, fy, ti, tj, fn, e, m_r = _contact(
-                    overlap,
-                    dx * inv_d,
-                    dy * inv_d,
-                    vel[j, 0] - vel[i, 0],
-                    vel[j, 1] - vel[i, 1],
-                    omega[i] * ri + omega[j] * rj,
-                    omega[j] - omega[i],
-                    ri * rj / rs if rolling else 0.0,
-                    kn_t[a, b],
-                    nb_cn[p],
-                    ks_t[a, b],
-                    mu_t[a, b],
-                    mur_t[a, b],
-                    nb_hist,
-                    p,
-                    dt,
-                    tangential,
-                    rolling,
-                )
-                force[i, 0] += fx
-                force[i, 1] += fy
-                force[j, 0] -= fx
-                force[j, 1] -= fy
-                if tangential:
-                    torque[i] += ri * ti + m_r
-                    torque[j] += rj * tj - m_r
-                energy += e
-                n_contacts += 1
-                rmin = min(ri, rj)
-                if overlap > max_ratio * rmin:
-                    max_ratio = overlap / rmin
-            # The base: a rigid plane below, n = (0, -1), contact point velocity (0, base_v).
-            overlap = ri - (yi - base_y)
-            if overlap > 0.0:
-                fx, fy, ti, tj, fn, e, m_r = _contact(
-                    overlap,
-                    0.0,
-                    -1.0,
-                    -vel[i, 0],
-                    base_v - vel[i, 1],
-                    omega[i] * ri,
-                    -omega[i],
-                    ri,
-                    kn_t[a, wall],
-                    wall_cn[i],
-                    ks_t[a, wall],
-                    mu_t[a, wall],
-                    mur_t[a, wall],
-                    wall_hist,
-                    i,
-                    dt,
-                    tangential,
-                    rolling,
-                )
-                force[i, 0] += fx
-                force[i, 1] += fy
-                if tangential:
-                    torque[i] += ri * ti + m_r
-                base_force += fn
-                energy += e
-                n_contacts += 1
-                if overlap > max_ratio * ri:
-                    max_ratio = overlap / ri
-            else:
-                wall_hist[i, 0] = 0.0
-                wall_hist[i, 1] = 0.0
+        lo = c * n // n_chunks
+        hi = (c + 1) * n // n_chunks
+        r, b, e, k = _chunk_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
+                                     nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential,
+                                     rolling)  # fmt: skip
+        max_ratio = max(max_ratio, r)
+        base_force += b
+        energy += e
+        n_contacts += k
         if n_chunks > 1:
             # Sum as compute_forces_parallel reduces its buffers, ((chunk 0 + chunk 1) + ...), each
             # chunk's terms from zero: the rows this chunk starts are final now; the rows of the
-            # chunks after it keep the sum so far in the holds and start again from zero.
-            lo = c * n // n_chunks
-            hi = (c + 1) * n // n_chunks
+            # chunks after it keep the sum so far in the hold and start again from zero.
+            H = acc[1]
             if c > 0:
-                for k in range(lo, hi):
-                    force[k, 0] = hold_f[k, 0] + force[k, 0]
-                    force[k, 1] = hold_f[k, 1] + force[k, 1]
-                    torque[k] = hold_t[k] + torque[k]
-            for k in range(hi, n):
-                if c == 0:
-                    hold_f[k, 0] = force[k, 0]
-                    hold_f[k, 1] = force[k, 1]
-                    hold_t[k] = torque[k]
-                else:
-                    hold_f[k, 0] = hold_f[k, 0] + force[k, 0]
-                    hold_f[k, 1] = hold_f[k, 1] + force[k, 1]
-                    hold_t[k] = hold_t[k] + torque[k]
-                force[k, 0] = 0.0
-                force[k, 1] = 0.0
-                torque[k] = 0.0
+                for q in range(lo, hi):
+                    for m in range(3):
+                        A[q, m] = H[q, m] + A[q, m]
+            for q in range(hi, n):
+                for m in range(3):
+                    H[q, m] = A[q, m] if c == 0 else H[q, m] + A[q, m]
+                    A[q, m] = 0.0
     stats[FORCE_MAX_OVERLAP] = max_ratio
     stats[FORCE_BASE_FORCE] = base_force
     stats[FORCE_CONTACTS] = n_contacts
@@ -411,154 +513,71 @@ def _serial_forces(
 def compute_forces_parallel(
     grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats, buffers
 ):
-    """As :func:`compute_forces`, the grains split in ``fbuf.shape[0]`` chunks run by threads.
+    """As :func:`compute_forces`, the grains split in ``acc.shape[0]`` chunks run by threads.
 
-    Each chunk adds into its own ``buffers`` (fbuf (chunks, n, 2), tbuf (chunks, n), cstats
-    (chunks, N_FORCE_STATS)) (a pair's j may lie in another chunk), then they are summed.
-    A pair's history belongs to grain i's row, so no two chunks write the same entry.
-    The contact loop is written out here and in :func:`compute_forces` on purpose: one numba
-    helper shared by both ran 4x slower (4.4e6 vs 1.7e7 grain-steps/s at 4000 grains). A
-    change to one loop must be made to the other; tests/unit/test_dem_contact.py checks that
-    both give the same forces.
+    buffers : (acc (chunks, n, ACC_COLUMNS), packed (n, PACK_COLUMNS), cstats (chunks,
+    N_FORCE_STATS)). Each chunk adds into its own accumulator rows (a pair's j may lie in
+    another chunk), then they are summed. A pair's history belongs to grain i's row, so no two
+    chunks write the same entry.
     """
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    acc, packed, cstats = buffers
+    pack_grains(grains, packed)
+    _parallel_call(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
+                   rolling, stats, acc, cstats)  # fmt: skip
+    unpack_forces(acc[0], force, torque)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _parallel_call(
+    S, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats, acc,
+    cstats,
+):  # fmt: skip
+    """:func:`_parallel_forces` with the bundles unpacked."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
     nb_start, nb_j, nb_hist, nb_cn = pairs
     wall_hist, wall_cn = wall
-    fbuf, tbuf, cstats = buffers
-    _parallel_forces(
-        pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
-        nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, force, torque, stats,
-        fbuf, tbuf, cstats,
-    )  # fmt: skip
+    _parallel_forces(S, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v, nb_start, nb_j,
+                     nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, stats, acc,
+                     cstats)  # fmt: skip
 
 
-@njit(cache=True, parallel=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
+@njit(cache=True, parallel=True, error_model="numpy")
 def _parallel_forces(
-    pos, vel, omega, radius, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v,
-    nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, force, torque, stats,
-    fbuf, tbuf, cstats,
+    S, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_cn,
+    wall_hist, wall_cn, dt, tangential, rolling, stats, acc, cstats,
 ):  # fmt: skip
-    """The threaded force pass over flat arrays, in :func:`_serial_forces`' order (why: there)."""
-    n = pos.shape[0]
-    n_chunks = fbuf.shape[0]
-    inv_w = 1.0 / width
-    half_w = 0.5 * width
-    wall = kn_t.shape[0] - 1
+    """The threaded force pass from packed rows already filled, one chunk per thread, the forces
+    left in acc[0] as :func:`_serial_forces` leaves them. Flat
+    arrays, not the bundles: arrays unpacked from a tuple inside a parallel function lost the
+    writes of its parallel loops (the torques came back zero; numba 0.6x)."""
+    n = S.shape[0]
+    n_chunks = acc.shape[0]
     for c in prange(n_chunks):
-        fb = fbuf[c]
-        tb = tbuf[c]
+        A = acc[c]
         for i in range(n):  # chunk 0 starts from gravity, as the one-thread pass does
-            fb[i, 0] = 0.0
-            fb[i, 1] = -mass[i] * gravity if c == 0 else 0.0
-            tb[i] = 0.0
-        max_ratio = 0.0
-        base_force = 0.0
-        energy = 0.0
-        n_contacts = 0
-        for i in range(c * n // n_chunks, (c + 1) * n // n_chunks):
-            ri = radius[i]
-            xi, yi = pos[i, 0], pos[i, 1]
-            a = mat[i]
-            for p in range(nb_start[i], nb_start[i + 1]):
-                j = nb_j[p]
-                dx = pos[j, 0] - xi
-                if dx > half_w or dx < -half_w:  # the minimum image, floor only for the few that cross
-                    dx -= width * math.floor(dx * inv_w + 0.5)
-                dy = pos[j, 1] - yi
-                rj = radius[j]
-                d2 = dx * dx + dy * dy
-                rs = ri + rj
-                if d2 >= rs * rs:
-                    nb_hist[p, 0] = 0.0
-                    nb_hist[p, 1] = 0.0
-                    continue
-                d = math.sqrt(d2)
-                inv_d = 1.0 / d
-                overlap = rs - d
-                b = mat[j]
-                fx, fy, ti, tj, fn, e, m_r = _contact(
-                    overlap,
-                    dx * inv_d,
-                    dy * inv_d,
-                    vel[j, 0] - vel[i, 0],
-                    vel[j, 1] - vel[i, 1],
-                    omega[i] * ri + omega[j] * rj,
-                    omega[j] - omega[i],
-                    ri * rj / rs if rolling else 0.0,
-                    kn_t[a, b],
-                    nb_cn[p],
-                    ks_t[a, b],
-                    mu_t[a, b],
-                    mur_t[a, b],
-                    nb_hist,
-                    p,
-                    dt,
-                    tangential,
-                    rolling,
-                )
-                fb[i, 0] += fx
-                fb[i, 1] += fy
-                fb[j, 0] -= fx
-                fb[j, 1] -= fy
-                if tangential:
-                    tb[i] += ri * ti + m_r
-                    tb[j] += rj * tj - m_r
-                energy += e
-                n_contacts += 1
-                rmin = min(ri, rj)
-                if overlap > max_ratio * rmin:
-                    max_ratio = overlap / rmin
-            # The base: a rigid plane below, n = (0, -1), contact point velocity (0, base_v).
-            overlap = ri - (yi - base_y)
-            if overlap > 0.0:
-                fx, fy, ti, tj, fn, e, m_r = _contact(
-                    overlap,
-                    0.0,
-                    -1.0,
-                    -vel[i, 0],
-                    base_v - vel[i, 1],
-                    omega[i] * ri,
-                    -omega[i],
-                    ri,
-                    kn_t[a, wall],
-                    wall_cn[i],
-                    ks_t[a, wall],
-                    mu_t[a, wall],
-                    mur_t[a, wall],
-                    wall_hist,
-                    i,
-                    dt,
-                    tangential,
-                    rolling,
-                )
-                fb[i, 0] += fx
-                fb[i, 1] += fy
-                if tangential:
-                    tb[i] += ri * ti + m_r
-                base_force += fn
-                energy += e
-                n_contacts += 1
-                if overlap > max_ratio * ri:
-                    max_ratio = overlap / ri
-            else:
-                wall_hist[i, 0] = 0.0
-                wall_hist[i, 1] = 0.0
-        cstats[c, FORCE_MAX_OVERLAP] = max_ratio
-        cstats[c, FORCE_BASE_FORCE] = base_force
-        cstats[c, FORCE_CONTACTS] = n_contacts
-        cstats[c, FORCE_SPRINGS] = energy
+            A[i, 0] = 0.0
+            A[i, 1] = -mass[i] * gravity if c == 0 else 0.0
+            A[i, 2] = 0.0
+        r, b, e, k = _chunk_contacts(c * n // n_chunks, (c + 1) * n // n_chunks, S, A, mat, kn_t, ks_t, mu_t,
+                                     mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_cn, wall_hist,
+                                     wall_cn, dt, tangential, rolling)  # fmt: skip
+        cstats[c, FORCE_MAX_OVERLAP] = r
+        cstats[c, FORCE_BASE_FORCE] = b
+        cstats[c, FORCE_CONTACTS] = k
+        cstats[c, FORCE_SPRINGS] = e
     for i in prange(n):
-        fx = fbuf[0, i, 0]
-        fy = fbuf[0, i, 1]
-        tq = tbuf[0, i]
-        for c in range(1, n_chunks):
-            fx += fbuf[c, i, 0]
-            fy += fbuf[c, i, 1]
-            tq += tbuf[c, i]
-        force[i, 0] = fx
-        force[i, 1] = fy
-        torque[i] = tq
+        sx = acc[0, i, 0]
+        sy = acc[0, i, 1]
+        sq = acc[0, i, 2]
+        for q in range(1, n_chunks):
+            sx += acc[q, i, 0]
+            sy += acc[q, i, 1]
+            sq += acc[q, i, 2]
+        acc[0, i, 0] = sx
+        acc[0, i, 1] = sy
+        acc[0, i, 2] = sq
     stats[FORCE_MAX_OVERLAP] = 0.0
     stats[FORCE_BASE_FORCE] = 0.0
     stats[FORCE_CONTACTS] = 0.0
@@ -589,44 +608,47 @@ STATUS_STEPS = 1
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _kick_drift(grains, kick, dt, tangential, ref_pos):
-    """v += kick F/m, x += dt v (and the spins' kick); returns the largest squared
-    displacement since the last list build."""
-    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+def _kick_drift(S, A, kick, dt, tangential, ref_pos):
+    """v += kick F/m, x += dt v (and the spins' kick) on the packed rows S with the forces in
+    accumulator rows A; returns the largest squared displacement since the last list build."""
     disp2 = 0.0
-    for i in range(pos.shape[0]):
-        im = 1.0 / mass[i]
-        vel[i, 0] += kick * force[i, 0] * im
-        vel[i, 1] += kick * force[i, 1] * im
-        pos[i, 0] += dt * vel[i, 0]
-        pos[i, 1] += dt * vel[i, 1]
+    for i in range(S.shape[0]):
+        im = S[i, 6]
+        vx = S[i, 2] + kick * A[i, 0] * im
+        vy = S[i, 3] + kick * A[i, 1] * im
+        x = S[i, 0] + dt * vx
+        y = S[i, 1] + dt * vy
+        S[i, 0] = x
+        S[i, 1] = y
+        S[i, 2] = vx
+        S[i, 3] = vy
         if tangential:
-            omega[i] += kick * torque[i] / inertia[i]
-        ddx = pos[i, 0] - ref_pos[i, 0]
-        ddy = pos[i, 1] - ref_pos[i, 1]
+            S[i, 4] += kick * A[i, 2] / S[i, 7]
+        ddx = x - ref_pos[i, 0]
+        ddy = y - ref_pos[i, 1]
         disp2 = max(disp2, ddx * ddx + ddy * ddy)
     return disp2
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _undo_drift(grains, dt, half, tangential):
+def _undo_drift(S, A, dt, half, tangential):
     """Take back this step's drift and half a kick: velocities synchronised again, whichever
     kick the step began with (the caller then grows the list buffers and resumes)."""
-    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
-    for i in range(pos.shape[0]):
-        pos[i, 0] -= dt * vel[i, 0]
-        pos[i, 1] -= dt * vel[i, 1]
-        vel[i, 0] -= half * force[i, 0] / mass[i]
-        vel[i, 1] -= half * force[i, 1] / mass[i]
+    for i in range(S.shape[0]):
+        S[i, 0] -= dt * S[i, 2]
+        S[i, 1] -= dt * S[i, 3]
+        S[i, 2] -= half * A[i, 0] * S[i, 6]
+        S[i, 3] -= half * A[i, 1] * S[i, 6]
         if tangential:
-            omega[i] -= half * torque[i] / inertia[i]
+            S[i, 4] -= half * A[i, 2] / S[i, 7]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rebuild(grains, tables, lists, width, skin, capacity):
+def _rebuild(grains, packed, tables, lists, width, skin, capacity):
     """Build the other list buffer, carry the contact history and dashpots over and make it
     live; returns the pair count, or -(pairs needed) if the buffers are too small."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    unpack_positions(packed, pos)
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
     bufs_start, bufs_j, bufs_hist, bufs_cn, current, ref_pos = lists
     cur = current[0]
@@ -665,49 +687,39 @@ def _advance_base(motion, base, t, dt):
 def _force_pass(
     grains, tables, lists, wall, gravity, width, base_y, base_v, dt, tangential, rolling, scratch
 ):
-    """Forces at the new positions, serial or threaded (by the scratch buffers' chunk count)."""
+    """Forces at the new positions (the packed rows are current), serial or threaded (by the
+    scratch buffers' chunk count)."""
     bufs_start, bufs_j, bufs_hist, bufs_cn, current, ref_pos = lists
-    fbuf, tbuf, cstats, fstats, threaded = scratch
+    acc, packed, cstats, fstats, threaded = scratch
     cur = current[0]
     pairs = (bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_cn[cur])
-    if fbuf.shape[0] > 1 and threaded[0] != 0:
-        compute_forces_parallel(
-            grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, fstats,
-            (fbuf, tbuf, cstats),
-        )  # fmt: skip
-    elif fbuf.shape[0] > 1:  # the same chunks on this thread: the same bits as the threads give
-        compute_forces(
-            grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, fstats,
-            fbuf.shape[0], fbuf[0], tbuf[0],
-        )  # fmt: skip
-    else:
-        compute_forces(
-            grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, fstats,
-            1, fbuf[0], tbuf[0],
-        )  # fmt: skip
+    if acc.shape[0] > 1 and threaded[0] != 0:
+        _parallel_call(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
+                       rolling, fstats, acc, cstats)  # fmt: skip
+    else:  # one chunk, or the same chunks on this thread: the same bits as the threads give
+        _serial_forces(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
+                       rolling, fstats, acc.shape[0], acc)  # fmt: skip
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _damp_locally(grains, alpha):
+def _damp_locally(S, A, alpha):
     """Cundall's non-viscous damping, F -= alpha |F| sign(v) per component (settling only)."""
-    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
-    for i in range(pos.shape[0]):
+    for i in range(S.shape[0]):
         for c in range(2):
-            if vel[i, c] != 0.0:
-                force[i, c] -= alpha * abs(force[i, c]) * math.copysign(1.0, vel[i, c])
-        if omega[i] != 0.0:
-            torque[i] -= alpha * abs(torque[i]) * math.copysign(1.0, omega[i])
+            if S[i, 2 + c] != 0.0:
+                A[i, c] -= alpha * abs(A[i, c]) * math.copysign(1.0, S[i, 2 + c])
+        if S[i, 4] != 0.0:
+            A[i, 2] -= alpha * abs(A[i, 2]) * math.copysign(1.0, S[i, 4])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _closing_kick(grains, half, tangential):
-    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
-    for i in range(pos.shape[0]):
-        im = 1.0 / mass[i]
-        vel[i, 0] += half * force[i, 0] * im
-        vel[i, 1] += half * force[i, 1] * im
+def _closing_kick(S, A, half, tangential):
+    for i in range(S.shape[0]):
+        im = S[i, 6]
+        S[i, 2] += half * A[i, 0] * im
+        S[i, 3] += half * A[i, 1] * im
         if tangential:
-            omega[i] += half * torque[i] / inertia[i]
+            S[i, 4] += half * A[i, 2] / S[i, 7]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -736,8 +748,9 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     params : (gravity, width, skin, capacity, tangential, rolling, local_damping,
         max_overlap_ratio); ``local_damping`` (0..1) is used only while a deposit settles
     stats : (N_STATS,) written at the named STAT_* slots; out_status : (2,) [code, steps done]
-    scratch : (fbuf, tbuf, cstats, fstats) force buffers (see compute_forces_parallel; one
-        chunk runs the serial pass) and the force pass's statistics (4,)
+    scratch : (acc, packed, cstats, fstats, threaded): the force pass's accumulator and packed
+        rows and per-chunk statistics (see compute_forces_parallel; one chunk runs the serial
+        pass), its statistics (N_FORCE_STATS,) and (1,) whether threads run the chunks
 
     Kick and drift: the closing half kick of a step and the next one's opening half kick are
     one kick of dt (the forces did not change between them), so the grains are swept once per
@@ -745,6 +758,13 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     """
     gravity, width, skin, capacity, tangential, rolling, local_damping, max_overlap_ratio = params
     fstats = scratch[3]
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    # Within the call the grains live in the packed rows and their forces in the accumulator
+    # rows; the arrays are read here and written back at the end (and at an early return).
+    A = scratch[0][0]
+    S = scratch[1]
+    pack_grains(grains, S)  # Python may have moved the grains since
+    load_forces(force, torque, A)
     max_ratio_seen = 0.0
     base_force_sum = 0.0
     base_work = 0.0
@@ -754,11 +774,13 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     out_status[STATUS_CODE] = STATUS_OK
     for step in range(n_steps):
         t = t0 + step * dt
-        disp2 = _kick_drift(grains, half if step == 0 else dt, dt, tangential, lists[5])
+        disp2 = _kick_drift(S, A, half if step == 0 else dt, dt, tangential, lists[5])
         if disp2 > 0.25 * skin * skin:
-            cnt = _rebuild(grains, tables, lists, width, skin, capacity)
+            cnt = _rebuild(grains, S, tables, lists, width, skin, capacity)
             if cnt < 0:
-                _undo_drift(grains, dt, half, tangential)
+                _undo_drift(S, A, dt, half, tangential)
+                unpack_grains(S, grains)
+                unpack_forces(A, force, torque)
                 out_status[STATUS_CODE] = STATUS_NEIGHBOUR_OVERFLOW
                 out_status[STATUS_STEPS] = step
                 # The statistics of the steps done so far: the caller resumes and combines them.
@@ -773,7 +795,7 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
             grains, tables, lists, wall, gravity, width, base_y, v_half, dt, tangential, rolling, scratch
         )
         if local_damping > 0.0:
-            _damp_locally(grains, local_damping)
+            _damp_locally(S, A, local_damping)
         base_force_sum += fstats[FORCE_BASE_FORCE]
         base_work += fstats[FORCE_BASE_FORCE] * v_half * dt  # the base pushes the grains up
         if fstats[FORCE_MAX_OVERLAP] > max_ratio_seen:
@@ -783,7 +805,9 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
             out_status[STATUS_CODE] = STATUS_OVERLAP if finite else STATUS_NON_FINITE
             steps_done = step + 1
             break
-    _closing_kick(grains, half, tangential)  # velocities at the step end, as the outputs expect
+    _closing_kick(S, A, half, tangential)  # velocities at the step end, as the outputs expect
+    unpack_grains(S, grains)
+    unpack_forces(A, force, torque)
     out_status[STATUS_STEPS] = n_steps if out_status[STATUS_CODE] == STATUS_OK else steps_done
     ke, pe = _energies(grains, gravity)
     stats[STAT_MAX_OVERLAP] = max_ratio_seen

@@ -141,13 +141,12 @@ class GrainSystem:
         chunks = max(1, int(chunks))
         self.threads = k
         self.chunks = chunks
-        rows = n if chunks > 1 else 1
-        self._fbuf = np.zeros((chunks, rows, 2))
-        self._tbuf = np.zeros((chunks, rows))
+        self._acc = np.zeros((max(chunks, 1), n, K.ACC_COLUMNS))  # chunk k's force sums (k >= 1: holds)
+        self._packed = np.zeros((n, K.PACK_COLUMNS))
         self._cstats = np.zeros((chunks, K.N_FORCE_STATS))
         # chunks > 1: 1 = the threads run the chunks, 0 = this thread runs them one after another
         self._threaded = np.array([1 if k > 1 and chunks > 1 else 0], np.int64)
-        self._scratch = (self._fbuf, self._tbuf, self._cstats, np.zeros(K.N_FORCE_STATS), self._threaded)
+        self._scratch = (self._acc, self._packed, self._cstats, np.zeros(K.N_FORCE_STATS), self._threaded)
         can = chunks > 1 and cores_available() >= 2 and numba.config.NUMBA_NUM_THREADS >= 2
         self.chooser = ThreadChooser(can) if k == 0 and chunks > 1 else None
 
@@ -187,7 +186,7 @@ class GrainSystem:
         n = self.n
         self.capacity = int(capacity)
         self.nb_start = (np.zeros(n + 1, np.int64), np.zeros(n + 1, np.int64))
-        self.nb_j = (np.zeros(capacity, np.int64), np.zeros(capacity, np.int64))
+        self.nb_j = (np.zeros(capacity, np.int32), np.zeros(capacity, np.int32))  # half the bytes of int64
         self.nb_hist = (np.zeros((capacity, 2)), np.zeros((capacity, 2)))
         self.nb_cn = (np.zeros(capacity), np.zeros(capacity))
 
@@ -234,7 +233,7 @@ class GrainSystem:
         fstats = np.zeros(K.N_FORCE_STATS)
         K.compute_forces(
             self.grains(), self.tables(), self.pairs(), self.wall(), self.gravity, self.width, self.base[0],
-            self.base[1], dt, self.tangential, self.rolling, fstats, 1, self._fbuf[0], self._tbuf[0],
+            self.base[1], dt, self.tangential, self.rolling, fstats, 1, self._packed, self._acc,
         )  # fmt: skip
         self._energy = self.kinetic_energy() + self.potential_energy() + float(fstats[K.FORCE_SPRINGS])
         return fstats

@@ -123,7 +123,8 @@ def brute_force_forces(sys_, dt):
     grains = (sys_.pos, sys_.vel, sys_.omega, force, torque, sys_.radius, sys_.mass, sys_.inertia, sys_.mat)
     K.compute_forces(
         grains, sys_.tables(), (start, nbj, hist, cn), (np.zeros((n, 2)), sys_.wall_cn), sys_.gravity,
-        sys_.width, 0.0, 0.0, dt, sys_.tangential, sys_.rolling, stats, 1, force, torque,
+        sys_.width, 0.0, 0.0, dt, sys_.tangential, sys_.rolling, stats, 1, np.zeros((n, K.PACK_COLUMNS)),
+        np.zeros((1, n, K.ACC_COLUMNS)),
     )  # fmt: skip
     return force, torque
 
@@ -164,7 +165,8 @@ def test_threaded_force_pass_equals_serial_to_round_off():
     start, nbj, hist = sys_.live()
     hist[:] = 0.0
     sys_.wall_hist[:] = 0.0
-    buffers = np.zeros((3, 600, 2)), np.zeros((3, 600)), np.zeros((3, K.N_FORCE_STATS))
+    acc, packed = np.zeros((3, 600, K.ACC_COLUMNS)), np.zeros((600, K.PACK_COLUMNS))
+    buffers = acc, packed, np.zeros((3, K.N_FORCE_STATS))
     stats = np.zeros(K.N_FORCE_STATS)
     K.compute_forces_parallel(
         sys_.grains(), sys_.tables(), sys_.pairs(), sys_.wall(), sys_.gravity, width, 0.0, 0.0, 1e-6, True,

@@ -28,10 +28,14 @@ def released_motion(sys_, seconds, dt):
 
 @pytest.fixture(scope="module")
 def frictional():
-    """The small deposit settled with friction 0.5, seed 2: its first pause was an avalanche
-    (seeds 1, 3, 4 and 5 pass the energy test at rest; at friction 0.8 four of five do not)."""
-    dep = replace(small_deposit(), settle_friction=0.5, seed=2)
-    sys_ = packing.settle(dep)
+    """The small deposit settled with friction 0.8, the first of seeds 1-5 whose energy test
+    stopped in a pause between avalanches (which seeds do is chaos: any change of round-off
+    moves it; at friction 0.8 most do, at 0.5 one in five)."""
+    for seed in range(1, 6):
+        dep = replace(small_deposit(), settle_friction=0.8, seed=seed)
+        sys_ = packing.settle(dep)
+        if sys_.settle_releases >= 1:
+            break
     dt = packing.SETTLE_NUMERICS.dt_fraction * packing.contact_period(sys_.mass, sys_.kn)
     return sys_, dt
 
