@@ -68,6 +68,7 @@ class Study:
     seeds: list[int | None]
     points: list[dict]
     members: list[Member] = field(default_factory=list)
+    code_version: str = ""  # the code the members' keys name (code_version() when it was parsed)
 
     def jobs(self, members: list[Member] | None = None) -> dict[str, dict]:
         """Members grouped by everything but [structure]: job key -> job (one soil run each)."""
@@ -215,8 +216,8 @@ def parse_study(data: dict, name: str, base_dir: Path | None = None) -> Study:
             f"the study has {len(points)} points x {len(seeds)} seeds = {len(points) * len(seeds)} members: "
             f"more than {MAX_MEMBERS}; split it"
         )
-    study = Study(name=name, base_dir=base_dir, axes=axes, seeds=seeds, points=points)
     version = code_version()
+    study = Study(name=name, base_dir=base_dir, axes=axes, seeds=seeds, points=points, code_version=version)
     keys: set = set()
     for point in points:
         for seed in seeds:

@@ -167,7 +167,9 @@ def write_tables(study: Study, out_dir: Path, records: dict, plots: bool = True)
         "members": counts,
         "complete": counts["ok"] == len(rows),
         "confidence": {"level": 0.95, "method": "Student t on the mean (master/stats.py)"},
-        "code_version": code_version(),
+        # The code the members ran (their keys name it), not the code on disk when the stats are
+        # written: an edit during a study relabelled every finished member's numbers.
+        "code_version": study.code_version or code_version(),
         "points": points,
         "paired": paired_differences(study, records, metrics),
     }

@@ -493,3 +493,23 @@ def test_a_scheduler_that_does_not_answer_dask_is_refused_within_its_timeout(ser
         if httpd is not None:
             httpd.shutdown()
     assert time.perf_counter() - t0 < 30
+
+
+def test_the_stats_name_the_code_the_members_ran_not_the_code_on_disk_at_the_end(tmp_path, monkeypatch):
+    # stats.json's code_version was computed when the tables were written: an edit of the code
+    # during a study relabelled every finished member's numbers with the edited code.
+    import master.studies.study as study_mod
+
+    text = (
+        SCENE.split("[soil]")[0]
+        + '[structure]\nstructure_kind = "frame"\n\n[study]\ngrid = { "bedrock.amplitude" = [2e-4, 4e-4] }\n'
+    )
+    study, _ = _study(tmp_path, text)
+    parsed = study.code_version
+    assert parsed
+    monkeypatch.setattr(study_mod, "code_version", lambda: "edited-since")
+    stats = run_study(study, study_dir(tmp_path, study.name), serial=True, progress=False)
+    assert stats["complete"]
+    assert stats["code_version"] == parsed
+    written = json.loads((study_dir(tmp_path, study.name) / "stats.json").read_text())
+    assert written["code_version"] == parsed
