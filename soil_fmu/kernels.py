@@ -820,6 +820,106 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     stats[STAT_SPRINGS] = fstats[FORCE_SPRINGS]
 
 
+# --- relaxation (settling) -------------------------------------------------------------------
+
+# FIRE, the fast inertial relaxation engine (Bitzek et al., PRL 97, 170201, 2006) in its 2.0 form
+# (Guenole et al., Comput. Mater. Sci. 175, 109584, 2020: semi-implicit Euler, half a step back at
+# a reset), with their parameters. It relaxes a frictionless packing to rest far faster than
+# damped dynamics, where the path does not matter: settling only.
+FIRE_DELAY = 5  # steps with P = F.v > 0 before the step may grow
+FIRE_INC = 1.1
+FIRE_DEC = 0.5
+FIRE_ALPHA_START = 0.1
+FIRE_ALPHA_DEC = 0.99
+# Slots of ``fire`` (FIRE_SLOTS,): the relaxation's state, carried from call to call.
+FIRE_DT = 0  # the present step [s]
+FIRE_ALPHA = 1  # the mixing coefficient
+FIRE_POSITIVE = 2  # steps since the last reset
+FIRE_TIME = 3  # sum of the steps taken [s] (a fictitious time)
+FIRE_SLOTS = 4
+
+
+@njit(cache=True, error_model="numpy")
+def fire_steps(n_steps, grains, tables, lists, wall, base_y, params, fire, out_status, scratch):
+    """``n_steps`` FIRE steps of a frictionless packing (no rotation) on a base at rest at
+    ``base_y``. params : (gravity, width, skin, capacity, dt_max, dt_min, max_overlap_ratio);
+    fire : (FIRE_SLOTS,) updated; out_status : (2,) [code, steps done]; the other bundles as in
+    :func:`run_steps`. On a neighbour-buffer overflow the step's drift is taken back and the
+    call returns (the caller grows the buffers and calls again). Allocates nothing."""
+    gravity, width, skin, capacity, dt_max, dt_min, max_overlap_ratio = params
+    pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
+    acc, S, cstats, fstats, threaded = scratch
+    A = acc[0]
+    n = pos.shape[0]
+    pack_grains(grains, S)
+    load_forces(force, torque, A)
+    dt = fire[FIRE_DT]
+    alpha = fire[FIRE_ALPHA]
+    positive = fire[FIRE_POSITIVE]
+    ref_pos = lists[5]
+    out_status[STATUS_CODE] = STATUS_OK
+    out_status[STATUS_STEPS] = n_steps
+    for step in range(n_steps):
+        power = 0.0
+        ff = 0.0
+        for i in range(n):
+            power += A[i, 0] * S[i, 2] + A[i, 1] * S[i, 3]
+            ff += A[i, 0] * A[i, 0] + A[i, 1] * A[i, 1]
+        mixing = power > 0.0
+        if mixing:
+            positive += 1
+            if positive > FIRE_DELAY:
+                dt = min(dt * FIRE_INC, dt_max)
+                alpha *= FIRE_ALPHA_DEC
+        else:
+            positive = 0
+            dt = max(dt * FIRE_DEC, dt_min)
+            alpha = FIRE_ALPHA_START
+            for i in range(n):  # half a step back, and stop
+                S[i, 0] -= 0.5 * dt * S[i, 2]
+                S[i, 1] -= 0.5 * dt * S[i, 3]
+                S[i, 2] = 0.0
+                S[i, 3] = 0.0
+        vv = 0.0
+        for i in range(n):
+            S[i, 2] += dt * A[i, 0] * S[i, 6]
+            S[i, 3] += dt * A[i, 1] * S[i, 6]
+            vv += S[i, 2] * S[i, 2] + S[i, 3] * S[i, 3]
+        mix = alpha * math.sqrt(vv / ff) if mixing and ff > 0.0 else 0.0
+        disp2 = 0.0
+        for i in range(n):
+            if mixing:
+                S[i, 2] = (1.0 - alpha) * S[i, 2] + mix * A[i, 0]
+                S[i, 3] = (1.0 - alpha) * S[i, 3] + mix * A[i, 1]
+            S[i, 0] += dt * S[i, 2]
+            S[i, 1] += dt * S[i, 3]
+            ddx = S[i, 0] - ref_pos[i, 0]
+            ddy = S[i, 1] - ref_pos[i, 1]
+            disp2 = max(disp2, ddx * ddx + ddy * ddy)
+        if disp2 > 0.25 * skin * skin:
+            cnt = _rebuild(grains, S, tables, lists, width, skin, capacity)
+            if cnt < 0:
+                for i in range(n):
+                    S[i, 0] -= dt * S[i, 2]
+                    S[i, 1] -= dt * S[i, 3]
+                out_status[STATUS_CODE] = STATUS_NEIGHBOUR_OVERFLOW
+                out_status[STATUS_STEPS] = step
+                fstats[FORCE_CONTACTS] = -cnt
+                break
+        fire[FIRE_TIME] += dt
+        _force_pass(grains, tables, lists, wall, gravity, width, base_y, 0.0, dt, False, False, scratch)
+        if fstats[FORCE_MAX_OVERLAP] > max_overlap_ratio or not math.isfinite(fstats[FORCE_BASE_FORCE]):
+            finite = math.isfinite(fstats[FORCE_BASE_FORCE])
+            out_status[STATUS_CODE] = STATUS_OVERLAP if finite else STATUS_NON_FINITE
+            out_status[STATUS_STEPS] = step + 1
+            break
+    fire[FIRE_DT] = dt
+    fire[FIRE_ALPHA] = alpha
+    fire[FIRE_POSITIVE] = positive
+    unpack_grains(S, grains)
+    unpack_forces(A, force, torque)
+
+
 @njit(cache=True, error_model="numpy")
 def group_means(vel, pos, group, inv_count, out_v, out_y):
     """Mean vertical velocity ``out_v`` and mean height ``out_y`` of each grain group

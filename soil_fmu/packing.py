@@ -5,7 +5,9 @@ Grains are drawn layer by layer (bottom layer first) with radii uniform in
 settled under gravity with the layers' contact law, the preset's settling friction
 and Cundall's local non-viscous damping (alpha = 0.3) that only speeds settling up. Settling ends when the
 kinetic energy is below ``settle_ke_ratio`` x sum(m g r), at least 0.2 s has passed, and the
-deposit, released (no local damping, velocities zeroed), stays put for RELEASE_CHECK_S.
+deposit, released (no local damping, velocities zeroed), stays put for RELEASE_CHECK_S. A
+frictionless deposit, once collapsed, is relaxed the rest of the way by FIRE (kernels.fire_steps)
+and must also hold every grain's net force below FIRE_RESIDUAL of its weight.
 The same parameters and seed give the same deposit; the settled state is stored as
 ``<cache>/deposit-<hash>.npz`` (cache: $SANDFRAME_CACHE or ~/.cache/sandframe).
 """
@@ -35,8 +37,8 @@ from .threads import CHUNKED_MIN_GRAINS, FORCE_CHUNKS
 # that changes a settling's round-off changes its deposit (chaos), so a cache made by the old
 # code must not pass for this code's (seen: the C-host test ran the FMU on a stale one): the key
 # also holds a hash of the settling code itself (settling_code_hash), so no edit can forget it.
-# Bump this for a change of recipe.
-PACKING_VERSION = "5"
+# Bump this for a change of recipe. 6: a frictionless settling ends in FIRE (FIRE_FROM_KE).
+PACKING_VERSION = "6"
 # The code a settling runs: the kernels (and the base motion they compile), the grain system, this.
 SETTLING_SOURCES = ("kernels.py", "system.py", "packing.py", "threads.py")
 SETTLE_LOCAL_DAMPING = 0.3  # Cundall's non-viscous damping coefficient, settling only
@@ -51,6 +53,14 @@ SETTLE_MAX_TIME_S = 30.0
 # pause between avalanches, and settling goes on (see release_check).
 RELEASE_CHECK_S = 0.1
 RELEASE_MAX_MOVE = 0.01
+# A frictionless deposit (the dense preset) is relaxed by FIRE (kernels.fire_steps) once it has
+# collapsed - its kinetic energy below FIRE_FROM_KE x sum(m g r) after 0.2 s - until the net force
+# on every grain is below FIRE_RESIDUAL of its weight (and the energy and release tests pass):
+# a residual eps g moves a grain 0.05 eps m in the release check's 0.1 s, far under its limit.
+FIRE_FROM_KE = 1e-3
+FIRE_RESIDUAL = 1e-4
+FIRE_DT_MAX = 2.0  # FIRE's largest step, of the settling step (about half the stability limit)
+FIRE_DT_MIN = 0.02  # FIRE's smallest step, of the settling step
 
 
 def cache_dir() -> Path:
@@ -185,13 +195,29 @@ def settle(deposit: Deposit, progress=None, threads: int = 0) -> GrainSystem:
     t = 0.0
     held = sys_.new_state()
     releases = 0  # release checks the packing failed (it moved on)
+    fire = None  # the FIRE relaxation's state, once a frictionless packing has collapsed
+    fire_dt_max = dt
+    gravity = max(deposit.gravity_m_s2, 1e-3)
     while True:
-        sys_.run(chunk, t, dt, K.MOTION_CONSTANT_ACCELERATION, local_damping=SETTLE_LOCAL_DAMPING)
-        t += chunk * dt
+        if fire is None:
+            sys_.run(chunk, t, dt, K.MOTION_CONSTANT_ACCELERATION, local_damping=SETTLE_LOCAL_DAMPING)
+            t += chunk * dt
+        else:
+            t0_fire = fire[K.FIRE_TIME]
+            sys_.relax(chunk, fire, dt_max=fire_dt_max, dt_min=FIRE_DT_MIN * dt)
+            t += fire[K.FIRE_TIME] - t0_fire
         ke = sys_.kinetic_energy()
         if progress is not None:
             progress(t, ke / scale)
-        if t >= 0.2 and ke < deposit.settle_ke_ratio * scale and len(sys_.contact_pairs()[0]) > 0:
+        if fire is None and not tangential and t >= 0.2 and ke < FIRE_FROM_KE * scale:
+            # Collapsed: what is left is the frictionless packing's slow creep to rest (85 % of
+            # the time on the paper's deposit). FIRE relaxes it, the path does not matter.
+            fire = sys_.new_fire_state(dt)
+            fire_dt_max = FIRE_DT_MAX * dt
+        settled = ke < deposit.settle_ke_ratio * scale
+        if fire is not None:  # FIRE zeroes velocities at every reset: the forces must be in balance too
+            settled = settled and residual_force(sys_, gravity) < FIRE_RESIDUAL
+        if t >= 0.2 and settled and len(sys_.contact_pairs()[0]) > 0:
             at_rest, _ = release_check(sys_, t, dt, held)
             if at_rest:
                 break  # at rest: the state as it settled, not as it was released
@@ -208,7 +234,14 @@ def settle(deposit: Deposit, progress=None, threads: int = 0) -> GrainSystem:
     sys_.omega[:] = 0.0
     sys_.settle_time_s = t
     sys_.settle_releases = releases
+    sys_.settle_fire_time_s = 0.0 if fire is None else float(fire[K.FIRE_TIME])  # of t, relaxed by FIRE
     return sys_
+
+
+def residual_force(sys_: GrainSystem, gravity: float) -> float:
+    """The largest net force on a grain over its weight, max |F_i| / (m_i g) [-] (F: the force
+    pass's last, gravity included): 0 in equilibrium."""
+    return float(np.max(np.hypot(sys_.force[:, 0], sys_.force[:, 1]) / (sys_.mass * gravity)))
 
 
 def contact_period(mass, kn_table) -> float:

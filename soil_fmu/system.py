@@ -327,6 +327,39 @@ class GrainSystem:
         self.stats[K.STAT_BASE_FORCE] = force_sum / max(done, 1)
         return self.stats
 
+    def new_fire_state(self, dt: float) -> np.ndarray:
+        """The state of a FIRE relaxation (kernels.FIRE_SLOTS) starting at step ``dt`` [s]."""
+        fire = np.zeros(K.FIRE_SLOTS)
+        fire[K.FIRE_DT] = dt
+        fire[K.FIRE_ALPHA] = K.FIRE_ALPHA_START
+        return fire
+
+    def relax(self, n_steps: int, fire: np.ndarray, dt_max: float, dt_min: float,
+              max_overlap_ratio: float = 0.5) -> None:  # fmt: skip
+        """``n_steps`` FIRE steps (kernels.fire_steps) of a frictionless packing on the base at
+        rest, ``fire`` (from :meth:`new_fire_state`) carried on; raises SoilInstabilityError on
+        an overlap above ``max_overlap_ratio`` or a non-finite force."""
+        if self.tangential:
+            raise SimulationError("FIRE relaxation is for frictionless packings (no tangential springs)")
+        done = 0
+        while done < n_steps:
+            K.fire_steps(
+                n_steps - done, self.grains(), self.tables(), self.lists(), self.wall(), self.base[0],
+                (self.gravity, self.width, self.skin, self.capacity, dt_max, dt_min, max_overlap_ratio),
+                fire, self.status, self._scratch,
+            )  # fmt: skip
+            done += int(self.status[K.STATUS_STEPS])
+            code = int(self.status[K.STATUS_CODE])
+            if code == K.STATUS_NEIGHBOUR_OVERFLOW:
+                self._grow(int(self._scratch[3][K.FORCE_CONTACTS]))
+                continue
+            if code != K.STATUS_OK:
+                raise SoilInstabilityError(
+                    f"FIRE relaxation unstable after {done} steps (step {fire[K.FIRE_DT]:.3g} s, at most "
+                    f"{dt_max:.3g} s)"
+                )
+        self._energy = None
+
     # -- state (rollback of a refused step; FMU get/set state) -----------------------------------
     _STATE_ARRAYS = ("pos", "vel", "omega", "force", "torque", "base", "wall_hist", "ref_pos")
 
