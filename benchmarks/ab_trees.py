@@ -5,10 +5,10 @@
 bench_kernel_ab.py runs two kernels on one GrainSystem, so a change of the system's arrays
 (layout, dtypes) reaches both; this checks REV out into a temporary git worktree and times
 ``GrainSystem.run`` there and in the working tree, alternately (round after round, so a drift
-of the machine's speed reaches both), each run a fresh process on the settled deposit (tiled
-``--tiles`` times across the width, as ``sandframe bench`` builds its large deposits), best of
-3 calls per process; the best of each side and their ratio are printed. Each tree settles its
-own deposit once (the deposit key holds the settling code's hash) in a temporary cache.
+of the machine's speed reaches both), each run a fresh process on the same settled grains (this
+tree's deposit, exported once; tiled ``--tiles`` times across the width, as ``sandframe bench``
+builds its large deposits), best of 3 calls per process; the best of each side and their ratio
+are printed. (Each tree settling its own deposit compared two packings, not two kernels.)
 """
 
 import argparse
@@ -20,22 +20,37 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+EXPORT = """
+import sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from soil_fmu.config import SoilConfig
+from soil_fmu.model import SoilModel
+model = SoilModel(SoilConfig.from_parameters({"n_grains": int(sys.argv[3]), "threads": 1}))
+s = model.system
+np.savez(sys.argv[2], pos=s.pos, radius=s.radius, mass=s.mass, inertia=s.inertia, mat=s.mat,
+         dt=model.dt_s, skin=s.skin, tangential=s.tangential, rolling=s.rolling)
+"""
+
 MEASURE = """
 import sys, time
 import numpy as np
-tree, grains, tiles, steps, threads = sys.argv[1], *map(int, sys.argv[2:6])
+tree, deposit, grains, tiles, steps, threads = sys.argv[1], sys.argv[2], *map(int, sys.argv[3:7])
 sys.path.insert(0, tree)
 from soil_fmu import kernels as K
 from soil_fmu.config import SoilConfig
-from soil_fmu.model import SoilModel
-model = SoilModel(SoilConfig.from_parameters({"n_grains": grains, "threads": 1}))
-s = model.system
-if tiles > 1:
-    from master.studies.bench import _system_from
-    s = _system_from(model, tiles, threads=1)
+from soil_fmu.system import GrainSystem, pair_tables
+cfg = SoilConfig.from_parameters({"n_grains": grains, "threads": 1})
+d = np.load(deposit)
+w0 = cfg.deposit.width_m
+pos = np.concatenate([d["pos"] + np.array([k * w0, 0.0]) for k in range(tiles)])
+rep = lambda a: np.concatenate([a] * tiles)
+s = GrainSystem(pos, rep(d["radius"]), rep(d["mass"]), rep(d["inertia"]), rep(d["mat"]),
+                pair_tables(cfg.deposit.layers), w0 * tiles, cfg.deposit.gravity_m_s2, float(d["skin"]),
+                tangential=bool(d["tangential"]), rolling=bool(d["rolling"]))
 s.set_threads(threads)
 s.chooser = None
-dt, w = model.dt_s, 2 * np.pi * 20.0
+dt, w = float(d["dt"]), 2 * np.pi * 20.0
 s.run(20, 0.0, dt, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, w)
 best = 1e300
 for _ in range(3):
@@ -60,12 +75,15 @@ def main() -> None:
     subprocess.run(["git", "worktree", "add", "--detach", "-q", str(old), args.rev], cwd=ROOT, check=True)
     env = {**os.environ, "SANDFRAME_CACHE": str(tmp / "cache")}
     trees = {f"before ({args.rev})": old, "after (working tree)": ROOT}
+    deposit = tmp / "deposit.npz"  # both trees run the same settled grains (this tree settles them)
+    export = [sys.executable, "-c", EXPORT, str(ROOT), str(deposit), str(args.grains)]
+    subprocess.run(export, cwd=tmp, env=env, check=True, capture_output=True)
     best = dict.fromkeys(trees, 0.0)
     try:
         for r in range(args.rounds):
             for name, tree in trees.items():
-                cmd = [sys.executable, "-c", MEASURE, str(tree), str(args.grains), str(args.tiles),
-                       str(args.steps), str(args.threads)]  # fmt: skip
+                cmd = [sys.executable, "-c", MEASURE, str(tree), str(deposit)]
+                cmd += [str(a) for a in (args.grains, args.tiles, args.steps, args.threads)]
                 out = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, check=True)
                 rate = float(out.stdout.split()[-1])
                 best[name] = max(best[name], rate)
