@@ -342,13 +342,21 @@ class GrainSystem:
         if self.tangential:
             raise SimulationError("FIRE relaxation is for frictionless packings (no tangential springs)")
         done = 0
+        chooser = self.chooser  # automatic threads follow these calls as they follow run()'s
         while done < n_steps:
+            if chooser is not None:
+                threaded = chooser.threaded()
+                self._threaded[0] = 1 if threaded else 0
+                t_call = time.perf_counter()
             K.fire_steps(
                 n_steps - done, self.grains(), self.tables(), self.lists(), self.wall(), self.base[0],
                 (self.gravity, self.width, self.skin, self.capacity, dt_max, dt_min, max_overlap_ratio),
                 fire, self.status, self._scratch,
             )  # fmt: skip
-            done += int(self.status[K.STATUS_STEPS])
+            steps = int(self.status[K.STATUS_STEPS])
+            if chooser is not None:
+                chooser.record(threaded, (time.perf_counter() - t_call) / max(steps * self.n, 1))
+            done += steps
             code = int(self.status[K.STATUS_CODE])
             if code == K.STATUS_NEIGHBOUR_OVERFLOW:
                 self._grow(int(self._scratch[3][K.FORCE_CONTACTS]))
