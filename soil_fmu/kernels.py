@@ -261,16 +261,9 @@ def pack_grains(grains, packed):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def unpack_positions(packed, pos):
-    """The grains' positions from the packed rows (a list rebuild reads them)."""
-    for i in range(pos.shape[0]):
-        pos[i, 0] = packed[i, 0]
-        pos[i, 1] = packed[i, 1]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
 def unpack_grains(packed, grains):
-    """The grains' positions, velocities and spins from the packed rows (the end of a call)."""
+    """The grains' positions, velocities and spins from the packed rows (the end of a call, a
+    list rebuild)."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     for i in range(pos.shape[0]):
         pos[i, 0] = packed[i, 0]
@@ -648,7 +641,7 @@ def _rebuild(grains, packed, tables, lists, width, skin, capacity):
     """Build the other list buffer, carry the contact history and dashpots over and make it
     live; returns the pair count, or -(pairs needed) if the buffers are too small."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
-    unpack_positions(packed, pos)
+    unpack_grains(packed, grains)  # the list is built from the arrays (a rebuild is rare)
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
     bufs_start, bufs_j, bufs_hist, bufs_cn, current, ref_pos = lists
     cur = current[0]

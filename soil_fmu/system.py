@@ -238,6 +238,21 @@ class GrainSystem:
         self._energy = self.kinetic_energy() + self.potential_energy() + float(fstats[K.FORCE_SPRINGS])
         return fstats
 
+    def _kernel_call(self, kernel, *args) -> int:
+        """One stepping kernel call (run_steps, fire_steps); returns the steps it did. With
+        automatic threads the chooser picks the pass for the call and is told its time."""
+        chooser = self.chooser
+        if chooser is None:
+            kernel(*args)
+            return int(self.status[K.STATUS_STEPS])
+        threaded = chooser.threaded()
+        self._threaded[0] = 1 if threaded else 0
+        t_call = time.perf_counter()
+        kernel(*args)
+        steps = int(self.status[K.STATUS_STEPS])
+        chooser.record(threaded, (time.perf_counter() - t_call) / max(steps * self.n, 1))
+        return steps
+
     def run(
         self,
         n_steps: int,
@@ -272,13 +287,9 @@ class GrainSystem:
         # calls (a long call held it for seconds). Below that, one call, as always (splitting a
         # call changes the round-off: two half kicks instead of one).
         chunk = max(1, int(KERNEL_CALL_GRAIN_STEPS // max(self.n, 1)))
-        chooser = self.chooser
         while done < n_steps:
-            if chooser is not None:
-                threaded = chooser.threaded()
-                self._threaded[0] = 1 if threaded else 0
-                t_call = time.perf_counter()
-            K.run_steps(
+            steps = self._kernel_call(
+                K.run_steps,
                 min(n_steps - done, chunk), t0 + done * dt, dt, self.grains(), self.tables(), self.lists(),
                 self.wall(),
                 (motion_kind, amp, omega_f, t_ramp), self.base,
@@ -286,9 +297,6 @@ class GrainSystem:
                  local_damping, max_overlap_ratio),
                 self.stats, self.status, self._scratch,
             )  # fmt: skip
-            steps = int(self.status[K.STATUS_STEPS])
-            if chooser is not None:
-                chooser.record(threaded, (time.perf_counter() - t_call) / max(steps * self.n, 1))
             done += steps
             work += float(self.stats[K.STAT_BASE_WORK])
             max_ratio = max(max_ratio, float(self.stats[K.STAT_MAX_OVERLAP]))
@@ -342,21 +350,13 @@ class GrainSystem:
         if self.tangential:
             raise SimulationError("FIRE relaxation is for frictionless packings (no tangential springs)")
         done = 0
-        chooser = self.chooser  # automatic threads follow these calls as they follow run()'s
         while done < n_steps:
-            if chooser is not None:
-                threaded = chooser.threaded()
-                self._threaded[0] = 1 if threaded else 0
-                t_call = time.perf_counter()
-            K.fire_steps(
+            done += self._kernel_call(
+                K.fire_steps,
                 n_steps - done, self.grains(), self.tables(), self.lists(), self.wall(), self.base[0],
                 (self.gravity, self.width, self.skin, self.capacity, dt_max, dt_min, max_overlap_ratio),
                 fire, self.status, self._scratch,
             )  # fmt: skip
-            steps = int(self.status[K.STATUS_STEPS])
-            if chooser is not None:
-                chooser.record(threaded, (time.perf_counter() - t_call) / max(steps * self.n, 1))
-            done += steps
             code = int(self.status[K.STATUS_CODE])
             if code == K.STATUS_NEIGHBOUR_OVERFLOW:
                 self._grow(int(self._scratch[3][K.FORCE_CONTACTS]))
