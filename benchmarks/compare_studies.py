@@ -1,12 +1,18 @@
 """Two `sandframe study` folders of the same scene, metric by metric: are they one population?
 
 python benchmarks/compare_studies.py STUDY_A STUDY_B
+python benchmarks/compare_studies.py --rows STUDY [--out FILE.md]
 
 For a change that alters round-off (a kernel edit), a study before and after over the same
 seeds must agree within sampling noise. Per metric: both means, their relative difference,
 Welch's t-test p-value (unpaired: the granular chaos makes the same seed's two runs differ
 like two draws once grains lift off) and, paired by seed, the mean difference with its 95 %
 CI. A p-value below 0.05 in many metrics would say the change moved the physics.
+
+``--rows``: one study, each parameter point (a zip row, a grid point) against its first point,
+unpaired (Welch), as a markdown table: for axes whose points are different packings (another
+grain count), where the same seed at two points is not a pair. "R" marks a difference whose 95 %
+Welch CI excludes zero; the members' mean wall time is the cost.
 """
 
 import json
@@ -26,7 +32,64 @@ def members(folder: Path) -> dict:
     return out
 
 
+def rows_table(folder: Path) -> str:
+    """Each point of one study against its first point (Welch), as markdown."""
+    folder = next(iter(sorted(Path(folder).rglob("stats.json")))).parent
+    points = json.loads((folder / "stats.json").read_text())["points"]
+    order = [json.dumps(p["point"], sort_keys=True) for p in points]
+    by_point: dict[str, list] = {}
+    for f in sorted(folder.glob("members/*.json")):
+        rec = json.loads(f.read_text())
+        if rec.get("status") == "ok":
+            by_point.setdefault(json.dumps(rec["point"], sort_keys=True), []).append(rec)
+    order = [k for k in order if k in by_point]
+    if len(order) < 2:
+        sys.exit(f"{folder}: fewer than two points with finished members")
+    ref = by_point[order[0]]
+    names = sorted({k for r in ref for k, v in r["metrics"].items() if isinstance(v, (int, float))})
+
+    def values(recs, name):
+        v = np.array([r["metrics"].get(name) for r in recs], dtype=float)
+        return v[np.isfinite(v)]
+
+    def wall(recs):
+        w = [r.get("wall_s") or r.get("timing", {}).get("wall_s") for r in recs]
+        w = [x for x in w if isinstance(x, (int, float))]
+        return f"{np.mean(w):.0f} s" if w else "-"
+
+    def label(key):
+        return ", ".join(f"{k.split('.')[-1]}={v}" for k, v in json.loads(key).items())
+
+    lines = [f"Each point against `{label(order[0])}` ({len(ref)} members, mean wall {wall(ref)}); "
+             "ratio of means, Welch p, R: the 95 % CI of the difference excludes 0.", ""]  # fmt: skip
+    head = "| metric | " + " | ".join([f"{label(order[0])}"] + [label(k) for k in order[1:]]) + " |"
+    lines += [head, "|---" * (len(order) + 1) + "|"]
+    for name in names:
+        x = values(ref, name)
+        if x.size < 2:
+            continue
+        cells = [f"{x.mean():.4g} +- {stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size):.2g}"]
+        for key in order[1:]:
+            y = values(by_point[key], name)
+            if y.size < 2:
+                cells.append("-")
+                continue
+            p = stats.ttest_ind(x, y, equal_var=False).pvalue if np.std(x) + np.std(y) > 0 else 1.0
+            ratio = y.mean() / x.mean() if x.mean() else float("nan")
+            cells.append(f"{y.mean():.4g} (x{ratio:.3f}, p {p:.2g}){' R' if p < 0.05 else ''}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    cost = [f"{len(by_point[k])}, {wall(by_point[k])}" for k in order]
+    lines.append("| members, mean wall | " + " | ".join(cost) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main():
+    if sys.argv[1:2] == ["--rows"]:
+        out = rows_table(Path(sys.argv[2]))
+        if "--out" in sys.argv:
+            Path(sys.argv[sys.argv.index("--out") + 1]).write_text(out)
+        print(out)
+        return
     a, b = members(Path(sys.argv[1])), members(Path(sys.argv[2]))
     common = sorted(set(a) & set(b))
     if not common:
