@@ -222,7 +222,10 @@ class Numerics:
     """Time step and health limits.
 
     ``dt_fraction``: automatic step as a fraction of the shortest contact period
-    T_c = 2 pi sqrt(m_eff,min / k_n,max) (default 1/50: ~25 steps per collision).
+    T_c = 2 pi sqrt(m_eff,min / k_n,max) (default 0.04: about 12 steps per collision, which
+    lasts T_c / 2; the largest step whose every metric of the paper's run stayed within noise of
+    0.005's, paired by seed over 8 seeds: README "What accuracy costs"). Never above half the
+    deposit's stability limit.
     ``dt_s``: an explicit step instead (0 = automatic); above the stability limit it is
     refused unless ``allow_unstable`` (then instability is detected and stopped).
     ``skin_ratio``: Verlet skin as a fraction of the mean radius.
@@ -235,7 +238,7 @@ class Numerics:
     and 40 ns per grain-step; 200 000 grains settle in minutes). Raise it knowingly.
     """
 
-    dt_fraction: float = 0.02
+    dt_fraction: float = 0.04
     dt_s: float = 0.0
     allow_unstable: bool = False
     skin_ratio: float = 0.3
@@ -547,7 +550,7 @@ PARAMETERS = (
         False,
         "zero acceleration where the record does not reach (default: a step beyond it is refused)",
     ),
-    Param("dt_fraction", "real", 0.02, "automatic DEM step as a fraction of the shortest contact period [-]"),
+    Param("dt_fraction", "real", 0.04, "automatic DEM step as a fraction of the shortest contact period [-]"),
     Param("dt_s", "real", 0.0, "explicit DEM step [s], 0 = automatic"),
     Param(
         "allow_unstable",

@@ -28,7 +28,7 @@ from master.cosim.monolithic import run_monolithic
 from master.cosim.scene import Plan
 from master.output.plots import plot_accuracy_pareto
 from sandframe_common.errors import ConfigError, SimulationError
-from soil_fmu.config import grain_mean_radius_m
+from soil_fmu.config import Numerics, grain_mean_radius_m
 
 from .executor import map_tasks
 
@@ -47,7 +47,7 @@ def ladders(plan: Plan) -> dict[str, list]:
     h = plan.step_s
     out = {"comm_step_s": [4 * h, 2 * h, h, h / 2]}
     if plan.soil is not None:
-        frac = plan.soil.get("dt_fraction", 0.02)
+        frac = plan.soil.get("dt_fraction", Numerics().dt_fraction)
         out["dem_dt_fraction"] = [4 * frac, 2 * frac, frac, frac / 2]
         n = int(plan.soil.get("n_grains", 4000))
         out["n_grains"] = [max(n // 4, 50), max(n // 2, 100), n]

@@ -84,10 +84,11 @@ def test_an_output_interval_that_does_not_divide_the_run_is_refused_before_it_ru
         ({"soil": {"dt_s": 1e-12}, "structure": {}}, r"asks for 1e\+09 DEM steps per communication step"),
         # the recording of 1e15 samples (a numpy traceback asking for 7 PiB)
         ({"run": {"duration_s": 1e12}, "structure": {}}, r"needs 1\.\d+e\+08 GiB; expected at most 4 GiB"),
-        # 19 hours of the paper's deposit: said, with the way to ask for it anyway
+        # 6000 s of the paper's deposit (1.2e12 grain-steps at the default step, over 10 hours
+        # here): said, with the way to ask for it anyway
         (
             {
-                "run": {"duration_s": 3000, "output_interval_steps": 1000},
+                "run": {"duration_s": 6000, "output_interval_steps": 1000},
                 "soil": {"n_grains": 4000},
                 "structure": {},
             },

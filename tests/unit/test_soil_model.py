@@ -37,7 +37,8 @@ def test_time_step_from_lightest_grain_and_stiffest_contact(settled):
     s = settled.system
     tc = 2 * math.pi * math.sqrt(0.5 * s.mass.min() / s.kn.max())
     assert settled.contact_period_s == pytest.approx(tc, rel=1e-12)
-    assert settled.dt_s == pytest.approx(min(0.02 * tc, 0.5 * settled.stability_limit_s), rel=1e-12)
+    expected = min(Numerics().dt_fraction * tc, 0.5 * settled.stability_limit_s)
+    assert settled.dt_s == pytest.approx(expected, rel=1e-12)
     assert settled.dt_s < settled.stability_limit_s
 
 
