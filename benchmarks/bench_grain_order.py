@@ -6,7 +6,10 @@
   settling moves a grain about a radius, so neighbours stay a row apart in memory),
 - ``shuffled``: a random permutation (what a reorder would repair),
 - ``cell order``: sorted by a cell of one diameter, rows of cells from the base (what a
-  reorder at list rebuilds would keep).
+  reorder at list rebuilds would keep),
+- with ``--tiles K``, ``as built`` is the tiles numbered one after the other (a neighbour across
+  a tile's edge is a tile away in memory); ``sandframe bench`` numbers its tiled deposits in
+  cell order, as the generator numbers a deposit that wide.
 
 Each is a copy of the same grains (the same physics: tests/unit/test_grain_order.py), stepped
 from the same state with the same shaking, alternated, best of ``repeats``; the report gives
@@ -48,10 +51,13 @@ def main() -> None:
     args = ap.parse_args()
     model = SoilModel(SoilConfig.from_parameters({"n_grains": 4000, "threads": 1}))
     base = model.system
-    if args.tiles > 1:
-        from master.studies.bench import _system_from
-
-        base = _system_from(model, args.tiles, threads=1)
+    if args.tiles > 1:  # tile after tile (sandframe bench renumbers them: cell order here)
+        t = args.tiles
+        tile = lambda a: np.concatenate([a] * t)  # noqa: E731
+        pos = np.concatenate([base.pos + np.array([k * base.width, 0.0]) for k in range(t)])
+        base = GrainSystem(pos, tile(base.radius), tile(base.mass), tile(base.inertia), tile(base.mat),
+                           base.tables(), base.width * t, base.gravity, base.skin, base.tangential,
+                           base.rolling)  # fmt: skip
     n = base.n
     d = 2.0 * float(base.radius.max())
     cx = np.floor((base.pos[:, 0] % base.width) / d)

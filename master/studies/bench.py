@@ -31,15 +31,22 @@ def _deposit_4000():
 
 
 def _system_from(model, tiles: int, threads: int):
-    """A GrainSystem of the model's settled deposit tiled ``tiles`` times in x."""
+    """A GrainSystem of the model's settled deposit tiled ``tiles`` times in x, its grains
+    numbered row by row across the whole width, as the deposit generator numbers a deposit that
+    wide (packing.initial_grains; settling keeps neighbours about a row apart). Numbered tile by
+    tile instead, a grain's neighbours across a tile's edge lie a tile apart in memory: 64 000
+    grains ran 1.19x slower so (benchmarks/bench_grain_order.py --tiles 16), which is not what a
+    64 000-grain deposit of ours costs."""
     from soil_fmu.system import GrainSystem, pair_tables
 
     s = model.system
     w = s.width
     pos = np.concatenate([s.pos + np.array([k * w, 0.0]) for k in range(tiles)])
-    rep = lambda a: np.concatenate([a] * tiles)  # noqa: E731
+    row = np.floor((pos[:, 1] - pos[:, 1].min()) / (2.0 * float(s.radius.max())))
+    order = np.lexsort((pos[:, 0], row)) if tiles > 1 else np.arange(s.n)
+    rep = lambda a: np.concatenate([a] * tiles)[order]  # noqa: E731
     g = GrainSystem(
-        pos,
+        pos[order],
         rep(s.radius),
         rep(s.mass),
         rep(s.inertia),
