@@ -52,12 +52,9 @@ def main() -> None:
     model = SoilModel(SoilConfig.from_parameters({"n_grains": 4000, "threads": 1}))
     base = model.system
     if args.tiles > 1:  # tile after tile (sandframe bench renumbers them: cell order here)
-        t = args.tiles
-        tile = lambda a: np.concatenate([a] * t)  # noqa: E731
-        pos = np.concatenate([base.pos + np.array([k * base.width, 0.0]) for k in range(t)])
-        base = GrainSystem(pos, tile(base.radius), tile(base.mass), tile(base.inertia), tile(base.mat),
-                           base.tables(), base.width * t, base.gravity, base.skin, base.tangential,
-                           base.rolling)  # fmt: skip
+        from master.studies.bench import _system_from
+
+        base = _system_from(model, args.tiles, threads=1, rows=False)
     n = base.n
     d = 2.0 * float(base.radius.max())
     cx = np.floor((base.pos[:, 0] % base.width) / d)

@@ -16,6 +16,7 @@ import math
 import time
 
 import numpy as np
+from bench_grain_order import list_spread  # this folder: the same measure of the order
 
 from master.studies.bench import _system_from
 from soil_fmu import kernels as K
@@ -64,12 +65,10 @@ def main() -> None:
             best[name] = min(best[name], time.perf_counter() - t)
             rebuilds[name] = int(st[K.STAT_REBUILDS])
     for name, (s, _dt) in systems.items():
-        start, js = s.pairs()[:2]
-        i = np.repeat(np.arange(s.n), np.diff(start[: s.n + 1]))
-        spread = np.median(np.abs(js[: start[s.n]] - i))
+        start = s.pairs()[0]
         print(f"{name:12s} {best[name] * 1e9 / (300 * s.n):5.1f} ns per grain-step  pairs/grain "
               f"{start[s.n] / s.n:.2f}  contacts/grain {s.stats[K.STAT_CONTACTS] / s.n:.2f}  rebuilds "
-              f"{rebuilds[name]}  median |i - j| {spread:.0f}")  # fmt: skip
+              f"{rebuilds[name]}  median |i - j| {list_spread(s):.0f}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -30,20 +30,20 @@ def _deposit_4000():
     return SoilConfig(deposit=apply_preset(Deposit(), "dense"))
 
 
-def _system_from(model, tiles: int, threads: int):
+def _system_from(model, tiles: int, threads: int, rows: bool = True):
     """A GrainSystem of the model's settled deposit tiled ``tiles`` times in x, its grains
     numbered row by row across the whole width, as the deposit generator numbers a deposit that
     wide (packing.initial_grains; settling keeps neighbours about a row apart). Numbered tile by
     tile instead, a grain's neighbours across a tile's edge lie a tile apart in memory: 64 000
     grains ran 1.19x slower so (benchmarks/bench_grain_order.py --tiles 16), which is not what a
-    64 000-grain deposit of ours costs."""
+    64 000-grain deposit of ours costs. ``rows=False``: tile after tile (for that comparison)."""
     from soil_fmu.system import GrainSystem, pair_tables
 
     s = model.system
     w = s.width
     pos = np.concatenate([s.pos + np.array([k * w, 0.0]) for k in range(tiles)])
     row = np.floor((pos[:, 1] - pos[:, 1].min()) / (2.0 * float(s.radius.max())))
-    order = np.lexsort((pos[:, 0], row)) if tiles > 1 else np.arange(s.n)
+    order = np.lexsort((pos[:, 0], row)) if rows and tiles > 1 else np.arange(len(pos))
     rep = lambda a: np.concatenate([a] * tiles)[order]  # noqa: E731
     g = GrainSystem(
         pos[order],
