@@ -1,7 +1,7 @@
 """Two `sandframe study` folders of the same scene, metric by metric: are they one population?
 
 python benchmarks/compare_studies.py STUDY_A STUDY_B
-python benchmarks/compare_studies.py --rows STUDY [--out FILE.md]
+python benchmarks/compare_studies.py --rows STUDY [--against K] [--out FILE.md]
 
 For a change that alters round-off (a kernel edit), a study before and after over the same
 seeds must agree within sampling noise. Per metric: both means, their relative difference,
@@ -9,7 +9,8 @@ Welch's t-test p-value (unpaired: the granular chaos makes the same seed's two r
 like two draws once grains lift off) and, paired by seed, the mean difference with its 95 %
 CI. A p-value below 0.05 in many metrics would say the change moved the physics.
 
-``--rows``: one study, each parameter point (a zip row, a grid point) against its first point,
+``--rows``: one study, each parameter point (a zip row, a grid point) against its first point
+(``--against K``: its K-th, from 0, -1 the last - e.g. the finest level of a refinement),
 unpaired (Welch), as a markdown table: for axes whose points are different packings (another
 grain count), where the same seed at two points is not a pair. "R" marks a difference whose 95 %
 Welch CI excludes zero; the members' mean wall time is the cost.
@@ -32,8 +33,8 @@ def members(folder: Path) -> dict:
     return out
 
 
-def rows_table(folder: Path) -> str:
-    """Each point of one study against its first point (Welch), as markdown."""
+def rows_table(folder: Path, against: int = 0) -> str:
+    """Each point of one study against its ``against``-th point (Welch), as markdown."""
     folder = next(iter(sorted(Path(folder).rglob("stats.json")))).parent
     points = json.loads((folder / "stats.json").read_text())["points"]
     order = [json.dumps(p["point"], sort_keys=True) for p in points]
@@ -45,6 +46,7 @@ def rows_table(folder: Path) -> str:
     order = [k for k in order if k in by_point]
     if len(order) < 2:
         sys.exit(f"{folder}: fewer than two points with finished members")
+    order.insert(0, order.pop(against))  # the reference first
     ref = by_point[order[0]]
     names = sorted({k for r in ref for k, v in r["metrics"].items() if isinstance(v, (int, float))})
 
@@ -85,7 +87,8 @@ def rows_table(folder: Path) -> str:
 
 def main():
     if sys.argv[1:2] == ["--rows"]:
-        out = rows_table(Path(sys.argv[2]))
+        against = int(sys.argv[sys.argv.index("--against") + 1]) if "--against" in sys.argv else 0
+        out = rows_table(Path(sys.argv[2]), against)
         if "--out" in sys.argv:
             Path(sys.argv[sys.argv.index("--out") + 1]).write_text(out)
         print(out)
