@@ -228,7 +228,11 @@ class Numerics:
     deposit's stability limit.
     ``dt_s``: an explicit step instead (0 = automatic); above the stability limit it is
     refused unless ``allow_unstable`` (then instability is detected and stopped).
-    ``skin_ratio``: Verlet skin as a fraction of the mean radius.
+    ``skin_ratio``: Verlet skin as a fraction of the mean radius (default 0.15: on the paper's
+    run the force pass visits 2.37 listed pairs a grain instead of 2.54 at 0.3 and rebuilds the
+    list every ~470 steps instead of ~1300; 1.05x faster over its 3 s, 0.1 1.06x:
+    benchmarks/bench_skin.py). Any skin gives the same contacts; it changes the pairs' order,
+    i.e. round-off.
     ``max_overlap_ratio``: overlap / radius that stops a run as unstable.
     ``threads``: force-pass threads; 0 = automatic (one or two, whichever is faster as the
     machine's load comes and goes: soil_fmu.threads). Threads 0, 1 and 2 give the same bits
@@ -241,7 +245,7 @@ class Numerics:
     dt_fraction: float = 0.04
     dt_s: float = 0.0
     allow_unstable: bool = False
-    skin_ratio: float = 0.3
+    skin_ratio: float = 0.15
     max_overlap_ratio: float = 0.5
     threads: int = 0
     max_grains: int = 200_000
