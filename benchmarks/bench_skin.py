@@ -1,12 +1,13 @@
 """What the Verlet skin costs: the paper's deposit shaken at several skins, alternated.
 
     python benchmarks/bench_skin.py [--skins 0.1,0.15,0.2,0.3,0.4] [--duration 0.3] [--repeats 3]
+                                    [--threads 1]
 
 The skin (Numerics.skin_ratio, of the mean radius) trades the pairs the force pass visits (every
 listed pair, touching or not) against list rebuilds (one when a grain has moved half a skin).
 Each skin is its own SoilModel of the same cached deposit (the paper's: dense, 4000 grains,
-seed 1), one thread, shaken as the paper's run shakes it (20 Hz, 0.4 mm) for ``duration`` s
-in 1 ms communication steps from rest; the skins run alternated, best of ``repeats``. The
+seed 1), one thread (``--threads``: the force pass's), shaken as the paper's run shakes it
+(20 Hz, 0.4 mm) for ``duration`` s in 1 ms communication steps from rest; the skins run alternated, best of ``repeats``. The
 report: ns per grain-step with the rebuilds in it, rebuilds, listed pairs per grain and the
 share of listed pairs in touch. The physics does not depend on the skin (a list holds every
 pair within 2 r_max + skin of each other; missing none is what the half-skin rule keeps), only
@@ -28,8 +29,8 @@ PAPER = {"width_m": 1.0, "n_layers": 4, "n_grains": 4000, "deposit_height_m": 1.
          "threads": 1}  # fmt: skip
 
 
-def model_at(skin: float) -> SoilModel:
-    cfg = SoilConfig.from_parameters(PAPER)
+def model_at(skin: float, threads: int) -> SoilModel:
+    cfg = SoilConfig.from_parameters({**PAPER, "threads": threads})
     cfg = dataclasses.replace(cfg, numerics=dataclasses.replace(cfg.numerics, skin_ratio=skin))
     return SoilModel(cfg)
 
@@ -52,9 +53,10 @@ def main() -> None:
     ap.add_argument("--skins", default="0.1,0.15,0.2,0.3,0.4")
     ap.add_argument("--duration", type=float, default=0.3)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args()
     skins = [float(s) for s in args.skins.split(",")]
-    models = {s: model_at(s) for s in skins}
+    models = {s: model_at(s, args.threads) for s in skins}
     for m in models.values():
         shake(m, 0.002)  # compiled, warm
     best = {s: np.inf for s in skins}
@@ -64,8 +66,8 @@ def main() -> None:
             wall, rb = shake(models[s], args.duration)
             best[s] = min(best[s], wall)
             rebuilds[s] = rb
-    print(f"paper's deposit, {args.duration} s of 20 Hz shaking, one thread, best of {args.repeats}, "
-          "alternated")  # fmt: skip
+    print(f"paper's deposit, {args.duration} s of 20 Hz shaking, threads {args.threads}, "
+          f"best of {args.repeats}, alternated")  # fmt: skip
     print("skin/r   ns/grain-step  rebuilds  listed pairs/grain  in touch")
     for s in skins:
         m = models[s]
