@@ -7,11 +7,11 @@ The skin (Numerics.skin_ratio, of the mean radius) trades the pairs the force pa
 listed pair, touching or not) against list rebuilds (one when a grain has moved half a skin).
 Each skin is its own SoilModel of the same cached deposit (the paper's: dense, 4000 grains,
 seed 1), one thread (``--threads``: the force pass's), shaken as the paper's run shakes it
-(20 Hz, 0.4 mm) for ``duration`` s in 1 ms communication steps from rest; the skins run alternated, best of ``repeats``. The
-report: ns per grain-step with the rebuilds in it, rebuilds, listed pairs per grain and the
-share of listed pairs in touch. The physics does not depend on the skin (a list holds every
-pair within 2 r_max + skin of each other; missing none is what the half-skin rule keeps), only
-the pairs' summation order, which is round-off.
+(20 Hz, 0.4 mm) for ``duration`` s in 1 ms communication steps from rest; the skins run
+alternated, best of ``repeats``. The report: ns per grain-step with the rebuilds in it,
+rebuilds, listed pairs per grain and the share of listed pairs in touch. The physics does not
+depend on the skin (a list holds every pair within 2 r_max + skin of each other; missing none
+is what the half-skin rule keeps), only the pairs' summation order, which is round-off.
 """
 
 import argparse
