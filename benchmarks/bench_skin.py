@@ -20,13 +20,13 @@ import time
 
 import numpy as np
 
+from master.studies.reproduce import paper_soil
 from soil_fmu import kernels as K
 from soil_fmu.config import SoilConfig
 from soil_fmu.model import SoilModel
 
-PAPER = {"width_m": 1.0, "n_layers": 4, "n_grains": 4000, "deposit_height_m": 1.9, "preset": "dense",
-         "excitation_kind": "displacement", "amplitude": 4e-4, "frequency_hz": 20.0,
-         "threads": 1}  # fmt: skip
+PAPER = {**paper_soil(False), "preset": "dense", "excitation_kind": "displacement", "amplitude": 4e-4,
+         "frequency_hz": 20.0}  # fmt: skip
 
 
 def model_at(skin: float, threads: int) -> SoilModel:
@@ -75,8 +75,7 @@ def main() -> None:
         start = sy.pairs()[0]
         listed = int(start[sy.n]) / sy.n
         touching = len(sy.contact_pairs()[0]) / sy.n
-        steps = round(args.duration / m.dt_s * (1 + 1e-9))
-        ns = best[s] / (m.grain_steps if m.grain_steps else steps * sy.n) * 1e9
+        ns = best[s] / m.grain_steps * 1e9  # the last shake's grain-steps (reset zeroes the count)
         print(f"{s:6.3f}   {ns:12.2f}  {rebuilds[s]:8d}  {listed:18.2f}  {touching / listed:8.0%}")
 
 
