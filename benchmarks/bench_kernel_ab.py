@@ -75,10 +75,22 @@ def main() -> None:
         old_scratch = (np.zeros((chunks, rows, 2)), np.zeros((chunks, rows)), np.zeros_like(s._cstats),
                        np.zeros(K.N_FORCE_STATS), s._threaded)  # fmt: skip
 
+    old_cn = None
+    if hasattr(old, "pair_damping"):  # before the pair coefficient rows: one dashpot per pair
+        old_cn = (np.zeros(s.capacity), np.zeros(s.capacity))
+
+    def old_lists():
+        if old_cn is None:
+            return s.lists()
+        c = int(s.current[0])
+        old.pair_damping(s.nb_start[c], s.nb_j[c], s.mass, s.mat, s.kn, s.beta, old_cn[c])
+        return (s.nb_start, s.nb_j, s.nb_hist, old_cn, s.current, s.ref_pos)
+
     def run_old():
+        lists = old_lists()
         if bundled:
             bundles = (
-                (s.grains(), s.tables(), s.lists(), s.wall())
+                (s.grains(), s.tables(), lists, s.wall())
                 if hasattr(s, "wall")
                 else (s._grains, s._tables(), s._lists(), (s.wall_hist, s.wall_cn))
             )  # a system before c50e2f9
@@ -92,7 +104,7 @@ def main() -> None:
         old.run_steps(
             args.steps, t_start, dt, s.pos, s.vel, s.omega, s.force, s.torque, s.radius, s.mass,
             s.inertia, s.mat, s.kn, s.ks, s.beta, s.mu, s.mur, s.gravity, s.width,
-            K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, w, s.base, s.nb_start, s.nb_j, s.nb_hist, s.nb_cn,
+            K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, w, s.base, s.nb_start, s.nb_j, s.nb_hist, old_cn,
             s.current, s.wall_hist, s.wall_cn, s.ref_pos, s.skin, s.capacity, s.tangential, s.rolling, 0.0,
             0.5, s.stats, s.status, s._fbuf, s._tbuf, s._cstats,
         )  # fmt: skip

@@ -101,7 +101,8 @@ def build_neighbours(pos, radius, width, cutoff_extra, nb_start, nb_j, capacity)
         fill[c] += 1
     xs = np.empty(3, np.int64)
     total = 0
-    for i in range(n):
+    for i_ in range(n):
+        i = uint64(i_)
         nb_start[i] = total
         c = cell_of[i]
         cx, cy = c % nx, c // nx
@@ -115,9 +116,9 @@ def build_neighbours(pos, radius, width, cutoff_extra, nb_start, nb_j, capacity)
             if yy < 0 or yy >= ny:
                 continue
             for a in range(nxs):
-                cc = yy * nx + xs[a]
-                for q in range(count[cc], count[cc + 1]):
-                    j = order[q]
+                cc = uint64(yy * nx + xs[a])  # unsigned indices: no wrap-around (see _grain_contacts)
+                for q in range(count[cc], count[cc + uint64(1)]):
+                    j = uint64(order[uint64(q)])
                     if j <= i:
                         continue
                     dx = min_image(pos[j, 0] - pos[i, 0], width)
@@ -151,19 +152,33 @@ def transfer_history(n, old_start, old_j, old_hist, new_start, new_j, new_hist):
 # --- forces ---------------------------------------------------------------------------------
 
 
-@njit(cache=True, error_model="numpy")
-def pair_damping(nb_start, nb_j, mass, mat, kn_t, beta_t, cn):
-    """Dashpot coefficient c_n = 2 beta sqrt(kn m_eff) of each listed pair [N s/m] (eq 4).
+# Columns of a listed pair's coefficient row (pair_coefficients).
+PAIR_CN = 0  # dashpot c_n = 2 beta sqrt(kn m_eff) [N s/m] (eq 4)
+PAIR_KN = 1  # normal stiffness [N/m]
+PAIR_KS = 2  # tangential stiffness [N/m]
+PAIR_MU = 3  # sliding friction coefficient [-]
+PAIR_COLUMNS = 4
 
-    Computed once per list rebuild: it takes a square root and a division off every
-    contact evaluation."""
+
+@njit(cache=True, error_model="numpy")
+def pair_coefficients(nb_start, nb_j, mass, mat, tables, coef):
+    """Each listed pair's coefficient row (PAIR_* columns) from the pair tables
+    (kn, ks, beta, mu, mu_roll).
+
+    Computed once per list rebuild: the dashpot's square root and division, and the pair's
+    materials and table look-ups, come off every contact evaluation (the pass reads one row
+    per pair; 1.1x on the whole step, bench_kernel_ab)."""
+    kn_t, ks_t, beta_t, mu_t, mur_t = tables
     n = mass.shape[0]
     for i in range(n):
         for p in range(nb_start[i], nb_start[i + 1]):
             j = nb_j[p]
             a, b = mat[i], mat[j]
             meff = mass[i] * mass[j] / (mass[i] + mass[j])
-            cn[p] = 2.0 * beta_t[a, b] * math.sqrt(kn_t[a, b] * meff)
+            coef[p, PAIR_CN] = 2.0 * beta_t[a, b] * math.sqrt(kn_t[a, b] * meff)
+            coef[p, PAIR_KN] = kn_t[a, b]
+            coef[p, PAIR_KS] = ks_t[a, b]
+            coef[p, PAIR_MU] = mu_t[a, b]
 
 
 @njit(cache=True, error_model="numpy")
@@ -193,7 +208,7 @@ CONTACT_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "contract", "reassoc"}
 def _contact(
     overlap, nx, ny, vrx, vry, wsum, wrel, reff, kn, cn, ks, mu, mu_roll, hist, p, dt, tangential, rolling
 ):
-    """One contact seen from grain i: (fx, fy, torque_i, torque_j, fn, energy).
+    """One contact seen from grain i: (fx, fy, torque_i, torque_j, fn, rolling moment).
 
     vr = v_j - v_i (translational), wsum = omega_i r_i + omega_j r_j, wrel = omega_j - omega_i;
     hist[p] holds the tangential spring [m] and the rolling spring [rad]."""
@@ -203,7 +218,6 @@ def _contact(
         fn = 0.0
     fx = -fn * nx
     fy = -fn * ny
-    energy = 0.5 * kn * overlap * overlap
     ti = 0.0
     tj = 0.0
     if tangential:
@@ -216,7 +230,6 @@ def _contact(
             ft = math.copysign(cap, ft)
             s = ft / ks if ks > 0.0 else 0.0
         hist[p, 0] = s
-        energy += 0.5 * ks * s * s
         fx += ft * tx
         fy += ft * ty
         ti = ft
@@ -230,9 +243,8 @@ def _contact(
                 m_r = math.copysign(cap_r, m_r)
                 th = m_r / kr if kr > 0.0 else 0.0
             hist[p, 1] = th
-            energy += 0.5 * kr * th * th
-            return fx, fy, ti, tj, fn, energy, m_r
-    return fx, fy, ti, tj, fn, energy, 0.0
+            return fx, fy, ti, tj, fn, m_r
+    return fx, fy, ti, tj, fn, 0.0
 
 
 # Within a kernel call the grains live in one packed row each, (x, y, vx, vy, omega, r, 1/m, I),
@@ -293,20 +305,21 @@ def load_forces(force, torque, A):
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _grain_contacts(
-    lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_cn,
+    lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
     wall_hist, wall_cn, dt, tangential, rolling,
 ):  # fmt: skip
     """The listed pairs and the base contact of grains lo..hi-1, added into the accumulator rows
-    A (n, ACC_COLUMNS); returns (largest overlap / radius, normal force on the base [N], spring
-    energy [J], contacts). Grain i's own terms are summed in registers and added to its row
-    once: the rows of j > i are written as each pair comes. The one-thread and the threaded
-    passes both run this, so a chunk sums the same terms in the same order either way."""
+    A (n, ACC_COLUMNS); returns (largest overlap / radius, normal force on the base [N],
+    contacts). The springs' energy is not summed here: it is wanted once per kernel call, not
+    once per step (:func:`spring_energy`; 1.1x on the whole step). Grain i's own terms are
+    summed in registers and added to its row once: the rows of j > i are written as each pair
+    comes. The one-thread and the threaded passes both run this, so a chunk sums the same terms
+    in the same order either way."""
     wall = kn_t.shape[0] - 1
     inv_w = 1.0 / width
     half_w = 0.5 * width
     max_ratio = 0.0
     base_force = 0.0
-    energy = 0.0
     n_contacts = 0
     for i_ in range(lo, hi):
         # Unsigned indices: numba wraps a signed index that might be negative (a compare and a
@@ -337,8 +350,7 @@ def _grain_contacts(
             d = math.sqrt(d2)
             inv_d = 1.0 / d
             overlap = rs - d
-            b = uint64(mat[j])
-            fx, fy, ti, tj, fn, e, m_r = _contact(
+            fx, fy, ti, tj, fn, m_r = _contact(
                 overlap,
                 dx * inv_d,
                 dy * inv_d,
@@ -347,11 +359,11 @@ def _grain_contacts(
                 wi * ri + S[j, 4] * rj,
                 S[j, 4] - wi,
                 ri * rj / rs if rolling else 0.0,
-                kn_t[a, b],
-                nb_cn[p],
-                ks_t[a, b],
-                mu_t[a, b],
-                mur_t[a, b],
+                nb_coef[p, PAIR_KN],
+                nb_coef[p, PAIR_CN],
+                nb_coef[p, PAIR_KS],
+                nb_coef[p, PAIR_MU],
+                mur_t[a, uint64(mat[j])] if rolling else 0.0,
                 nb_hist,
                 p,
                 dt,
@@ -365,7 +377,6 @@ def _grain_contacts(
             if tangential:
                 tqi += ri * ti + m_r
                 A[j, 2] += rj * tj - m_r
-            energy += e
             n_contacts += 1
             rmin = min(ri, rj)
             if overlap > max_ratio * rmin:
@@ -373,7 +384,7 @@ def _grain_contacts(
         # The base: a rigid plane below, n = (0, -1), contact point velocity (0, base_v).
         overlap = ri - (yi - base_y)
         if overlap > 0.0:
-            fx, fy, ti, tj, fn, e, m_r = _contact(
+            fx, fy, ti, tj, fn, m_r = _contact(
                 overlap,
                 0.0,
                 -1.0,
@@ -398,7 +409,6 @@ def _grain_contacts(
             if tangential:
                 tqi += ri * ti + m_r
             base_force += fn
-            energy += e
             n_contacts += 1
             if overlap > max_ratio * ri:
                 max_ratio = overlap / ri
@@ -408,12 +418,12 @@ def _grain_contacts(
         A[i, 0] += fxi
         A[i, 1] += fyi
         A[i, 2] += tqi
-    return max_ratio, base_force, energy, n_contacts
+    return max_ratio, base_force, n_contacts
 
 
 @njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _chunk_contacts(
-    lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_cn,
+    lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
     wall_hist, wall_cn, dt, tangential, rolling,
 ):  # fmt: skip
     """:func:`_grain_contacts` compiled for the scene's case (constant flags): a frictionless
@@ -422,12 +432,48 @@ def _chunk_contacts(
     whose lowering does not keep an inlined loop's private sums (the torques came out wrong)."""
     if rolling:
         return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
-                               nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, True, True)  # fmt: skip
+                               nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, True)  # fmt: skip
     if tangential:
         return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
-                               nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, True, False)  # fmt: skip
+                               nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, False)  # fmt: skip
     return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
-                           nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, False, False)  # fmt: skip
+                           nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, False, False)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
+def spring_energy(S, mat, tables, pairs, wall_hist, width, base_y, tangential, rolling):
+    """Energy in the contact springs [J] at the packed rows' positions, with the springs' history
+    as the last force pass there left it: normal 0.5 kn d^2, tangential 0.5 ks s^2, rolling
+    0.5 kr th^2, over the listed pairs in touch and the grains on the base. The energy balance's
+    third term, wanted once per kernel call: the force pass does not sum it."""
+    kn_t, ks_t, beta_t, mu_t, mur_t = tables
+    nb_start, nb_j, nb_hist, nb_coef = pairs
+    wall = kn_t.shape[0] - 1
+    energy = 0.0
+    for i in range(S.shape[0]):
+        xi, yi, ri = S[i, 0], S[i, 1], S[i, 5]
+        a = mat[i]
+        for p in range(nb_start[i], nb_start[i + 1]):
+            j = nb_j[p]
+            rj = S[j, 5]
+            d = math.sqrt(min_image(S[j, 0] - xi, width) ** 2 + (S[j, 1] - yi) ** 2)
+            overlap = ri + rj - d
+            if overlap <= 0.0:
+                continue
+            energy += 0.5 * nb_coef[p, PAIR_KN] * overlap * overlap
+            if tangential:
+                energy += 0.5 * nb_coef[p, PAIR_KS] * nb_hist[p, 0] ** 2
+                if rolling:
+                    reff = ri * rj / (ri + rj)
+                    energy += 0.5 * nb_coef[p, PAIR_KS] * reff * reff * nb_hist[p, 1] ** 2
+        overlap = ri - (yi - base_y)
+        if overlap > 0.0:
+            energy += 0.5 * kn_t[a, wall] * overlap * overlap
+            if tangential:
+                energy += 0.5 * ks_t[a, wall] * wall_hist[i, 0] ** 2
+                if rolling:
+                    energy += 0.5 * ks_t[a, wall] * ri * ri * wall_hist[i, 1] ** 2
+    return energy
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -439,7 +485,7 @@ def compute_forces(
 
     grains : (pos, vel, omega, force, torque, radius, mass, inertia, mat), as in run_steps
     tables : (kn, ks, beta, mu, mu_roll) pair tables; pairs : the live neighbour list
-        (start, j, hist, cn); wall : (wall_hist, wall_cn) against the base at height
+        (start, j, hist, coef: PAIR_* rows); wall : (wall_hist, wall_cn) against the base at height
         ``base_y`` moving at ``base_v``
     stats : (N_FORCE_STATS,) receives the FORCE_* slots: largest overlap / radius, total
         normal force on the base [N] (downward on the base), number of contacts, energy in the
@@ -453,6 +499,8 @@ def compute_forces(
     pack_grains(grains, packed)
     _serial_forces(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
                    rolling, stats, n_chunks, acc)  # fmt: skip
+    stats[FORCE_SPRINGS] = spring_energy(packed, mat, tables, pairs, wall[0], width, base_y, tangential,
+                                         rolling)  # fmt: skip
     unpack_forces(acc[0], force, torque)
 
 
@@ -465,7 +513,7 @@ def _serial_forces(
     forces are left in the accumulator rows acc[0] (fx, fy, torque)."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
-    nb_start, nb_j, nb_hist, nb_cn = pairs
+    nb_start, nb_j, nb_hist, nb_coef = pairs
     wall_hist, wall_cn = wall
     n = pos.shape[0]
     A = acc[0]
@@ -475,17 +523,15 @@ def _serial_forces(
         A[i, 2] = 0.0
     max_ratio = 0.0
     base_force = 0.0
-    energy = 0.0
     n_contacts = 0
     for c in range(n_chunks):
         lo = c * n // n_chunks
         hi = (c + 1) * n // n_chunks
-        r, b, e, k = _chunk_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
-                                     nb_start, nb_j, nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential,
-                                     rolling)  # fmt: skip
+        r, b, k = _chunk_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
+                                  nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential,
+                                  rolling)  # fmt: skip
         max_ratio = max(max_ratio, r)
         base_force += b
-        energy += e
         n_contacts += k
         if n_chunks > 1:
             # Sum as compute_forces_parallel reduces its buffers, ((chunk 0 + chunk 1) + ...), each
@@ -503,7 +549,6 @@ def _serial_forces(
     stats[FORCE_MAX_OVERLAP] = max_ratio
     stats[FORCE_BASE_FORCE] = base_force
     stats[FORCE_CONTACTS] = n_contacts
-    stats[FORCE_SPRINGS] = energy
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -522,6 +567,8 @@ def compute_forces_parallel(
     pack_grains(grains, packed)
     _parallel_call(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
                    rolling, stats, acc, cstats)  # fmt: skip
+    stats[FORCE_SPRINGS] = spring_energy(packed, mat, tables, pairs, wall[0], width, base_y, tangential,
+                                         rolling)  # fmt: skip
     unpack_forces(acc[0], force, torque)
 
 
@@ -533,16 +580,16 @@ def _parallel_call(
     """:func:`_parallel_forces` with the bundles unpacked."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
-    nb_start, nb_j, nb_hist, nb_cn = pairs
+    nb_start, nb_j, nb_hist, nb_coef = pairs
     wall_hist, wall_cn = wall
     _parallel_forces(S, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v, nb_start, nb_j,
-                     nb_hist, nb_cn, wall_hist, wall_cn, dt, tangential, rolling, stats, acc,
+                     nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential, rolling, stats, acc,
                      cstats)  # fmt: skip
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def _parallel_forces(
-    S, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_cn,
+    S, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
     wall_hist, wall_cn, dt, tangential, rolling, stats, acc, cstats,
 ):  # fmt: skip
     """The threaded force pass from packed rows already filled, one chunk per thread, the forces
@@ -557,13 +604,12 @@ def _parallel_forces(
             A[i, 0] = 0.0
             A[i, 1] = -mass[i] * gravity if c == 0 else 0.0
             A[i, 2] = 0.0
-        r, b, e, k = _chunk_contacts(c * n // n_chunks, (c + 1) * n // n_chunks, S, A, mat, kn_t, ks_t, mu_t,
-                                     mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_cn, wall_hist,
-                                     wall_cn, dt, tangential, rolling)  # fmt: skip
+        r, b, k = _chunk_contacts(c * n // n_chunks, (c + 1) * n // n_chunks, S, A, mat, kn_t, ks_t, mu_t,
+                                  mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef, wall_hist,
+                                  wall_cn, dt, tangential, rolling)  # fmt: skip
         cstats[c, FORCE_MAX_OVERLAP] = r
         cstats[c, FORCE_BASE_FORCE] = b
         cstats[c, FORCE_CONTACTS] = k
-        cstats[c, FORCE_SPRINGS] = e
     for i in prange(n):
         sx = acc[0, i, 0]
         sy = acc[0, i, 1]
@@ -578,12 +624,10 @@ def _parallel_forces(
     stats[FORCE_MAX_OVERLAP] = 0.0
     stats[FORCE_BASE_FORCE] = 0.0
     stats[FORCE_CONTACTS] = 0.0
-    stats[FORCE_SPRINGS] = 0.0
     for c in range(n_chunks):
         stats[FORCE_MAX_OVERLAP] = max(stats[FORCE_MAX_OVERLAP], cstats[c, FORCE_MAX_OVERLAP])
         stats[FORCE_BASE_FORCE] += cstats[c, FORCE_BASE_FORCE]
         stats[FORCE_CONTACTS] += cstats[c, FORCE_CONTACTS]
-        stats[FORCE_SPRINGS] += cstats[c, FORCE_SPRINGS]
 
 
 # --- time stepping --------------------------------------------------------------------------
@@ -642,12 +686,12 @@ def _undo_drift(S, A, dt, half, tangential):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _rebuild(grains, packed, tables, lists, width, skin, capacity):
-    """Build the other list buffer, carry the contact history and dashpots over and make it
+    """Build the other list buffer, carry the contact history over, fill the pair coefficients and make it
     live; returns the pair count, or -(pairs needed) if the buffers are too small."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     unpack_grains(packed, grains)  # the list is built from the arrays (a rebuild is rare)
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
-    bufs_start, bufs_j, bufs_hist, bufs_cn, current, ref_pos = lists
+    bufs_start, bufs_j, bufs_hist, bufs_coef, current, ref_pos = lists
     cur = current[0]
     other = 1 - cur
     cnt = build_neighbours(pos, radius, width, skin, bufs_start[other], bufs_j[other], capacity)
@@ -656,7 +700,7 @@ def _rebuild(grains, packed, tables, lists, width, skin, capacity):
     n = pos.shape[0]
     transfer_history(n, bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_start[other], bufs_j[other],
                      bufs_hist[other])  # fmt: skip
-    pair_damping(bufs_start[other], bufs_j[other], mass, mat, kn_t, beta_t, bufs_cn[other])
+    pair_coefficients(bufs_start[other], bufs_j[other], mass, mat, tables, bufs_coef[other])
     current[0] = other
     for i in range(n):
         ref_pos[i, 0] = pos[i, 0]
@@ -681,15 +725,21 @@ def _advance_base(motion, base, t, dt):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def current_list(lists):
+    """(start, j, hist, coef) of the live buffer of ``lists`` (see run_steps)."""
+    bufs_start, bufs_j, bufs_hist, bufs_coef, current, ref_pos = lists
+    cur = current[0]
+    return (bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_coef[cur])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _force_pass(
     grains, tables, lists, wall, gravity, width, base_y, base_v, dt, tangential, rolling, scratch
 ):
     """Forces at the new positions (the packed rows are current), serial or threaded (by the
     scratch buffers' chunk count)."""
-    bufs_start, bufs_j, bufs_hist, bufs_cn, current, ref_pos = lists
     acc, packed, cstats, fstats, threaded = scratch
-    cur = current[0]
-    pairs = (bufs_start[cur], bufs_j[cur], bufs_hist[cur], bufs_cn[cur])
+    pairs = current_list(lists)
     if acc.shape[0] > 1 and threaded[0] != 0:
         _parallel_call(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
                        rolling, fstats, acc, cstats)  # fmt: skip
@@ -737,7 +787,7 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
 
     grains : (pos, vel, omega, force, torque, radius, mass, inertia, mat), updated
     tables : (kn, ks, beta, mu, mu_roll) pair tables
-    lists : (starts, js, hists, cns, current, ref_pos): two neighbour-list buffers (index 0/1),
+    lists : (starts, js, hists, coefs, current, ref_pos): two neighbour-list buffers (index 0/1),
         ``current`` (1,) says which is live (a rebuild, when a grain has moved more than
         skin/2 since the last build, makes the other one live)
     wall : (wall_hist, wall_cn) contact history and dashpots against the base
@@ -814,7 +864,8 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     stats[STAT_BASE_WORK] = base_work
     stats[STAT_KINETIC] = ke
     stats[STAT_GRAVITY] = pe
-    stats[STAT_SPRINGS] = fstats[FORCE_SPRINGS]
+    cur = current_list(lists)
+    stats[STAT_SPRINGS] = spring_energy(S, mat, tables, cur, wall[0], width, base[0], tangential, rolling)
 
 
 # --- relaxation (settling) -------------------------------------------------------------------

@@ -161,21 +161,23 @@ class GrainSystem:
         return (self.kn, self.ks, self.beta, self.mu, self.mur)
 
     def lists(self) -> tuple:
-        """(starts, js, hists, cns, current, ref_pos): both neighbour-list buffers."""
-        return (self.nb_start, self.nb_j, self.nb_hist, self.nb_cn, self.current, self.ref_pos)
+        """(starts, js, hists, coefs, current, ref_pos): both neighbour-list buffers."""
+        return (self.nb_start, self.nb_j, self.nb_hist, self.nb_coef, self.current, self.ref_pos)
 
     def pairs(self) -> tuple:
-        """(start, j, hist, cn) of the live neighbour list."""
+        """(start, j, hist, coef) of the live neighbour list (coef: kernels.PAIR_* rows)."""
         c = int(self.current[0])
-        return (self.nb_start[c], self.nb_j[c], self.nb_hist[c], self.nb_cn[c])
+        return (self.nb_start[c], self.nb_j[c], self.nb_hist[c], self.nb_coef[c])
 
     def wall(self) -> tuple:
         """(wall_hist, wall_cn): contact history and dashpots against the base."""
         return (self.wall_hist, self.wall_cn)
 
     def set_tables(self, tables):
-        """Install new pair tables (kn, ks, beta, mu, mu_roll) and refresh the dashpots."""
+        """Install new pair tables (kn, ks, beta, mu, mu_roll) and refresh the pairs' coefficients."""
         self.kn, self.ks, self.beta, self.mu, self.mur = (np.ascontiguousarray(t) for t in tables)
+        if hasattr(self, "nb_coef"):
+            self.refresh_damping()
 
     @property
     def n(self) -> int:
@@ -188,7 +190,7 @@ class GrainSystem:
         self.nb_start = (np.zeros(n + 1, np.int64), np.zeros(n + 1, np.int64))
         self.nb_j = (np.zeros(capacity, np.int32), np.zeros(capacity, np.int32))  # half the bytes of int64
         self.nb_hist = (np.zeros((capacity, 2)), np.zeros((capacity, 2)))
-        self.nb_cn = (np.zeros(capacity), np.zeros(capacity))
+        self.nb_coef = (np.zeros((capacity, K.PAIR_COLUMNS)), np.zeros((capacity, K.PAIR_COLUMNS)))
 
     def live(self):
         """(start, j, hist) of the live neighbour list."""
@@ -196,9 +198,10 @@ class GrainSystem:
         return self.nb_start[c], self.nb_j[c], self.nb_hist[c]
 
     def refresh_damping(self) -> None:
-        """Recompute the per-pair and per-grain dashpot coefficients of the live list."""
+        """Recompute the live list's pair coefficients and the per-grain dashpots on the base."""
         c = int(self.current[0])
-        K.pair_damping(self.nb_start[c], self.nb_j[c], self.mass, self.mat, self.kn, self.beta, self.nb_cn[c])
+        K.pair_coefficients(self.nb_start[c], self.nb_j[c], self.mass, self.mat, self.tables(),
+                            self.nb_coef[c])  # fmt: skip
         K.wall_damping(self.mass, self.mat, self.kn, self.beta, self.wall_cn)
 
     def rebuild(self) -> None:
@@ -383,15 +386,15 @@ class GrainSystem:
         for k in self._STATE_ARRAYS:
             np.copyto(state[k], getattr(self, k))
         start, nbj, hist = self.live()
-        cn = self.nb_cn[int(self.current[0])]
+        coef = self.nb_coef[int(self.current[0])]
         if state["_capacity"] != self.capacity:
             state.update(nb_start=np.empty_like(start), nb_j=np.empty_like(nbj), nb_hist=np.empty_like(hist),
-                         nb_cn=np.empty_like(cn), _capacity=self.capacity)  # fmt: skip
+                         nb_coef=np.empty_like(coef), _capacity=self.capacity)  # fmt: skip
         m = int(start[-1])
         np.copyto(state["nb_start"], start)
         state["nb_j"][:m] = nbj[:m]
         state["nb_hist"][:m] = hist[:m]
-        state["nb_cn"][:m] = cn[:m]
+        state["nb_coef"][:m] = coef[:m]
         state["_energy"] = math.nan if self._energy is None else self._energy
 
     def restore_state(self, state: dict) -> None:
@@ -405,7 +408,7 @@ class GrainSystem:
         self.nb_start[0][:] = state["nb_start"]
         self.nb_j[0][:m] = state["nb_j"][:m]
         self.nb_hist[0][:m] = state["nb_hist"][:m]
-        self.nb_cn[0][:m] = state["nb_cn"][:m]
+        self.nb_coef[0][:m] = state["nb_coef"][:m]
         energy = float(state["_energy"])
         self._energy = None if math.isnan(energy) else energy
 
@@ -414,13 +417,13 @@ class GrainSystem:
         c = int(self.current[0])
         start, nbj, hist = self.live()
         m = int(start[-1])  # the live entries (the buffers may be longer)
-        start, nbj, hist, cn = start.copy(), nbj[:m].copy(), hist[:m].copy(), self.nb_cn[c][:m].copy()
+        start, nbj, hist, coef = start.copy(), nbj[:m].copy(), hist[:m].copy(), self.nb_coef[c][:m].copy()
         self._allocate(max(int(needed * 1.5) + 16, m))
         self.current[0] = 0
         self.nb_start[0][:] = start
         self.nb_j[0][:m] = nbj
         self.nb_hist[0][:m] = hist
-        self.nb_cn[0][:m] = cn
+        self.nb_coef[0][:m] = coef
 
     # -- diagnostics -----------------------------------------------------------------------------
     def kinetic_energy(self) -> float:

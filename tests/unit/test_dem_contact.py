@@ -117,12 +117,12 @@ def brute_force_forces(sys_, dt):
     start[n] = len(js)
     nbj = np.array(js, np.int64)
     hist = np.zeros((nbj.size, 2))
-    cn = np.zeros(nbj.size)
-    K.pair_damping(start, nbj, sys_.mass, sys_.mat, sys_.kn, sys_.beta, cn)
+    coef = np.zeros((nbj.size, K.PAIR_COLUMNS))
+    K.pair_coefficients(start, nbj, sys_.mass, sys_.mat, sys_.tables(), coef)
     force, torque, stats = np.zeros((n, 2)), np.zeros(n), np.zeros(K.N_FORCE_STATS)
     grains = (sys_.pos, sys_.vel, sys_.omega, force, torque, sys_.radius, sys_.mass, sys_.inertia, sys_.mat)
     K.compute_forces(
-        grains, sys_.tables(), (start, nbj, hist, cn), (np.zeros((n, 2)), sys_.wall_cn), sys_.gravity,
+        grains, sys_.tables(), (start, nbj, hist, coef), (np.zeros((n, 2)), sys_.wall_cn), sys_.gravity,
         sys_.width, 0.0, 0.0, dt, sys_.tangential, sys_.rolling, stats, 1, np.zeros((n, K.PACK_COLUMNS)),
         np.zeros((1, n, K.ACC_COLUMNS)),
     )  # fmt: skip
@@ -176,3 +176,45 @@ def test_threaded_force_pass_equals_serial_to_round_off():
     np.testing.assert_allclose(sys_.force, f1, rtol=0, atol=1e-12 * KN * R)
     np.testing.assert_allclose(sys_.torque, t1, rtol=0, atol=1e-12 * KN * R * R)
     np.testing.assert_allclose(stats, serial, rtol=1e-12)
+
+
+def springs_by_hand(sys_):
+    """0.5 kn d^2 + 0.5 ks s^2 (+ 0.5 ks r_eff^2 th^2) over the pairs in touch (two grains of
+    material 0, no periodic image) and the grains on the base, from the positions and springs."""
+    (x0, y0), (x1, y1) = sys_.pos
+    r0, r1 = sys_.radius
+    hist = sys_.nb_hist[int(sys_.current[0])]
+    kn, ks, kw, ksw = sys_.kn[0, 0], sys_.ks[0, 0], sys_.kn[0, 1], sys_.ks[0, 1]
+    e = 0.0
+    d = r0 + r1 - math.hypot(x1 - x0, y1 - y0)
+    if d > 0:
+        reff = r0 * r1 / (r0 + r1)
+        e += 0.5 * kn * d**2 + 0.5 * ks * hist[0, 0] ** 2 + 0.5 * ks * reff**2 * hist[0, 1] ** 2
+    for g in range(2):
+        d = sys_.radius[g] - (sys_.pos[g, 1] - sys_.base[0])
+        if d > 0:
+            e += 0.5 * kw * d**2 + 0.5 * ksw * sys_.wall_hist[g, 0] ** 2
+            e += 0.5 * ksw * sys_.radius[g] ** 2 * sys_.wall_hist[g, 1] ** 2
+    return e
+
+
+@pytest.mark.parametrize("rolling", [False, True])
+def test_spring_energy_closed_form(rolling):
+    """The springs' energy (summed once per kernel call, not by the force pass) against its
+    closed form for one pair and two grains on the base: 0.5 kn d^2 + 0.5 ks s^2 (+ 0.5 kr th^2,
+    kr = ks r_eff^2), with the springs the force pass left, after one pass and at the end of a
+    run (run_steps' own figure)."""
+    lay = layer(friction=0.5, rolling_friction=0.1) if rolling else layer(friction=0.5)
+    d, d_base = 2e-5, 1e-5
+    sys_ = system([[0.3, R - d_base], [0.3 + 2 * R - d, R - d_base]], [R, R], lay=lay, rolling=rolling)
+    sys_.omega[:] = (3.0, -1.0)
+    dt = 1e-6
+    stats = sys_.compute_forces(dt)  # one pass: springs s = v_t dt from zero
+    hist = sys_.nb_hist[int(sys_.current[0])]
+    assert hist[0, 0] != 0.0 and np.all(sys_.wall_hist[:, 0] != 0.0)
+    assert (hist[0, 1] != 0.0) == rolling
+    expect = springs_by_hand(sys_)
+    assert expect > 0.5 * sys_.kn[0, 0] * d**2  # the tangential springs count
+    assert stats[K.FORCE_SPRINGS] == pytest.approx(expect, rel=1e-12)
+    sys_.run(50, 0.0, dt, K.MOTION_CONSTANT_ACCELERATION, check_energy=False)
+    assert sys_.stats[K.STAT_SPRINGS] == pytest.approx(springs_by_hand(sys_), rel=1e-12)
