@@ -537,15 +537,33 @@ def _serial_forces(
             # Sum as compute_forces_parallel reduces its buffers, ((chunk 0 + chunk 1) + ...), each
             # chunk's terms from zero: the rows this chunk starts are final now; the rows of the
             # chunks after it keep the sum so far in the hold and start again from zero.
+            # (Written out per component, the test on c outside the loops, unsigned rows: as a
+            # loop over m with the test inside, this cost 8 % of a one-thread step.)
             H = acc[1]
             if c > 0:
-                for q in range(lo, hi):
-                    for m in range(3):
-                        A[q, m] = H[q, m] + A[q, m]
-            for q in range(hi, n):
-                for m in range(3):
-                    H[q, m] = A[q, m] if c == 0 else H[q, m] + A[q, m]
-                    A[q, m] = 0.0
+                for q_ in range(lo, hi):
+                    q = uint64(q_)
+                    A[q, 0] = H[q, 0] + A[q, 0]
+                    A[q, 1] = H[q, 1] + A[q, 1]
+                    A[q, 2] = H[q, 2] + A[q, 2]
+            if c == 0:
+                for q_ in range(hi, n):
+                    q = uint64(q_)
+                    H[q, 0] = A[q, 0]
+                    H[q, 1] = A[q, 1]
+                    H[q, 2] = A[q, 2]
+                    A[q, 0] = 0.0
+                    A[q, 1] = 0.0
+                    A[q, 2] = 0.0
+            else:
+                for q_ in range(hi, n):
+                    q = uint64(q_)
+                    H[q, 0] = H[q, 0] + A[q, 0]
+                    H[q, 1] = H[q, 1] + A[q, 1]
+                    H[q, 2] = H[q, 2] + A[q, 2]
+                    A[q, 0] = 0.0
+                    A[q, 1] = 0.0
+                    A[q, 2] = 0.0
     stats[FORCE_MAX_OVERLAP] = max_ratio
     stats[FORCE_BASE_FORCE] = base_force
     stats[FORCE_CONTACTS] = n_contacts
