@@ -363,7 +363,7 @@ def test_a_worker_killed_mid_member_costs_a_retry_not_the_study(tmp_path):
     the FMUs were scattered data held by that worker alone, and every member was cancelled.)"""
     import psutil
 
-    text = SCENE.replace("duration_s = 0.05", "duration_s = 2.0")  # a member outlasts the kill
+    text = SCENE.replace("duration_s = 0.05", "duration_s = 4.0")  # a member outlasts the kill
     text += '\n[study]\ngrid = { "bedrock.amplitude" = [1.5e-4, 2.5e-4] }\n'
     scene = tmp_path / "tiny.toml"
     scene.write_text(text)
@@ -387,12 +387,19 @@ def test_a_worker_killed_mid_member_costs_a_retry_not_the_study(tmp_path):
         time.sleep(0.2)
     assert victim is not None, "no worker process appeared"
     time.sleep(3.0)  # let it take a member
+    t_kill = time.time()
     victim.kill()
     out, err = driver.communicate(timeout=600)
     assert driver.returncode == 0, err
     recs = [json.loads(f.read_text()) for f in (tmp_path / "out" / "tiny-study" / "members").glob("*.json")]
     assert len(recs) == 2 and all(r["status"] == "ok" for r in recs)
-    assert victim.pid not in {r["worker_pid"] for r in recs}
+    # The killed worker may have finished a member before it was killed (kernels get faster:
+    # a 2 s member once outlasted the 3 s wait and later did not), never one after; the member
+    # it was running ran again on the new worker.
+    by_victim = [r for r in recs if r["worker_pid"] == victim.pid]
+    assert all(r["timing_unix_s"]["ended"] < t_kill for r in by_victim)
+    retried = [r for r in recs if r["worker_pid"] != victim.pid]
+    assert retried and all(r["timing_unix_s"]["started"] > t_kill for r in retried)
 
 
 def test_a_study_with_probes_reports_the_depth_profile_over_seeds(tmp_path):
