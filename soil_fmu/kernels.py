@@ -167,7 +167,7 @@ def pair_coefficients(nb_start, nb_j, mass, mat, tables, coef):
 
     Computed once per list rebuild: the dashpot's square root and division, and the pair's
     materials and table look-ups, come off every contact evaluation (the pass reads one row
-    per pair; 1.1x on the whole step, bench_kernel_ab)."""
+    per pair; with the energy out of the pass 1.06-1.13x on the whole step)."""
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
     n = mass.shape[0]
     for i in range(n):
@@ -198,7 +198,7 @@ def wall_damping(mass, mat, kn_t, beta_t, cn_wall):
 FORCE_MAX_OVERLAP = 0  # largest overlap / radius [-]
 FORCE_BASE_FORCE = 1  # total normal force of the grains on the base [N]
 FORCE_CONTACTS = 2  # contacts (pairs in touch and grains on the base)
-FORCE_SPRINGS = 3  # energy in the contact springs [J]
+FORCE_SPRINGS = 3  # energy in the contact springs [J] (compute_forces*; run_steps: STAT_SPRINGS)
 N_FORCE_STATS = 4
 
 CONTACT_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "contract", "reassoc"}
@@ -311,10 +311,10 @@ def _grain_contacts(
     """The listed pairs and the base contact of grains lo..hi-1, added into the accumulator rows
     A (n, ACC_COLUMNS); returns (largest overlap / radius, normal force on the base [N],
     contacts). The springs' energy is not summed here: it is wanted once per kernel call, not
-    once per step (:func:`spring_energy`; 1.1x on the whole step). Grain i's own terms are
-    summed in registers and added to its row once: the rows of j > i are written as each pair
-    comes. The one-thread and the threaded passes both run this, so a chunk sums the same terms
-    in the same order either way."""
+    once per step (:func:`spring_energy`; with the pair rows 1.06-1.13x on the whole step).
+    Grain i's own terms are summed in registers and added to its row once: the rows of j > i are
+    written as each pair comes. The one-thread and the threaded passes both run this, so a chunk
+    sums the same terms in the same order either way."""
     wall = kn_t.shape[0] - 1
     inv_w = 1.0 / width
     half_w = 0.5 * width
@@ -323,7 +323,7 @@ def _grain_contacts(
     n_contacts = 0
     for i_ in range(lo, hi):
         # Unsigned indices: numba wraps a signed index that might be negative (a compare and a
-        # select on every array access); an unsigned one it uses as it is. 1.2x on this pass.
+        # select on every array access); an unsigned one it uses as it is. 1.5x on this pass.
         i = uint64(i_)
         xi, yi = S[i, 0], S[i, 1]
         vxi, vyi = S[i, 2], S[i, 3]
@@ -704,11 +704,10 @@ def _undo_drift(S, A, dt, half, tangential):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _rebuild(grains, packed, tables, lists, width, skin, capacity):
-    """Build the other list buffer, carry the contact history over, fill the pair coefficients and make it
-    live; returns the pair count, or -(pairs needed) if the buffers are too small."""
+    """Build the other list buffer, carry the contact history over, fill its pair coefficients
+    and make it live; returns the pair count, or -(pairs needed) if the buffers are too small."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     unpack_grains(packed, grains)  # the list is built from the arrays (a rebuild is rare)
-    kn_t, ks_t, beta_t, mu_t, mur_t = tables
     bufs_start, bufs_j, bufs_hist, bufs_coef, current, ref_pos = lists
     cur = current[0]
     other = 1 - cur
@@ -882,8 +881,8 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     stats[STAT_BASE_WORK] = base_work
     stats[STAT_KINETIC] = ke
     stats[STAT_GRAVITY] = pe
-    cur = current_list(lists)
-    stats[STAT_SPRINGS] = spring_energy(S, mat, tables, cur, wall[0], width, base[0], tangential, rolling)
+    live = current_list(lists)
+    stats[STAT_SPRINGS] = spring_energy(S, mat, tables, live, wall[0], width, base[0], tangential, rolling)
 
 
 # --- relaxation (settling) -------------------------------------------------------------------

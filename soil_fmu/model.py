@@ -232,7 +232,7 @@ class SoilModel:
         s.nb_j[0][: nbj.size] = nbj
         s.nb_hist[0][: hist.shape[0]] = hist
         s.ref_pos[:] = s.pos
-        s.refresh_damping()
+        s.refresh_coefficients()
         s.base[:] = 0.0
         if self._motion != K.MOTION_CONSTANT_ACCELERATION:
             s.base[:] = K.base_motion(self._motion, self._amp, self._omega_f, self._t_ramp, 0.0, s.base)

@@ -177,7 +177,7 @@ class GrainSystem:
         """Install new pair tables (kn, ks, beta, mu, mu_roll) and refresh the pairs' coefficients."""
         self.kn, self.ks, self.beta, self.mu, self.mur = (np.ascontiguousarray(t) for t in tables)
         if hasattr(self, "nb_coef"):
-            self.refresh_damping()
+            self.refresh_coefficients()
 
     @property
     def n(self) -> int:
@@ -197,7 +197,7 @@ class GrainSystem:
         c = int(self.current[0])
         return self.nb_start[c], self.nb_j[c], self.nb_hist[c]
 
-    def refresh_damping(self) -> None:
+    def refresh_coefficients(self) -> None:
         """Recompute the live list's pair coefficients and the per-grain dashpots on the base."""
         c = int(self.current[0])
         K.pair_coefficients(self.nb_start[c], self.nb_j[c], self.mass, self.mat, self.tables(),
@@ -227,7 +227,7 @@ class GrainSystem:
             self.n, old[0], old[1], old[2], self.nb_start[cur], self.nb_j[cur], self.nb_hist[cur]
         )
         self.ref_pos[:] = self.pos
-        self.refresh_damping()
+        self.refresh_coefficients()
         self._energy = None
 
     def compute_forces(self, dt: float) -> np.ndarray:
