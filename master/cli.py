@@ -278,12 +278,14 @@ def cmd_reproduce(args) -> int:
                 "reproduce: --ramp-cycles is for the single run; --seeds runs the paper's start"
             )
         out = reproduce_seeds(Path(args.out), args.seeds, quick=args.quick, duration_s=args.duration,
-                              progress=not args.quiet, steady_from_s=args.steady_from, **where)  # fmt: skip
+                              progress=not args.quiet, steady_from_s=args.steady_from,
+                              n_grains=args.grains, **where)  # fmt: skip
         print(seeds_table(out))
         print(f"wrote {args.out}/reproduce-seeds.md and reproduce-seeds.json")
         return 0
     rows = reproduce(Path(args.out), quick=args.quick, progress=not args.quiet, duration_s=args.duration,
-                     ramp_cycles=args.ramp_cycles, steady_from_s=args.steady_from)  # fmt: skip
+                     ramp_cycles=args.ramp_cycles, steady_from_s=args.steady_from,
+                     n_grains=args.grains)  # fmt: skip
     print(table(rows))
     print(f"wrote {args.out}/reproduce.md, reproduce.json and PNG plots")
     return 0
@@ -697,6 +699,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--steady-from", type=nonnegative, help="start of the steady window [s] (default: half the run)"
     )
     _add_seed_arguments(p, "mean +- 95 %% CI over this many packing samples per preset, on Dask")
+    p.add_argument(
+        "--grains",
+        type=count(2, 10_000_000),
+        help="the same column of the same sand in this many grains (k x r / r_ref; default: the "
+        "paper's 4000, quick 400): do the trends keep their sign at a finer level?",
+    )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_reproduce)
 

@@ -23,6 +23,7 @@ from master.cosim.scene import Plan, frame_outputs
 from master.output.plots import plot_reproduce
 from sandframe_common.errors import ConfigError, SimulationError
 from sandframe_common.motion import DEFAULT_FREQUENCY_HZ
+from soil_fmu.config import grain_mean_radius_m
 
 from .executor import Progress, build_fmus_bytes, execute
 
@@ -37,11 +38,21 @@ PRESETS = ("dense", "medium", "loose")
 TOP = top_node(frame_outputs())  # the frame FMU's top output node
 
 
-def paper_soil(quick: bool) -> dict:
-    """The soil of the paper's examples (or the quick 400-grain deposit)."""
-    if quick:
-        return {"width_m": 0.3, "n_layers": 4, "n_grains": 400, "deposit_height_m": 0.4}
-    return {"width_m": 1.0, "n_layers": 4, "n_grains": 4000, "deposit_height_m": 1.9}
+def paper_soil(quick: bool, n_grains: int | None = None) -> dict:
+    """The soil of the paper's examples (or the quick 400-grain deposit); with ``n_grains``, the
+    same column of the same sand in that many grains: k_n, k_s scaled by r / r_ref, r_ref the
+    mean radius of the paper's grain count (soil.stiffness_reference_radius_m), so a finer level
+    resolves the paper's continuum instead of making a stiffer one (README "Is the paper's 4000
+    enough?")."""
+    soil = (
+        {"width_m": 0.3, "n_layers": 4, "n_grains": 400, "deposit_height_m": 0.4}
+        if quick
+        else {"width_m": 1.0, "n_layers": 4, "n_grains": 4000, "deposit_height_m": 1.9}
+    )
+    if n_grains is None or int(n_grains) == soil["n_grains"]:
+        return soil
+    r_ref = grain_mean_radius_m(soil["n_grains"], soil["deposit_height_m"], soil["width_m"])
+    return {**soil, "n_grains": int(n_grains), "stiffness_reference_radius_m": r_ref}
 
 
 def structures() -> dict[str, dict]:
@@ -110,7 +121,7 @@ def pct(a, b):
 
 
 def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duration_s: float | None = None,
-              ramp_cycles: int = 0, steady_from_s: float | None = None):  # fmt: skip
+              ramp_cycles: int = 0, steady_from_s: float | None = None, n_grains: int | None = None):  # fmt: skip
     """Run the paper's examples once each and write the trend table against MODEL.md."""
     out_dir = Path(out_dir)
     duration = duration_s or (0.5 if quick else 3.0)
@@ -122,7 +133,7 @@ def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duratio
     frames = {k: v for k, v in structures().items() if k.startswith("frame")}
     runs = {"bedrock": run_cosim(plan("bedrock", None, duration, frames, ramp_cycles), progress)}
     for preset in PRESETS:
-        soil = {**paper_soil(quick), "preset": preset}
+        soil = {**paper_soil(quick, n_grains), "preset": preset}
         runs[preset] = run_cosim(plan(preset, soil, duration, structures(), ramp_cycles), progress)
     for name, r in runs.items():
         if not r.complete:
@@ -229,7 +240,8 @@ def _member_runs(results: dict, key: str):
 
 
 def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: float | None = None,
-                    progress: bool = True, steady_from_s: float | None = None, **where) -> dict:  # fmt: skip
+                    progress: bool = True, steady_from_s: float | None = None, n_grains: int | None = None,
+                    **where) -> dict:  # fmt: skip
     """The trend table as mean +- 95 % CI over ``seeds`` packing samples per preset.
 
     Each (preset, seed) is one soil run driving every structure; the structure-only bedrock run
@@ -249,7 +261,7 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
     jobs = {"bedrock": {"name": "bedrock", "data": bedrock, "variants": frames, "base_dir": None}}
     for preset in PRESETS:
         for seed in range(1, seeds + 1):
-            soil = {**paper_soil(quick), "preset": preset, "seed": seed}
+            soil = {**paper_soil(quick, n_grains), "preset": preset, "seed": seed}
             jobs[f"{preset}-seed{seed}"] = {"name": preset, "data": {**base, "soil": soil},
                                             "variants": structures(), "base_dir": None}  # fmt: skip
     results = {}
@@ -278,7 +290,7 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
         "seeds": seeds,
         "quick": quick,
         "duration_s": duration,
-        "deposit": paper_soil(quick),
+        "deposit": paper_soil(quick, n_grains),
         "confidence": "95 % CI of the mean over seeds, Student t (master/stats.py)",
         "steady_from_s": steady_from,
         "rows": rows,
@@ -369,6 +381,13 @@ def seeds_table(out: dict) -> str:
             else "no (CI contains {:g})".format(r["reference"])
         )
         lines.append(f"| {r['trend']} | {r['paper']} | {ours} | {verdict} |")
+    d = out.get("deposit") or {}
+    if d.get("stiffness_reference_radius_m"):
+        lines.append("")
+        lines.append(
+            f"Deposit: {d['n_grains']} grains of the paper's sand (k_n, k_s x r / "
+            f"{d['stiffness_reference_radius_m'] * 1e3:.3f} mm, the paper's grain count's mean radius)."
+        )
     if out.get("preset_density"):
         lines.append("")
         lines.append(f"The presets' measured bulk state (mean +- 95 % CI over {n} seeds): "

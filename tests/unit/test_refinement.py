@@ -97,3 +97,23 @@ def test_the_accuracy_ladder_refines_the_grains_of_the_scenes_own_sand():
     assert k[0] == pytest.approx(2 * K_N, rel=1e-12)  # twice the radius, twice the stiffness
     disk = plan.with_changes(soil={**plan.soil, "mass_model": "disk"})
     assert soil(**variant(disk, "n_grains", 100).soil).deposit.layers[0].k_n == K_N
+
+
+@pytest.mark.parametrize("quick", [True, False])
+def test_reproduce_at_a_finer_grain_count_keeps_the_papers_sand(quick):
+    """`sandframe reproduce --grains N`: the paper's column in N grains of the paper's sand -
+    each preset's k_n at four times the grains is half the paper's grain count's, the column's
+    size unchanged; without --grains (or at the paper's count) the soil is the paper's as given."""
+    from master.studies.reproduce import paper_soil
+
+    base = paper_soil(quick)
+    assert "stiffness_reference_radius_m" not in base and paper_soil(quick, base["n_grains"]) == base
+    fine = paper_soil(quick, 4 * base["n_grains"])
+    assert {k: fine[k] for k in base if k != "n_grains"} == {k: v for k, v in base.items() if k != "n_grains"}
+    for preset in ("dense", "loose"):
+        coarse = SoilConfig.from_parameters({**base, "preset": preset}).deposit
+        refined = SoilConfig.from_parameters({**fine, "preset": preset}).deposit
+        assert refined.n_grains == 4 * coarse.n_grains
+        for c, f in zip(coarse.layers, refined.layers, strict=True):
+            assert f.k_n == pytest.approx(0.5 * c.k_n, rel=1e-12)
+            assert f.k_s == pytest.approx(0.5 * c.k_s, rel=1e-12)
