@@ -121,7 +121,8 @@ def pct(a, b):
 
 
 def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duration_s: float | None = None,
-              ramp_cycles: int = 0, steady_from_s: float | None = None, n_grains: int | None = None):  # fmt: skip
+              ramp_cycles: int = 0, steady_from_s: float | None = None,
+              n_grains: int | None = None):  # fmt: skip
     """Run the paper's examples once each and write the trend table against MODEL.md."""
     out_dir = Path(out_dir)
     duration = duration_s or (0.5 if quick else 3.0)
