@@ -199,7 +199,8 @@ FORCE_MAX_OVERLAP = 0  # largest overlap / radius [-]
 FORCE_BASE_FORCE = 1  # total normal force of the grains on the base [N]
 FORCE_CONTACTS = 2  # contacts (pairs in touch and grains on the base)
 FORCE_SPRINGS = 3  # energy in the contact springs [J] (compute_forces*; run_steps: STAT_SPRINGS)
-N_FORCE_STATS = 4
+FORCE_DISP2 = 4  # largest squared drift since the list build, where the pass drifted (_force_pass)
+N_FORCE_STATS = 5
 
 CONTACT_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "contract", "reassoc"}
 
@@ -306,21 +307,29 @@ def load_forces(force, torque, A):
 @njit(cache=True, inline="always", error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _grain_contacts(
     lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
-    wall_hist, wall_cn, dt, tangential, rolling,
+    wall_hist, wall_cn, dt, tangential, rolling, finish, kick, damping, ref_pos,
 ):  # fmt: skip
     """The listed pairs and the base contact of grains lo..hi-1, added into the accumulator rows
     A (n, ACC_COLUMNS); returns (largest overlap / radius, normal force on the base [N],
-    contacts). The springs' energy is not summed here: it is wanted once per kernel call, not
-    once per step (:func:`spring_energy`; with the pair rows 1.06-1.13x on the whole step).
-    Grain i's own terms are summed in registers and added to its row once: the rows of j > i are
-    written as each pair comes. The one-thread and the threaded passes both run this, so a chunk
-    sums the same terms in the same order either way."""
+    contacts, largest squared drift of the rows finished). The springs' energy is not summed
+    here: it is wanted once per kernel call, not once per step (:func:`spring_energy`; with the
+    pair rows 1.06-1.13x on the whole step). Grain i's own terms are summed in registers and
+    added to its row once: the rows of j > i are written as each pair comes. The one-thread and
+    the threaded passes both run this, so a chunk sums the same terms in the same order either
+    way.
+
+    ``finish``: no one adds into these rows after this pass (the first chunk, or the one-chunk
+    pass), so grain i's row is final once its own terms are in - the list is a half list (j >
+    i): the grains after it add only into rows after theirs, and read only those - and it is
+    finished at once, while it is in cache (:func:`_finish_row`: damped, and with ``kick`` > 0
+    kicked and drifted into the next step). That saves a sweep over the grains a step."""
     wall = kn_t.shape[0] - 1
     inv_w = 1.0 / width
     half_w = 0.5 * width
     max_ratio = 0.0
     base_force = 0.0
     n_contacts = 0
+    disp2 = 0.0
     for i_ in range(lo, hi):
         # Unsigned indices: numba wraps a signed index that might be negative (a compare and a
         # select on every array access); an unsigned one it uses as it is. 1.5x on this pass.
@@ -418,13 +427,82 @@ def _grain_contacts(
         A[i, 0] += fxi
         A[i, 1] += fyi
         A[i, 2] += tqi
-    return max_ratio, base_force, n_contacts
+        if finish:
+            row = _finish_row(A[i, 0], A[i, 1], A[i, 2], xi, yi, vxi, vyi, wi, S[i, 6], S[i, 7],
+                              ref_pos[i, 0], ref_pos[i, 1], kick, dt, damping, tangential)  # fmt: skip
+            disp2 = max(disp2, _store_row(S, A, i, row))
+    return max_ratio, base_force, n_contacts, disp2
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)  # explicit: else inherited from the pass
+def _finish_row(fx, fy, tq, x, y, vx, vy, w, inv_m, inertia, ref_x, ref_y, kick, dt, damping, tangential):
+    """A grain's force (fx, fy, tq) is final: damp it (Cundall's non-viscous damping, F -=
+    damping |F| sign(v) per component: settling only) and with ``kick`` > 0 kick and drift the
+    grain (v += kick F/m, x += dt v); returns (fx, fy, tq, x, y, vx, vy, w, squared drift since
+    the list build at ref). Scalars only (an array argument costs a reference count per call)
+    and not fastmath: plain IEEE operations, the same bits from the fastmath pass, from
+    :func:`_finish_rows` and as the separate sweeps (_kick_drift) gave them."""
+    if damping > 0.0:
+        if vx != 0.0:
+            fx -= damping * abs(fx) * math.copysign(1.0, vx)
+        if vy != 0.0:
+            fy -= damping * abs(fy) * math.copysign(1.0, vy)
+        if w != 0.0:
+            tq -= damping * abs(tq) * math.copysign(1.0, w)
+    if kick > 0.0:
+        vx = vx + kick * fx * inv_m
+        vy = vy + kick * fy * inv_m
+        x = x + dt * vx
+        y = y + dt * vy
+        if tangential:
+            w = w + kick * tq / inertia
+        ddx = x - ref_x
+        ddy = y - ref_y
+        return fx, fy, tq, x, y, vx, vy, w, ddx * ddx + ddy * ddy
+    return fx, fy, tq, x, y, vx, vy, w, 0.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _store_row(S, A, i, row):
+    """Write a :func:`_finish_row` result into row i of the packed rows S and the forces A."""
+    fx, fy, tq, x, y, vx, vy, w, d2 = row
+    A[i, 0] = fx
+    A[i, 1] = fy
+    A[i, 2] = tq
+    S[i, 0] = x
+    S[i, 1] = y
+    S[i, 2] = vx
+    S[i, 3] = vy
+    S[i, 4] = w
+    return d2
+
+
+@njit(cache=True, error_model="numpy", fastmath=False)  # explicit: not inherited from the pass
+def _finish_rows(lo, hi, acc, c, S, kick, dt, damping, tangential, ref_pos):
+    """Rows lo..hi-1 of chunk c >= 1, once every chunk is in: each row the sum of chunks 0..c
+    (((0 + 1) + ...) + c: the chunks after c add nothing to them, the list being a half list),
+    then :func:`_finish_row`; returns the largest squared drift."""
+    A0 = acc[0]
+    disp2 = 0.0
+    for i_ in range(lo, hi):
+        i = uint64(i_)
+        sx = A0[i, 0]
+        sy = A0[i, 1]
+        sq = A0[i, 2]
+        for q in range(1, c + 1):
+            sx += acc[q, i, 0]
+            sy += acc[q, i, 1]
+            sq += acc[q, i, 2]
+        row = _finish_row(sx, sy, sq, S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 6], S[i, 7],
+                          ref_pos[i, 0], ref_pos[i, 1], kick, dt, damping, tangential)  # fmt: skip
+        disp2 = max(disp2, _store_row(S, A0, i, row))
+    return disp2
 
 
 @njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _chunk_contacts(
     lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
-    wall_hist, wall_cn, dt, tangential, rolling,
+    wall_hist, wall_cn, dt, tangential, rolling, finish, kick, damping, ref_pos,
 ):  # fmt: skip
     """:func:`_grain_contacts` compiled for the scene's case (constant flags): a frictionless
     scene does no tangential or rolling work at all, a scene without rolling no rolling work.
@@ -432,12 +510,15 @@ def _chunk_contacts(
     whose lowering does not keep an inlined loop's private sums (the torques came out wrong)."""
     if rolling:
         return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
-                               nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, True)  # fmt: skip
+                               nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, True, finish, kick,
+                               damping, ref_pos)  # fmt: skip
     if tangential:
         return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
-                               nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, False)  # fmt: skip
+                               nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, False, finish, kick,
+                               damping, ref_pos)  # fmt: skip
     return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
-                           nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, False, False)  # fmt: skip
+                           nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, False, False, finish, kick,
+                           damping, ref_pos)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
@@ -493,12 +574,12 @@ def compute_forces(
     n_chunks : 1 sums every term onto gravity as it comes; k > 1 sums the grains in k chunks,
         each chunk's terms from zero, then onto gravity chunk after chunk: the sums of
         :func:`compute_forces_parallel` with k chunks, bit for bit, on one thread.
-    packed (n, PACK_COLUMNS), acc (>= min(n_chunks, 2), n, ACC_COLUMNS): work rows, filled here.
+    packed (n, PACK_COLUMNS), acc (>= n_chunks, n, ACC_COLUMNS): work rows, filled here.
     """
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     pack_grains(grains, packed)
     _serial_forces(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
-                   rolling, stats, n_chunks, acc)  # fmt: skip
+                   rolling, stats, n_chunks, acc, 0.0, 0.0, packed)  # fmt: skip
     stats[FORCE_SPRINGS] = spring_energy(packed, mat, tables, pairs, wall[0], width, base_y, tangential,
                                          rolling)  # fmt: skip
     unpack_forces(acc[0], force, torque)
@@ -507,10 +588,14 @@ def compute_forces(
 @njit(cache=True, error_model="numpy")
 def _serial_forces(
     S, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats,
-    n_chunks, acc,
+    n_chunks, acc, kick, damping, ref_pos,
 ):  # fmt: skip
     """The one-thread force pass from packed rows already filled (:func:`compute_forces`); the
-    forces are left in the accumulator rows acc[0] (fx, fy, torque)."""
+    forces are left in the accumulator rows acc[0] (fx, fy, torque), each row finished as soon
+    as it is final (:func:`_finish_row`: damped by ``damping``, kicked and drifted by ``kick``
+    > 0; the largest squared drift in stats[FORCE_DISP2]). With k chunks, chunk c adds into
+    acc[c] and its rows are finished after it with the chunks before (:func:`_finish_rows`):
+    the sums the threads make (:func:`_parallel_forces`), bit for bit."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
     nb_start, nb_j, nb_hist, nb_coef = pairs
@@ -524,49 +609,30 @@ def _serial_forces(
     max_ratio = 0.0
     base_force = 0.0
     n_contacts = 0
+    disp2 = 0.0
     for c in range(n_chunks):
         lo = c * n // n_chunks
         hi = (c + 1) * n // n_chunks
-        r, b, k = _chunk_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
-                                  nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential,
-                                  rolling)  # fmt: skip
+        B = acc[c]
+        if c > 0:  # the rows chunk c adds into (from its first grain on), from zero
+            for q_ in range(lo, n):
+                q = uint64(q_)
+                B[q, 0] = 0.0
+                B[q, 1] = 0.0
+                B[q, 2] = 0.0
+        r, b, k, d = _chunk_contacts(lo, hi, S, B, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
+                                     nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential,
+                                     rolling, c == 0, kick, damping, ref_pos)  # fmt: skip
+        if c > 0:
+            d = _finish_rows(lo, hi, acc, c, S, kick, dt, damping, tangential, ref_pos)
         max_ratio = max(max_ratio, r)
         base_force += b
         n_contacts += k
-        if n_chunks > 1:
-            # Sum as compute_forces_parallel reduces its buffers, ((chunk 0 + chunk 1) + ...), each
-            # chunk's terms from zero: the rows this chunk starts are final now; the rows of the
-            # chunks after it keep the sum so far in the hold and start again from zero.
-            # (Written out per component, the test on c outside the loops, unsigned rows: as a
-            # loop over m with the test inside, this cost 8 % of a one-thread step.)
-            H = acc[1]
-            if c > 0:
-                for q_ in range(lo, hi):
-                    q = uint64(q_)
-                    A[q, 0] = H[q, 0] + A[q, 0]
-                    A[q, 1] = H[q, 1] + A[q, 1]
-                    A[q, 2] = H[q, 2] + A[q, 2]
-            if c == 0:
-                for q_ in range(hi, n):
-                    q = uint64(q_)
-                    H[q, 0] = A[q, 0]
-                    H[q, 1] = A[q, 1]
-                    H[q, 2] = A[q, 2]
-                    A[q, 0] = 0.0
-                    A[q, 1] = 0.0
-                    A[q, 2] = 0.0
-            else:
-                for q_ in range(hi, n):
-                    q = uint64(q_)
-                    H[q, 0] = H[q, 0] + A[q, 0]
-                    H[q, 1] = H[q, 1] + A[q, 1]
-                    H[q, 2] = H[q, 2] + A[q, 2]
-                    A[q, 0] = 0.0
-                    A[q, 1] = 0.0
-                    A[q, 2] = 0.0
+        disp2 = max(disp2, d)
     stats[FORCE_MAX_OVERLAP] = max_ratio
     stats[FORCE_BASE_FORCE] = base_force
     stats[FORCE_CONTACTS] = n_contacts
+    stats[FORCE_DISP2] = disp2
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -584,7 +650,7 @@ def compute_forces_parallel(
     acc, packed, cstats = buffers
     pack_grains(grains, packed)
     _parallel_call(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
-                   rolling, stats, acc, cstats)  # fmt: skip
+                   rolling, stats, acc, cstats, 0.0, 0.0, packed)  # fmt: skip
     stats[FORCE_SPRINGS] = spring_energy(packed, mat, tables, pairs, wall[0], width, base_y, tangential,
                                          rolling)  # fmt: skip
     unpack_forces(acc[0], force, torque)
@@ -593,7 +659,7 @@ def compute_forces_parallel(
 @njit(cache=True, inline="always", error_model="numpy")
 def _parallel_call(
     S, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats, acc,
-    cstats,
+    cstats, kick, damping, ref_pos,
 ):  # fmt: skip
     """:func:`_parallel_forces` with the bundles unpacked."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
@@ -601,51 +667,65 @@ def _parallel_call(
     nb_start, nb_j, nb_hist, nb_coef = pairs
     wall_hist, wall_cn = wall
     _parallel_forces(S, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v, nb_start, nb_j,
-                     nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential, rolling, stats, acc,
-                     cstats)  # fmt: skip
+                     nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential, rolling, stats, acc, cstats, kick,
+                     damping, ref_pos)  # fmt: skip
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def _parallel_forces(
     S, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
-    wall_hist, wall_cn, dt, tangential, rolling, stats, acc, cstats,
+    wall_hist, wall_cn, dt, tangential, rolling, stats, acc, cstats, kick, damping, ref_pos,
 ):  # fmt: skip
-    """The threaded force pass from packed rows already filled, one chunk per thread, the forces
-    left in acc[0] as :func:`_serial_forces` leaves them. Flat
-    arrays, not the bundles: arrays unpacked from a tuple inside a parallel function lost the
-    writes of its parallel loops (the torques came back zero; numba 0.6x)."""
+    """The threaded force pass from packed rows already filled, one chunk per thread, each row
+    finished as :func:`_serial_forces` finishes it, in two parallel regions: the chunks'
+    contacts, the first chunk finishing its rows as it goes (no other chunk adds into them),
+    then the other chunks' rows summed and finished, split between the threads. Flat arrays,
+    not the bundles: arrays unpacked from a tuple inside a parallel function lost the writes of
+    its parallel loops (the torques came back zero; numba 0.6x)."""
     n = S.shape[0]
     n_chunks = acc.shape[0]
     for c in prange(n_chunks):
         A = acc[c]
-        for i in range(n):  # chunk 0 starts from gravity, as the one-thread pass does
-            A[i, 0] = 0.0
-            A[i, 1] = -mass[i] * gravity if c == 0 else 0.0
-            A[i, 2] = 0.0
-        r, b, k = _chunk_contacts(c * n // n_chunks, (c + 1) * n // n_chunks, S, A, mat, kn_t, ks_t, mu_t,
-                                  mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef, wall_hist,
-                                  wall_cn, dt, tangential, rolling)  # fmt: skip
+        lo = c * n // n_chunks
+        if c == 0:  # chunk 0 starts from gravity, as the one-thread pass does
+            for i in range(n):
+                A[i, 0] = 0.0
+                A[i, 1] = -mass[i] * gravity
+                A[i, 2] = 0.0
+        else:  # the rows chunk c adds into (from its first grain on), from zero
+            for i in range(lo, n):
+                A[i, 0] = 0.0
+                A[i, 1] = 0.0
+                A[i, 2] = 0.0
+        r, b, k, d = _chunk_contacts(lo, (c + 1) * n // n_chunks, S, A, mat, kn_t, ks_t, mu_t, mur_t, width,
+                                     base_y, base_v, nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt,
+                                     tangential, rolling, c == 0, kick, damping, ref_pos)  # fmt: skip
         cstats[c, FORCE_MAX_OVERLAP] = r
         cstats[c, FORCE_BASE_FORCE] = b
         cstats[c, FORCE_CONTACTS] = k
-    for i in prange(n):
-        sx = acc[0, i, 0]
-        sy = acc[0, i, 1]
-        sq = acc[0, i, 2]
-        for q in range(1, n_chunks):
-            sx += acc[q, i, 0]
-            sy += acc[q, i, 1]
-            sq += acc[q, i, 2]
-        acc[0, i, 0] = sx
-        acc[0, i, 1] = sy
-        acc[0, i, 2] = sq
+        cstats[c, FORCE_DISP2] = d
+    # The rows of chunks 1.. (each on its own: any split gives the same bits), in one slice per
+    # thread; slice t's drift joins chunk t's row of cstats (its own: no two threads write one).
+    lo1 = n // n_chunks
+    for t in prange(n_chunks):
+        first = lo1 + t * (n - lo1) // n_chunks
+        last = lo1 + (t + 1) * (n - lo1) // n_chunks
+        d = 0.0
+        for c in range(1, n_chunks):
+            lo = max(first, c * n // n_chunks)
+            hi = min(last, (c + 1) * n // n_chunks)
+            if lo < hi:
+                d = max(d, _finish_rows(lo, hi, acc, c, S, kick, dt, damping, tangential, ref_pos))
+        cstats[t, FORCE_DISP2] = max(cstats[t, FORCE_DISP2], d)
     stats[FORCE_MAX_OVERLAP] = 0.0
     stats[FORCE_BASE_FORCE] = 0.0
     stats[FORCE_CONTACTS] = 0.0
+    stats[FORCE_DISP2] = 0.0
     for c in range(n_chunks):
         stats[FORCE_MAX_OVERLAP] = max(stats[FORCE_MAX_OVERLAP], cstats[c, FORCE_MAX_OVERLAP])
         stats[FORCE_BASE_FORCE] += cstats[c, FORCE_BASE_FORCE]
         stats[FORCE_CONTACTS] += cstats[c, FORCE_CONTACTS]
+        stats[FORCE_DISP2] = max(stats[FORCE_DISP2], cstats[c, FORCE_DISP2])
 
 
 # --- time stepping --------------------------------------------------------------------------
@@ -691,8 +771,9 @@ def _kick_drift(S, A, kick, dt, tangential, ref_pos):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _undo_drift(S, A, dt, half, tangential):
-    """Take back this step's drift and half a kick: velocities synchronised again, whichever
-    kick the step began with (the caller then grows the list buffers and resumes)."""
+    """Take back this step's drift and a kick of ``half``: half a kick, velocities synchronised
+    again whichever kick the step began with (the caller then grows the list buffers and
+    resumes); the whole kick, the step as it began (a step that stops the run)."""
     for i in range(S.shape[0]):
         S[i, 0] -= dt * S[i, 2]
         S[i, 1] -= dt * S[i, 3]
@@ -751,29 +832,21 @@ def current_list(lists):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _force_pass(
-    grains, tables, lists, wall, gravity, width, base_y, base_v, dt, tangential, rolling, scratch
-):
+    grains, tables, lists, wall, gravity, width, base_y, base_v, dt, tangential, rolling, scratch, kick,
+    local_damping,
+):  # fmt: skip
     """Forces at the new positions (the packed rows are current), serial or threaded (by the
-    scratch buffers' chunk count)."""
+    scratch buffers' chunk count), each grain's locally damped when ``local_damping`` > 0 and,
+    with ``kick`` > 0, the next step's kick and drift made as its row is final (the largest
+    squared drift since the list build in fstats[FORCE_DISP2])."""
     acc, packed, cstats, fstats, threaded = scratch
     pairs = current_list(lists)
     if acc.shape[0] > 1 and threaded[0] != 0:
         _parallel_call(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
-                       rolling, fstats, acc, cstats)  # fmt: skip
+                       rolling, fstats, acc, cstats, kick, local_damping, lists[5])  # fmt: skip
     else:  # one chunk, or the same chunks on this thread: the same bits as the threads give
         _serial_forces(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
-                       rolling, fstats, acc.shape[0], acc)  # fmt: skip
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _damp_locally(S, A, alpha):
-    """Cundall's non-viscous damping, F -= alpha |F| sign(v) per component (settling only)."""
-    for i in range(S.shape[0]):
-        for c in range(2):
-            if S[i, 2 + c] != 0.0:
-                A[i, c] -= alpha * abs(A[i, c]) * math.copysign(1.0, S[i, 2 + c])
-        if S[i, 4] != 0.0:
-            A[i, 2] -= alpha * abs(A[i, 2]) * math.copysign(1.0, S[i, 4])
+                       rolling, fstats, acc.shape[0], acc, kick, local_damping, lists[5])  # fmt: skip
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -817,8 +890,11 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
         pass), its statistics (N_FORCE_STATS,) and (1,) whether threads run the chunks
 
     Kick and drift: the closing half kick of a step and the next one's opening half kick are
-    one kick of dt (the forces did not change between them), so the grains are swept once per
-    step; the call starts and ends with half kicks (synchronised velocities). Allocates nothing.
+    one kick of dt (the forces did not change between them), made with the next drift by the
+    force pass as each grain's force is final (:func:`_grain_contacts`' ``finish``), so no sweep
+    of its own; the call starts and ends with half kicks (synchronised velocities). A step that
+    stops the run (an overlap, a non-finite force) has its next kick and drift taken back.
+    Allocates nothing.
     """
     gravity, width, skin, capacity, tangential, rolling, local_damping, max_overlap_ratio = params
     fstats = scratch[3]
@@ -838,7 +914,10 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     out_status[STATUS_CODE] = STATUS_OK
     for step in range(n_steps):
         t = t0 + step * dt
-        disp2 = _kick_drift(S, A, half if step == 0 else dt, dt, tangential, lists[5])
+        if step == 0:
+            disp2 = _kick_drift(S, A, half, dt, tangential, lists[5])
+        else:  # the force pass of the step before made this step's kick and drift, row by row
+            disp2 = fstats[FORCE_DISP2]
         if disp2 > 0.25 * skin * skin:
             cnt = _rebuild(grains, S, tables, lists, width, skin, capacity)
             if cnt < 0:
@@ -855,11 +934,9 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
                 return
             rebuilds += 1
         base_y, v_half = _advance_base(motion, base, t, dt)
-        _force_pass(
-            grains, tables, lists, wall, gravity, width, base_y, v_half, dt, tangential, rolling, scratch
-        )
-        if local_damping > 0.0:
-            _damp_locally(S, A, local_damping)
+        kick = dt if step + 1 < n_steps else 0.0  # the last step's closing half kick is below
+        _force_pass(grains, tables, lists, wall, gravity, width, base_y, v_half, dt, tangential, rolling,
+                    scratch, kick, local_damping)  # fmt: skip
         base_force_sum += fstats[FORCE_BASE_FORCE]
         base_work += fstats[FORCE_BASE_FORCE] * v_half * dt  # the base pushes the grains up
         if fstats[FORCE_MAX_OVERLAP] > max_ratio_seen:
@@ -868,6 +945,8 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
             finite = math.isfinite(fstats[FORCE_BASE_FORCE])
             out_status[STATUS_CODE] = STATUS_OVERLAP if finite else STATUS_NON_FINITE
             steps_done = step + 1
+            if kick > 0.0:  # take back the next step's kick and drift, made with these forces
+                _undo_drift(S, A, dt, kick, tangential)
             break
     _closing_kick(S, A, half, tangential)  # velocities at the step end, as the outputs expect
     unpack_grains(S, grains)
@@ -972,7 +1051,8 @@ def fire_steps(n_steps, grains, tables, lists, wall, base_y, params, fire, out_s
                 fstats[FORCE_CONTACTS] = -cnt
                 break
         fire[FIRE_TIME] += dt
-        _force_pass(grains, tables, lists, wall, gravity, width, base_y, 0.0, dt, False, False, scratch)
+        _force_pass(grains, tables, lists, wall, gravity, width, base_y, 0.0, dt, False, False, scratch, 0.0,
+                    0.0)  # fmt: skip
         if fstats[FORCE_MAX_OVERLAP] > max_overlap_ratio or not math.isfinite(fstats[FORCE_BASE_FORCE]):
             finite = math.isfinite(fstats[FORCE_BASE_FORCE])
             out_status[STATUS_CODE] = STATUS_OVERLAP if finite else STATUS_NON_FINITE

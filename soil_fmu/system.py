@@ -141,7 +141,7 @@ class GrainSystem:
         chunks = max(1, int(chunks))
         self.threads = k
         self.chunks = chunks
-        self._acc = np.zeros((max(chunks, 1), n, K.ACC_COLUMNS))  # chunk k's force sums (k >= 1: holds)
+        self._acc = np.zeros((max(chunks, 1), n, K.ACC_COLUMNS))  # chunk k's force sums
         self._packed = np.zeros((n, K.PACK_COLUMNS))
         self._cstats = np.zeros((chunks, K.N_FORCE_STATS))
         # chunks > 1: 1 = the threads run the chunks, 0 = this thread runs them one after another

@@ -37,6 +37,28 @@ def test_one_thread_two_threads_and_switching_give_the_same_bits():
     assert np.isfinite(mixed.pos).all() and mixed.kinetic_energy() > 0.0
 
 
+def test_settling_steps_with_damping_and_fire_give_the_same_bits_on_one_thread_or_two():
+    """The threaded pass damps each row (settling's local damping) and makes the next step's
+    kick and drift in its own parallel region; FIRE's pass only sums: both as one thread does."""
+    ends = []
+    for threads in (1, 2):
+        m = SoilModel(small_config(friction=0.0))  # frictionless, as the dense preset settles
+        s = m.system
+        s.set_threads(threads, chunks=2)
+        s.chooser = None
+        s.vel[:] = np.random.default_rng(3).normal(0.0, 0.05, s.vel.shape)  # something to damp
+        s.run(150, 0.0, m.dt_s, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, 2 * np.pi * 20.0, local_damping=0.4,
+              check_energy=False)  # fmt: skip
+        s.relax(100, s.new_fire_state(m.dt_s), 2.0 * m.dt_s, 0.02 * m.dt_s)
+        ends.append(s)
+    one, two = ends
+    assert not one.tangential and two._threaded[0] == 1
+    for a in ("pos", "vel", "force", "wall_hist"):
+        np.testing.assert_array_equal(getattr(one, a), getattr(two, a), err_msg=a)
+    start = SoilModel(small_config(friction=0.0)).system.pos
+    assert np.isfinite(two.pos).all() and np.abs(two.pos - start).max() > 0.0  # it moved
+
+
 def test_the_chunked_pass_equals_the_plain_serial_pass_to_round_off():
     chunked = SoilModel(small_config()).system
     chunked.set_threads(1, chunks=2)
