@@ -679,7 +679,7 @@ def _parallel_forces(
     """The threaded force pass from packed rows already filled, one chunk per thread, each row
     finished as :func:`_serial_forces` finishes it, in two parallel regions: the chunks'
     contacts, the first chunk finishing its rows as it goes (no other chunk adds into them),
-    then the other chunks' rows summed and finished, split between the threads. Flat arrays,
+    then each other chunk's rows summed and finished by its own thread. Flat arrays,
     not the bundles: arrays unpacked from a tuple inside a parallel function lost the writes of
     its parallel loops (the torques came back zero; numba 0.6x)."""
     n = S.shape[0]
@@ -704,19 +704,14 @@ def _parallel_forces(
         cstats[c, FORCE_BASE_FORCE] = b
         cstats[c, FORCE_CONTACTS] = k
         cstats[c, FORCE_DISP2] = d
-    # The rows of chunks 1.. (each on its own: any split gives the same bits), in one slice per
-    # thread; slice t's drift joins chunk t's row of cstats (its own: no two threads write one).
-    lo1 = n // n_chunks
-    for t in prange(n_chunks):
-        first = lo1 + t * (n - lo1) // n_chunks
-        last = lo1 + (t + 1) * (n - lo1) // n_chunks
-        d = 0.0
-        for c in range(1, n_chunks):
-            lo = max(first, c * n // n_chunks)
-            hi = min(last, (c + 1) * n // n_chunks)
-            if lo < hi:
-                d = max(d, _finish_rows(lo, hi, acc, c, S, kick, dt, damping, tangential, ref_pos))
-        cstats[t, FORCE_DISP2] = max(cstats[t, FORCE_DISP2], d)
+    # Each chunk's rows finished by the thread that ran the chunk (prange's static schedule gives
+    # chunk c to thread c in both regions), so they stay in that core's cache: split between the
+    # threads instead, half of them crossed cores twice a step.
+    for c in prange(n_chunks):
+        if c > 0:
+            d = _finish_rows(c * n // n_chunks, (c + 1) * n // n_chunks, acc, c, S, kick, dt, damping,
+                             tangential, ref_pos)  # fmt: skip
+            cstats[c, FORCE_DISP2] = max(cstats[c, FORCE_DISP2], d)
     stats[FORCE_MAX_OVERLAP] = 0.0
     stats[FORCE_BASE_FORCE] = 0.0
     stats[FORCE_CONTACTS] = 0.0

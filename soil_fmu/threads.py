@@ -13,18 +13,22 @@ thread or two, and the choice may follow the load without a result depending on 
 (tests/unit/test_threads.py).
 
 How it chooses (:class:`ThreadChooser`): it times every kernel call per grain-step; now and then
-one call runs with the other setting (a trial), which is kept when it takes less than WIN x the
-time of the current one. A trial that loses by a factor r puts the next one at least
-(r - 1) / BUDGET calls and twice the last interval away (TRIAL_FIRST calls at first, at most
-TRIAL_MAX), and a switch puts the trial of the setting it left (r - 1) / BUDGET calls away, so
-the slow calls of trials cost about BUDGET of the run; a trial of two
-threads is not made while the machine's load average says every core is taken; a threaded call
-that suddenly takes SURGE x its recent time (a competitor started) makes the next call a trial
+TRIAL_CALLS calls run with the other setting (a trial; the first pays for the switch and is not
+judged), which is kept when its last call takes less than WIN x the time of the current one. A
+trial that loses by a factor r puts the next one at least TRIAL_CALLS (r - 1) / BUDGET calls and
+twice the last interval away (TRIAL_FIRST calls at first, at most TRIAL_MAX), and a switch puts
+the trial of the setting it left TRIAL_CALLS (r - 1) / BUDGET calls away, so the slow calls of
+trials cost about BUDGET of the run; a trial of two threads is not made while other processes
+keep every other core busy (:class:`OthersLoad`: the cores busy in the last quarter second less
+this process's own CPU time; not the 1-minute load average, which a run just ended keeps high for
+a minute: back-to-back runs ran one thread on an idle machine); a threaded call that suddenly
+takes SURGE x its recent time (a competitor started) makes the next call a trial
 at once. A call is a communication step or a part of one (~20 ms at 4000 grains).
 """
 
 import math
 import os
+import time
 
 FORCE_CHUNKS = 2  # the force pass's summation order for threads = 0, 1 and 2 (one per core here)
 # Below this many grains two threads did not pay on an idle machine and the plain one-chunk pass
@@ -34,6 +38,11 @@ FORCE_CHUNKS = 2  # the force pass's summation order for threads = 0, 1 and 2 (o
 # never threads: every small deposit's numbers are those it always gave.
 CHUNKED_MIN_GRAINS = 3000
 TRIAL_FIRST = 4  # calls before the first trial, and after a switch
+# A trial is this many calls, the last one judged: the first call with the other setting pays for
+# the switch itself (the thread pool waking, the other core's caches filling), and judged alone it
+# lost: the paper's deposit timed 33 ns a grain-step for that call against 25 ns for the next
+# ones and 32 ns on one thread, so automatic kept one thread for most of a short run.
+TRIAL_CALLS = 2
 TRIAL_MAX = 4096  # calls between trials at most (about 90 s at 4000 grains)
 BUDGET = 0.02  # the share of a run that lost trials may cost
 WIN = 0.95  # a trial is kept when it takes < WIN x the current setting's time per grain-step
@@ -49,6 +58,9 @@ def cores_available() -> int:
         return os.cpu_count() or 1
 
 
+LOAD_WINDOW_S = 0.25  # OthersLoad measures over at least this long (/proc/stat counts 10 ms ticks)
+
+
 def _load_average() -> float:
     """The machine's 1-minute load average (runnable threads), 0 where the OS has none."""
     try:
@@ -57,21 +69,64 @@ def _load_average() -> float:
         return 0.0
 
 
+def _cpu_sample():
+    """(monotonic time [s], CPU seconds busy on the whole machine, this process's CPU seconds), or
+    None where the OS has no /proc/stat. Busy: user, nice, system, irq, softirq and steal (a
+    core the hypervisor gave to another guest is not ours to use either)."""
+    try:
+        with open("/proc/stat", "rb") as f:
+            fields = f.readline().split()
+    except OSError:
+        return None
+    if not fields or fields[0] != b"cpu" or len(fields) < 9:
+        return None
+    user, nice, system, idle, iowait, irq, softirq, steal = (int(x) for x in fields[1:9])
+    own = os.times()
+    busy = (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
+    return time.monotonic(), busy, own.user + own.system
+
+
+class OthersLoad:
+    """The load on the cores as :meth:`ThreadChooser.threaded` weighs it, in runnable threads
+    with this run counted as one: 1 + the cores other processes kept busy over the last window
+    of at least LOAD_WINDOW_S (the machine's busy time less this process's own CPU time, its
+    threads' spinning included). It sees a competitor start or stop within a window, where the
+    1-minute load average lags by a minute; where the OS has no /proc/stat, that average.
+    ``sample``: a callable as :func:`_cpu_sample` (tests)."""
+
+    def __init__(self, sample=None):
+        self.sample = sample or _cpu_sample
+        self.last = self.sample()
+        self.value = 1.0
+
+    def __call__(self) -> float:
+        now = self.sample()
+        if now is None or self.last is None:
+            return _load_average()
+        wall = now[0] - self.last[0]
+        if wall >= LOAD_WINDOW_S:
+            others = ((now[1] - self.last[1]) - (now[2] - self.last[2])) / wall
+            self.value = 1.0 + max(0.0, others)
+            self.last = now
+        return self.value
+
+
 class ThreadChooser:
     """Before each kernel call :meth:`threaded` says whether the force pass uses the threads;
     after it :meth:`record` takes the call's seconds per grain-step. ``can_thread`` False (one
     core, or numba with one thread) keeps it on this thread. ``calls`` and ``switches`` count
-    what it did (the run's summary reports them)."""
+    what it did (benchmarks/bench_threads.py reports them)."""
 
     def __init__(self, can_thread: bool, cores: int | None = None, load=None):
         self.can_thread = bool(can_thread)
         self.cores = cores_available() if cores is None else int(cores)
-        self.load = load if load is not None else _load_average
+        self.load = load if load is not None else OthersLoad()
         self.current = False  # start on this thread: never slower than the safe choice
         self.recent = {False: math.nan, True: math.nan}
         self.interval = TRIAL_FIRST
         self.since_trial = 0
         self.trial = False
+        self.trial_calls = 0  # calls made in the present trial
         self.calls = {False: 0, True: 0}
         self.trials = 0
         self.switches = 0
@@ -81,12 +136,16 @@ class ThreadChooser:
         if not self.can_thread:
             self.trial = False
             return False
+        load = self.load()  # every call: the measuring window stays the last quarter second
+        if self.trial:  # a trial's next call
+            return not self.current
         self.since_trial += 1
         self.trial = self.since_trial >= self.interval
-        if self.trial and not self.current and self.load() > self.cores - 0.5:
+        if self.trial and not self.current and load > self.cores - 0.5:
             # Every core is busy (this run counts one): two threads would wait on a competitor.
             self.trial = False
             self.since_trial = 0
+        self.trial_calls = 0
         return self.current != self.trial
 
     def record(self, threaded: bool, seconds_per_grain_step: float) -> None:
@@ -96,6 +155,9 @@ class ThreadChooser:
             return
         self.calls[threaded] += 1
         if self.trial:
+            self.trial_calls += 1
+            if self.trial_calls < TRIAL_CALLS:
+                return  # the switch's own cost: not judged
             self.trial = False
             self.trials += 1
             self.since_trial = 0
@@ -103,12 +165,14 @@ class ThreadChooser:
             self.recent[threaded] = c
             if not c < WIN * mine:  # nan (nothing timed yet) keeps the current setting
                 lost = c / mine - 1.0 if mine > 0.0 else 0.0
-                self.interval = min(max(2 * self.interval, math.ceil(lost / BUDGET)), TRIAL_MAX)
+                self.interval = min(max(2 * self.interval, math.ceil(TRIAL_CALLS * lost / BUDGET)), TRIAL_MAX)
                 return
             self.current = threaded
             self.switches += 1
             # the next trial is of the setting just left, which costs mine / c of the new one
-            self.interval = min(max(TRIAL_FIRST, math.ceil((mine / c - 1.0) / BUDGET)), TRIAL_MAX)
+            self.interval = min(
+                max(TRIAL_FIRST, math.ceil(TRIAL_CALLS * (mine / c - 1.0) / BUDGET)), TRIAL_MAX
+            )
             return
         prev = self.recent[threaded]
         self.recent[threaded] = c if math.isnan(prev) else (1.0 - RECENT) * prev + RECENT * c

@@ -1,10 +1,14 @@
 """Automatic threads (soil_fmu.threads): the force pass gives the same bits on one thread or two,
 a switch mid-run keeps the run's state and energy balance, and the chooser follows the timings."""
 
+import subprocess
+import time
+
 import numpy as np
 import pytest
 
 from soil_fmu import kernels as K
+from soil_fmu import threads as T
 from soil_fmu.config import Numerics
 from soil_fmu.model import SoilModel
 from soil_fmu.threads import BUDGET, CHUNKED_MIN_GRAINS, SURGE, TRIAL_FIRST, WIN, ThreadChooser
@@ -127,17 +131,68 @@ def test_the_chooser_keeps_one_thread_when_two_collapse_and_tries_ever_less_ofte
     ch = ThreadChooser(True, cores=2, load=lambda: 1.0)
     picks = feed(ch, lambda c, t: collapse if t else 1.0, 3000)
     assert ch.current is False and ch.switches == 0
-    trials = [c for c, t in enumerate(picks) if t]
+    threaded = [c for c, t in enumerate(picks) if t]
+    trials = threaded[:: T.TRIAL_CALLS]  # each trial's first call
+    assert threaded == [c + k for c in trials for k in range(T.TRIAL_CALLS)]  # its calls in a row
     assert trials[0] == TRIAL_FIRST - 1
     assert (np.diff(trials) >= 2 * TRIAL_FIRST * 2 ** np.arange(len(trials) - 1)).all()
-    assert np.diff(trials).min() >= (collapse - 1) / BUDGET or len(trials) <= 2
+    assert len(trials) <= 2 or np.diff(trials).min() >= T.TRIAL_CALLS * (collapse - 1) / BUDGET
     cost = sum(collapse if t else 1.0 for t in picks) / len(picks)
     assert cost < 1.0 / 0.95  # within 5 % of one thread over a 3000-call run (the paper's run)
+
+
+def test_a_trial_does_not_judge_the_switch_itself():
+    # The first call with the other setting pays for the switch (the pool waking, the other
+    # core's caches filling): 33 ns against 25 ns for the next ones and 32 ns on one thread.
+    ch = ThreadChooser(True, cores=2, load=lambda: 1.0)
+    last = {"t": False}
+
+    def cost(c, t):
+        first = t != last["t"]
+        last["t"] = t
+        return (1.03 if first else 0.78) if t else 1.0
+
+    picks = feed(ch, cost, 100)
+    assert ch.current is True and ch.switches == 1
+    assert picks[TRIAL_FIRST - 1 : TRIAL_FIRST + 1] == [True, True] and sum(picks) >= 90
 
 
 def test_no_trial_of_two_threads_while_every_core_is_busy():
     ch = ThreadChooser(True, cores=2, load=lambda: 2.1)  # this run and a competitor
     assert not any(feed(ch, lambda c, t: 0.5 if t else 1.0, 200)) and ch.trials == 0
+
+
+def test_the_load_counts_other_processes_now_not_over_the_last_minute():
+    """OthersLoad: 1 (this run) + the cores others kept busy over the last window - busy time
+    less this process's CPU time - and nothing of a window gone by."""
+    clock = {"t": 0.0, "busy": 0.0, "own": 0.0}
+    load = T.OthersLoad(sample=lambda: (clock["t"], clock["busy"], clock["own"]))
+
+    def advance(seconds, busy_cores, own_cores):
+        clock["t"] += seconds
+        clock["busy"] += seconds * busy_cores
+        clock["own"] += seconds * own_cores
+        return load()
+
+    assert advance(0.5, 2.0, 2.0) == pytest.approx(1.0)  # this run on both cores: nobody else
+    assert advance(0.5, 2.0, 1.0) == pytest.approx(2.0)  # a competitor beside this one thread
+    assert advance(0.1, 1.0, 1.0) == pytest.approx(2.0)  # a window too short: the last value
+    assert advance(0.4, 1.0, 1.0) == pytest.approx(1.0)  # it left: seen at the next window
+    assert advance(60.0, 1.5, 1.0) == pytest.approx(1.5)
+
+
+def test_a_busy_process_shows_in_the_load_within_a_window():
+    busy = subprocess.Popen(["yes"], stdout=subprocess.DEVNULL)
+    try:
+        load = T.OthersLoad()
+        time.sleep(T.LOAD_WINDOW_S + 0.2)
+        assert load() > 1.5  # 'yes' keeps a core (of two or more) busy
+    finally:
+        busy.kill()
+        busy.wait()
+    load = T.OthersLoad()
+    time.sleep(T.LOAD_WINDOW_S + 0.2)
+    assert load() >= 1.0  # never below this run's own thread
 
 
 def test_a_competitor_that_starts_sends_the_chooser_back_to_one_thread_at_once():
