@@ -200,7 +200,8 @@ FORCE_BASE_FORCE = 1  # total normal force of the grains on the base [N]
 FORCE_CONTACTS = 2  # contacts (pairs in touch and grains on the base)
 FORCE_SPRINGS = 3  # energy in the contact springs [J] (compute_forces*; run_steps: STAT_SPRINGS)
 FORCE_DISP2 = 4  # largest squared drift since the list build, where the pass drifted (_force_pass)
-N_FORCE_STATS = 5
+FORCE_REACH = 5  # per chunk only (cstats): the last row the chunk adds into (chunk_reach)
+N_FORCE_STATS = 6
 
 CONTACT_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "contract", "reassoc"}
 
@@ -307,7 +308,7 @@ def load_forces(force, torque, A):
 @njit(cache=True, inline="always", error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _grain_contacts(
     lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
-    wall_hist, wall_cn, dt, tangential, rolling, finish, kick, damping, ref_pos,
+    wall_hist, wall_cn, dt, tangential, rolling, finish_from, A0, mass, gravity, kick, damping, ref_pos,
 ):  # fmt: skip
     """The listed pairs and the base contact of grains lo..hi-1, added into the accumulator rows
     A (n, ACC_COLUMNS); returns (largest overlap / radius, normal force on the base [N],
@@ -318,11 +319,14 @@ def _grain_contacts(
     the threaded passes both run this, so a chunk sums the same terms in the same order either
     way.
 
-    ``finish``: no one adds into these rows after this pass (the first chunk, or the one-chunk
-    pass), so grain i's row is final once its own terms are in - the list is a half list (j >
-    i): the grains after it add only into rows after theirs, and read only those - and it is
-    finished at once, while it is in cache (:func:`_finish_row`: damped, and with ``kick`` > 0
-    kicked and drifted into the next step). That saves a sweep over the grains a step."""
+    ``finish_from`` (the threaded pass; the one-thread pass gives ``hi``: none): the rows from
+    there on get nothing from another chunk (all of the first chunk's; of a later chunk those
+    above the earlier chunks' reach, chunk_reach), so grain i's row is final once its own terms
+    are in - the list is a half list (j > i): the grains after it add only into rows after
+    theirs, and read only those - and it is finished at once (:func:`_finish_row`: damped, and
+    with ``kick`` > 0 kicked and drifted into the next step) into A0 (acc[0]; a later chunk's
+    row there is its sum onto gravity, as the chunks' sum gives it). So a thread finishes its
+    rows as it goes, and the second parallel region has only the rows near a chunk's start."""
     wall = kn_t.shape[0] - 1
     inv_w = 1.0 / width
     half_w = 0.5 * width
@@ -427,21 +431,31 @@ def _grain_contacts(
         A[i, 0] += fxi
         A[i, 1] += fyi
         A[i, 2] += tqi
-        if finish:
+        if i_ >= finish_from:
             row = _finish_row(A[i, 0], A[i, 1], A[i, 2], xi, yi, vxi, vyi, wi, S[i, 6], S[i, 7],
-                              ref_pos[i, 0], ref_pos[i, 1], kick, dt, damping, tangential)  # fmt: skip
-            disp2 = max(disp2, _store_row(S, A, i, row))
+                              ref_pos[i, 0], ref_pos[i, 1], kick, dt, damping, tangential, lo > 0,
+                              mass[i], gravity)  # fmt: skip
+            disp2 = max(disp2, _store_row(S, A0, i, row))
     return max_ratio, base_force, n_contacts, disp2
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)  # explicit: else inherited from the pass
-def _finish_row(fx, fy, tq, x, y, vx, vy, w, inv_m, inertia, ref_x, ref_y, kick, dt, damping, tangential):
-    """A grain's force (fx, fy, tq) is final: damp it (Cundall's non-viscous damping, F -=
-    damping |F| sign(v) per component: settling only) and with ``kick`` > 0 kick and drift the
-    grain (v += kick F/m, x += dt v); returns (fx, fy, tq, x, y, vx, vy, w, squared drift since
-    the list build at ref). Scalars only (an array argument costs a reference count per call)
-    and not fastmath: plain IEEE operations, the same bits from the fastmath pass, from
-    :func:`_finish_rows` and as the separate sweeps (_kick_drift) gave them."""
+def _finish_row(
+    fx, fy, tq, x, y, vx, vy, w, inv_m, inertia, ref_x, ref_y, kick, dt, damping, tangential, onto_gravity,
+    mass, gravity,
+):  # fmt: skip
+    """A grain's force (fx, fy, tq) is final (``onto_gravity``: a later chunk's terms, which
+    the chunks' sum adds onto chunk 0's row, here gravity alone: 0 + fx, -m g + fy, 0 + tq):
+    damp it (Cundall's non-viscous damping, F -= damping |F| sign(v) per component: settling
+    only) and with ``kick`` > 0 kick and drift the grain (v += kick F/m, x += dt v); returns
+    (fx, fy, tq, x, y, vx, vy, w, squared drift since the list build at ref). Scalars only (an
+    array argument costs a reference count per call) and not fastmath: plain IEEE operations,
+    the same bits from the fastmath pass, from :func:`_finish_rows` and as the separate sweeps
+    (_kick_drift) gave them."""
+    if onto_gravity:
+        fx = 0.0 + fx
+        fy = -mass * gravity + fy
+        tq = 0.0 + tq
     if damping > 0.0:
         if vx != 0.0:
             fx -= damping * abs(fx) * math.copysign(1.0, vx)
@@ -478,31 +492,66 @@ def _store_row(S, A, i, row):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)  # explicit: not inherited from the pass
-def _finish_rows(lo, hi, acc, c, S, kick, dt, damping, tangential, ref_pos):
-    """Rows lo..hi-1 of chunk c >= 1, once every chunk is in: each row the sum of chunks 0..c
-    (((0 + 1) + ...) + c: the chunks after c add nothing to them, the list being a half list),
-    then :func:`_finish_row`; returns the largest squared drift."""
+def _finish_rows(lo, hi, acc, c, cstats, mass, gravity, S, kick, dt, damping, tangential, ref_pos):
+    """Rows lo..hi-1 of chunk c, once chunks 0..c are in (the threads: the rows of c >= 1 that
+    an earlier chunk adds into; one thread: every row):
+    each row the sum of chunks 0..c (((0 + 1) + ...) + c; the chunks after c add nothing to
+    them, the list being a half list), a chunk that does not reach the row (cstats'
+    FORCE_REACH) counted as the zero it adds (chunk 0 as gravity alone), then
+    :func:`_finish_row`; returns the largest squared drift."""
     A0 = acc[0]
     disp2 = 0.0
     for i_ in range(lo, hi):
         i = uint64(i_)
-        sx = A0[i, 0]
-        sy = A0[i, 1]
-        sq = A0[i, 2]
+        if i_ <= cstats[0, FORCE_REACH]:
+            sx = A0[i, 0]
+            sy = A0[i, 1]
+            sq = A0[i, 2]
+        else:
+            sx = 0.0
+            sy = -mass[i] * gravity
+            sq = 0.0
         for q in range(1, c + 1):
-            sx += acc[q, i, 0]
-            sy += acc[q, i, 1]
-            sq += acc[q, i, 2]
+            if q == c or i_ <= cstats[q, FORCE_REACH]:
+                sx += acc[q, i, 0]
+                sy += acc[q, i, 1]
+                sq += acc[q, i, 2]
         row = _finish_row(sx, sy, sq, S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 6], S[i, 7],
-                          ref_pos[i, 0], ref_pos[i, 1], kick, dt, damping, tangential)  # fmt: skip
+                          ref_pos[i, 0], ref_pos[i, 1], kick, dt, damping, tangential, False, 0.0,
+                          0.0)  # fmt: skip
         disp2 = max(disp2, _store_row(S, A0, i, row))
     return disp2
+
+
+@njit(cache=True, error_model="numpy")
+def chunk_reach(nb_start, nb_j, n, cstats):
+    """cstats[c, FORCE_REACH] for each of the cstats.shape[0] chunks of n grains: the last row
+    chunk c adds into - its last grain's, or the largest j of its pairs. Chunk c's rows above
+    every earlier chunk's reach get nothing from another chunk. Run whenever the list changes
+    (a kernel call's start, a rebuild)."""
+    n_chunks = cstats.shape[0]
+    for c in range(n_chunks):
+        lo = c * n // n_chunks
+        hi = (c + 1) * n // n_chunks
+        r = hi - 1
+        for p in range(nb_start[lo], nb_start[hi]):
+            r = max(r, nb_j[p])
+        cstats[c, FORCE_REACH] = r
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _earlier_reach(c, cstats):
+    """The last row any chunk before c adds into (-1 for chunk 0)."""
+    r = -1.0
+    for q in range(c):
+        r = max(r, cstats[q, FORCE_REACH])
+    return int(r)
 
 
 @njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _chunk_contacts(
     lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
-    wall_hist, wall_cn, dt, tangential, rolling, finish, kick, damping, ref_pos,
+    wall_hist, wall_cn, dt, tangential, rolling, finish_from, A0, mass, gravity, kick, damping, ref_pos,
 ):  # fmt: skip
     """:func:`_grain_contacts` compiled for the scene's case (constant flags): a frictionless
     scene does no tangential or rolling work at all, a scene without rolling no rolling work.
@@ -510,15 +559,15 @@ def _chunk_contacts(
     whose lowering does not keep an inlined loop's private sums (the torques came out wrong)."""
     if rolling:
         return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
-                               nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, True, finish, kick,
-                               damping, ref_pos)  # fmt: skip
+                               nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, True, finish_from, A0,
+                               mass, gravity, kick, damping, ref_pos)  # fmt: skip
     if tangential:
         return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
-                               nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, False, finish, kick,
-                               damping, ref_pos)  # fmt: skip
+                               nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, False, finish_from, A0,
+                               mass, gravity, kick, damping, ref_pos)  # fmt: skip
     return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
-                           nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, False, False, finish, kick,
-                           damping, ref_pos)  # fmt: skip
+                           nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, False, False, finish_from, A0,
+                           mass, gravity, kick, damping, ref_pos)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
@@ -578,8 +627,10 @@ def compute_forces(
     """
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     pack_grains(grains, packed)
+    cstats = np.empty((n_chunks, N_FORCE_STATS))  # once per call, not per step
+    chunk_reach(pairs[0], pairs[1], pos.shape[0], cstats)
     _serial_forces(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
-                   rolling, stats, n_chunks, acc, 0.0, 0.0, packed)  # fmt: skip
+                   rolling, stats, acc, cstats, 0.0, 0.0, packed)  # fmt: skip
     stats[FORCE_SPRINGS] = spring_energy(packed, mat, tables, pairs, wall[0], width, base_y, tangential,
                                          rolling)  # fmt: skip
     unpack_forces(acc[0], force, torque)
@@ -587,25 +638,23 @@ def compute_forces(
 
 @njit(cache=True, error_model="numpy")
 def _serial_forces(
-    S, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats,
-    n_chunks, acc, kick, damping, ref_pos,
+    S, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats, acc,
+    cstats, kick, damping, ref_pos,
 ):  # fmt: skip
-    """The one-thread force pass from packed rows already filled (:func:`compute_forces`); the
-    forces are left in the accumulator rows acc[0] (fx, fy, torque), each row finished as soon
-    as it is final (:func:`_finish_row`: damped by ``damping``, kicked and drifted by ``kick``
-    > 0; the largest squared drift in stats[FORCE_DISP2]). With k chunks, chunk c adds into
-    acc[c] and its rows are finished after it with the chunks before (:func:`_finish_rows`):
-    the sums the threads make (:func:`_parallel_forces`), bit for bit."""
+    """The one-thread force pass from packed rows already filled (:func:`compute_forces`), in
+    cstats.shape[0] chunks; the forces are left in the accumulator rows acc[0] (fx, fy, torque),
+    each row finished (:func:`_finish_row`: damped by ``damping``, kicked and drifted by
+    ``kick`` > 0; the largest squared drift in stats[FORCE_DISP2]). Chunk c adds
+    into acc[c] (its rows to its reach, chunk_reach: cstats) and its rows are finished after it
+    with the chunks before (:func:`_finish_rows`): the sums the threads make
+    (:func:`_parallel_forces`), bit for bit."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
     nb_start, nb_j, nb_hist, nb_coef = pairs
     wall_hist, wall_cn = wall
     n = pos.shape[0]
-    A = acc[0]
-    for i in range(n):
-        A[i, 0] = 0.0
-        A[i, 1] = -mass[i] * gravity
-        A[i, 2] = 0.0
+    n_chunks = cstats.shape[0]
+    A0 = acc[0]
     max_ratio = 0.0
     base_force = 0.0
     n_contacts = 0
@@ -614,17 +663,15 @@ def _serial_forces(
         lo = c * n // n_chunks
         hi = (c + 1) * n // n_chunks
         B = acc[c]
-        if c > 0:  # the rows chunk c adds into (from its first grain on), from zero
-            for q_ in range(lo, n):
-                q = uint64(q_)
-                B[q, 0] = 0.0
-                B[q, 1] = 0.0
-                B[q, 2] = 0.0
+        _start_rows(B, lo, int(cstats[c, FORCE_REACH]) + 1, mass, gravity, c == 0)
+        # Each chunk's rows finished after its pass, not in it as the threads finish theirs: the
+        # same bits either way, and on one thread finishing in the pass cost 4-12 % of the step
+        # on the resting default deposit (benchmarks/ab_trees.py), where it gains the threads
+        # 1.17-1.19x (their second region shrinks to the rows an earlier chunk reaches into).
         r, b, k, d = _chunk_contacts(lo, hi, S, B, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
                                      nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential,
-                                     rolling, c == 0, kick, damping, ref_pos)  # fmt: skip
-        if c > 0:
-            d = _finish_rows(lo, hi, acc, c, S, kick, dt, damping, tangential, ref_pos)
+                                     rolling, hi, A0, mass, gravity, kick, damping, ref_pos)  # fmt: skip
+        d = _finish_rows(lo, hi, acc, c, cstats, mass, gravity, S, kick, dt, damping, tangential, ref_pos)
         max_ratio = max(max_ratio, r)
         base_force += b
         n_contacts += k
@@ -633,6 +680,17 @@ def _serial_forces(
     stats[FORCE_BASE_FORCE] = base_force
     stats[FORCE_CONTACTS] = n_contacts
     stats[FORCE_DISP2] = disp2
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _start_rows(B, lo, hi, mass, gravity, first):
+    """Rows lo..hi-1 of a chunk's accumulator at their start: (0, -m g, 0) for the first chunk,
+    zero for a later one."""
+    for q_ in range(lo, hi):
+        q = uint64(q_)
+        B[q, 0] = 0.0
+        B[q, 1] = -mass[q] * gravity if first else 0.0
+        B[q, 2] = 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -649,6 +707,7 @@ def compute_forces_parallel(
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     acc, packed, cstats = buffers
     pack_grains(grains, packed)
+    chunk_reach(pairs[0], pairs[1], pos.shape[0], cstats)
     _parallel_call(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
                    rolling, stats, acc, cstats, 0.0, 0.0, packed)  # fmt: skip
     stats[FORCE_SPRINGS] = spring_energy(packed, mat, tables, pairs, wall[0], width, base_y, tangential,
@@ -684,33 +743,28 @@ def _parallel_forces(
     its parallel loops (the torques came back zero; numba 0.6x)."""
     n = S.shape[0]
     n_chunks = acc.shape[0]
+    A0 = acc[0]
     for c in prange(n_chunks):
         A = acc[c]
         lo = c * n // n_chunks
-        if c == 0:  # chunk 0 starts from gravity, as the one-thread pass does
-            for i in range(n):
-                A[i, 0] = 0.0
-                A[i, 1] = -mass[i] * gravity
-                A[i, 2] = 0.0
-        else:  # the rows chunk c adds into (from its first grain on), from zero
-            for i in range(lo, n):
-                A[i, 0] = 0.0
-                A[i, 1] = 0.0
-                A[i, 2] = 0.0
+        _start_rows(A, lo, int(cstats[c, FORCE_REACH]) + 1, mass, gravity, c == 0)
         r, b, k, d = _chunk_contacts(lo, (c + 1) * n // n_chunks, S, A, mat, kn_t, ks_t, mu_t, mur_t, width,
                                      base_y, base_v, nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt,
-                                     tangential, rolling, c == 0, kick, damping, ref_pos)  # fmt: skip
+                                     tangential, rolling, max(lo, _earlier_reach(c, cstats) + 1), A0, mass,
+                                     gravity, kick, damping, ref_pos)  # fmt: skip
         cstats[c, FORCE_MAX_OVERLAP] = r
         cstats[c, FORCE_BASE_FORCE] = b
         cstats[c, FORCE_CONTACTS] = k
         cstats[c, FORCE_DISP2] = d
-    # Each chunk's rows finished by the thread that ran the chunk (prange's static schedule gives
-    # chunk c to thread c in both regions), so they stay in that core's cache: split between the
-    # threads instead, half of them crossed cores twice a step.
+    # The rows of chunk c that an earlier chunk reaches into (a row or so of the deposit: the
+    # grains are numbered from the base up), finished by the thread that ran the chunk (prange's
+    # static schedule gives chunk c to thread c in both regions): they stay in its core's cache.
     for c in prange(n_chunks):
-        if c > 0:
-            d = _finish_rows(c * n // n_chunks, (c + 1) * n // n_chunks, acc, c, S, kick, dt, damping,
-                             tangential, ref_pos)  # fmt: skip
+        lo = c * n // n_chunks
+        earlier = _earlier_reach(c, cstats)
+        if c > 0 and earlier >= lo:
+            d = _finish_rows(lo, min((c + 1) * n // n_chunks, earlier + 1), acc, c, cstats, mass, gravity, S,
+                             kick, dt, damping, tangential, ref_pos)  # fmt: skip
             cstats[c, FORCE_DISP2] = max(cstats[c, FORCE_DISP2], d)
     stats[FORCE_MAX_OVERLAP] = 0.0
     stats[FORCE_BASE_FORCE] = 0.0
@@ -841,7 +895,7 @@ def _force_pass(
                        rolling, fstats, acc, cstats, kick, local_damping, lists[5])  # fmt: skip
     else:  # one chunk, or the same chunks on this thread: the same bits as the threads give
         _serial_forces(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
-                       rolling, fstats, acc.shape[0], acc, kick, local_damping, lists[5])  # fmt: skip
+                       rolling, fstats, acc, cstats, kick, local_damping, lists[5])  # fmt: skip
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -899,6 +953,8 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     A = scratch[0][0]
     S = scratch[1]
     pack_grains(grains, S)  # Python may have moved the grains since
+    live = current_list(lists)
+    chunk_reach(live[0], live[1], S.shape[0], scratch[2])  # Python may have changed the list since
     load_forces(force, torque, A)
     max_ratio_seen = 0.0
     base_force_sum = 0.0
@@ -928,6 +984,8 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
                 stats[STAT_BASE_WORK] = base_work
                 return
             rebuilds += 1
+            live = current_list(lists)
+            chunk_reach(live[0], live[1], S.shape[0], scratch[2])
         base_y, v_half = _advance_base(motion, base, t, dt)
         kick = dt if step + 1 < n_steps else 0.0  # the last step's closing half kick is below
         _force_pass(grains, tables, lists, wall, gravity, width, base_y, v_half, dt, tangential, rolling,
@@ -991,6 +1049,8 @@ def fire_steps(n_steps, grains, tables, lists, wall, base_y, params, fire, out_s
     A = acc[0]
     n = pos.shape[0]
     pack_grains(grains, S)
+    live = current_list(lists)
+    chunk_reach(live[0], live[1], n, cstats)
     load_forces(force, torque, A)
     dt = fire[FIRE_DT]
     alpha = fire[FIRE_ALPHA]
@@ -1045,6 +1105,8 @@ def fire_steps(n_steps, grains, tables, lists, wall, base_y, params, fire, out_s
                 out_status[STATUS_STEPS] = step
                 fstats[FORCE_CONTACTS] = -cnt
                 break
+            live = current_list(lists)
+            chunk_reach(live[0], live[1], n, cstats)
         fire[FIRE_TIME] += dt
         _force_pass(grains, tables, lists, wall, gravity, width, base_y, 0.0, dt, False, False, scratch, 0.0,
                     0.0)  # fmt: skip

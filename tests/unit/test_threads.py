@@ -41,6 +41,23 @@ def test_one_thread_two_threads_and_switching_give_the_same_bits():
     assert np.isfinite(mixed.pos).all() and mixed.kinetic_energy() > 0.0
 
 
+def test_three_chunks_give_the_same_bits_on_one_thread_or_three():
+    """A chunk's rows that an earlier chunk reaches into are finished after the chunks, the rest
+    in the pass (threads) or after it (one thread): with three chunks a middle chunk's rows may
+    be reached by the first chunk or not at all, and each way must sum as the other."""
+    ends = []
+    for threads in (1, 3):
+        m = SoilModel(small_config())
+        s = m.system
+        s.set_threads(threads, chunks=3)
+        s.chooser = None
+        s.run(120, 0.0, m.dt_s, K.MOTION_HARMONIC_DISPLACEMENT, 4e-4, 2 * np.pi * 20.0)
+        ends.append(s)
+    assert ends[1]._threaded[0] == 1 and ends[0]._threaded[0] == 0
+    for a in ("pos", "vel", "omega", "force", "torque", "wall_hist"):
+        np.testing.assert_array_equal(getattr(ends[0], a), getattr(ends[1], a), err_msg=a)
+
+
 def test_settling_steps_with_damping_and_fire_give_the_same_bits_on_one_thread_or_two():
     """The threaded pass damps each row (settling's local damping) and makes the next step's
     kick and drift in its own parallel region; FIRE's pass only sums: both as one thread does."""
