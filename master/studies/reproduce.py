@@ -23,7 +23,7 @@ from master.cosim.scene import Plan, frame_outputs
 from master.output.plots import plot_reproduce
 from sandframe_common.errors import ConfigError, SimulationError
 from sandframe_common.motion import DEFAULT_FREQUENCY_HZ
-from soil_fmu.config import grain_mean_radius_m
+from soil_fmu.config import SoilConfig, grain_mean_radius_m
 
 from .executor import Progress, build_fmus_bytes, execute
 
@@ -52,7 +52,12 @@ def paper_soil(quick: bool, n_grains: int | None = None) -> dict:
     if n_grains is None or int(n_grains) == soil["n_grains"]:
         return soil
     r_ref = grain_mean_radius_m(soil["n_grains"], soil["deposit_height_m"], soil["width_m"])
-    return {**soil, "n_grains": int(n_grains), "stiffness_reference_radius_m": r_ref}
+    soil = {**soil, "n_grains": int(n_grains), "stiffness_reference_radius_m": r_ref}
+    try:  # a bad count refused here, once, not by every run on the workers
+        SoilConfig.from_parameters(soil)
+    except ConfigError as e:
+        raise ConfigError(f"reproduce --grains: {e}") from None
+    return soil
 
 
 def structures() -> dict[str, dict]:

@@ -117,3 +117,10 @@ def test_reproduce_at_a_finer_grain_count_keeps_the_papers_sand(quick):
         for c, f in zip(coarse.layers, refined.layers, strict=True):
             assert f.k_n == pytest.approx(0.5 * c.k_n, rel=1e-12)
             assert f.k_s == pytest.approx(0.5 * c.k_s, rel=1e-12)
+
+
+def test_reproduce_refuses_a_grain_count_before_it_runs():
+    from master.studies.reproduce import paper_soil
+
+    with pytest.raises(ConfigError, match=r"reproduce --grains: n_grains = 3 is not allowed.*n_layers = 4"):
+        paper_soil(True, 3)
