@@ -798,23 +798,15 @@ STATUS_STEPS = 1
 @njit(cache=True, inline="always", error_model="numpy")
 def _kick_drift(S, A, kick, dt, tangential, ref_pos):
     """v += kick F/m, x += dt v (and the spins' kick) on the packed rows S with the forces in
-    accumulator rows A; returns the largest squared displacement since the last list build."""
+    accumulator rows A (a call's opening half kick; later kicks the force pass makes, with the
+    same :func:`_finish_row`); returns the largest squared displacement since the last list build."""
     disp2 = 0.0
-    for i in range(S.shape[0]):
-        im = S[i, 6]
-        vx = S[i, 2] + kick * A[i, 0] * im
-        vy = S[i, 3] + kick * A[i, 1] * im
-        x = S[i, 0] + dt * vx
-        y = S[i, 1] + dt * vy
-        S[i, 0] = x
-        S[i, 1] = y
-        S[i, 2] = vx
-        S[i, 3] = vy
-        if tangential:
-            S[i, 4] += kick * A[i, 2] / S[i, 7]
-        ddx = x - ref_pos[i, 0]
-        ddy = y - ref_pos[i, 1]
-        disp2 = max(disp2, ddx * ddx + ddy * ddy)
+    for i_ in range(S.shape[0]):
+        i = uint64(i_)
+        row = _finish_row(A[i, 0], A[i, 1], A[i, 2], S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 6],
+                          S[i, 7], ref_pos[i, 0], ref_pos[i, 1], kick, dt, 0.0, tangential, False, 0.0,
+                          0.0)  # fmt: skip
+        disp2 = max(disp2, _store_row(S, A, i, row))
     return disp2
 
 

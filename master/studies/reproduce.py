@@ -23,8 +23,9 @@ from master.cosim.scene import Plan, frame_outputs
 from master.output.plots import plot_reproduce
 from sandframe_common.errors import ConfigError, SimulationError
 from sandframe_common.motion import DEFAULT_FREQUENCY_HZ
-from soil_fmu.config import SoilConfig, grain_mean_radius_m
+from soil_fmu.config import SoilConfig
 
+from .accuracy import consistent_material
 from .executor import Progress, build_fmus_bytes, execute
 
 PAPER = {
@@ -51,9 +52,8 @@ def paper_soil(quick: bool, n_grains: int | None = None) -> dict:
     )
     if n_grains is None or int(n_grains) == soil["n_grains"]:
         return soil
-    r_ref = grain_mean_radius_m(soil["n_grains"], soil["deposit_height_m"], soil["width_m"])
-    soil = {**soil, "n_grains": int(n_grains), "stiffness_reference_radius_m": r_ref}
-    try:  # a bad count refused here, once, not by every run on the workers
+    soil = {**consistent_material(soil), "n_grains": int(n_grains)}  # as the accuracy ladder refines
+    try:  # a bad count refused here, before any run, not by every run on the workers
         SoilConfig.from_parameters(soil)
     except ConfigError as e:
         raise ConfigError(f"reproduce --grains: {e}") from None
@@ -137,9 +137,10 @@ def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duratio
             f"steady_from_s = {steady_from!r} s is not allowed: expected 0 <= steady_from_s < {duration} s"
         )
     frames = {k: v for k, v in structures().items() if k.startswith("frame")}
+    deposit = paper_soil(quick, n_grains)
     runs = {"bedrock": run_cosim(plan("bedrock", None, duration, frames, ramp_cycles), progress)}
     for preset in PRESETS:
-        soil = {**paper_soil(quick, n_grains), "preset": preset}
+        soil = {**deposit, "preset": preset}
         runs[preset] = run_cosim(plan(preset, soil, duration, structures(), ramp_cycles), progress)
     for name, r in runs.items():
         if not r.complete:
@@ -265,9 +266,10 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
     frame_keep = [f"{TOP}.displacement", f"{TOP}.acceleration"]
     bedrock = {**base, "outputs": {"signals": [*frame_keep, "bedrock_acceleration"]}}
     jobs = {"bedrock": {"name": "bedrock", "data": bedrock, "variants": frames, "base_dir": None}}
+    deposit = paper_soil(quick, n_grains)
     for preset in PRESETS:
         for seed in range(1, seeds + 1):
-            soil = {**paper_soil(quick, n_grains), "preset": preset, "seed": seed}
+            soil = {**deposit, "preset": preset, "seed": seed}
             jobs[f"{preset}-seed{seed}"] = {"name": preset, "data": {**base, "soil": soil},
                                             "variants": structures(), "base_dir": None}  # fmt: skip
     results = {}
@@ -296,7 +298,7 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
         "seeds": seeds,
         "quick": quick,
         "duration_s": duration,
-        "deposit": paper_soil(quick, n_grains),
+        "deposit": deposit,
         "confidence": "95 % CI of the mean over seeds, Student t (master/stats.py)",
         "steady_from_s": steady_from,
         "rows": rows,
