@@ -92,14 +92,19 @@ class OthersLoad:
     of at least LOAD_WINDOW_S (the machine's busy time less this process's own CPU time, its
     threads' spinning included). It sees a competitor start or stop within a window, where the
     1-minute load average lags by a minute; where the OS has no /proc/stat, that average.
-    ``sample``: a callable as :func:`_cpu_sample` (tests)."""
+    ``sample``: a callable as :func:`_cpu_sample`, and ``clock`` the clock of its first field
+    (tests; by default time.monotonic): within a window only the clock is read, so a run's
+    kernel calls (every few ms) read /proc/stat and the process times once a window, not each."""
 
-    def __init__(self, sample=None):
+    def __init__(self, sample=None, clock=None):
         self.sample = sample or _cpu_sample
+        self.clock = clock if clock is not None else (time.monotonic if sample is None else None)
         self.last = self.sample()
         self.value = 1.0
 
     def __call__(self) -> float:
+        if self.last is not None and self.clock is not None and self.clock() - self.last[0] < LOAD_WINDOW_S:
+            return self.value
         now = self.sample()
         if now is None or self.last is None:
             return _load_average()

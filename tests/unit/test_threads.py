@@ -182,8 +182,13 @@ def test_no_trial_of_two_threads_while_every_core_is_busy():
 def test_the_load_counts_other_processes_now_not_over_the_last_minute():
     """OthersLoad: 1 (this run) + the cores others kept busy over the last window - busy time
     less this process's CPU time - and nothing of a window gone by."""
-    clock = {"t": 0.0, "busy": 0.0, "own": 0.0}
-    load = T.OthersLoad(sample=lambda: (clock["t"], clock["busy"], clock["own"]))
+    clock = {"t": 0.0, "busy": 0.0, "own": 0.0, "samples": 0}
+
+    def sample():
+        clock["samples"] += 1
+        return clock["t"], clock["busy"], clock["own"]
+
+    load = T.OthersLoad(sample=sample, clock=lambda: clock["t"])
 
     def advance(seconds, busy_cores, own_cores):
         clock["t"] += seconds
@@ -194,6 +199,7 @@ def test_the_load_counts_other_processes_now_not_over_the_last_minute():
     assert advance(0.5, 2.0, 2.0) == pytest.approx(1.0)  # this run on both cores: nobody else
     assert advance(0.5, 2.0, 1.0) == pytest.approx(2.0)  # a competitor beside this one thread
     assert advance(0.1, 1.0, 1.0) == pytest.approx(2.0)  # a window too short: the last value
+    assert clock["samples"] == 3  # ... and the counters not read: the clock alone said so
     assert advance(0.4, 1.0, 1.0) == pytest.approx(1.0)  # it left: seen at the next window
     assert advance(60.0, 1.5, 1.0) == pytest.approx(1.5)
 
