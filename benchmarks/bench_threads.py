@@ -1,6 +1,6 @@
 """Threads A/B, idle and beside a busy process, as a run uses them: grain-steps per second.
 
-    python benchmarks/bench_threads.py [--grains 4000] [--repeats 3] [--duration 0.1]
+    python benchmarks/bench_threads.py [--grains 4000] [--repeats 3] [--duration 0.1] [--paper]
 
 Each variant runs in its own process, a soil run advanced one 1 ms communication step at a time
 (SoilModel.advance, as the FMU and the master do) for ``duration`` seconds of simulated time;
@@ -8,6 +8,9 @@ the variants alternated ``repeats`` times, best kept: the plain serial pass (chu
 threads = 1 ran before the chunked pass), threads = 1, threads = 2 and automatic (threads = 0:
 soil_fmu.threads), whose share of threaded calls and switches are shown. 'loaded' runs the
 same beside one `yes > /dev/null` process (a second terminal, a study worker, a CI neighbour).
+``--paper``: the paper's run's soil instead (example2_frame_surface: its 4000-grain deposit and
+its bedrock motion from rest, the top of the column flying and landing), timed over
+``duration`` seconds from the start.
 """
 
 import argparse
@@ -22,9 +25,13 @@ import json, sys, time
 from soil_fmu.config import SoilConfig
 from soil_fmu.model import SoilModel
 threads, grains, duration = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3])
+paper = sys.argv[4] == "paper"
 plain = threads < 0
 p = {"threads": max(threads, 0), "excitation_kind": "displacement"}
-if grains != 4000:  # the paper's deposit, or a small column of the default scene's sand
+if paper:
+    from master.cosim.scene import load
+    p = {**load("example2_frame_surface").soil_parameters(), "threads": max(threads, 0)}
+elif grains != 4000:  # the paper's deposit, or a small column of the default scene's sand
     p.update(n_grains=grains, deposit_height_m=0.4 * grains / 400, width_m=0.3)
 m = SoilModel(SoilConfig.from_parameters(p))
 s = m.system
@@ -54,11 +61,12 @@ VARIANTS = {
 }
 
 
-def measure(threads: str, grains: int, duration: float) -> dict:
+def measure(threads: str, grains: int, duration: float, paper: bool = False) -> dict:
     env = {**os.environ}
     env.pop("OMP_NUM_THREADS", None)
-    out = subprocess.run([sys.executable, "-c", CHILD, threads, str(grains), str(duration)], env=env,
-                         capture_output=True, text=True, check=True)  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", CHILD, threads, str(grains), str(duration),
+                          "paper" if paper else "column"], env=env, capture_output=True, text=True,
+                         check=True)  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -67,8 +75,11 @@ def main() -> None:
     ap.add_argument("--grains", type=int, default=4000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--duration", type=float, default=0.1, help="simulated seconds per variant")
+    ap.add_argument("--paper", action="store_true", help="the paper's run's soil (4000 grains)")
     args = ap.parse_args()
-    measure("1", args.grains, 0.005)  # settle and cache the deposit, compile
+    if args.paper:
+        args.grains = 4000
+    measure("1", args.grains, 0.005, args.paper)  # settle and cache the deposit, compile
     table = {}
     for load in ("idle", "loaded"):
         busy = subprocess.Popen(["yes"], stdout=subprocess.DEVNULL) if load == "loaded" else None
@@ -77,14 +88,14 @@ def main() -> None:
             best = {}
             for _ in range(args.repeats):
                 for name, threads in VARIANTS.items():
-                    r = measure(threads, args.grains, args.duration)
+                    r = measure(threads, args.grains, args.duration, args.paper)
                     if name not in best or r["grain_steps_per_s"] > best[name]["grain_steps_per_s"]:
                         best[name] = r
             table[load] = best
         finally:
             if busy:
                 busy.kill()
-    print(json.dumps({"grains": args.grains, **table}, indent=2))
+    print(json.dumps({"grains": args.grains, "paper": args.paper, **table}, indent=2))
     for load, rows in table.items():
         base = rows["threads = 1"]["grain_steps_per_s"]
         for name, r in rows.items():

@@ -788,7 +788,8 @@ STAT_BASE_WORK = 4  # work of the base on the grains [J]
 STAT_KINETIC = 5  # kinetic energy at the end [J]
 STAT_GRAVITY = 6  # gravitational energy at the end [J]
 STAT_SPRINGS = 7  # contact-spring energy at the end [J]
-N_STATS = 8
+STAT_CONTACT_STEPS = 8  # contacts summed over the steps (the call's work: soil_fmu.threads.work_ns)
+N_STATS = 9
 # Slots of ``out_status`` (2,).
 STATUS_CODE = 0
 STATUS_STEPS = 1
@@ -951,6 +952,7 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     max_ratio_seen = 0.0
     base_force_sum = 0.0
     base_work = 0.0
+    contact_steps = 0.0
     rebuilds = 0
     half = 0.5 * dt
     steps_done = n_steps
@@ -974,6 +976,8 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
                 stats[STAT_BASE_FORCE] = base_force_sum / max(step, 1)
                 stats[STAT_CONTACTS] = -cnt
                 stats[STAT_BASE_WORK] = base_work
+                stats[STAT_CONTACT_STEPS] = contact_steps
+                stats[STAT_REBUILDS] = rebuilds
                 return
             rebuilds += 1
             live = current_list(lists)
@@ -984,6 +988,7 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
                     scratch, kick, local_damping)  # fmt: skip
         base_force_sum += fstats[FORCE_BASE_FORCE]
         base_work += fstats[FORCE_BASE_FORCE] * v_half * dt  # the base pushes the grains up
+        contact_steps += fstats[FORCE_CONTACTS]
         if fstats[FORCE_MAX_OVERLAP] > max_ratio_seen:
             max_ratio_seen = fstats[FORCE_MAX_OVERLAP]
         if fstats[FORCE_MAX_OVERLAP] > max_overlap_ratio or not math.isfinite(fstats[FORCE_BASE_FORCE]):
@@ -1003,6 +1008,7 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     stats[STAT_CONTACTS] = fstats[FORCE_CONTACTS]
     stats[STAT_REBUILDS] = rebuilds
     stats[STAT_BASE_WORK] = base_work
+    stats[STAT_CONTACT_STEPS] = contact_steps
     stats[STAT_KINETIC] = ke
     stats[STAT_GRAVITY] = pe
     live = current_list(lists)

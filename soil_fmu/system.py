@@ -14,7 +14,7 @@ from sandframe_common.errors import SimulationError
 from sandframe_common.mechanics import springs_in_series
 
 from . import kernels as K
-from .threads import CHUNKED_MIN_GRAINS, FORCE_CHUNKS, ThreadChooser, cores_available
+from .threads import CHUNKED_MIN_GRAINS, FORCE_CHUNKS, ThreadChooser, cores_available, work_ns
 
 # At most this much work in one kernel call (about 2 s at 40 ns per grain-step): the longest a
 # second Ctrl-C waits for Python. Settling calls the kernel in chunks of the same size.
@@ -252,8 +252,15 @@ class GrainSystem:
         self._threaded[0] = 1 if threaded else 0
         t_call = time.perf_counter()
         kernel(*args)
+        seconds = time.perf_counter() - t_call
         steps = int(self.status[K.STATUS_STEPS])
-        chooser.record(threaded, (time.perf_counter() - t_call) / max(steps * self.n, 1))
+        if kernel is K.run_steps:
+            contact_steps = float(self.stats[K.STAT_CONTACT_STEPS])
+            rebuilds = int(self.stats[K.STAT_REBUILDS])
+        else:  # FIRE: its last pass's contacts for every step, its rebuilds not counted
+            contact_steps, rebuilds = steps * float(self._scratch[3][K.FORCE_CONTACTS]), 0
+        pairs = int(self.nb_start[int(self.current[0])][-1])
+        chooser.record(threaded, seconds / max(work_ns(self.n, steps, pairs, contact_steps, rebuilds), 1.0))
         return steps
 
     def run(

@@ -12,7 +12,8 @@ chunks whichever runs them - the threads, one chunk each, or this thread, chunk 
 thread or two, and the choice may follow the load without a result depending on it
 (tests/unit/test_threads.py).
 
-How it chooses (:class:`ThreadChooser`): it times every kernel call per grain-step; now and then
+How it chooses (:class:`ThreadChooser`): it times every kernel call against its work (the
+grains, pairs and contacts it stepped, :func:`work_ns`); now and then
 TRIAL_CALLS calls run with the other setting (a trial; the first pays for the switch and is not
 judged), which is kept when its last call takes less than WIN x the time of the current one. A
 trial that loses by a factor r puts the next one at least TRIAL_CALLS (r - 1) / BUDGET calls and
@@ -21,9 +22,9 @@ the trial of the setting it left TRIAL_CALLS (r - 1) / BUDGET calls away, so the
 trials cost about BUDGET of the run; a trial of two threads is not made while other processes
 keep every other core busy (:class:`OthersLoad`: the cores busy in the last quarter second less
 this process's own CPU time; not the 1-minute load average, which a run just ended keeps high for
-a minute: back-to-back runs ran one thread on an idle machine); a threaded call that suddenly
-takes SURGE x its recent time (a competitor started) makes the next call a trial
-at once. A call is a communication step or a part of one (~20 ms at 4000 grains).
+a minute: back-to-back runs ran one thread on an idle machine); two threaded calls in a row that
+take SURGE x their recent time (a competitor started) make the next call a trial at once. A call
+is a communication step or a part of one (~20 ms at 4000 grains).
 """
 
 import math
@@ -45,9 +46,39 @@ TRIAL_FIRST = 4  # calls before the first trial, and after a switch
 TRIAL_CALLS = 2
 TRIAL_MAX = 4096  # calls between trials at most (about 90 s at 4000 grains)
 BUDGET = 0.02  # the share of a run that lost trials may cost
-WIN = 0.95  # a trial is kept when it takes < WIN x the current setting's time per grain-step
-SURGE = 2.0  # a threaded call this much slower than its recent time calls a trial at once
+WIN = 0.95  # a trial is kept when it takes < WIN x the current setting's time per unit of work
+# Two threaded calls in a row this much slower than their recent time call a trial at once. Not
+# one: the paper's run on an idle machine has a threaded call 2-5x its neighbours every second or
+# so (a core taken for a few ms), and a trial of one thread judged against that one call won and
+# sent the run to one thread until the next trial of two (15-27 switches, 10-27 % of the calls
+# on one thread, 8 % slower than threads = 2).
+SURGE = 2.0
 RECENT = 0.3  # weight of the newest call in a setting's recent time (exponential average)
+
+
+# What a kernel call costs on one thread, by what it does (benchmarks/bench_pass_costs.py: the
+# resting 4000-grain deposit as it is, spread three times apart and spread by a fraction of the
+# skin; idle, best of 7): a grain's row 7.9 ns a step, a listed pair 2.3 ns, a pair in touch
+# 7.9 ns more, a list rebuild 175 ns a grain. The chooser weighs a call's time against this work,
+# not against its grain-steps: a shaken deposit's cost a grain-step swings 2x as its top flies
+# and lands (the paper's run: 22-46 ns on one thread), and judged per grain-step a trial of one
+# thread in a light phase beat two threads' recent time from a heavy one (27 switches and 16-20 %
+# of the calls on one thread in the paper's run, 8 % slower than threads = 2).
+WORK_GRAIN_NS = 7.9
+WORK_PAIR_NS = 2.3
+WORK_CONTACT_NS = 7.9
+WORK_REBUILD_NS = 175.0
+
+
+def work_ns(n_grains: int, steps: int, pairs: int, contact_steps: float, rebuilds: int) -> float:
+    """A kernel call's work [ns] as the one-thread cost model prices it: ``steps`` steps of
+    ``n_grains`` grains with ``pairs`` listed pairs, ``contact_steps`` contacts summed over the
+    steps, ``rebuilds`` list rebuilds."""
+    return (
+        steps * (n_grains * WORK_GRAIN_NS + pairs * WORK_PAIR_NS)
+        + contact_steps * WORK_CONTACT_NS
+        + rebuilds * n_grains * WORK_REBUILD_NS
+    )
 
 
 def cores_available() -> int:
@@ -59,6 +90,10 @@ def cores_available() -> int:
 
 
 LOAD_WINDOW_S = 0.25  # OthersLoad measures over at least this long (/proc/stat counts 10 ms ticks)
+# ... and its first window this long: until then no trial of two threads is made, and a short run
+# (a benchmark's second of wall time) should not spend a quarter of it waiting. Five ticks a core
+# tell a busy core (1) from an idle one (0) against the threshold of a half.
+LOAD_FIRST_WINDOW_S = 0.05
 
 
 def _load_average() -> float:
@@ -91,7 +126,8 @@ class OthersLoad:
     with this run counted as one: 1 + the cores other processes kept busy over the last window
     of at least LOAD_WINDOW_S (the machine's busy time less this process's own CPU time, its
     threads' spinning included). It sees a competitor start or stop within a window, where the
-    1-minute load average lags by a minute; where the OS has no /proc/stat, that average.
+    1-minute load average lags by a minute; where the OS has no /proc/stat, that average. Until
+    its first window (LOAD_FIRST_WINDOW_S) has passed it says NaN: not measured.
     ``sample``: a callable as :func:`_cpu_sample`, and ``clock`` the clock of its first field
     (tests; by default time.monotonic): within a window only the clock is read, so a run's
     kernel calls (every few ms) read /proc/stat and the process times once a window, not each."""
@@ -100,16 +136,17 @@ class OthersLoad:
         self.sample = sample or _cpu_sample
         self.clock = clock if clock is not None else (time.monotonic if sample is None else None)
         self.last = self.sample()
-        self.value = 1.0
+        self.value = math.nan  # not measured yet: a trial of two threads waits for a window
 
     def __call__(self) -> float:
-        if self.last is not None and self.clock is not None and self.clock() - self.last[0] < LOAD_WINDOW_S:
+        window = LOAD_FIRST_WINDOW_S if math.isnan(self.value) else LOAD_WINDOW_S
+        if self.last is not None and self.clock is not None and self.clock() - self.last[0] < window:
             return self.value
         now = self.sample()
         if now is None or self.last is None:
             return _load_average()
         wall = now[0] - self.last[0]
-        if wall >= LOAD_WINDOW_S:
+        if wall >= window:
             others = ((now[1] - self.last[1]) - (now[2] - self.last[2])) / wall
             self.value = 1.0 + max(0.0, others)
             self.last = now
@@ -118,9 +155,9 @@ class OthersLoad:
 
 class ThreadChooser:
     """Before each kernel call :meth:`threaded` says whether the force pass uses the threads;
-    after it :meth:`record` takes the call's seconds per grain-step. ``can_thread`` False (one
-    core, or numba with one thread) keeps it on this thread. ``calls`` and ``switches`` count
-    what it did (benchmarks/bench_threads.py reports them)."""
+    after it :meth:`record` takes the call's time per unit of work (:func:`work_ns`).
+    ``can_thread`` False (one core, or numba with one thread) keeps it on this thread. ``calls``
+    and ``switches`` count what it did (benchmarks/bench_threads.py reports them)."""
 
     def __init__(self, can_thread: bool, cores: int | None = None, load=None):
         self.can_thread = bool(can_thread)
@@ -135,6 +172,7 @@ class ThreadChooser:
         self.calls = {False: 0, True: 0}
         self.trials = 0
         self.switches = 0
+        self.surged = False  # the last threaded call took SURGE x its recent time
 
     def threaded(self) -> bool:
         """The setting of the next call: the current one, or the other on a trial."""
@@ -146,19 +184,23 @@ class ThreadChooser:
             return not self.current
         self.since_trial += 1
         self.trial = self.since_trial >= self.interval
-        if self.trial and not self.current and load > self.cores - 0.5:
-            # Every core is busy (this run counts one): two threads would wait on a competitor.
+        if self.trial and not self.current and not load <= self.cores - 0.5:
+            # Every core is busy (this run counts one), or the load is not measured yet (the run's
+            # first quarter second): two threads would wait on a competitor.
             self.trial = False
             self.since_trial = 0
         self.trial_calls = 0
         return self.current != self.trial
 
-    def record(self, threaded: bool, seconds_per_grain_step: float) -> None:
-        """The call just made with ``threaded`` took ``seconds_per_grain_step``."""
-        c = float(seconds_per_grain_step)
+    def record(self, threaded: bool, cost: float) -> None:
+        """The call just made with ``threaded`` took ``cost``: its time per unit of work (any
+        unit, the same for every call: the chooser compares ratios)."""
+        c = float(cost)
         if not (c > 0.0 and math.isfinite(c)):
             return
         self.calls[threaded] += 1
+        if self.calls[False] + self.calls[True] == 1 and not self.trial:
+            return  # the run's first call pays one-off costs (caches cold): judged by it, threads won
         if self.trial:
             self.trial_calls += 1
             if self.trial_calls < TRIAL_CALLS:
@@ -180,7 +222,13 @@ class ThreadChooser:
             )
             return
         prev = self.recent[threaded]
-        self.recent[threaded] = c if math.isnan(prev) else (1.0 - RECENT) * prev + RECENT * c
         if threaded and c > SURGE * prev:
-            self.recent[threaded] = c  # a new regime, not noise to average away
-            self.since_trial = self.interval  # a competitor: try this thread alone next call
+            if self.surged:  # the second slow call in a row: a competitor, a new regime
+                self.surged = False
+                self.recent[threaded] = c  # not noise to average away
+                self.since_trial = self.interval  # try this thread alone next call
+            else:  # one slow call alone is a hiccup (a core taken for a few ms): wait for the next
+                self.surged = True
+            return
+        self.surged = False
+        self.recent[threaded] = c if math.isnan(prev) else (1.0 - RECENT) * prev + RECENT * c

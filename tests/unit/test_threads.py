@@ -1,6 +1,7 @@
 """Automatic threads (soil_fmu.threads): the force pass gives the same bits on one thread or two,
 a switch mid-run keeps the run's state and energy balance, and the chooser follows the timings."""
 
+import math
 import subprocess
 import time
 
@@ -196,7 +197,8 @@ def test_the_load_counts_other_processes_now_not_over_the_last_minute():
         clock["own"] += seconds * own_cores
         return load()
 
-    assert advance(0.5, 2.0, 2.0) == pytest.approx(1.0)  # this run on both cores: nobody else
+    assert math.isnan(advance(0.02, 2.0, 2.0))  # no window yet: not measured
+    assert advance(0.04, 2.0, 2.0) == pytest.approx(1.0)  # the first window, a short one: nobody else
     assert advance(0.5, 2.0, 1.0) == pytest.approx(2.0)  # a competitor beside this one thread
     assert advance(0.1, 1.0, 1.0) == pytest.approx(2.0)  # a window too short: the last value
     assert clock["samples"] == 3  # ... and the counters not read: the clock alone said so
@@ -225,6 +227,34 @@ def test_a_competitor_that_starts_sends_the_chooser_back_to_one_thread_at_once()
     assert sum(picks[50:busy_from]) >= 0.9 * (busy_from - 50)  # threaded, bar trials of one
     assert not any(picks[busy_from + 2 :])  # back within two calls, and no new trial soon after
     assert ch.current is False and ch.interval >= (10 * SURGE * 0.7 - 1) / BUDGET
+
+
+def test_one_slow_threaded_call_is_a_hiccup_not_a_competitor():
+    # The paper's run on an idle machine: now and then one threaded call takes 2-5x (a core taken
+    # for a few ms). Judged against that call, a trial of one thread won and the run went to one
+    # thread until the next trial of two: one slow call alone must change nothing.
+    ch = ThreadChooser(True, cores=2, load=lambda: 1.0)
+    hiccups = {60, 130, 131 + 40, 250}
+    picks = feed(ch, lambda c, t: (0.7 * 4 * SURGE if c in hiccups else 0.7) if t else 1.0, 300)
+    assert ch.switches == 1 and ch.current is True  # the first trial's switch only
+    assert sum(picks[10:]) >= 0.97 * 290  # threaded, bar the scheduled trials of one thread
+    assert ch.recent[True] == pytest.approx(0.7)  # the hiccups not averaged in
+
+
+def test_no_trial_of_two_threads_before_the_load_is_measured():
+    # A run's first quarter second has no load measured: beside a busy process a trial of two
+    # threads there won against one thread's first, cold call (the paper's soil beside `yes`:
+    # automatic 0.79x one thread).
+    ch = ThreadChooser(True, cores=2, load=lambda: math.nan)
+    assert not any(feed(ch, lambda c, t: 0.5 if t else 1.0, 50)) and ch.trials == 0
+
+
+def test_the_runs_first_call_is_not_judged():
+    # It pays one-off costs (caches cold, the first list): averaged in, two threads that are
+    # slower won their first trial.
+    ch = ThreadChooser(True, cores=2, load=lambda: 1.0)
+    feed(ch, lambda c, t: 1.2 if t else (4.0 if c == 0 else 1.0), 3 * TRIAL_FIRST)
+    assert ch.trials >= 1 and ch.switches == 0 and ch.current is False
 
 
 def test_no_second_core_no_trials():
