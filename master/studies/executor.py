@@ -144,13 +144,26 @@ def build_fmus_bytes(needs_soil: bool, needs_frame: bool) -> dict[str, bytes]:
     return out
 
 
+# Dask takes a worker that sends no heartbeat for worker-ttl (5 min) as hung and restarts it: a
+# study suspended longer (Ctrl-Z then fg, a laptop asleep, SIGSTOP) had every running and queued
+# member's task restarted, and at the second such pause lost them (a 16 000-grain study, stopped
+# twice for 5-7 min while its machine was measured, lost 7 of 8 members). A local cluster's
+# workers are this machine's processes: the nanny sees one die, so no TTL is needed.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.scheduler.allowed-failures": 1,  # a worker that dies takes its task once, not twice
+    "distributed.worker.daemon": False,
+    "distributed.scheduler.worker-ttl": None,
+}
+
+
 def local_cluster(workers: int | None):
-    """Processes, one thread each; a worker that dies takes its task with it once, not twice."""
+    """Processes, one thread each; a worker that dies takes its task with it once, not twice; a
+    suspended study (no heartbeats) resumes without losing one."""
     import dask
     from distributed import LocalCluster
 
     n = workers or os.cpu_count() or 1
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1, "distributed.worker.daemon": False}):
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
         return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                             silence_logs=40)  # fmt: skip
 

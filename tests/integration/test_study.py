@@ -166,6 +166,40 @@ def test_sigkill_of_the_driver_then_the_same_command_runs_only_the_rest(serial_r
     _assert_same(_outcomes(serial_reference), {k: v for k, v in _outcomes(folder).items() if k in ref})
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
+def test_a_study_suspended_longer_than_the_worker_ttl_loses_nothing(tmp_path):
+    # Ctrl-Z and fg, a laptop asleep, SIGSTOP: a local cluster's scheduler took workers that sent
+    # no heartbeat for Dask's worker-ttl (5 min) as hung and restarted them, and a study suspended
+    # that long twice lost its running and queued members (a 16 000-grain study: 7 of 8). The TTL
+    # is set to 2 s here to stand for the 5 min (Dask's floor is 10 heartbeats, 5 s); the study
+    # is stopped twice for 12 s while members run.
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(TWO_BY_TWO.replace("duration_s = 0.05", "duration_s = 0.5"))
+    folder = study_dir(tmp_path / "out", "tiny")
+    cmd = [*CLI, "study", str(scene), "--out", str(tmp_path / "out"), "--workers", "2", "--no-plots"]
+    env = {**os.environ, "DASK_DISTRIBUTED__SCHEDULER__WORKER_TTL": "2s"}
+    driver = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                              start_new_session=True)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 300
+        while not list((folder / "members").glob("*.json")):  # members are running
+            assert driver.poll() is None, driver.communicate()
+            assert time.monotonic() < deadline, "no member finished in 300 s"
+            time.sleep(0.05)
+        for _ in range(2):
+            os.killpg(driver.pid, signal.SIGSTOP)
+            time.sleep(12.0)
+            os.killpg(driver.pid, signal.SIGCONT)
+            time.sleep(2.0)
+        out, err = driver.communicate(timeout=600)
+    finally:
+        if driver.poll() is None:
+            os.killpg(driver.pid, signal.SIGKILL)
+    assert driver.returncode == 0, err
+    rows = _table(folder / "members.csv")
+    assert len(rows) == 4 and all(r["status"] == "ok" for r in rows), err
+
+
 def test_a_failing_member_is_recorded_and_the_others_finish(tmp_path):
     # dt_s = 1e-3 s is far above this deposit's stability limit: the soil FMU refuses it at
     # initialisation, after the deposit is known - a runtime failure, not a scene error.
