@@ -58,16 +58,16 @@ RECENT = 0.3  # weight of the newest call in a setting's recent time (exponentia
 
 # What a kernel call costs on one thread, by what it does (benchmarks/bench_pass_costs.py: the
 # resting 4000-grain deposit as it is, spread three times apart and spread by a fraction of the
-# skin; idle, best of 7): a grain's row 7.9 ns a step, a listed pair 2.3 ns, a pair in touch
-# 7.9 ns more, a list rebuild 175 ns a grain. The chooser weighs a call's time against this work,
+# skin; idle, best of 7, two runs): a grain's row 7.9 ns a step, a listed pair 2.0-2.3 ns, a pair
+# in touch 7.9-8.1 ns more, a list rebuild 173 ns a grain. The chooser weighs a call's time against this work,
 # not against its grain-steps: a shaken deposit's cost a grain-step swings 2x as its top flies
 # and lands (the paper's run: 22-46 ns on one thread), and judged per grain-step a trial of one
 # thread in a light phase beat two threads' recent time from a heavy one (27 switches and 16-20 %
 # of the calls on one thread in the paper's run, 8 % slower than threads = 2).
 WORK_GRAIN_NS = 7.9
-WORK_PAIR_NS = 2.3
-WORK_CONTACT_NS = 7.9
-WORK_REBUILD_NS = 175.0
+WORK_PAIR_NS = 2.2
+WORK_CONTACT_NS = 8.0
+WORK_REBUILD_NS = 173.0
 
 
 def work_ns(n_grains: int, steps: int, pairs: int, contact_steps: float, rebuilds: int) -> float:
@@ -186,7 +186,7 @@ class ThreadChooser:
         self.trial = self.since_trial >= self.interval
         if self.trial and not self.current and not load <= self.cores - 0.5:
             # Every core is busy (this run counts one), or the load is not measured yet (the run's
-            # first quarter second): two threads would wait on a competitor.
+            # first LOAD_FIRST_WINDOW_S): two threads would wait on a competitor.
             self.trial = False
             self.since_trial = 0
         self.trial_calls = 0
