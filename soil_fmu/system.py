@@ -519,7 +519,11 @@ class GrainSystem:
         else:
             from scipy.sparse.linalg import eigsh
 
-            lam = float(eigsh(op, k=1, which="LA", tol=1e-8, return_eigenvectors=False)[0])
+            # A fixed start vector: without one ARPACK draws it from a generator whose state each
+            # call advances, and the limit (the step, where it binds) differed in its 15th digit
+            # with what ran before in the process.
+            v0 = np.random.default_rng(0).standard_normal(op.shape[0])
+            lam = float(eigsh(op, k=1, which="LA", tol=1e-8, v0=v0, return_eigenvectors=False)[0])
         lam = max(lam, 2.0 * float(self.kn.max()) / float(self.mass.min()))
         zeta = float(self.beta.max())
         return 2.0 * (math.sqrt(1.0 + zeta**2) - zeta) / math.sqrt(lam)

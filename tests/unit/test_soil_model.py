@@ -254,3 +254,15 @@ def test_the_sharp_stability_limit_holds_on_a_settled_deposit_and_is_not_far_bel
     with pytest.raises(SoilInstabilityError):
         for k in range(200):
             unstable.advance(k * 1e-3, 1e-3)
+
+
+def test_the_stability_limit_is_the_same_bits_call_after_call():
+    # ARPACK draws its start vector from a generator each call advances: the limit (the step,
+    # where it binds) came out different in its last digits with what ran before in the process.
+    from soil_fmu.model import SoilModel
+    from tests.deposits import small_config
+
+    s = SoilModel(small_config()).system
+    assert 3 * s.n > 60  # the Lanczos path, not the dense one
+    first = s.stability_limit()
+    assert [s.stability_limit() for _ in range(4)] == [first] * 4
