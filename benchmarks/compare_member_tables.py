@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from master.analysis.stats import t_half_width
+
 METRICS = ("top_peak_displacement_m", "base_reaction_peak_N", "top_peak_acceleration_m_s2",
            "top_rms_acceleration_m_s2", "surface_peak_acceleration_m_s2", "surface_rms_acceleration_m_s2",
            "deposit_packing_fraction", "deposit_coordination_number", "wall_s")  # fmt: skip
@@ -66,7 +68,7 @@ def main() -> None:
         cells = []
         for m in metrics:
             x = np.array([float(r[m]) for r in rows[key] if r.get(m) not in (None, "", "None")])
-            hw = stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x)) if len(x) > 1 else np.nan
+            hw = t_half_width(x.std(ddof=1), len(x)) if len(x) > 1 else np.nan
             cell = f"{x.mean():.4g} +- {hw:.2g}"
             y = np.array([float(r[m]) for r in rows[ref] if r.get(m) not in (None, "", "None")])
             if key != ref and len(x) > 1 and len(y) > 1:

@@ -259,7 +259,7 @@ class GrainSystem:
             rebuilds = int(self.stats[K.STAT_REBUILDS])
         else:  # FIRE: its last pass's contacts for every step, its rebuilds not counted
             contact_steps, rebuilds = steps * float(self._scratch[3][K.FORCE_CONTACTS]), 0
-        pairs = int(self.nb_start[int(self.current[0])][-1])
+        pairs = int(self.live()[0][-1])
         chooser.record(threaded, seconds / max(work_ns(self.n, steps, pairs, contact_steps, rebuilds), 1.0))
         return steps
 
