@@ -521,8 +521,10 @@ class GrainSystem:
 
             # A fixed start vector: without one ARPACK draws it from a generator whose state each
             # call advances, and the limit (the step, where it binds) differed in its 15th digit
-            # with what ran before in the process.
-            v0 = np.random.default_rng(0).standard_normal(op.shape[0])
+            # with what ran before in the process. Not numpy's random generator: drawn inside the
+            # soil FMU's instantiation on the paper's deposit it crashed the host (segfault in
+            # fmi2Instantiate, three times of three; monolithic and small deposits ran).
+            v0 = np.ones(op.shape[0])
             lam = float(eigsh(op, k=1, which="LA", tol=1e-8, v0=v0, return_eigenvectors=False)[0])
         lam = max(lam, 2.0 * float(self.kn.max()) / float(self.mass.min()))
         zeta = float(self.beta.max())
