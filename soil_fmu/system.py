@@ -523,7 +523,8 @@ class GrainSystem:
             # call advances, and the limit (the step, where it binds) differed in its 15th digit
             # with what ran before in the process. Not numpy's random generator: drawn inside the
             # soil FMU's instantiation on the paper's deposit it crashed the host (segfault in
-            # fmi2Instantiate, three times of three; monolithic and small deposits ran).
+            # fmi2Instantiate, three times of three; monolithic and small deposits ran; one run
+            # with the draw restored, a day later, completed: the cause is not known).
             v0 = np.ones(op.shape[0])
             lam = float(eigsh(op, k=1, which="LA", tol=1e-8, v0=v0, return_eigenvectors=False)[0])
         lam = max(lam, 2.0 * float(self.kn.max()) / float(self.mass.min()))
