@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from master.analysis.stats import t_half_width
+
 
 def members(folder: Path) -> dict:
     out = {}
@@ -70,7 +72,7 @@ def rows_table(folder: Path, against: int = 0) -> str:
         x = values(ref, name)
         if x.size < 2:
             continue
-        cells = [f"{x.mean():.4g} +- {stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size):.2g}"]
+        cells = [f"{x.mean():.4g} +- {t_half_width(x.std(ddof=1), x.size):.2g}"]
         for key in order[1:]:
             y = values(by_point[key], name)
             if y.size < 2:
@@ -110,7 +112,7 @@ def main():
             continue
         p = stats.ttest_ind(x, y, equal_var=False).pvalue if np.std(x) + np.std(y) > 0 else 1.0
         d = y - x
-        half = stats.t.ppf(0.975, d.size - 1) * d.std(ddof=1) / np.sqrt(d.size)
+        half = t_half_width(d.std(ddof=1), d.size)
         low += p < 0.05
         rel = y.mean() / x.mean() - 1 if x.mean() else float("nan")
         print(f"{name:<40}{x.mean():>13.5g}{y.mean():>13.5g}{rel:>+9.3%}{p:>9.3f}"
