@@ -77,7 +77,11 @@ def main():
 
         def cell(k, fmt=".4f", stats=stats):
             s = stats[k]
-            return "n/a" if s["mean"] is None else f"{s['mean']:{fmt}} +- {s['half_width']:{fmt}}"
+            if s["mean"] is None:
+                return "n/a"
+            if s["half_width"] is None:  # one value (e.g. one seed settled here, the rest cached)
+                return f"{s['mean']:{fmt}} (n={s['n']})"
+            return f"{s['mean']:{fmt}} +- {s['half_width']:{fmt}}"
 
         lines.append(f"| {p} | {cell('packing_fraction')} | {cell('void_ratio')} "
                      f"| {cell('coordination_number', '.3f')} "
