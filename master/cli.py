@@ -269,8 +269,22 @@ def _seeds_where(args) -> dict:
 
 def cmd_reproduce(args) -> int:
     """`sandframe reproduce`: the paper's examples as a trend table (one run, or --seeds N)."""
-    from master.studies.reproduce import reproduce, reproduce_seeds, seeds_table, table
+    from master.studies.reproduce import (
+        merge_seed_tables,
+        read_seed_table,
+        reproduce,
+        reproduce_seeds,
+        seeds_table,
+        table,
+        write_seed_table,
+    )
 
+    if args.merge:
+        out = merge_seed_tables([read_seed_table(Path(d)) for d in args.merge])
+        write_seed_table(out, Path(args.out))
+        print(seeds_table(out))
+        print(f"wrote {args.out}/reproduce-seeds.md and reproduce-seeds.json (seeds {out['seed_list']})")
+        return 0
     if args.seeds is not None:
         where = _seeds_where(args)
         if args.ramp_cycles:
@@ -279,7 +293,7 @@ def cmd_reproduce(args) -> int:
             )
         out = reproduce_seeds(Path(args.out), args.seeds, quick=args.quick, duration_s=args.duration,
                               progress=not args.quiet, steady_from_s=args.steady_from,
-                              n_grains=args.grains, **where)  # fmt: skip
+                              n_grains=args.grains, first_seed=args.first_seed, **where)  # fmt: skip
         print(seeds_table(out))
         print(f"wrote {args.out}/reproduce-seeds.md and reproduce-seeds.json")
         return 0
@@ -704,6 +718,20 @@ def build_parser() -> argparse.ArgumentParser:
         type=count(2, 10_000_000),
         help="the same column of the same sand in this many grains (k x r / r_ref; default: the "
         "paper's 4000, quick 400): do the trends keep their sign at a finer level?",
+    )
+    p.add_argument(
+        "--first-seed",
+        type=count(1, 1_000_000),
+        default=1,
+        help="with --seeds: the packing seeds FIRST .. FIRST + seeds - 1 (default 1), to grow a table "
+        "by the seeds it lacks (then --merge)",
+    )
+    p.add_argument(
+        "--merge",
+        nargs="+",
+        metavar="DIR",
+        help="join the seeded tables in these folders (the same runs over other seeds) into one "
+        "table in --out; runs nothing",
     )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_reproduce)

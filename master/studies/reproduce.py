@@ -248,8 +248,12 @@ def _member_runs(results: dict, key: str):
 
 def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: float | None = None,
                     progress: bool = True, steady_from_s: float | None = None, n_grains: int | None = None,
-                    **where) -> dict:  # fmt: skip
+                    first_seed: int = 1, **where) -> dict:  # fmt: skip
     """The trend table as mean +- 95 % CI over ``seeds`` packing samples per preset.
+
+    The samples are the packing seeds first_seed .. first_seed + seeds - 1, so that a table
+    can be grown by the seeds it lacks and the parts joined (merge_seed_tables): a level that
+    costs hours need not be rerun from seed 1.
 
     Each (preset, seed) is one soil run driving every structure; the structure-only bedrock run
     has no packing sample and runs once. A row's value is computed within each seed, then its
@@ -267,8 +271,9 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
     bedrock = {**base, "outputs": {"signals": [*frame_keep, "bedrock_acceleration"]}}
     jobs = {"bedrock": {"name": "bedrock", "data": bedrock, "variants": frames, "base_dir": None}}
     deposit = paper_soil(quick, n_grains)
+    seed_list = list(range(int(first_seed), int(first_seed) + int(seeds)))
     for preset in PRESETS:
-        for seed in range(1, seeds + 1):
+        for seed in seed_list:
             soil = {**deposit, "preset": preset, "seed": seed}
             jobs[f"{preset}-seed{seed}"] = {"name": preset, "data": {**base, "soil": soil},
                                             "variants": structures(), "base_dir": None}  # fmt: skip
@@ -281,21 +286,20 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
 
     execute(jobs, on_result, fmus=build_fmus_bytes(True, True), **where)
     per_seed, per_seed_steady = [], []
-    for seed in range(1, seeds + 1):
+    for seed in seed_list:
         runs = {"bedrock": _member_runs(results, "bedrock")}
         runs.update({p: _member_runs(results, f"{p}-seed{seed}") for p in PRESETS})
         per_seed.append(trend_rows(runs, duration))
         per_seed_steady.append(trend_rows(runs, duration, steady_from))
     rows = _seeded_rows(per_seed, "") + _seeded_rows(per_seed_steady, f" [steady, from {steady_from:.3g} s]")
     density = {
-        p: _density_of(
-            [(results[f"{p}-seed{s}"].get("info") or {}).get("deposit") for s in range(1, seeds + 1)]
-        )
+        p: _density_of([(results[f"{p}-seed{s}"].get("info") or {}).get("deposit") for s in seed_list])
         for p in PRESETS
     }
     b = per_seed[0]
     out = {
         "seeds": seeds,
+        "seed_list": seed_list,
         "quick": quick,
         "duration_s": duration,
         "deposit": deposit,
@@ -309,10 +313,74 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
         "frequencies_hz": b["frequencies_hz"],
         "preset_density": density,
     }
+    write_seed_table(out, out_dir)
+    return out
+
+
+def write_seed_table(out: dict, out_dir: Path) -> None:
+    """reproduce-seeds.json and .md in ``out_dir``."""
+    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "reproduce-seeds.json").write_text(json.dumps(out, indent=2, default=float))
     (out_dir / "reproduce-seeds.md").write_text(seeds_table(out))
+
+
+def read_seed_table(where: Path) -> dict:
+    """A seeded table from its folder (reproduce-seeds.json in it) or from the JSON file."""
+    f = Path(where) / "reproduce-seeds.json" if Path(where).is_dir() else Path(where)
+    try:
+        out = json.loads(f.read_text())
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"reproduce --merge: cannot read a seeded table from {str(where)!r}: {e}") from None
+    if not isinstance(out, dict) or "rows" not in out or "seeds" not in out:
+        raise ConfigError(f"reproduce --merge: {str(f)!r} is not a table of reproduce --seeds")
     return out
+
+
+# what must agree for two seeded tables to be parts of one
+MERGE_SAME = ("quick", "duration_s", "deposit", "steady_from_s")
+
+
+def merge_seed_tables(parts: list[dict]) -> dict:
+    """One seeded table from tables over disjoint seeds of the same runs (reproduce_seeds with
+    first_seed): every row's per-seed values joined, its mean, CI and verdict recomputed.
+
+    Refused (ConfigError, naming the field) when the parts differ in what was run - duration,
+    steady window, deposit (grain count, material) - or share a seed. A table written before
+    seed_list was recorded holds the seeds 1 .. seeds."""
+    if len(parts) < 2:
+        raise ConfigError(f"reproduce --merge: {len(parts)} table(s) given, expected at least 2")
+    seed_lists = [list(p.get("seed_list") or range(1, int(p["seeds"]) + 1)) for p in parts]
+    for i, p in enumerate(parts[1:], start=1):
+        for k in MERGE_SAME:
+            if p.get(k) != parts[0].get(k):
+                raise ConfigError(
+                    f"reproduce --merge: table {i + 1} has {k} = {p.get(k)!r}, table 1 {parts[0].get(k)!r}: "
+                    "only parts of the same runs over other seeds can be joined"
+                )
+        if [r["trend"] for r in p["rows"]] != [r["trend"] for r in parts[0]["rows"]]:
+            raise ConfigError(f"reproduce --merge: table {i + 1} has other rows than table 1")
+    joined = sorted(s for sl in seed_lists for s in sl)
+    if len(set(joined)) != len(joined):
+        twice = sorted({s for s in joined if joined.count(s) > 1})
+        raise ConfigError(f"reproduce --merge: seeds {twice} are in more than one table; each seed once")
+    rows = []
+    for k, row in enumerate(parts[0]["rows"]):
+        values = [v for p in parts for v in p["rows"][k]["values"]]
+        s = mean_ci(values)
+        ref = row["reference"]
+        resolved = s["ci_low"] is not None and (s["ci_low"] > ref or s["ci_high"] < ref)
+        rows.append({"trend": row["trend"], "paper": row["paper"], "reference": ref, **s,
+                     "resolved": bool(resolved), "values": values})  # fmt: skip
+    density = {}
+    for preset, d in (parts[0].get("preset_density") or {}).items():
+        density[preset] = {}
+        for key in d:
+            values = [v for p in parts for v in p["preset_density"][preset][key]["values"]]
+            density[preset][key] = {**mean_ci(values), "values": values}
+    # each seed's values in the order of its parts' seed lists, so seed_list matches them
+    return {**parts[0], "seeds": len(joined), "seed_list": [s for sl in seed_lists for s in sl],
+            "rows": rows, "preset_density": density}  # fmt: skip
 
 
 DENSITY_KEYS = ("packing_fraction", "void_ratio", "coordination_number")
