@@ -12,7 +12,9 @@ its own) before the members that use it start.
 import hashlib
 import math
 import os
+import signal
 import sys
+import threading
 import time
 import traceback
 from contextlib import contextmanager
@@ -163,9 +165,19 @@ def local_cluster(workers: int | None):
     from distributed import LocalCluster
 
     n = workers or os.cpu_count() or 1
-    with dask.config.set(LOCAL_CLUSTER_CONFIG):
-        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                            silence_logs=40)  # fmt: skip
+    # The worker processes start with SIGINT ignored (and keep it across their exec): a
+    # terminal's Ctrl-C reaches the whole process group, and each worker printed a traceback of
+    # its own over the driver's one line; the driver takes the Ctrl-C, keeps what finished and
+    # closes them.
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        with dask.config.set(LOCAL_CLUSTER_CONFIG):
+            return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                silence_logs=40)  # fmt: skip
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
 
 
 SCHEDULER_TIMEOUT_S = 15.0  # how long a scheduler address may take to answer

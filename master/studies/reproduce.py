@@ -12,6 +12,8 @@ the bedrock with a cosine ramp instead (issue 12).
 """
 
 import json
+import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -21,12 +23,15 @@ from master.analysis.stats import mean_ci
 from master.cosim.run import run_cosim
 from master.cosim.scene import Plan, frame_outputs
 from master.output.plots import plot_reproduce
-from sandframe_common.errors import ConfigError, SimulationError
+from sandframe_common.atomic import atomic_write
+from sandframe_common.errors import ConfigError, SimulationError, warn
 from sandframe_common.motion import DEFAULT_FREQUENCY_HZ
 from soil_fmu.config import SoilConfig
 
 from .accuracy import consistent_material
 from .executor import Progress, build_fmus_bytes, execute
+from .members import code_version, key_hash
+from .study import StudyLock
 
 PAPER = {
     "frame_damaged_vs_intact_bedrock_pct": 34.73,
@@ -246,6 +251,53 @@ def _member_runs(results: dict, key: str):
                            wall_s=r.get("wall_s"), complete=True)  # fmt: skip
 
 
+def run_file(runs_dir: Path, key: str, job: dict, code: str) -> Path:
+    """Where a finished run of reproduce --seeds is kept: named by its job key and a hash of what
+    it runs (the soil and structures, duration, outputs) and of the code (members.code_version),
+    so a changed run or a changed model is run again, never read back under an old name."""
+    fp = key_hash({"data": job["data"], "variants": job["variants"], "code": code})
+    return Path(runs_dir) / f"{key}-{fp}.npz"
+
+
+def save_run(path: Path, res: dict) -> None:
+    """A finished run's result (time, signals, info) as one .npz, written atomically; only an ok
+    run is kept (a failed or interrupted one runs again next time)."""
+    if res.get("status") != "ok":
+        return
+    names = list(res["signals"])
+    meta = {k: res.get(k) for k in ("status", "message", "info", "wall_s")}
+    meta["signals"] = names
+    arrays = {f"s{k}": np.asarray(res["signals"][n]) for k, n in enumerate(names)}
+
+    def write(tmp):
+        with open(tmp, "wb") as f:
+            np.savez(
+                f, time_s=np.asarray(res["time_s"]), meta=np.array(json.dumps(meta, default=float)), **arrays
+            )
+
+    atomic_write(path, write, make_parents=True)
+
+
+def load_run(path: Path) -> dict | None:
+    """A kept run, or None when there is none; a file that cannot be read back (cut short, not
+    ours) is warned of and run again - never taken for a result."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            signals = {n: z[f"s{k}"] for k, n in enumerate(meta["signals"])}
+            time_s = z["time_s"]
+        if meta.get("status") != "ok" or not all(np.all(np.isfinite(v)) for v in signals.values()):
+            raise ValueError("not a complete run")
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+        warn(f"reproduce: the kept run {str(path)!r} cannot be read back ({e}); it runs again")
+        return None
+    return {"status": "ok", "message": meta.get("message", ""), "time_s": time_s, "signals": signals,
+            "info": meta.get("info") or {}, "wall_s": meta.get("wall_s")}  # fmt: skip
+
+
 def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: float | None = None,
                     progress: bool = True, steady_from_s: float | None = None, n_grains: int | None = None,
                     first_seed: int = 1, **where) -> dict:  # fmt: skip
@@ -277,14 +329,33 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
             soil = {**deposit, "preset": preset, "seed": seed}
             jobs[f"{preset}-seed{seed}"] = {"name": preset, "data": {**base, "soil": soil},
                                             "variants": structures(), "base_dir": None}  # fmt: skip
-    results = {}
-    prog = Progress(len(jobs), 0, progress, what="reproduce", unit="runs")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    runs_dir = out_dir / "runs"
+    code = code_version()
+    files = {key: run_file(runs_dir, key, job, code) for key, job in jobs.items()}
+    with StudyLock(out_dir):  # a second reproduce into this folder is refused, not interleaved
+        results = {key: r for key in jobs if (r := load_run(files[key])) is not None}
+        todo = {key: job for key, job in jobs.items() if key not in results}
+        if progress:
+            print(f"reproduce: {len(jobs)} runs, {len(results)} kept from before in {runs_dir}, "
+                  f"{len(todo)} to run", file=sys.stderr)  # fmt: skip
+        prog = Progress(len(jobs), len(results), progress, what="reproduce", unit="runs")
 
-    def on_result(key, res):
-        results[key] = res
-        prog.update([{"key": key, "status": res["status"], "message": res.get("message", ""), "point": {}}])
+        def on_result(key, res):
+            save_run(files[key], res)  # kept as it comes: Ctrl-C or a killed driver loses no finished run
+            results[key] = res
+            prog.update(
+                [{"key": key, "status": res["status"], "message": res.get("message", ""), "point": {}}]
+            )
 
-    execute(jobs, on_result, fmus=build_fmus_bytes(True, True), **where)
+        if todo:
+            try:
+                execute(todo, on_result, fmus=build_fmus_bytes(True, True), **where)
+            except KeyboardInterrupt:
+                done = sum(1 for k in jobs if k in results and results[k]["status"] == "ok")
+                print(f"reproduce: interrupted; {done} of {len(jobs)} runs kept in {runs_dir}: the same "
+                      "command goes on from them", file=sys.stderr)  # fmt: skip
+                raise
     per_seed, per_seed_steady = [], []
     for seed in seed_list:
         runs = {"bedrock": _member_runs(results, "bedrock")}

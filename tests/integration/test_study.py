@@ -335,6 +335,75 @@ def test_reproduce_over_seeds_agrees_with_the_single_run_for_seed_one(tmp_path):
     assert "measured bulk state (mean +- 95 % CI over 2 seeds)" in table
 
 
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
+def test_reproduce_over_seeds_keeps_its_runs_and_grows_by_the_seeds_it_lacks(tmp_path, capsys):
+    """Each finished run of `reproduce --seeds` is kept in OUT/runs as it comes: the same
+    command again runs nothing and gives the same table; --seeds 3 after --seeds 2 runs only
+    seed 3 (one run per preset); a kept file cut short is warned of and run again."""
+    from master.studies.reproduce import reproduce_seeds
+
+    out = tmp_path / "seeded"
+    two = reproduce_seeds(out, 2, quick=True, duration_s=0.05, workers=2)
+    assert "7 runs, 0 kept from before" in capsys.readouterr().err
+    kept = sorted((out / "runs").glob("*.npz"))
+    assert len(kept) == 7  # the bedrock run and 3 presets x 2 seeds
+    again = reproduce_seeds(out, 2, quick=True, duration_s=0.05, serial=True)
+    assert "7 runs, 7 kept from before" in capsys.readouterr().err
+    assert [r["values"] for r in again["rows"]] == [r["values"] for r in two["rows"]]
+    assert again["preset_density"] == two["preset_density"]
+    cut = next(f for f in kept if f.name.startswith("loose-seed2"))
+    cut.write_bytes(cut.read_bytes()[:100])  # as a full disk or a kill mid-write would leave it
+    with pytest.warns(SandframeWarning, match="loose-seed2.*cannot be read back"):
+        three = reproduce_seeds(out, 3, quick=True, duration_s=0.05, serial=True)
+    assert "10 runs, 6 kept from before in" in capsys.readouterr().err  # 3 new seeds + the cut one
+    for r2, r3 in zip(two["rows"], three["rows"], strict=True):
+        assert r3["values"][:2] == pytest.approx(r2["values"], rel=1e-12)  # the rerun: the same run
+        assert r3["n"] == 3
+
+
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
+def test_ctrl_c_of_reproduce_over_seeds_keeps_the_finished_runs(tmp_path):
+    """Ctrl-C (SIGINT to the process group, as a terminal sends it) once a run has finished:
+    exit 130 naming how many runs are kept, and the same command goes on from them."""
+    out = tmp_path / "seeded"
+    cmd = [
+        *CLI,
+        "reproduce",
+        "--quick",
+        "--seeds",
+        "2",
+        "--duration",
+        "0.2",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+    ]
+    driver = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + 300
+        while not list((out / "runs").glob("[!.]*.npz")):  # a kept run, not one being written
+            assert driver.poll() is None, driver.communicate()
+            assert time.monotonic() < deadline, "no run finished in 300 s"
+            time.sleep(0.05)
+        os.killpg(driver.pid, signal.SIGINT)
+        _, err = driver.communicate(timeout=120)
+    finally:
+        if driver.poll() is None:
+            os.killpg(driver.pid, signal.SIGKILL)
+    kept = len(list((out / "runs").glob("[!.]*.npz")))
+    assert driver.returncode == 130, err
+    assert f"interrupted; {kept} of 7 runs kept in" in err and "Traceback" not in err
+    assert 1 <= kept < 7, "the runs ended before Ctrl-C could stop them"
+    assert not (out / "reproduce-seeds.json").exists()  # no table from part of the runs
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert f"7 runs, {kept} kept from before" in again.stderr
+    assert json.loads((out / "reproduce-seeds.json").read_text())["seeds"] == 2
+
+
 ACCURACY_SCENE = (
     """
 [run]
