@@ -251,6 +251,26 @@ def _member_runs(results: dict, key: str):
                            wall_s=r.get("wall_s"), complete=True)  # fmt: skip
 
 
+def machine() -> dict:
+    """What ran the table: the CPU and the libraries that compile and sum its numbers. The same
+    seed settles to the same deposit on one kind of machine, not across them (numba compiles for
+    the host CPU; README "Same seed, same deposit?"), so a table says where it was made."""
+    import platform
+
+    import numba
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "numba": numba.__version__, "numpy": np.__version__,
+            "python": platform.python_version()}  # fmt: skip
+
+
 def run_file(runs_dir: Path, key: str, job: dict, code: str) -> Path:
     """Where a finished run of reproduce --seeds is kept: named by its job key and a hash of what
     it runs (the soil and structures, duration, outputs) and of the code (members.code_version),
@@ -371,6 +391,8 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
     out = {
         "seeds": seeds,
         "seed_list": seed_list,
+        "code_version": code,
+        "machine": machine(),
         "quick": quick,
         "duration_s": duration,
         "deposit": deposit,
@@ -431,6 +453,21 @@ def merge_seed_tables(parts: list[dict]) -> dict:
                 )
         if [r["trend"] for r in p["rows"]] != [r["trend"] for r in parts[0]["rows"]]:
             raise ConfigError(f"reproduce --merge: table {i + 1} has other rows than table 1")
+    codes = [p.get("code_version") for p in parts]
+    known = {c for c in codes if c}
+    if len(known) > 1:
+        raise ConfigError(
+            f"reproduce --merge: the tables ran other code (code versions {', '.join(map(str, codes))}): "
+            "samples of two models are not one sample; rerun the older part"
+        )
+    for i, c in enumerate(codes):
+        if not c:
+            warn(f"reproduce --merge: table {i + 1} does not record the code it ran (written before "
+                 "tables did): joined on trust that its model is the others'")  # fmt: skip
+    machines = [p.get("machine") for p in parts]
+    if len({json.dumps(m, sort_keys=True) for m in machines if m}) > 1:
+        warn("reproduce --merge: the tables were made on other machines (their 'machine' entries): "
+             "valid samples of one model, but the same seed gives another deposit there")  # fmt: skip
     joined = sorted(s for sl in seed_lists for s in sl)
     if len(set(joined)) != len(joined):
         twice = sorted({s for s in joined if joined.count(s) > 1})
@@ -451,7 +488,8 @@ def merge_seed_tables(parts: list[dict]) -> dict:
             density[preset][key] = {**mean_ci(values), "values": values}
     # each seed's values in the order of its parts' seed lists, so seed_list matches them
     return {**parts[0], "seeds": len(joined), "seed_list": [s for sl in seed_lists for s in sl],
-            "rows": rows, "preset_density": density}  # fmt: skip
+            "code_version": next(iter(known), None), "machine": machines if len(parts) > 1 else machines[0],
+            "rows": rows, "preset_density": density, "merged_from": seed_lists}  # fmt: skip
 
 
 DENSITY_KEYS = ("packing_fraction", "void_ratio", "coordination_number")
@@ -539,6 +577,14 @@ def seeds_table(out: dict) -> str:
         lines.append("")
         lines.append(f"The presets' measured bulk state (mean +- 95 % CI over {n} seeds): "
                      + density_line(out["preset_density"]) + ".")  # fmt: skip
+    made = out.get("machine")
+    if made:
+        made = made if isinstance(made, list) else [made]
+        where = sorted({f"{m['cpu']} (numba {m['numba']}, numpy {m['numpy']})" for m in made if m})
+        lines.append("")
+        lines.append(f"Made on {'; '.join(where)}; seeds {out.get('seed_list')}, code "
+                     f"{out.get('code_version')} (the same seed settles the same deposit on one kind of "
+                     "machine).")  # fmt: skip
     bo = out["bedrock_only"]
     lines.append("")
     lines.append(

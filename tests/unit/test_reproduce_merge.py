@@ -11,7 +11,7 @@ import pytest
 from master.analysis.stats import mean_ci
 from master.cli import main
 from master.studies.reproduce import merge_seed_tables
-from sandframe_common.errors import ConfigError
+from sandframe_common.errors import ConfigError, SandframeWarning
 
 ROWS = (("ratio, dense", 1.0), ("change, dense [%]", 0.0))
 
@@ -39,6 +39,8 @@ def table(seeds: list[int], values: dict, with_list: bool = True) -> dict:
             "frame_acc_damaged_vs_intact_bedrock_pct": 20.0,
         },
         "frequencies_hz": {},
+        "code_version": "c0de",
+        "machine": {"cpu": "the test's", "numba": "0", "numpy": "0", "python": "3"},
     }
     if with_list:
         out["seed_list"] = list(seeds)
@@ -77,6 +79,19 @@ def test_merge_refuses_parts_of_other_runs_or_a_shared_seed(values):
         merge_seed_tables([a, {**b, "duration_s": 2.0}])
     with pytest.raises(ConfigError, match="1 table"):
         merge_seed_tables([a])
+    with pytest.raises(ConfigError, match="ran other code .*c0de, 0ther"):
+        merge_seed_tables([a, {**b, "code_version": "0ther"}])
+
+
+def test_merge_warns_of_a_part_without_its_code_or_from_another_machine(values):
+    a, b = table([1, 2, 3, 4], values), table([5, 6, 7, 8], values)
+    old = {k: v for k, v in a.items() if k != "code_version"}  # a table written before they recorded it
+    with pytest.warns(SandframeWarning, match="table 1 does not record the code it ran"):
+        merged = merge_seed_tables([old, b])
+    assert merged["code_version"] == "c0de"
+    with pytest.warns(SandframeWarning, match="made on other machines"):
+        merged = merge_seed_tables([a, {**b, "machine": {**b["machine"], "cpu": "another"}}])
+    assert [m["cpu"] for m in merged["machine"]] == ["the test's", "another"]
 
 
 def test_cli_merge_writes_the_joined_table(values, tmp_path, capsys):
