@@ -57,10 +57,15 @@ _PROBE_HEIGHTS = tuple(
 
 
 class SettleProgress:
-    """Settling progress on stderr, a line every few seconds once settling takes long."""
+    """Settling progress on stderr, a line every few seconds once settling takes long.
 
-    def __init__(self, name: str):
+    The line names the end condition (soil_fmu.packing.settle): the kinetic energy below
+    ``threshold`` x sum(m g r) is not the end by itself - released, the deposit must also stay
+    put - so a ratio below the threshold that goes on is a packing that moved when released."""
+
+    def __init__(self, name: str, threshold: float | None = None):
         self.name, self.t0, self.last = name, time.perf_counter(), time.perf_counter()
+        self.threshold = threshold
 
     def __call__(self, t_sim: float, ke_ratio: float) -> None:
         now = time.perf_counter()
@@ -68,9 +73,14 @@ class SettleProgress:
             self.last = now
             sys.stderr.write(
                 f"{self.name}: settling the deposit: {t_sim:.3f} s simulated, kinetic energy ratio "
-                f"{ke_ratio:.2g} (done below the settle threshold), {now - self.t0:.0f} s elapsed\n"
+                f"{ke_ratio:.2g} ({self._until()}), {now - self.t0:.0f} s elapsed\n"
             )
             sys.stderr.flush()
+
+    def _until(self) -> str:
+        if self.threshold is None:
+            return "done below the settle threshold and at rest when released"
+        return f"done below {self.threshold:g} and at rest when released"
 
 
 class SoilDeposit(GuardedSlave):
@@ -121,7 +131,8 @@ class SoilDeposit(GuardedSlave):
         from soil_fmu.config import SoilConfig
         from soil_fmu.model import SoilModel
 
-        m = SoilModel(SoilConfig.from_parameters(values), progress=SettleProgress(self.instance_name))
+        config = SoilConfig.from_parameters(values)
+        m = SoilModel(config, progress=SettleProgress(self.instance_name, config.deposit.settle_ke_ratio))
         for name, kind, _, attr in _LOCALS:
             # "deposit_state:key": a number of the measured deposit record (soil_fmu.measure)
             value = m.deposit_state[attr[14:]] if attr.startswith("deposit_state:") else getattr(m, attr)

@@ -74,3 +74,14 @@ def test_one_thread_two_threads_or_automatic_settle_the_same_deposit(monkeypatch
     for other in runs[1:]:
         np.testing.assert_array_equal(other.pos, runs[0].pos)
         assert other.settle_time_s == runs[0].settle_time_s
+
+
+def test_settling_progress_names_the_end_condition(capsys):
+    """A ratio below the threshold that settles on puzzled a user: the line says both conditions."""
+    from soil_fmu.slave import SettleProgress
+
+    progress = SettleProgress("soil", 1e-7)
+    progress.last -= 10.0  # a line is due
+    progress(13.3, 2.7e-8)
+    line = capsys.readouterr().err
+    assert "kinetic energy ratio 2.7e-08 (done below 1e-07 and at rest when released)" in line
