@@ -292,7 +292,7 @@ def save_run(path: Path, res: dict) -> None:
     def write(tmp):
         with open(tmp, "wb") as f:
             np.savez(
-                f, time_s=np.asarray(res["time_s"]), meta=np.array(json.dumps(meta, default=float)), **arrays
+                f, time_s=np.asarray(res["time_s"]), meta=np.array(json.dumps(meta, default=_plain)), **arrays
             )
 
     atomic_write(path, write, make_parents=True)
@@ -413,9 +413,15 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
 def write_seed_table(out: dict, out_dir: Path) -> None:
     """reproduce-seeds.json and .md in ``out_dir``."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "reproduce-seeds.json").write_text(json.dumps(out, indent=2, default=float))
-    (out_dir / "reproduce-seeds.md").write_text(seeds_table(out))
+    text = json.dumps(out, indent=2, default=_plain)
+    atomic_write(out_dir / "reproduce-seeds.json", lambda tmp: tmp.write_text(text), make_parents=True)
+    table = seeds_table(out)
+    atomic_write(out_dir / "reproduce-seeds.md", lambda tmp: tmp.write_text(table))
+
+
+def _plain(obj):
+    """numpy values as JSON: an array as its list, a scalar as its float."""
+    return obj.tolist() if hasattr(obj, "tolist") else float(obj)
 
 
 def read_seed_table(where: Path) -> dict:
@@ -488,7 +494,7 @@ def merge_seed_tables(parts: list[dict]) -> dict:
             density[preset][key] = {**mean_ci(values), "values": values}
     # each seed's values in the order of its parts' seed lists, so seed_list matches them
     return {**parts[0], "seeds": len(joined), "seed_list": [s for sl in seed_lists for s in sl],
-            "code_version": next(iter(known), None), "machine": machines if len(parts) > 1 else machines[0],
+            "code_version": next(iter(known), None), "machine": machines,
             "rows": rows, "preset_density": density, "merged_from": seed_lists}  # fmt: skip
 
 
