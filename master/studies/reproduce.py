@@ -584,9 +584,9 @@ def seeds_table(out: dict) -> str:
         lines.append(f"The presets' measured bulk state (mean +- 95 % CI over {n} seeds): "
                      + density_line(out["preset_density"]) + ".")  # fmt: skip
     made = out.get("machine")
-    if made:
-        made = made if isinstance(made, list) else [made]
-        where = sorted({f"{m['cpu']} (numba {m['numba']}, numpy {m['numpy']})" for m in made if m})
+    made = [m for m in (made if isinstance(made, list) else [made]) if isinstance(m, dict)]
+    if made:  # tables written before they recorded it say nothing here
+        where = sorted({f"{m['cpu']} (numba {m['numba']}, numpy {m['numpy']})" for m in made})
         lines.append("")
         lines.append(f"Made on {'; '.join(where)}; seeds {out.get('seed_list')}, code "
                      f"{out.get('code_version')} (the same seed settles the same deposit on one kind of "

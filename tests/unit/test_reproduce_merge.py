@@ -10,7 +10,7 @@ import pytest
 
 from master.analysis.stats import mean_ci
 from master.cli import main
-from master.studies.reproduce import merge_seed_tables
+from master.studies.reproduce import merge_seed_tables, seeds_table
 from sandframe_common.errors import ConfigError, SandframeWarning
 
 ROWS = (("ratio, dense", 1.0), ("change, dense [%]", 0.0))
@@ -92,6 +92,10 @@ def test_merge_warns_of_a_part_without_its_code_or_from_another_machine(values):
     with pytest.warns(SandframeWarning, match="made on other machines"):
         merged = merge_seed_tables([a, {**b, "machine": {**b["machine"], "cpu": "another"}}])
     assert [m["cpu"] for m in merged["machine"]] == ["the test's", "another"]
+    assert "Made on another (numba 0, numpy 0); the test's (numba 0, numpy 0)" in seeds_table(merged)
+    older = [{k: v for k, v in t.items() if k not in ("machine", "code_version")} for t in (a, b)]
+    with pytest.warns(SandframeWarning):
+        assert "Made on" not in seeds_table(merge_seed_tables(older))  # nothing known, nothing said
 
 
 def test_cli_merge_writes_the_joined_table(values, tmp_path, capsys):
