@@ -379,9 +379,11 @@ def test_ctrl_c_of_reproduce_over_seeds_keeps_the_finished_runs(tmp_path):
         "--out",
         str(out),
     ]
-    driver = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
-    )
+    # Ctrl-C's default action restored in the driver: a shell's background job (nohup, a CI
+    # runner) starts its children with SIGINT ignored, and Python then keeps it ignored
+    default_ctrl_c = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731
+    driver = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True, preexec_fn=default_ctrl_c)  # fmt: skip
     try:
         deadline = time.monotonic() + 300
         while not list((out / "runs").glob("[!.]*.npz")):  # a kept run, not one being written
