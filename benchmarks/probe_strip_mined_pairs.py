@@ -1,20 +1,20 @@
 """Probe (issue 17 item 1): SIMD across pairs, the pair pass strip-mined, against the scalar loop.
 
-    python benchmarks/probe_strip_mined_pairs.py [--block 256] [--rounds 5] [--reps 2000]
+    python benchmarks/probe_strip_mined_pairs.py [--rounds 5] [--reps 2000]
 
 LLVM does not vectorise the pass's pair loop (its loads are gathers through the pair's j, its
-stores scatters). Strip-mined, a block of pairs is gathered into contiguous buffers (the pair's
-relative position and velocity, radii, coefficients, spring), the contact law runs over the
-block as one loop that LLVM vectorises (AVX2 here: 4 pairs a vector
-checked in the IR, `<4 x
-double>` and `llvm.sqrt.v4f64`
-a max() reduction in that loop stops it, so the overlap ratio
-is stored and reduced later), and a third loop adds each pair's force into grain i's sums and
-j's row. Both variants are the tangential, non-rolling pass of the default scene without the
-base contact and the finish (they are the same in both), on the resting default deposit after
-200 shaken steps
-the forces agree to round-off (printed). Pass only, ns per grain, best of
-``--rounds`` alternated rounds of ``--reps`` passes in one process.
+stores scatters). Strip-mined, a block of BLOCK pairs is gathered into contiguous buffers (the
+pair's relative position and velocity, radii, coefficients, spring), the contact law runs over
+the block as one loop that LLVM vectorises (AVX2 here, 4 pairs a vector; checked in the IR:
+`<4 x double>` and `llvm.sqrt.v4f64`; a max() reduction in that loop stops the vectoriser, so
+the overlap ratio is stored and reduced later), and a third loop adds each pair's force into
+grain i's sums and j's row. Both variants are the tangential, non-rolling pass of the default
+scene without the base contact and the finish (they are the same in both), on the resting
+default deposit after 200 shaken steps; the forces agree to round-off (printed).
+``scalar_pass`` is a copy of the committed pass's loop (soil_fmu.kernels._grain_contacts and
+_contact, tangential case), not a call of it, so that both sides compile with the same
+arguments and flags. Pass only, ns per grain, best of ``--rounds`` alternated rounds of
+``--reps`` passes in one process.
 """
 
 import argparse
@@ -228,12 +228,9 @@ def setup(grains=4000):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--block", type=int, default=BLOCK)
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--reps", type=int, default=2000)
     args = ap.parse_args()
-    if args.block != BLOCK:
-        raise SystemExit("--block: edit BLOCK (a compile-time constant of the kernels)")
     s, S, start, j, hist, coef, dt, width = setup()
     n = s.n
     m = start[n]
