@@ -279,6 +279,12 @@ def cmd_reproduce(args) -> int:
         write_seed_table,
     )
 
+    if args.merge and args.seeds is not None:
+        raise ConfigError(
+            "reproduce: --merge joins tables already made and runs nothing: give it without --seeds"
+        )
+    if args.first_seed != 1 and args.seeds is None:
+        raise ConfigError("reproduce: --first-seed is for --seeds N (the seeds FIRST .. FIRST + N - 1)")
     if args.merge:
         out = merge_seed_tables([read_seed_table(Path(d)) for d in args.merge])
         write_seed_table(out, Path(args.out))

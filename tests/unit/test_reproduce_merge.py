@@ -112,3 +112,15 @@ def test_cli_merge_writes_the_joined_table(values, tmp_path, capsys):
     (tmp_path / "c" / "reproduce-seeds.json").write_text("{not json")
     assert main(["reproduce", "--merge", str(tmp_path / "a"), str(tmp_path / "c"), "--out", str(out)]) == 2
     assert "cannot read a seeded table" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--first-seed", "5", "--quick"], "--first-seed is for --seeds N"),
+        (["--merge", "a", "b", "--seeds", "2"], "--merge joins tables already made and runs nothing"),
+    ],
+)
+def test_cli_refuses_seed_flags_that_would_be_ignored(args, says, capsys):
+    assert main(["reproduce", *args]) == 2
+    assert says in capsys.readouterr().err
