@@ -134,6 +134,38 @@ def test_a_real_scheduler_and_two_worker_processes(serial_reference, tmp_path):
 
 
 @pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
+def test_ctrl_c_of_a_study_keeps_its_members_and_prints_no_worker_traceback(tmp_path):
+    """Ctrl-C as a terminal sends it, to the whole process group (the local cluster's workers
+    too): exit 130, the finished members kept, one line from the driver and no traceback from
+    a worker (each printed one before they started with SIGINT ignored)."""
+    text = TWO_BY_TWO.replace("[2e-4, 4e-4]", "[2e-4, 4e-4, 3e-4]").replace("0.05", "0.3")
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(text)
+    folder = study_dir(tmp_path / "out", "tiny")
+    cmd = [*CLI, "study", str(scene), "--out", str(tmp_path / "out"), "--workers", "2", "--no-plots"]
+    default_ctrl_c = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731 - see below
+    # (a background job - a CI runner - starts its children with SIGINT ignored; a terminal does not)
+    driver = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True, preexec_fn=default_ctrl_c)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 300
+        while not list((folder / "members").glob("[!.]*.json")):
+            assert driver.poll() is None, driver.communicate()
+            assert time.monotonic() < deadline, "no member finished in 300 s"
+            time.sleep(0.05)
+        os.killpg(driver.pid, signal.SIGINT)
+        _, err = driver.communicate(timeout=120)
+    finally:
+        if driver.poll() is None:
+            os.killpg(driver.pid, signal.SIGKILL)
+    assert driver.returncode == 130, err
+    assert "study interrupted; the same command continues it" in err
+    assert "Traceback" not in err, err
+    done = len(list((folder / "members").glob("[!.]*.json")))
+    assert 1 <= done < 6, "the study ended before Ctrl-C could stop it"
+
+
+@pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_sigkill_of_the_driver_then_the_same_command_runs_only_the_rest(serial_reference, tmp_path):
     text = TWO_BY_TWO.replace("[2e-4, 4e-4]", "[2e-4, 4e-4, 3e-4]")  # 6 members, 6 soil runs
     scene = tmp_path / "tiny.toml"
