@@ -254,9 +254,24 @@ def _client(workers, scheduler, futures: dict):
     finally:
         for fut in futures:
             fut.cancel()
+        if cluster is not None:
+            # Our local cluster's workers go quiet before it closes: a worker whose heartbeat
+            # meets the closing scheduler logged a traceback of Dask's over the driver's
+            # message (seen after Ctrl-C). What a member met is in its outcome, not in a log.
+            try:
+                client.run(_quiet_logs)
+            except Exception:  # noqa: BLE001, S110 - a worker already gone has nothing to say
+                pass
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _quiet_logs() -> None:
+    """On a worker of our local cluster as it closes: Dask's shutdown races are not reported."""
+    import logging
+
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
 
 
 def execute(jobs: dict[str, dict], on_result, *, workers=None, scheduler=None, serial=False,
