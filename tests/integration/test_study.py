@@ -133,6 +133,28 @@ def test_a_real_scheduler_and_two_worker_processes(serial_reference, tmp_path):
             p.wait(timeout=60)
 
 
+def _ctrl_c_once_one_is_kept(cmd: list[str], kept) -> tuple[int, str]:
+    """Run ``cmd`` as a terminal would and press Ctrl-C there (SIGINT to its whole process
+    group) once ``kept()`` lists a finished result; returns (exit code, stderr). The driver
+    starts with SIGINT's default action: a background job (nohup, a CI runner) starts its
+    children with SIGINT ignored, which Python keeps, and a terminal does not."""
+    default_ctrl_c = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731
+    driver = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True, preexec_fn=default_ctrl_c)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 300
+        while not kept():
+            assert driver.poll() is None, driver.communicate()
+            assert time.monotonic() < deadline, "nothing finished in 300 s"
+            time.sleep(0.05)
+        os.killpg(driver.pid, signal.SIGINT)
+        _, err = driver.communicate(timeout=120)
+    finally:
+        if driver.poll() is None:
+            os.killpg(driver.pid, signal.SIGKILL)
+    return driver.returncode, err
+
+
 @pytest.mark.slow  # a long process test: .ci/run runs it (pytest -m slow)
 def test_ctrl_c_of_a_study_keeps_its_members_and_prints_no_worker_traceback(tmp_path):
     """Ctrl-C as a terminal sends it, to the whole process group (the local cluster's workers
@@ -143,25 +165,12 @@ def test_ctrl_c_of_a_study_keeps_its_members_and_prints_no_worker_traceback(tmp_
     scene.write_text(text)
     folder = study_dir(tmp_path / "out", "tiny")
     cmd = [*CLI, "study", str(scene), "--out", str(tmp_path / "out"), "--workers", "2", "--no-plots"]
-    default_ctrl_c = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731 - see below
-    # (a background job - a CI runner - starts its children with SIGINT ignored; a terminal does not)
-    driver = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                              start_new_session=True, preexec_fn=default_ctrl_c)  # fmt: skip
-    try:
-        deadline = time.monotonic() + 300
-        while not list((folder / "members").glob("[!.]*.json")):
-            assert driver.poll() is None, driver.communicate()
-            assert time.monotonic() < deadline, "no member finished in 300 s"
-            time.sleep(0.05)
-        os.killpg(driver.pid, signal.SIGINT)
-        _, err = driver.communicate(timeout=120)
-    finally:
-        if driver.poll() is None:
-            os.killpg(driver.pid, signal.SIGKILL)
-    assert driver.returncode == 130, err
+    members = lambda: list((folder / "members").glob("[!.]*.json"))  # noqa: E731
+    code, err = _ctrl_c_once_one_is_kept(cmd, members)
+    assert code == 130, err
     assert "study interrupted; the same command continues it" in err
     assert "Traceback" not in err, err
-    done = len(list((folder / "members").glob("[!.]*.json")))
+    done = len(members())
     assert 1 <= done < 6, "the study ended before Ctrl-C could stop it"
 
 
@@ -411,24 +420,10 @@ def test_ctrl_c_of_reproduce_over_seeds_keeps_the_finished_runs(tmp_path):
         "--out",
         str(out),
     ]
-    # Ctrl-C's default action restored in the driver: a shell's background job (nohup, a CI
-    # runner) starts its children with SIGINT ignored, and Python then keeps it ignored
-    default_ctrl_c = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731
-    driver = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                              start_new_session=True, preexec_fn=default_ctrl_c)  # fmt: skip
-    try:
-        deadline = time.monotonic() + 300
-        while not list((out / "runs").glob("[!.]*.npz")):  # a kept run, not one being written
-            assert driver.poll() is None, driver.communicate()
-            assert time.monotonic() < deadline, "no run finished in 300 s"
-            time.sleep(0.05)
-        os.killpg(driver.pid, signal.SIGINT)
-        _, err = driver.communicate(timeout=120)
-    finally:
-        if driver.poll() is None:
-            os.killpg(driver.pid, signal.SIGKILL)
-    kept = len(list((out / "runs").glob("[!.]*.npz")))
-    assert driver.returncode == 130, err
+    runs = lambda: list((out / "runs").glob("[!.]*.npz"))  # noqa: E731 - kept, not being written
+    code, err = _ctrl_c_once_one_is_kept(cmd, runs)
+    kept = len(runs())
+    assert code == 130, err
     assert f"interrupted; {kept} of 7 runs kept in" in err and "Traceback" not in err
     assert 1 <= kept < 7, "the runs ended before Ctrl-C could stop them"
     assert not (out / "reproduce-seeds.json").exists()  # no table from part of the runs
