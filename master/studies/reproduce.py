@@ -353,7 +353,7 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
     runs_dir = out_dir / "runs"
     code = code_version()
     files = {key: run_file(runs_dir, key, job, code) for key, job in jobs.items()}
-    with StudyLock(out_dir):  # a second reproduce into this folder is refused, not interleaved
+    with StudyLock(out_dir, "sandframe reproduce"):  # a second one into this folder is refused
         results = {key: r for key in jobs if (r := load_run(files[key])) is not None}
         todo = {key: job for key, job in jobs.items() if key not in results}
         if progress:

@@ -47,8 +47,9 @@ class StudyBusyError(SetupError):
 class StudyLock:
     """One driver per study folder: a second one at the same time is refused, not interleaved."""
 
-    def __init__(self, folder: Path):
+    def __init__(self, folder: Path, what: str = "sandframe study"):
         self.path = Path(folder) / ".study.lock"
+        self.what = what
 
     def __enter__(self):
         self.fh = open(self.path, "w")  # noqa: SIM115 - held for the study's life
@@ -57,8 +58,7 @@ class StudyLock:
         except BlockingIOError:
             self.fh.close()
             raise StudyBusyError(
-                f"another `sandframe study` is writing to {self.path.parent}: "
-                "wait for it, or use another --out"
+                f"another `{self.what}` is writing to {self.path.parent}: wait for it, or use another --out"
             ) from None
         self.fh.write(str(os.getpid()))
         self.fh.flush()

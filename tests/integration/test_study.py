@@ -382,10 +382,13 @@ def test_reproduce_over_seeds_keeps_its_runs_and_grows_by_the_seeds_it_lacks(tmp
     command again runs nothing and gives the same table; --seeds 3 after --seeds 2 runs only
     seed 3 (one run per preset); a kept file cut short is warned of and run again."""
     from master.studies.reproduce import reproduce_seeds
+    from master.studies.study import StudyBusyError, StudyLock
 
     out = tmp_path / "seeded"
     two = reproduce_seeds(out, 2, quick=True, duration_s=0.05, workers=2)
     assert "7 runs, 0 kept from before" in capsys.readouterr().err
+    with StudyLock(out), pytest.raises(StudyBusyError, match="another `sandframe reproduce` is writing"):
+        reproduce_seeds(out, 2, quick=True, duration_s=0.05, serial=True)  # a second run at once
     kept = sorted((out / "runs").glob("*.npz"))
     assert len(kept) == 7  # the bedrock run and 3 presets x 2 seeds
     again = reproduce_seeds(out, 2, quick=True, duration_s=0.05, serial=True)
