@@ -69,7 +69,7 @@ def scalar_pass(S, A, nb_start, nb_j, nb_hist, nb_coef, width, dt, n):
             kn = nb_coef[p, 1]
             cn = nb_coef[p, 0]
             ks = nb_coef[p, 2]
-            mu = nb_coef[p, 3]
+            slip = nb_coef[p, 3]
             vn = vrx * nx + vry * ny
             fn = kn * overlap - cn * vn
             if fn < 0.0:
@@ -78,12 +78,9 @@ def scalar_pass(S, A, nb_start, nb_j, nb_hist, nb_coef, width, dt, n):
             fy = -fn * ny
             tx, ty = -ny, nx
             vt = vrx * tx + vry * ty - wsum
-            s = nb_hist[p, 0] + vt * dt
+            s_cap = slip * fn
+            s = min(max(nb_hist[p, 0] + vt * dt, -s_cap), s_cap)
             ft = ks * s
-            cap = mu * fn
-            if abs(ft) > cap:
-                ft = math.copysign(cap, ft)
-                s = ft / ks if ks > 0.0 else 0.0
             nb_hist[p, 0] = s
             fx += ft * tx
             fy += ft * ty
@@ -125,12 +122,9 @@ def _compute(m, dxa, dya, rsa, vxa, vya, wa, rma, cna, kna, ksa, mua, ha, fxa, f
         vn = vrx * nx + vry * ny
         fn = max(kna[k] * overlap - cna[k] * vn, 0.0)
         vt = vry * nx - vrx * ny - wa[k]
-        s = ha[k] + vt * dt
-        ks = ksa[k]
-        ft = ks * s
-        cap = mua[k] * fn
-        ftc = min(max(ft, -cap), cap)
-        s = ftc / ks if abs(ft) > cap else s
+        s_cap = mua[k] * fn  # mu / k_s (kernels.PAIR_SLIP) times fn
+        s = min(max(ha[k] + vt * dt, -s_cap), s_cap)
+        ftc = ksa[k] * s
         ha[k] = s if touch else 0.0
         fxa[k] = (-fn * nx - ftc * ny) if touch else 0.0
         fya[k] = (-fn * ny + ftc * nx) if touch else 0.0

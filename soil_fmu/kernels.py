@@ -156,8 +156,15 @@ def transfer_history(n, old_start, old_j, old_hist, new_start, new_j, new_hist):
 PAIR_CN = 0  # dashpot c_n = 2 beta sqrt(kn m_eff) [N s/m] (eq 4)
 PAIR_KN = 1  # normal stiffness [N/m]
 PAIR_KS = 2  # tangential stiffness [N/m]
-PAIR_MU = 3  # sliding friction coefficient [-]
+PAIR_SLIP = 3  # mu / k_s [m/N]: the tangential spring's largest stretch per newton of normal force
 PAIR_COLUMNS = 4
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def slip_per_newton(mu, ks):
+    """mu / k_s [m/N]: the tangential spring's stretch at the Coulomb cap per newton of normal
+    force (0 without a tangential spring, which then carries no force)."""
+    return mu / ks if ks > 0.0 else 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -178,7 +185,7 @@ def pair_coefficients(nb_start, nb_j, mass, mat, tables, coef):
             coef[p, PAIR_CN] = 2.0 * beta_t[a, b] * math.sqrt(kn_t[a, b] * meff)
             coef[p, PAIR_KN] = kn_t[a, b]
             coef[p, PAIR_KS] = ks_t[a, b]
-            coef[p, PAIR_MU] = mu_t[a, b]
+            coef[p, PAIR_SLIP] = slip_per_newton(mu_t[a, b], ks_t[a, b])
 
 
 @njit(cache=True, error_model="numpy")
@@ -208,12 +215,21 @@ CONTACT_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "contract", "reassoc"}
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _contact(
-    overlap, nx, ny, vrx, vry, wsum, wrel, reff, kn, cn, ks, mu, mu_roll, hist, p, dt, tangential, rolling
+    overlap, nx, ny, vrx, vry, wsum, wrel, reff, kn, cn, ks, slip, mu_roll, hist, p, dt, tangential, rolling
 ):
     """One contact seen from grain i: (fx, fy, torque_i, torque_j, fn, rolling moment).
 
     vr = v_j - v_i (translational), wsum = omega_i r_i + omega_j r_j, wrel = omega_j - omega_i;
-    hist[p] holds the tangential spring [m] and the rolling spring [rad]."""
+    hist[p] holds the tangential spring [m] and the rolling spring [rad]; slip = mu / k_s
+    (:func:`slip_per_newton`).
+
+    Coulomb's cap |k_s s| <= mu fn is applied to the spring's stretch, |s| <= (mu / k_s) fn, as
+    a clamp: a min and a max, no branch and no division. Taken as a branch (the force capped,
+    the stretch set back to ft / k_s), its condition came last in the contact's longest chain
+    of arithmetic (square root, division, normal force), so each misprediction - a contact
+    starting or ending to slide - cost that whole chain again: 1.13-1.15x on the shaken default
+    deposit's whole step without it (benchmarks/ab_trees.py). A contact that does not slide
+    gives the same bits either way; a sliding one's force is mu fn to round-off."""
     vn = vrx * nx + vry * ny
     fn = kn * overlap - cn * vn
     if fn < 0.0:
@@ -225,12 +241,9 @@ def _contact(
     if tangential:
         tx, ty = -ny, nx
         vt = vrx * tx + vry * ty - wsum
-        s = hist[p, 0] + vt * dt
+        s_cap = slip * fn
+        s = min(max(hist[p, 0] + vt * dt, -s_cap), s_cap)
         ft = ks * s
-        cap = mu * fn
-        if abs(ft) > cap:
-            ft = math.copysign(cap, ft)
-            s = ft / ks if ks > 0.0 else 0.0
         hist[p, 0] = s
         fx += ft * tx
         fy += ft * ty
@@ -375,7 +388,7 @@ def _grain_contacts(
                 nb_coef[p, PAIR_KN],
                 nb_coef[p, PAIR_CN],
                 nb_coef[p, PAIR_KS],
-                nb_coef[p, PAIR_MU],
+                nb_coef[p, PAIR_SLIP],
                 mur_t[a, uint64(mat[j])] if rolling else 0.0,
                 nb_hist,
                 p,
@@ -409,7 +422,7 @@ def _grain_contacts(
                 kn_t[a, wall],
                 wall_cn[i],
                 ks_t[a, wall],
-                mu_t[a, wall],
+                slip_per_newton(mu_t[a, wall], ks_t[a, wall]),
                 mur_t[a, wall],
                 wall_hist,
                 i,

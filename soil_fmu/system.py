@@ -393,15 +393,13 @@ class GrainSystem:
         for k in self._STATE_ARRAYS:
             np.copyto(state[k], getattr(self, k))
         start, nbj, hist = self.live()
-        coef = self.nb_coef[int(self.current[0])]
         if state["_capacity"] != self.capacity:
             state.update(nb_start=np.empty_like(start), nb_j=np.empty_like(nbj), nb_hist=np.empty_like(hist),
-                         nb_coef=np.empty_like(coef), _capacity=self.capacity)  # fmt: skip
+                         _capacity=self.capacity)  # fmt: skip
         m = int(start[-1])
         np.copyto(state["nb_start"], start)
         state["nb_j"][:m] = nbj[:m]
         state["nb_hist"][:m] = hist[:m]
-        state["nb_coef"][:m] = coef[:m]
         state["_energy"] = math.nan if self._energy is None else self._energy
 
     def restore_state(self, state: dict) -> None:
@@ -415,7 +413,9 @@ class GrainSystem:
         self.nb_start[0][:] = state["nb_start"]
         self.nb_j[0][:m] = state["nb_j"][:m]
         self.nb_hist[0][:m] = state["nb_hist"][:m]
-        self.nb_coef[0][:m] = state["nb_coef"][:m]
+        # The pair coefficients are derived data, recomputed rather than carried: a state saved
+        # by another version of the code (FMU state bytes) may have meant other columns.
+        self.refresh_coefficients()
         energy = float(state["_energy"])
         self._energy = None if math.isnan(energy) else energy
 

@@ -100,6 +100,31 @@ def test_repulsion_sign_pushes_overlapping_grains_apart():
     assert sys_.force[1, 0] == pytest.approx(KN * 0.1 * R, rel=1e-12)
 
 
+
+@pytest.mark.parametrize("stretch_over_cap", [0.5, -0.5, 1.0, 2.0, -3.0])
+def test_coulomb_cap_on_a_pressed_pair(stretch_over_cap):
+    """Two grains pressed side by side at rest (fn = k_n delta, no dashpot), the tangential
+    spring preset to a stretch: below the cap the force is k_s s and the spring keeps its
+    stretch; above it the force is mu fn with the spring's sign and the stretch is set back to
+    mu fn / k_s (the kernel clamps the stretch, not the force: both closed forms checked)."""
+    mu, ks, delta = 0.4, 9.6e5, 0.05 * R
+    sys_ = system([[0.3, 0.5], [0.3 + 2 * R - delta, 0.5]], [R, R], lay=layer(friction=mu, k_s=ks))
+    fn = KN * delta
+    s0 = stretch_over_cap * mu * fn / ks
+    start, nbj, hist = sys_.live()
+    assert start[-1] == 1 and nbj[0] == 1  # the one pair, i = 0, j = 1
+    hist[0, 0] = s0
+    sys_.compute_forces(1e-6)
+    ft = ks * s0 if abs(stretch_over_cap) <= 1.0 else math.copysign(mu * fn, s0)
+    # n = +x from grain 0 to 1, t = (-n_y, n_x) = +y: grain 0 gets (-fn, +ft), grain 1 the opposite.
+    assert sys_.force[0, 0] == pytest.approx(-fn, rel=1e-12)
+    assert sys_.force[0, 1] == pytest.approx(ft, rel=1e-12)
+    assert sys_.force[1] == pytest.approx(-sys_.force[0], rel=1e-12)
+    assert sys_.torque[0] == pytest.approx(R * ft, rel=1e-12)
+    assert sys_.torque[1] == pytest.approx(R * ft, rel=1e-12)
+    assert sys_.live()[2][0, 0] == pytest.approx(ft / ks, rel=1e-12)
+
+
 def random_packing(n, width, rng, height=0.3):
     r = rng.uniform(0.8 * R, 1.2 * R, n)
     pos = np.column_stack([rng.uniform(0, width, n), rng.uniform(0.05, 0.05 + height, n)])
