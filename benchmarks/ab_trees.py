@@ -1,14 +1,17 @@
 """A/B of the whole DEM step, an earlier revision's tree against this one, each in its own process.
 
-    python benchmarks/ab_trees.py REV [--grains 4000] [--tiles 1] [--steps 600] [--threads 1] [--rounds 5]
+    python benchmarks/ab_trees.py REV [--grains 4000] [--tiles 1] [--rows] [--steps 600] [--threads 1]
+                                      [--rounds 5]
 
 bench_kernel_ab.py runs two kernels on one GrainSystem, so a change of the system's arrays
 (layout, dtypes) reaches both; this checks REV out into a temporary git worktree and times
 ``GrainSystem.run`` there and in the working tree, alternately (round after round, so a drift
 of the machine's speed reaches both), each run a fresh process on the same settled grains (this
 tree's deposit, exported once; tiled ``--tiles`` times across the width, as ``sandframe bench``
-builds its large deposits), best of 3 calls per process; the best of each side and their ratio
-are printed. (Each tree settling its own deposit compared two packings, not two kernels.)
+builds its large deposits; numbered tile after tile, or with ``--rows`` row by row across the
+whole width as `sandframe bench` numbers them), best of 3 calls per process; the best of each
+side and their ratio are printed. (Each tree settling its own deposit compared two packings,
+not two kernels.)
 """
 
 import argparse
@@ -35,7 +38,7 @@ np.savez(sys.argv[2], pos=s.pos, radius=s.radius, mass=s.mass, inertia=s.inertia
 MEASURE = """
 import sys, time
 import numpy as np
-tree, deposit, grains, tiles, steps, threads = sys.argv[1], sys.argv[2], *map(int, sys.argv[3:7])
+tree, deposit, grains, tiles, steps, threads, rows = sys.argv[1], sys.argv[2], *map(int, sys.argv[3:8])
 sys.path.insert(0, tree)
 from soil_fmu import kernels as K
 from soil_fmu.config import SoilConfig
@@ -44,7 +47,10 @@ cfg = SoilConfig.from_parameters({"n_grains": grains, "threads": 1})
 d = np.load(deposit)
 w0 = cfg.deposit.width_m
 pos = np.concatenate([d["pos"] + np.array([k * w0, 0.0]) for k in range(tiles)])
-rep = lambda a: np.concatenate([a] * tiles)
+row = np.floor((pos[:, 1] - pos[:, 1].min()) / (2.0 * float(d["radius"].max())))
+order = np.lexsort((pos[:, 0], row)) if rows and tiles > 1 else np.arange(len(pos))
+pos = pos[order]
+rep = lambda a: np.concatenate([a] * tiles)[order]
 s = GrainSystem(pos, rep(d["radius"]), rep(d["mass"]), rep(d["inertia"]), rep(d["mat"]),
                 pair_tables(cfg.deposit.layers), w0 * tiles, cfg.deposit.gravity_m_s2, float(d["skin"]),
                 tangential=bool(d["tangential"]), rolling=bool(d["rolling"]))
@@ -66,6 +72,7 @@ def main() -> None:
     ap.add_argument("rev")
     ap.add_argument("--grains", type=int, default=4000)
     ap.add_argument("--tiles", type=int, default=1)
+    ap.add_argument("--rows", action="store_true", help="number the tiled grains row by row (as the bench)")
     ap.add_argument("--steps", type=int, default=600)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--rounds", type=int, default=5)
@@ -83,7 +90,7 @@ def main() -> None:
         for r in range(args.rounds):
             for name, tree in trees.items():
                 cmd = [sys.executable, "-c", MEASURE, str(tree), str(deposit)]
-                cmd += [str(a) for a in (args.grains, args.tiles, args.steps, args.threads)]
+                cmd += [str(a) for a in (args.grains, args.tiles, args.steps, args.threads, int(args.rows))]
                 out = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, check=True)
                 rate = float(out.stdout.split()[-1])
                 best[name] = max(best[name], rate)
