@@ -227,7 +227,7 @@ def _contact(
     a clamp: a min and a max, no branch and no division. Taken as a branch (the force capped,
     the stretch set back to ft / k_s), its condition came last in the contact's longest chain
     of arithmetic (square root, division, normal force), so each misprediction - a contact
-    starting or ending to slide - cost that whole chain again: 1.13-1.15x on the shaken default
+    starting or ending to slide - cost that whole chain again: 1.11-1.15x on the shaken default
     deposit's whole step without it (benchmarks/ab_trees.py). A contact that does not slide
     gives the same bits either way; a sliding one's force is mu fn to round-off."""
     vn = vrx * nx + vry * ny
