@@ -100,7 +100,6 @@ def test_repulsion_sign_pushes_overlapping_grains_apart():
     assert sys_.force[1, 0] == pytest.approx(KN * 0.1 * R, rel=1e-12)
 
 
-
 @pytest.mark.parametrize("stretch_over_cap", [0.5, -0.5, 1.0, 2.0, -3.0])
 def test_coulomb_cap_on_a_pressed_pair(stretch_over_cap):
     """Two grains pressed side by side at rest (fn = k_n delta, no dashpot), the tangential
