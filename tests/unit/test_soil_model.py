@@ -188,6 +188,30 @@ def test_refused_soil_step_is_undone_and_can_be_retried():
     assert retried.surface_acceleration == ref.surface_acceleration
 
 
+def test_a_restored_state_recomputes_the_pair_coefficients():
+    """The pair coefficients are derived data: a state does not carry them, and one that does
+    (FMU state bytes of an earlier version, whose fourth column meant mu, not mu / k_s) is
+    restored to the same continuation, bit for bit."""
+    from soil_fmu.config import SoilConfig
+    from soil_fmu.model import SoilModel
+
+    cfg = SoilConfig.from_parameters({**SMALL_SOIL, "excitation_kind": "input"})
+    ref, restored = SoilModel(cfg), SoilModel(cfg)
+    ref.advance(0.0, 1e-3, 2.0)
+    restored.advance(0.0, 1e-3, 2.0)
+    state = restored.get_state()
+    assert "nb_coef" not in state
+    m = int(state["nb_start"][-1])
+    state["nb_coef"] = np.full((m, 4), 0.5)  # an older state's column of mu
+    restored.system.nb_coef[int(restored.system.current[0])][:] = 7.0  # and garbage in place
+    restored.set_state(state)
+    for k in range(1, 4):
+        ref.advance(k * 1e-3, 1e-3, 2.0)
+        restored.advance(k * 1e-3, 1e-3, 2.0)
+    np.testing.assert_array_equal(restored.system.pos, ref.system.pos)
+    assert restored.surface_acceleration == ref.surface_acceleration
+
+
 def test_ten_million_grains_are_refused_at_once():
     from soil_fmu.config import SoilConfig
 
