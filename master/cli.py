@@ -1,14 +1,19 @@
 """The ``sandframe`` command line: argparse and dispatch; the work lives in the sub-packages."""
 
 import argparse
-import hashlib
 import math
 import signal
 import sys
 from pathlib import Path
 
-from sandframe_common.atomic import atomic_write
-from sandframe_common.errors import ConfigError, SandframeError, format_warnings_for_the_command_line, warn
+from master.cosim.checkpoint import KEEP as KEEP_CHECKPOINTS
+from master.output.folder import RUNS
+from sandframe_common.errors import (
+    ConfigError,
+    SandframeError,
+    SandframeWarning,
+    format_warnings_for_the_command_line,
+)
 
 
 # -- argument types: a bad flag value is refused by argparse with the flag, the value and the range
@@ -112,33 +117,12 @@ def cmd_info(args) -> int:
     return 0
 
 
-def _execute(plan, out_dir: Path, args, checkpoint=None, resume=None) -> int:
-    """Run (or resume) a plan into ``out_dir``, write the results, print the summary, exit code."""
-    from master.cosim.interrupt import SIGNALS, Interrupt, interruptible
-    from master.cosim.monolithic import run_monolithic
-    from master.cosim.run import run_cosim
-    from master.output.rundir import summary, write_run
+def _report_run(result) -> int:
+    """Print a finished run's summary lines; the exit code (0, 1, or 130/143 interrupted)."""
+    from master.cosim.interrupt import Interrupt
 
-    progress = not args.quiet
-    try:
-        with interruptible():
-            if getattr(args, "monolithic", False):
-                result = run_monolithic(plan, progress)
-            else:
-                result = run_cosim(plan, progress, checkpoint=checkpoint, resume=resume)
-    except BaseException:
-        if not any(out_dir.iterdir()):
-            out_dir.rmdir()
-        raise
-    # the results are written whole: neither Ctrl-C nor SIGTERM stops the writing half-way
-    previous = {s: signal.signal(s, signal.SIG_IGN) for s in SIGNALS}
-    try:
-        out = write_run(result, out_dir, plots=not args.no_plots)
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-    info = summary(result)
-    print(f"wrote {out}")
+    info = result.summary
+    print(f"wrote {result.run_dir}")
     for key in (
         "dem_dt_s",
         "n_grains",
@@ -157,8 +141,8 @@ def _execute(plan, out_dir: Path, args, checkpoint=None, resume=None) -> int:
         print(f"  deposit: {describe_deposit(info['deposit'])}")
     for sig, peak in info["peak"].items():
         print(f"  peak |{sig}| = {peak:.6g}" if peak is not None else f"  peak |{sig}| = (not finite)")
-    if not info["complete"]:
-        print(f"sandframe: run incomplete: {info['message']}", file=sys.stderr)
+    if not result.complete:
+        print(f"sandframe: run incomplete: {result.message}", file=sys.stderr)
         return Interrupt.exit_code() if result.interrupted else 1
     return 0
 
@@ -170,92 +154,35 @@ def _announce(plan) -> None:
         f"FMUs: {', '.join(fmus)}",
         file=sys.stderr,
     )
-    for warning in plan.warnings:
-        warn(warning)
 
 
 def cmd_run(args) -> int:
     """`sandframe run SCENE`: one scene through the FMUs (or --monolithic) into a fresh run folder."""
-    import json
+    import warnings
 
-    from master.cosim import scene as scenes
-    from master.output.rundir import new_run_dir
+    from master import api
 
-    path = scenes.resolve(args.scene)
-    plan = scenes.load(path)
-    checkpoint = None
-    if args.checkpoint_every is not None:
-        if args.monolithic:
-            raise ConfigError(
-                "--checkpoint-every needs the co-simulation (the FMUs' states): drop --monolithic"
-            )
-        every = round(args.checkpoint_every / plan.step_s)
-        if not (
-            every >= 1 and abs(every * plan.step_s - args.checkpoint_every) <= 1e-9 * args.checkpoint_every
-        ):
-            raise ConfigError(
-                f"--checkpoint-every = {args.checkpoint_every} is not allowed: expected a positive whole "
-                f"number of run.step_s = {plan.step_s} s"
-            )
+    with warnings.catch_warnings(record=True) as caught:  # printed after the scene's line
+        warnings.simplefilter("always", SandframeWarning)
+        plan = api.load_scene(args.scene)
     _announce(plan)
-    out_dir = new_run_dir(Path(args.out), plan.name)  # before the work: a bad --out fails now
-    # The scene as it was (what the results came from; `resume` and `identify --run` read it).
-    text = path.read_text(encoding="utf-8")
-    atomic_write(out_dir / "scene.toml", lambda p: p.write_text(text, encoding="utf-8"))
-    if args.checkpoint_every is not None:
-        # What `sandframe resume` needs besides: where the scene's relative paths point, the
-        # step the checkpoints count in, and the scene's hash (a resume must continue it).
-        run_info = {
-            "scene_dir": str(path.resolve().parent),
-            "name": plan.name,
-            "checkpoint_every_steps": every,
-            "step_s": plan.step_s,
-            "keep_checkpoints": args.keep_checkpoints,
-            "scene_sha256": hashlib.sha256(text.encode()).hexdigest(),
-        }
-        atomic_write(out_dir / "run.json", lambda p: p.write_text(json.dumps(run_info, indent=2)))
-        checkpoint = (every, out_dir, args.keep_checkpoints)
-    return _execute(plan, out_dir, args, checkpoint=checkpoint)
+    for w in caught:
+        warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    result = api.run(
+        plan, monolithic=args.monolithic, progress=not args.quiet, out=args.out, plots=not args.no_plots,
+        checkpoint_every_s=args.checkpoint_every, keep_checkpoints=args.keep_checkpoints,
+    )  # fmt: skip
+    return _report_run(result)
 
 
 def cmd_resume(args) -> int:
     """`sandframe resume RUN_DIR`: continue a checkpointed run from its last checkpoint."""
-    import json
-    import tomllib
+    from master import api
+    from master.output.folder import read_scene_for_resume
 
-    from master.cosim import checkpoint as ckpt
-    from master.cosim.scene import plan_from_dict
-
-    run_dir = Path(args.run_dir)
-    try:
-        run_info = json.loads((run_dir / "run.json").read_text())
-        text = (run_dir / "scene.toml").read_text(encoding="utf-8")
-        name, scene_dir, every = (
-            run_info["name"],
-            run_info["scene_dir"],
-            int(run_info["checkpoint_every_steps"]),
-        )
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        why = f"run.json lacks {err}" if isinstance(err, KeyError) else str(err)
-        raise ConfigError(f"resume: {str(run_dir)!r} is not a checkpointed run folder ({why})") from None
-    digest = hashlib.sha256(text.encode()).hexdigest()
-    if digest != run_info.get("scene_sha256", digest):
-        raise ConfigError(
-            f"resume: {run_dir / 'scene.toml'} was changed after the run started: a resumed run continues "
-            "the scene it started with (one run labelled complete must not mix two); restore the file, "
-            "or start a new run of the edited scene"
-        )
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"resume: {run_dir / 'scene.toml'} is not valid TOML ({err})") from None
-    plan = plan_from_dict(data, name=name, base_dir=Path(scene_dir))
-    state = ckpt.read(run_dir)
-    print(f"sandframe: resuming {run_dir} from t = {state['t_s']:.6g} s", file=sys.stderr)
-    _announce(plan)
-    args.monolithic = False
-    keep = int(run_info.get("keep_checkpoints", 3))
-    return _execute(plan, run_dir, args, checkpoint=(every, run_dir, keep), resume=state)
+    read_scene_for_resume(Path(args.run_dir))  # a folder that cannot be resumed is refused first
+    print(f"sandframe: resuming {args.run_dir}", file=sys.stderr)
+    return _report_run(api.resume(args.run_dir, progress=not args.quiet, plots=not args.no_plots))
 
 
 def _seeds_where(args) -> dict:
@@ -380,30 +307,20 @@ def cmd_bench(args) -> int:
 
 def cmd_study(args) -> int:
     """`sandframe study SCENE`: the scene's [study] members, on Dask or serially."""
-    import tomllib
-
-    from master.cosim import scene as scenes
+    from master import api
     from master.cosim.interrupt import Interrupt
-    from master.studies.members import parse_study
-    from master.studies.study import run_study, study_dir
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers = {args.workers} is not allowed: expected at least 1")
     if sum(bool(x) for x in (args.serial, args.scheduler, args.workers)) > 1:
         raise ConfigError("--serial, --scheduler and --workers exclude each other: pick one")
-    path = scenes.resolve(args.scene)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as err:
-        raise scenes.SceneError(f"{path}: not valid TOML: {err}") from None
-    study = parse_study(data, name=path.stem, base_dir=path.parent)
-    out = study_dir(Path(args.out), study.name)
-    stats = run_study(
-        study, out, workers=args.workers, scheduler=args.scheduler, serial=args.serial,
+    result = api.study(
+        args.scene, workers=args.workers, client=args.scheduler, serial=args.serial, out=args.out,
         progress=not args.quiet, retry_failed=args.retry_failed, plots=not args.no_plots,
     )  # fmt: skip
+    stats = result.stats
     c = stats["members"]
-    print(f"wrote {out}: {c['ok']} ok, {c['failed']} failed, {c['lost']} lost, "
+    print(f"wrote {result.out_dir}: {c['ok']} ok, {c['failed']} failed, {c['lost']} lost, "
           f"{c['pending'] + c['interrupted']} not run")  # fmt: skip
     for p in stats["points"]:
         label = ", ".join(f"{k}={v}" for k, v in p["point"].items()) or "(base scene)"
@@ -422,22 +339,19 @@ def cmd_study(args) -> int:
 
 def cmd_deposit(args) -> int:
     """`sandframe deposit SCENE`: the deposit's small-strain properties, identified as on a shaking table."""
-    import time
+    from master import api
+    from master.output.folder import default_folder
+    from master.studies.deposit import summary_lines
 
-    from master.cosim import scene as scenes
-    from master.studies.deposit import identify_deposit, summary_lines
-
-    plan = scenes.load(args.scene)
-    out = (
-        Path(args.out) if args.out else Path("runs") / f"deposit-{plan.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    )
+    plan = api.load_scene(args.scene)
+    out = Path(args.out) if args.out else default_folder(f"deposit-{plan.name}")
     if args.band_low >= args.band_high:
         raise ConfigError(
             f"--band-low = {args.band_low:g} Hz is not allowed: expected below "
             f"--band-high = {args.band_high:g} Hz"
         )
-    result = identify_deposit(
-        plan, out, duration_s=args.duration, rms_m_s2=args.rms, band=(args.band_low, args.band_high),
+    result = api.deposit(
+        plan, out=out, duration_s=args.duration, rms_m_s2=args.rms, band=(args.band_low, args.band_high),
         resolution_hz=args.resolution, seed=args.noise_seed, progress=not args.quiet,
         ring_down_s=args.ring_down,
     )  # fmt: skip
@@ -589,10 +503,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="sandframe", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("build-fmus", help="build the FMUs into fmus/")
+    p = sub.add_parser("build-fmus", help="build the FMUs (into fmus/ of a checkout, else the user cache)")
     # No `choices` here: argparse (3.11) rejects an empty nargs="*" list against them.
     p.add_argument("which", nargs="*", metavar="FMU", help="CrackedFrame and/or SoilDeposit (default: both)")
-    p.add_argument("--out", help="output folder (default: the project's fmus/)")
+    p.add_argument("--out", help="output folder (default: fmus/ of a checkout, else $SANDFRAME_CACHE/fmus)")
     p.add_argument(
         "--frame-output-nodes",
         type=int,
@@ -603,7 +517,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run a scene (default: the quick default scene)")
     p.add_argument("scene", nargs="?", help="a scene file or the name of a shipped scene")
-    p.add_argument("--out", default="runs", help="parent folder of the run folder (default: runs/)")
+    p.add_argument("--out", default=str(RUNS), help="parent folder of the run folder (default: runs/)")
     p.add_argument("--monolithic", action="store_true", help="run the physics in-process, without FMI")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -616,9 +530,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--keep-checkpoints",
         type=count(0),
-        default=3,
+        default=KEEP_CHECKPOINTS,
         metavar="N",
-        help="keep the newest N checkpoints (default 3; 0: all, e.g. to fork from any of them)",
+        help=f"keep the newest N checkpoints (default {KEEP_CHECKPOINTS}; 0: all, e.g. to fork from any)",
     )
     p.set_defaults(func=cmd_run)
 
@@ -630,7 +544,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("study", help="a scene's [study]: members over seeds and parameters, on Dask")
     p.add_argument("scene", help="a scene file with a [study] section, or a shipped scene's name")
-    p.add_argument("--out", default="runs", help="parent of the study folder <scene>-study (default: runs/)")
+    p.add_argument(
+        "--out", default=str(RUNS), help="parent of the study folder <scene>-study (default: runs/)"
+    )
     p.add_argument("--workers", type=count(1), help="local cluster worker processes (default: one per core)")
     p.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--serial", action="store_true", help="run the members one after another in this process")
@@ -706,7 +622,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_identify)
 
     p = sub.add_parser("reproduce", help="the paper's examples, as a table against its reported trends")
-    p.add_argument("--out", default="runs/reproduce", help="output folder (default: runs/reproduce)")
+    p.add_argument("--out", default=str(RUNS / "reproduce"), help="output folder (default: runs/reproduce)")
     p.add_argument("--quick", action="store_true", help="a 400-grain deposit and 0.5 s (a smoke run)")
     p.add_argument("--duration", type=positive, help="simulated time [s] (default 3 s, quick 0.5 s)")
     p.add_argument(
@@ -759,13 +675,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--target", type=fraction, default=0.01, help="error target for the recommendation (e.g. 1%%)"
     )
     p.add_argument("--duration", type=positive, help="simulated time [s] instead of the scene's")
-    p.add_argument("--out", default="runs")
+    p.add_argument("--out", default=str(RUNS))
     _add_seed_arguments(p, "the ladders on this many packing samples, errors against their spread")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_accuracy)
 
     p = sub.add_parser("bench", help="DEM throughput, FMU overhead and LAMMPS side by side")
-    p.add_argument("--out", default="runs/bench")
+    p.add_argument("--out", default=str(RUNS / "bench"))
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_bench)
 

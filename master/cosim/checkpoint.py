@@ -18,12 +18,13 @@ from sandframe_common.atomic import atomic_write
 from sandframe_common.errors import ConfigError
 
 PATTERN = "checkpoint-k*.npz"
+KEEP = 3  # the newest checkpoints kept by default (0: all)
 SEGMENTS = "recording-*-*.npz"
 
 
 def write(
     run_dir: Path, k: int, t_s: float, loop_state: dict, fmu_states: dict[str, bytes],
-    segment: tuple[int, dict] | None = None, keep: int = 3,
+    segment: tuple[int, dict] | None = None, keep: int = KEEP,
 ) -> Path:  # fmt: skip
     """Write checkpoint ``k`` (time ``t_s``) of a run into ``run_dir``, atomically: the FMUs'
     states and the loop's, and the recorded samples since the last checkpoint as a segment

@@ -8,13 +8,15 @@ from contextlib import contextmanager
 class Progress:
     """Simulated time and ETA on stderr: a live bar on a terminal, a line every ``every_s``
     seconds otherwise (log files get no carriage-return frames). Its clock starts with the
-    stepping loop, so FMU start-up (settling, compiling) is reported apart."""
+    stepping loop, so FMU start-up (settling, compiling) is reported apart. ``enabled`` may be
+    a callable ``report(t_s, total_s)``, called instead (at most every 0.25 s, and at the end)."""
 
-    def __init__(self, total_s: float, enabled: bool, stream=None, every_s: float = 5.0):
+    def __init__(self, total_s: float, enabled, stream=None, every_s: float = 5.0):
         self.stream = stream or sys.stderr
-        self.total, self.enabled = total_s, enabled
+        self.total, self.enabled = total_s, bool(enabled)
+        self.report = enabled if callable(enabled) else None
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.every = 0.25 if self.tty else every_s
+        self.every = 0.25 if self.tty or self.report else every_s
         self.t0 = self.last = time.perf_counter()
 
     def start(self) -> None:
@@ -29,6 +31,9 @@ class Progress:
         if now - self.last < self.every and not done:
             return
         self.last = now
+        if self.report is not None:
+            self.report(t_s, self.total)
+            return
         frac = min(1.0, t_s / self.total)
         el = now - self.t0
         eta = el / frac - el if frac > 0 else float("nan")

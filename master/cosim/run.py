@@ -25,7 +25,7 @@ from .scene import Plan, is_soil_signal
 
 def run_cosim(
     plan: Plan,
-    progress: bool = False,
+    progress=False,
     fmu_dir=None,
     checkpoint: tuple | None = None,
     resume: dict | None = None,
@@ -35,7 +35,9 @@ def run_cosim(
     instantiated; an FMU failure, a non-finite signal or Ctrl-C ends the run with the results
     so far, marked incomplete. ``checkpoint``: (every_steps, run_dir[, keep]) writes the FMUs'
     states and the recording there, keeping the newest ``keep`` checkpoints (default 3;
-    master.cosim.checkpoint); ``resume``: a checkpoint read back, to go on from."""
+    master.cosim.checkpoint); ``resume``: a checkpoint read back, to go on from. ``progress``:
+    True (stderr), False, or a callable ``report(t_s, total_s)`` (start-up phases then silent)."""
+    text = progress is True  # start-up phases and the deposit line on stderr
     t_wall = time.perf_counter()
     soil_sig = [s for s in plan.signals if is_soil_signal(s)] if plan.soil is not None else []
     names, info = [], {}
@@ -53,13 +55,13 @@ def run_cosim(
         soil, frames = None, []
         try:
             # Build what is missing before any FMU runs in this process (see master.fmu.build.build_fmu).
-            with phase("building FMUs", progress and not fmus and _needs_build(plan, where)):
+            with phase("building FMUs", text and not fmus and _needs_build(plan, where)):
                 if plan.soil is not None:
                     fmu(SOIL)
                 if plan.structures:
                     fmu(FRAME)
             if plan.soil is not None:
-                with phase("starting the soil FMU (deposit from the cache, or settled now)", progress):
+                with phase("starting the soil FMU (deposit from the cache, or settled now)", text):
                     soil = stack.enter_context(Component(fmu(SOIL), "soil", plan.soil_parameters(), t0))
                 names.append("SoilDeposit")
                 dem = soil.get(["dt_used_s", "stability_limit_s", "settled_height_m"])
@@ -71,7 +73,7 @@ def run_cosim(
                     mass_model=plan.soil.get("mass_model", "sphere"),
                     deposit=unpack_deposit(soil.get_string(["deposit_state"])[0]),
                 )
-                if progress:
+                if text:
                     sys.stderr.write(f"deposit: {describe_deposit(info['deposit'])}\n")
                 if plan.n_probes:  # where the depth profile's points are
                     heights = [f"probe{k}_height_m" for k in range(1, plan.n_probes + 1)]

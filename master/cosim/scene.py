@@ -121,6 +121,48 @@ SCHEMA = {
     "study": None,  # read by master.study (`sandframe study`); a plain run runs the base scene
 }
 
+# What each key of the master's own tables means (with its unit): the parameter reference of
+# the documentation is generated from SCHEMA, this and the FMUs' parameter tables
+# (tests/unit/test_scene.py keeps every SCHEMA key described).
+KEY_DOCS = {
+    "run": {
+        "duration_s": "simulated time of the run [s] (a whole number of steps)",
+        "step_s": "communication step h between the FMUs [s]",
+        "order": "'gauss-seidel' (soil first, the frame sees this step's surface) or 'jacobi'",
+        "output_interval_steps": "record every N-th communication step [-]",
+        "start_from": "'RUN_DIR@t': start the soil from a checkpoint saved at t [s] of another run",
+        "max_grain_steps": "refuse a run estimated above this many grain-steps [-]",
+    },
+    "bedrock": {
+        "kind": "'displacement', 'velocity', 'acceleration' (A sin 2 pi f t of that quantity), "
+        "'record', 'white_noise' or 'sweep'",
+        "amplitude": "A of the harmonic [m, m/s or m/s2]; white noise: RMS, sweep: peak [m/s2]",
+        "frequency_hz": "f of the harmonic [Hz]",
+        "ramp_cycles": "raise the amplitude over N cycles, (1 - cos) / 2 (0: the paper's impulsive start)",
+        "record_file": "a PEER NGA .AT2 file or two columns (time, acceleration; a units line optional)",
+        "record_scale": "multiplies the record's accelerations [-]",
+        "record_start_s": "start of the record's window; it becomes t = 0 [s]",
+        "record_end_s": "end of the record's window [s]",
+        "record_pad": "zero acceleration outside the record instead of refusing a run it does not cover",
+        "band_low_hz": "white noise / sweep: lowest frequency [Hz]",
+        "band_high_hz": "white noise / sweep: highest frequency [Hz]",
+        "noise_seed": "white noise: the generator's seed [-]",
+        "signal_duration_s": "white noise / sweep: length of the signal, tapered at both ends [s] "
+        "(default: the run)",
+    },
+    "sweep": {
+        "key": "a [structure] parameter to vary: every value drives its own structure from one soil run",
+        "values": "the list of values of that parameter",
+    },
+    "outputs": {"signals": "the signals to record (default: every signal the scene's FMUs produce)"},
+    "analysis": {
+        "damping": "damping ratio of the response spectra [-]",
+        "smoothing_b": "Konno-Ohmachi bandwidth b of the transfer function's smoothing (default: none)",
+        "steady_from_s": "start of the steady window [s] (default: after the ramp and the deposit's "
+        "first-mode settling, at most half the run)",
+    },
+}
+
 # Scene keys that the scene sets itself (from [bedrock]), not the user in [soil].
 _SOIL_FROM_BEDROCK = (
     "excitation_kind", "amplitude", "frequency_hz", "ramp_cycles", "record_file", "record_scale",
@@ -130,6 +172,7 @@ _SOIL_FROM_BEDROCK = (
 # A broadband kind's amplitude is an acceleration (white noise: RMS, sweep: peak) [m/s2]; these
 # defaults stay well below g, so that no grain lifts off (a small-strain test).
 BROADBAND_AMPLITUDE_M_S2 = {"white_noise": 0.5, "sweep": 1.0}
+BROADBAND_BAND_HZ = (5.0, 100.0)  # band_low_hz, band_high_hz when a broadband kind gives none
 
 
 def core_tables():
@@ -274,7 +317,11 @@ class Plan:
     signals_are_default: bool = True  # no [outputs] signals: record all the FMUs' outputs
     analysis: dict = field(default_factory=dict)  # [analysis]: damping, smoothing_b (analysis.site)
     start_from: tuple | None = None  # (run folder, t [s]): fork the soil from a checkpoint
-    max_grain_steps: float = 1e12  # refuse a run estimated above this (about 11 h here)
+    max_grain_steps: float = 1e12  # refuse a run estimated above this
+    # The scene as given (TOML text) and the folder its relative paths are taken from: what a
+    # run folder's scene.toml records. None for a plan changed in Python (with_changes).
+    source_text: str | None = field(default=None, compare=False, repr=False)
+    source_dir: str | None = field(default=None, compare=False, repr=False)
 
     def with_changes(self, **changes) -> "Plan":
         """A new plan with ``changes`` (dataclass fields), checked as a whole again; its
@@ -282,7 +329,7 @@ class Plan:
         pick_all = "signals" in changes and changes["signals"] is None
         if pick_all:
             changes = {**changes, "signals": (), "signals_are_default": True}
-        plan = dataclasses.replace(self, warnings=(), **changes)
+        plan = dataclasses.replace(self, warnings=(), source_text=None, source_dir=None, **changes)
         if pick_all:
             plan = dataclasses.replace(plan, signals=plan.available_signals())
         return dataclasses.replace(plan, warnings=_check_run(plan))
@@ -336,6 +383,13 @@ class Plan:
         return sig + self.frame_signals()
 
 
+def key_defaults() -> dict[str, dict]:
+    """The default of each key of the master's own tables (what a scene that omits it gets)."""
+    plan = {f.name: f.default for f in dataclasses.fields(Plan) if f.default is not dataclasses.MISSING}
+    bedrock = _default_bedrock() | {"band_low_hz": BROADBAND_BAND_HZ[0], "band_high_hz": BROADBAND_BAND_HZ[1]}
+    return {"run": {k: plan.get(k) for k in SCHEMA["run"]}, "bedrock": bedrock}
+
+
 def _check_table(path: str, table, schema: dict) -> dict:
     if not isinstance(table, dict):
         raise SceneError(f"[{path}] is not allowed as {table!r}: expected a table")
@@ -364,8 +418,8 @@ def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None
     given = _check_table("bedrock", data.get("bedrock", {}), SCHEMA["bedrock"])
     bedrock = {**_default_bedrock(), **given}
     if bedrock["kind"] in BROADBAND_AMPLITUDE_M_S2:
-        bedrock.setdefault("band_low_hz", 5.0)
-        bedrock.setdefault("band_high_hz", 100.0)
+        bedrock.setdefault("band_low_hz", BROADBAND_BAND_HZ[0])
+        bedrock.setdefault("band_high_hz", BROADBAND_BAND_HZ[1])
         if "amplitude" not in given:
             bedrock["amplitude"] = BROADBAND_AMPLITUDE_M_S2[bedrock["kind"]]
         if "signal_duration_s" not in given:  # the whole run, from its start
@@ -575,12 +629,14 @@ def load(scene: str | Path | None) -> Plan:
     """The validated plan of a scene file or shipped scene name."""
     path = resolve(scene)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"{path}: not valid TOML: {err}") from err
     except (OSError, UnicodeDecodeError) as err:
         raise SceneError(f"scene {str(path)!r} cannot be read: {err}") from err
-    return plan_from_dict(data, name=path.stem, base_dir=path.parent)
+    plan = plan_from_dict(data, name=path.stem, base_dir=path.parent)
+    return dataclasses.replace(plan, source_text=text, source_dir=str(path.resolve().parent))
 
 
 def shipped_scenes() -> list[tuple[str, str]]:

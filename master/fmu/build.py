@@ -15,9 +15,21 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from sandframe_common.bootstrap import cache_root
 from sandframe_common.errors import SetupError
 
-FMU_DIR = Path(__file__).resolve().parents[2] / "fmus"  # the checkout's fmus/
+
+def _fmu_dir() -> Path:
+    """The checkout's fmus/ when this is a checkout (an editable install); installed from a wheel,
+    the user's cache (``$SANDFRAME_CACHE/fmus`` or ``~/.cache/sandframe/fmus``), never
+    site-packages."""
+    root = Path(__file__).resolve().parents[2]
+    if (root / "pyproject.toml").is_file() and (root / "fmus").is_dir():
+        return root / "fmus"
+    return cache_root() / "fmus"
+
+
+FMU_DIR = _fmu_dir()
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
-"""A run's folder: results.csv (units in the header), summary.json, plots; and read back."""
+"""A run's results: results.csv (units in the header), summary.json and the plots, written and
+read back (the folder itself, its scene.toml and run.json: :mod:`master.output.folder`)."""
 
 import json
-from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -15,23 +15,6 @@ from sandframe_common.errors import ConfigError
 from sandframe_common.motion import ramp_seconds
 
 from .plots import plot_run, plot_site
-
-
-def new_run_dir(root: Path, name: str) -> Path:
-    """A fresh folder runs/<scene>-<timestamp>[-n]: a second run never overwrites a first."""
-    root = Path(root)
-    if root.exists() and not root.is_dir():
-        raise ConfigError(f"--out = {str(root)!r} is a file; expected a folder for the run folders")
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    base = root / f"{name}-{stamp}"
-    k = 1
-    while True:
-        path = base if k == 1 else base.with_name(f"{base.name}-{k}")
-        try:
-            path.mkdir(parents=True)  # atomic: two runs started in the same second get two folders
-            return path
-        except FileExistsError:
-            k += 1
 
 
 def finite_or_none(x):

@@ -106,10 +106,12 @@ def run_job(job: dict, fmus: dict[str, bytes], _settled=None) -> dict:
 
 
 class Progress:
-    """Members done / total with failures and an ETA, one line per finished job."""
+    """Members done / total with failures and an ETA, one line per finished job; ``enabled`` may
+    be a callable ``report(done, total)``, called instead of the line."""
 
-    def __init__(self, total: int, done: int, enabled: bool, what: str = "study", unit: str = "members"):
-        self.total, self.done, self.failed, self.enabled = total, done, 0, enabled
+    def __init__(self, total: int, done: int, enabled, what: str = "study", unit: str = "members"):
+        self.total, self.done, self.failed, self.enabled = total, done, 0, bool(enabled)
+        self.report = enabled if callable(enabled) else None
         self.start, self.done0 = time.perf_counter(), done
         self.what, self.unit = what, unit
 
@@ -122,6 +124,9 @@ class Progress:
                 print(f"sandframe: {self.unit[:-1]} {rec['key']} ({_label(rec)}) {rec['status']}: "
                       f"{rec['message']}", file=sys.stderr)  # fmt: skip
         if not self.enabled:
+            return
+        if self.report is not None:
+            self.report(self.done, self.total)
             return
         elapsed = time.perf_counter() - self.start
         new = self.done - self.done0

@@ -89,12 +89,13 @@ def run_study(study: Study, out_dir: Path, *, workers=None, scheduler=None, seri
         jobs = study.jobs(todo)
         n_jobs = len(jobs)
         where = "serially" if serial else (f"on {scheduler}" if scheduler else "on a local Dask cluster")
-        print(
-            f"study {study.name}: {len(study.points)} points x {len(study.seeds)} seeds = "
-            f"{len(study.members)} members; {len(records)} finished before, {len(todo)} to run as "
-            f"{n_jobs} soil runs {where}",
-            file=sys.stderr,
-        )
+        if progress is True:
+            print(
+                f"study {study.name}: {len(study.points)} points x {len(study.seeds)} seeds = "
+                f"{len(study.members)} members; {len(records)} finished before, {len(todo)} to run as "
+                f"{n_jobs} soil runs {where}",
+                file=sys.stderr,
+            )
         prog = Progress(len(study.members), len(records), progress)
         interrupted = False
 
@@ -201,6 +202,24 @@ def write_tables(study: Study, out_dir: Path, records: dict, plots: bool = True)
             study, out_dir, points, metrics, surface_ensembles(study, out_dir / "members", records, points)
         )
     return stats
+
+
+def read_members_table(out_dir: Path) -> list[dict]:
+    """members.csv read back: one dict a member, numbers as floats (the seed an int), an empty
+    cell as None."""
+
+    def cell(key, text):
+        if text == "":
+            return None
+        if key in ("key", "status", "message"):
+            return text
+        try:
+            return int(text) if key == "seed" else float(text)
+        except ValueError:
+            return text  # a grid value that is a string (e.g. a preset's name)
+
+    with open(Path(out_dir) / "members.csv", newline="") as fh:
+        return [{k: cell(k, v) for k, v in row.items()} for row in csv.DictReader(fh)]
 
 
 def surface_ensembles(study: Study, folder: Path, records: dict, points: list[dict]) -> list:

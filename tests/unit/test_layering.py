@@ -1,8 +1,8 @@
 """The layering the project promises, read from every module's imports (top level, inside
 functions, absolute and relative):
 
-    master.cli -> master.studies -> {master.cosim, master.output} -> {master.fmu, master.analysis}
-        -> {soil_fmu, frame_fmu} -> sandframe_common
+    {sandframe, master.cli} -> master.api -> master.studies -> {master.cosim, master.output}
+        -> {master.fmu, master.analysis} -> {soil_fmu, frame_fmu} -> sandframe_common
 
 An import goes down, never up or sideways (siblings do not import each other), no module
 import graph has a circle, each third-party library has one home, and the physics cores and
@@ -17,11 +17,13 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-PACKAGES = ("master", "soil_fmu", "frame_fmu", "sandframe_common")
+PACKAGES = ("sandframe", "master", "soil_fmu", "frame_fmu", "sandframe_common")
 
 # Rank of each unit: an import must go to a strictly lower rank, or stay inside its unit.
 RANK = {
-    "master.cli": 5,
+    "sandframe": 6,
+    "master.cli": 6,
+    "master.api": 5,
     "master.studies": 4,
     "master.cosim": 3,
     "master.output": 3,
@@ -37,6 +39,8 @@ HOMES = {
     "dask": {"master.studies"},
     "distributed": {"master.studies"},
     "fmpy": {"master.fmu", "master.cosim"},
+    "pandas": {"master.api"},  # the API's to_dataframe, imported only there
+    "tomli_w": {"master.api"},
     "pythonfmu": {"master.fmu", "soil_fmu.slave", "frame_fmu.slave", "sandframe_common.fmi_slave"},
 }
 
