@@ -466,7 +466,9 @@ def study(
     def go(where: Path) -> StudyResult:
         stats = run_study(plan, where, workers=workers, scheduler=scheduler, serial=serial,
                           progress=progress, retry_failed=retry_failed, plots=plots)  # fmt: skip
-        return StudyResult(read_members_table(where), stats, where if out is not None else None)
+        points = {m.key: m.point for m in plan.members}  # the grid's values as given, not as CSV text
+        rows = [{**row, **points.get(row["key"], {})} for row in read_members_table(where)]
+        return StudyResult(rows, stats, where if out is not None else None)
 
     if out is not None:
         from master.studies.study import study_dir

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from master.cosim.monolithic import run_monolithic
 from master.cosim.run import run_cosim
@@ -17,18 +18,39 @@ def frame_plan(step_s, duration_s, **structure):
     return plan_from_dict({"run": {"duration_s": duration_s, "step_s": step_s}, "structure": structure})
 
 
+def damaged_frame_frequencies_hz() -> np.ndarray:
+    """The paper's four-storey frame with a/h = 0.6 in every storey, assembled here: floor masses
+    95, 90, 90, 90 t; each storey two 0.6 x 0.6 m columns 3 m long (E A / L each) in series with
+    the crack's spring (eq 8, tested against its energy integral in test_crack.py); a clamped
+    chain, K tridiagonal; f = sqrt(eig(K, M)) / 2 pi."""
+    from frame_fmu.config import PAPER_YOUNGS_MODULUS_PA
+    from frame_fmu.crack import crack_spring_stiffness
+
+    e, area, depth = PAPER_YOUNGS_MODULUS_PA, 0.36, 0.6
+    k_column = e * area / 3.0
+    k_crack = crack_spring_stiffness(e, area, depth, 0.2, 0.6)
+    k = 2.0 / (1.0 / k_column + 1.0 / k_crack)
+    stiffness = k * (2 * np.eye(4) - np.eye(4, k=1) - np.eye(4, k=-1))
+    stiffness[3, 3] = k  # the top floor has no storey above it
+    mass = np.diag([95e3, 90e3, 90e3, 90e3])
+    return np.sqrt(scipy.linalg.eigh(stiffness, mass, eigvals_only=True)) / (2 * math.pi)
+
+
 @pytest.mark.parametrize("which", ["shortest", "longest"])
 def test_communication_step_ten_times_a_structure_period(which, tmp_path):
     # Damaged frame: periods 1/10.5 s .. 1/56.8 s. Newmark is unconditionally stable, so a step
     # of 10 periods must stay bounded: by the static response to the peak base acceleration
     # times the dynamic amplification bound 1/(2 zeta) = 10 (5 % damping).
-    f = {"shortest": 56.79535236390127, "longest": 10.52858368122494}[which]
+    freqs = damaged_frame_frequencies_hz()
+    f = {"shortest": freqs[-1], "longest": freqs[0]}[which]
     h = 10.0 / f
     res = run_cosim(frame_plan(h, 40 * h, storey_crack_depth_ratios=0.6), fmu_dir=tmp_path)
     assert res.complete, res.message
+    # the FMU's own modal analysis finds the frame assembled above (eigensolvers agree to ~1e-12)
+    np.testing.assert_allclose(res.info["frequencies_hz"]["structure"], freqs, rtol=1e-9)
     d = res.signals["node4.displacement"]
     assert np.all(np.isfinite(d))
-    w1 = 2 * math.pi * 10.52858368122494
+    w1 = 2 * math.pi * freqs[0]
     bound = 10 * (4e-4 * (2 * math.pi * 20) ** 2) / w1**2 * 4  # 4: participation of a 4-DOF chain
     assert np.max(np.abs(d)) < bound
 

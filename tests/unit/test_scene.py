@@ -137,3 +137,13 @@ def test_every_shipped_scene_and_its_study_validate(path):
     assert plan.name == path.stem
     if "study" in data:
         assert len(parse_study(data, path.stem, path.parent).points) >= 1
+
+
+def test_every_key_of_the_masters_tables_is_described_for_the_parameter_reference():
+    # The docs' parameter reference is generated from SCHEMA and KEY_DOCS: a key added to one
+    # without the other would be undocumented (or documented but refused).
+    from master.cosim.scene import KEY_DOCS, SCHEMA
+
+    described = {s: set(keys) for s, keys in KEY_DOCS.items()}
+    declared = {s: set(keys) for s, keys in SCHEMA.items() if isinstance(keys, dict)}
+    assert described == declared

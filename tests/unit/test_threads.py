@@ -103,12 +103,33 @@ def test_a_switch_mid_run_keeps_the_energy_balance():
 
 
 def test_the_automatic_run_reports_its_choice():
+    # Each kernel call asks the chooser once, runs the pass it picked (the kernel's threaded
+    # flag) and reports that call's cost under that same choice; its counts are those calls.
     m = SoilModel(small_config(numerics=Numerics(threads=0)))
     m.system.set_threads(0, chunks=2)
     assert m.system.threads == 0 and m.system.chooser is not None
-    m.advance(0.0, 0.01)
     ch = m.system.chooser
-    assert sum(ch.calls.values()) >= 1
+    picked, ran, told = [], [], []
+    pick, record = ch.threaded, ch.record
+
+    def threaded():
+        picked.append(pick())
+        return picked[-1]
+
+    def recorded(threaded, cost):
+        ran.append(bool(m.system._threaded[0]))
+        told.append((threaded, cost))
+        record(threaded, cost)
+
+    ch.threaded, ch.record = threaded, recorded
+    for k in range(2 * TRIAL_FIRST):  # one kernel call per communication step
+        m.advance(k * 1e-3, 1e-3)
+    assert len(picked) == 2 * TRIAL_FIRST
+    assert ran == picked and [t for t, _ in told] == picked
+    assert all(cost > 0 and math.isfinite(cost) for _, cost in told)
+    assert ch.calls == {False: picked.count(False), True: picked.count(True)}
+    # it starts on this thread (never slower than the safe choice) until its first trial
+    assert picked[:TRIAL_FIRST] == [False] * TRIAL_FIRST
 
 
 @pytest.mark.parametrize("n, threads, chunks, chooser", [
