@@ -24,4 +24,6 @@ for point in study.stats["points"]:
     print(point["point"], f"{s['mean']:.4g} +- {s['half_width']:.2g} m (n={s['n']})")
 for pair in study.stats["paired"]:
     d = pair["metrics"]["top_peak_displacement_m"]
-    print(pair["point"], "minus", pair["baseline"], f"{d['mean']:.3g} [{d['ci_low']:.3g}, {d['ci_high']:.3g}] m")
+    print(
+        pair["point"], "minus", pair["baseline"], f"{d['mean']:.3g} [{d['ci_low']:.3g}, {d['ci_high']:.3g}] m"
+    )

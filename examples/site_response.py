@@ -14,7 +14,8 @@ import sandframe
 result = sandframe.run("site_response", progress=True)
 site = result.summary["site_response"]
 for mode in site["resonances"]["resonances"]:
-    print(f"resonance {mode['frequency_hz']:.1f} Hz, |H1| {mode['amplitude']:.1f}, coherence {mode['coherence']:.2f}")
+    f_hz, amp, coh = mode["frequency_hz"], mode["amplitude"], mode["coherence"]
+    print(f"resonance {f_hz:.1f} Hz, |H1| {amp:.1f}, coherence {coh:.2f}")
 decay = site["resonances"].get("free_decay")
 if decay:  # f1's damping from the ring-down after the noise stops
     print(f"f1's damping from the ring-down: {decay['damping_ratio']:.4f} over {decay['cycles']:.0f} cycles")

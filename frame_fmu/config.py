@@ -18,7 +18,7 @@ from sandframe_common.errors import (
     require_nonnegative,
     require_range,
 )
-from sandframe_common.params import Param, parse
+from sandframe_common.params import Param, default_of, parse
 
 from .crack import check_depth_ratio
 
@@ -293,34 +293,72 @@ MAX_SUBSTEPS = 100_000  # Newmark steps per doStep (about 1 s of work for the pa
 # The CrackedFrame FMU's parameters: the adapter registers these, the scene checks its keys and
 # types against them, and StructureConfig.from_parameters reads them. Ranges live above.
 PARAMETERS = (
-    Param("structure_kind", "string", "frame", "'frame' (lumped floors) or 'column' (N axial elements)"),
-    Param("youngs_modulus_pa", "real", PAPER_YOUNGS_MODULUS_PA, "Young's modulus of the columns [Pa]"),
-    Param("poisson", "real", 0.2, "Poisson's ratio of concrete (eq 8) [-], 0 <= poisson < 0.5"),
-    Param("section_width_m", "real", 0.6, "column section width [m]"),
-    Param("section_depth_m", "real", 0.6, "column section depth h, the crack's h in eq 8 [m]"),
-    Param("column_length_m", "real", 3.0, "column: length L [m]"),
     Param(
-        "column_density_kg_m3", "real", 2500.0, "column: density, lumped mass rho A L / N per node [kg/m3]"
+        "structure_kind",
+        "string",
+        default_of(StructureConfig, "kind"),
+        "'frame' (lumped floors) or 'column' (N axial elements)",
     ),
-    Param("column_elements", "integer", 10, "column: number of axial elements N [-]"),
+    Param(
+        "youngs_modulus_pa",
+        "real",
+        default_of(Section, "youngs_modulus_pa"),
+        "Young's modulus of the columns [Pa]",
+    ),
+    Param(
+        "poisson",
+        "real",
+        default_of(Section, "poisson"),
+        "Poisson's ratio of concrete (eq 8) [-], 0 <= poisson < 0.5",
+    ),
+    Param("section_width_m", "real", default_of(Section, "width_m"), "column section width [m]"),
+    Param(
+        "section_depth_m",
+        "real",
+        default_of(Section, "depth_m"),
+        "column section depth h, the crack's h in eq 8 [m]",
+    ),
+    Param("column_length_m", "real", default_of(ColumnConfig, "length_m"), "column: length L [m]"),
+    Param(
+        "column_density_kg_m3",
+        "real",
+        default_of(ColumnConfig, "density_kg_m3"),
+        "column: density, lumped mass rho A L / N per node [kg/m3]",
+    ),
+    Param(
+        "column_elements",
+        "integer",
+        default_of(ColumnConfig, "n_elements"),
+        "column: number of axial elements N [-]",
+    ),
     Param("column_crack_depth_ratio", "real", 0.0, "column: crack depth ratio a/h, 0 = intact, < 1 [-]"),
     Param(
         "column_crack_element", "integer", 0, "column: element holding the crack, 0 = at the clamped base [-]"
     ),
-    Param("column_top_mass_kg", "real", 0.0, "column: extra mass lumped at the top [kg]"),
+    Param(
+        "column_top_mass_kg",
+        "real",
+        default_of(ColumnConfig, "top_mass_kg"),
+        "column: extra mass lumped at the top [kg]",
+    ),
     Param(
         "storey_heights_m",
         "reals",
-        (3.0, 3.0, 3.0, 3.0),
+        tuple(s.height_m for s in paper_storeys()),
         "frame: storey heights, blank-separated, bottom first [m]",
     ),
     Param(
         "floor_masses_kg",
         "reals",
-        (95000.0, 90000.0, 90000.0, 90000.0),
+        tuple(s.floor_mass_kg for s in paper_storeys()),
         "frame: lumped floor masses, blank-separated, bottom first [kg]",
     ),
-    Param("columns_per_storey", "integer", 2, "frame: columns per storey, acting in parallel [-]"),
+    Param(
+        "columns_per_storey",
+        "integer",
+        default_of(Storey, "n_columns"),
+        "frame: columns per storey, acting in parallel [-]",
+    ),
     Param(
         "storey_crack_depth_ratios",
         "reals",
@@ -328,27 +366,42 @@ PARAMETERS = (
         "frame: crack depth ratio a/h of each storey's columns, blank-separated or one for all [-]",
     ),
     Param(
-        "damping_kind", "string", "modal", "'modal' (ratio on two modes), 'rayleigh' (coefficients) or 'none'"
+        "damping_kind",
+        "string",
+        default_of(Damping, "kind"),
+        "'modal' (ratio on two modes), 'rayleigh' (coefficients) or 'none'",
     ),
-    Param("damping_ratio", "real", 0.05, "modal damping ratio zeta on modes i and j [-]"),
-    Param("damping_mode_i", "integer", 1, "first mode (1-based) that gets damping_ratio [-]"),
-    Param("damping_mode_j", "integer", 2, "second mode (1-based) that gets damping_ratio [-]"),
+    Param(
+        "damping_ratio", "real", default_of(Damping, "ratio"), "modal damping ratio zeta on modes i and j [-]"
+    ),
+    Param(
+        "damping_mode_i",
+        "integer",
+        default_of(Damping, "mode_i"),
+        "first mode (1-based) that gets damping_ratio [-]",
+    ),
+    Param(
+        "damping_mode_j",
+        "integer",
+        default_of(Damping, "mode_j"),
+        "second mode (1-based) that gets damping_ratio [-]",
+    ),
     Param(
         "rayleigh_beta_mass_1_s",
         "real",
-        0.0,
+        default_of(Damping, "beta_mass_1_s"),
         "Rayleigh mass coefficient beta1 (damping_kind='rayleigh') [1/s]",
     ),
     Param(
         "rayleigh_beta_stiffness_s",
         "real",
-        0.0,
+        default_of(Damping, "beta_stiffness_s"),
         "Rayleigh stiffness coefficient beta2 (damping_kind='rayleigh') [s]",
     ),
     Param(
         "max_internal_step_s",
         "real",
-        0.0,
+        default_of(StructureConfig, "max_step_s"),
         "largest Newmark step inside a doStep, 0 = one step per doStep [s]",
     ),
 )

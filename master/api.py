@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import signal
+import sys
 import tempfile
 import tomllib
 from collections.abc import Callable, Mapping
@@ -40,6 +41,7 @@ from master.cosim import scene as scenes
 from master.cosim.interrupt import SIGNALS, interruptible
 from master.cosim.scene import Plan
 from master.output import folder, rundir
+from sandframe_common.atomic import atomic_write
 from sandframe_common.errors import ConfigError, SandframeWarning, SetupError, warn
 
 __all__ = [
@@ -476,3 +478,289 @@ def study(
         return go(study_dir(Path(out), plan.name))
     with tempfile.TemporaryDirectory(prefix="sandframe-study-") as tmp:
         return go(Path(tmp))
+
+
+# -- the paper's examples, accuracy, identification, site response ----------------------------
+
+
+def _say(progress) -> Callable[[str], None]:
+    """A message sink for the tools that report in lines (accuracy, bench): stderr or nothing."""
+    return (lambda m: print(m, file=sys.stderr)) if progress is True else (lambda m: None)
+
+
+def _where(workers, client, serial) -> dict:
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise ConfigError(f"workers = {workers!r} is not allowed: expected an integer >= 1")
+    if sum(bool(x) for x in (serial, client is not None, workers)) > 1:
+        raise ConfigError("serial, client and workers exclude each other: pick one")
+    scheduler = None
+    if client is not None:
+        scheduler = client if isinstance(client, str) else client.scheduler.address
+    return {"workers": workers, "scheduler": scheduler, "serial": serial}
+
+
+def _check_seeds(seeds) -> None:
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 2 <= seeds <= 1000:
+        raise ConfigError(f"seeds = {seeds!r} is not allowed: expected 2 <= seeds <= 1000 (a CI needs two)")
+
+
+def reproduce(
+    out: str | Path = folder.RUNS / "reproduce",
+    *,
+    seeds: int | None = None,
+    first_seed: int = 1,
+    quick: bool = False,
+    duration_s: float | None = None,
+    steady_from_s: float | None = None,
+    grains: int | None = None,
+    ramp_cycles: int = 0,
+    workers: int | None = None,
+    client=None,
+    serial: bool = False,
+    progress: Progress = False,
+) -> dict:
+    """The paper's examples as a table against its reported trends.
+
+    Without ``seeds``: one run per sand preset (and one on bedrock), written to
+    ``out/reproduce.md``, ``reproduce.json`` and figures; returns the rows. With ``seeds = N``:
+    each preset on N packing samples (``first_seed`` ..), every row's mean and 95 % CI over the
+    seeds and whether its sign is resolved, written to ``out/reproduce-seeds.md`` and ``.json``;
+    finished runs are kept in ``out/runs`` so the same call goes on after an interruption.
+    ``grains`` runs the same column of the same sand in that many grains.
+    """
+    from master.studies import reproduce as rp
+
+    _check_progress(progress)
+    if first_seed != 1 and seeds is None:
+        raise ConfigError("reproduce: first_seed is for seeds = N (the seeds FIRST .. FIRST + N - 1)")
+    if seeds is None:
+        return rp.reproduce(Path(out), quick=quick, progress=progress, duration_s=duration_s,
+                            ramp_cycles=ramp_cycles, steady_from_s=steady_from_s,
+                            n_grains=grains)  # fmt: skip
+    _check_seeds(seeds)
+    if ramp_cycles:
+        raise ConfigError("reproduce: ramp_cycles is for the single run; seeds runs the paper's start")
+    return rp.reproduce_seeds(Path(out), seeds, quick=quick, duration_s=duration_s, progress=progress,
+                              steady_from_s=steady_from_s, n_grains=grains, first_seed=first_seed,
+                              **_where(workers, client, serial))  # fmt: skip
+
+
+def merge_reproduce(parts: list[str | Path], out: str | Path) -> dict:
+    """Join seeded reproduce tables of the same runs over disjoint seeds into one (each row's
+    mean, CI and verdict recomputed from the joined per-seed values), written to ``out``."""
+    from master.studies import reproduce as rp
+
+    table = rp.merge_seed_tables([rp.read_seed_table(Path(d)) for d in parts])
+    rp.write_seed_table(table, Path(out))
+    return table
+
+
+def reproduce_markdown(table: dict) -> str:
+    """The Markdown of a table :func:`reproduce` or :func:`merge_reproduce` returned."""
+    from master.studies import reproduce as rp
+
+    return rp.seeds_table(table) if "seed_list" in table or "seeds" in table else rp.table(table)
+
+
+def accuracy(
+    scene: SceneLike,
+    *,
+    out: str | Path = folder.RUNS,
+    seeds: int | None = None,
+    duration_s: float | None = None,
+    target: float = 0.01,
+    workers: int | None = None,
+    client=None,
+    serial: bool = False,
+    progress: bool = False,
+) -> Path:
+    """Error against cost over a ladder of each accuracy knob (communication step, DEM step,
+    grain count, the frame's sub-steps): on one packing, or with ``seeds`` on that many packing
+    samples, each level judged against the sampling noise paired by seed. Writes
+    ``out/accuracy-<scene>/`` (accuracy.md and .json, pareto.png; or accuracy-seeds.*) and
+    returns that folder. ``target``: the relative error the recommendation aims at."""
+    from master.studies import accuracy as acc
+
+    plan = load_scene(scene)
+    if duration_s:
+        plan = plan.with_changes(duration_s=duration_s)
+    where = Path(out) / f"accuracy-{plan.name}"
+    if seeds is not None:
+        _check_seeds(seeds)
+        result = acc.seeds_study(plan, seeds, progress=_say(progress), **_where(workers, client, serial))
+        return acc.write_seeds(result, where)
+    return acc.write(acc.study(plan, progress=_say(progress)), where, target)
+
+
+def bench(out: str | Path = folder.RUNS / "bench", *, progress: bool = False) -> dict:
+    """DEM grain-steps per second (500 to 64 000 grains, one and two threads), the FMU layer
+    against the monolithic run, and LAMMPS on the same deposit where installed; writes
+    ``out/bench.md`` and ``bench.json`` and returns what they hold."""
+    from master.studies.bench import run_all
+
+    return run_all(Path(out), progress=_say(progress))
+
+
+def bench_markdown(result: dict) -> str:
+    """The Markdown table of a :func:`bench` result."""
+    from master.studies.bench import table
+
+    return table(result)
+
+
+def report(
+    run_dir: str | Path, *, damping: float = 0.05, smoothing_b: float | None = None
+) -> tuple[dict, list]:
+    """A finished run's site response computed again from its files (transfer function with
+    coherence, response spectra at ``damping``, Arias intensity, the depth profile), written
+    into its summary.json and plots; returns (site_response, the PNG paths)."""
+    analysis = {"damping": damping} | ({"smoothing_b": smoothing_b} if smoothing_b else {})
+    return rundir.recompute_site_response(Path(run_dir), analysis)
+
+
+def identify(
+    *,
+    frequencies: list[float] | None = None,
+    run: str | Path | None = None,
+    scene: SceneLike = None,
+    modes: int = 2,
+    output_only: bool = False,
+    excitation_hz: float | None = None,
+    nperseg: int | None = None,
+    noise: float = 0.01,
+    uniform: bool = False,
+    bootstrap: int = 0,
+    true: list[float] | None = None,
+    out: str | Path | None = None,
+) -> dict:
+    """Storey crack depth ratios a/h back from natural frequencies, on the frame model.
+
+    Give either ``frequencies`` [Hz] (lowest first) or ``run``, a run folder whose floors'
+    accelerations give ``modes`` of them (H1 from the base, or ``output_only`` peak picking
+    without ``excitation_hz``). The frame is ``scene``'s [structure], else the run's own
+    scene.toml, else the paper's. Bounded least squares with a linearised uncertainty
+    (``noise``: the frequencies' relative uncertainty) and optionally a parametric ``bootstrap``;
+    ``identifiability`` says which storeys the frequencies cannot tell apart. ``true`` (or the
+    scene's own a/h) is shown beside the estimate. ``out``: JSON there and the plot beside it.
+    """
+    from master.analysis.identify import frequencies_from_run, n_storeys_of, reference_ratios
+    from master.analysis.identify import identify as invert
+
+    structure, reference = {}, None
+    scene_file, label = scene, "the scene's a/h"
+    if scene is None and run is not None and (Path(run) / "scene.toml").is_file():
+        scene_file, label = Path(run) / "scene.toml", "the run's a/h (its scene.toml)"
+    if scene_file is not None:
+        plan = load_scene(scene) if scene is not None else _structure_of_run_scene(Path(scene_file))
+        if len(plan.structures) > 1:
+            raise ConfigError(
+                f"identify: {scene_file} sweeps {len(plan.structures)} structures; give the scene with the "
+                "one whose frame to invert"
+            )
+        frame = next(iter(plan.structures.values()), {})
+        structure = {k: v for k, v in frame.items() if k != "storey_crack_depth_ratios"}
+        if "storey_crack_depth_ratios" in frame:  # the run's own a/h: shown for comparison
+            reference = (label, frame["storey_crack_depth_ratios"])
+    if true is not None:
+        reference = ("true a/h", true)
+    if reference is not None:  # checked before the inversion runs
+        reference = (reference[0], reference_ratios(reference[1], n_storeys_of(structure)))
+    if (frequencies is None) == (run is None):
+        raise ConfigError("identify: give either frequencies F1 F2 ... [Hz] or a run folder")
+    if bootstrap == 1:
+        raise ConfigError(
+            "bootstrap = 1 is not allowed: expected 0 (none) or at least 2 draws (a spread needs two)"
+        )
+    estimate = None
+    if run is not None:
+        try:
+            t_s, signals, summ = rundir.read_run(Path(run))
+        except ValueError as err:
+            raise ConfigError(f"identify: {err}") from None
+        estimate = frequencies_from_run(
+            t_s, signals, modes, output_only=output_only, excitation_hz=excitation_hz, nperseg=nperseg,
+            where=str(run),
+        ) | {"run": str(run), "scene": summ.get("scene")}  # fmt: skip
+        frequencies = estimate["frequencies_hz"]
+    result = invert(frequencies, structure, noise_rel=noise, uniform=uniform, bootstrap=bootstrap)
+    result["estimate"] = estimate
+    if reference is not None:
+        result["reference"] = {"label": reference[0], "crack_depth_ratios": reference[1]}
+    if out is not None:
+        from master.output.plots import plot_identification
+
+        out = Path(out)
+        atomic_write(out, lambda p: p.write_text(json.dumps(result, indent=2)))
+        result["written"] = [str(out), str(plot_identification(result, out.with_suffix(".png")))]
+    return result
+
+
+def _structure_of_run_scene(path: Path) -> Plan:
+    """The [structure] (and [sweep]) of a run folder's scene.toml, as a plan: the rest (records,
+    soil) may point at files relative to a folder the run no longer knows."""
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+        raise ConfigError(f"identify: {path} cannot be read as a scene ({err}); give a scene") from None
+    if "structure" not in data:
+        raise ConfigError(f"identify: {path} has no [structure]: the run had no frame to identify")
+    return scenes.plan_from_dict({k: data[k] for k in ("structure", "sweep") if k in data}, name="run")
+
+
+# -- the FMUs ---------------------------------------------------------------------------------
+
+
+def build_fmus(which: list[str] | None = None, *, out: str | Path | None = None,
+               frame_output_nodes: int | None = None) -> list[Path]:  # fmt: skip
+    """Build the FMUs (both, or those named: CrackedFrame, SoilDeposit) into ``out`` (default:
+    fmus/ of a checkout, else the user's cache); ``frame_output_nodes`` sets how many frame
+    nodes the CrackedFrame FMU outputs. Returns their paths."""
+    from master.fmu.build import FMU_DIR, SPECS, build_fmu, fmu_path
+
+    out_dir = Path(out) if out else FMU_DIR
+    unknown = [w for w in (which or []) if w not in SPECS]
+    if unknown:
+        raise ConfigError(
+            f"build-fmus: {unknown[0]!r} is not an FMU of this project; expected {', '.join(SPECS)}"
+        )
+    if frame_output_nodes is not None and not 1 <= frame_output_nodes <= 1000:
+        raise ConfigError(f"frame_output_nodes = {frame_output_nodes} is not allowed: expected 1..1000")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ConfigError(f"out = {str(out_dir)!r} is a file; expected a folder for the FMUs")
+    paths = []
+    for name in which or list(SPECS):
+        layout = (
+            {"output_nodes": frame_output_nodes} if name == "CrackedFrame" and frame_output_nodes else None
+        )
+        paths.append(build_fmu(SPECS[name], fmu_path(SPECS[name], out_dir), layout))
+    return paths
+
+
+def fmu_info(fmu: str | Path) -> tuple[str, list[tuple]]:
+    """An FMU's variables: (a header line, rows of causality, name, type, unit, start, description)."""
+    from master.fmu.info import describe
+
+    return describe(Path(fmu))
+
+
+def fmu_environment() -> dict[str, str]:
+    """The environment a non-Python FMI host needs for FMUs built without the C shim."""
+    from master.fmu.env import environment
+
+    return environment()
+
+
+def export_ssp(scene: SceneLike, path: str | Path) -> Path:
+    """The scene as an SSP 1.0 package (SystemStructure.ssd, parameter sets, both FMUs) for
+    other SSP engines."""
+    from master.cosim.ssp import export_ssp as export
+
+    out = Path(path)
+    if out.is_dir():
+        raise ConfigError(f"export-ssp: {str(path)!r} is a folder; expected the path of the .ssp file")
+    return export(load_scene(scene), out)
+
+
+def shipped_scenes() -> list[tuple[str, str]]:
+    """(name, one-line description) of every shipped scene."""
+    return scenes.shipped_scenes()

@@ -79,37 +79,18 @@ def count(lo: int, hi: int | None = None):
 
 def cmd_build_fmus(args) -> int:
     """`sandframe build-fmus`: build the FMUs (both, or those named) into fmus/ or --out."""
-    from master.fmu.build import FMU_DIR, SPECS, build_fmu, fmu_path
+    from master import api
 
-    out_dir = Path(args.out) if args.out else FMU_DIR
-    unknown = [w for w in args.which if w not in SPECS]
-    if unknown:
-        raise ConfigError(
-            f"build-fmus: {unknown[0]!r} is not an FMU of this project; expected {', '.join(SPECS)}"
-        )
-    if args.frame_output_nodes is not None and not 1 <= args.frame_output_nodes <= 1000:
-        raise ConfigError(
-            f"--frame-output-nodes = {args.frame_output_nodes} is not allowed: expected 1..1000"
-        )
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ConfigError(f"--out = {str(out_dir)!r} is a file; expected a folder for the FMUs")
-    for name in args.which or list(SPECS):
-        spec = SPECS[name]
-        layout = (
-            {"output_nodes": args.frame_output_nodes}
-            if name == "CrackedFrame" and args.frame_output_nodes
-            else None
-        )
-        path = build_fmu(spec, fmu_path(spec, out_dir), layout)
+    for path in api.build_fmus(args.which, out=args.out, frame_output_nodes=args.frame_output_nodes):
         print(f"built {path}")
     return 0
 
 
 def cmd_info(args) -> int:
     """`sandframe info FMU`: the FMU's variables with causality, type, unit and start value."""
-    from master.fmu.info import describe
+    from master import api
 
-    header, rows = describe(Path(args.fmu))
+    header, rows = api.fmu_info(args.fmu)
     print(header)
     w = max(len(r[1]) for r in rows)
     for causality, name, typ, unit, start, desc in rows:
@@ -186,63 +167,47 @@ def cmd_resume(args) -> int:
 
 
 def _seeds_where(args) -> dict:
-    """--seeds checked; where its runs go (--workers / --scheduler / --serial)."""
-    if not 2 <= args.seeds <= 1000:
-        raise ConfigError(
-            f"--seeds = {args.seeds} is not allowed: expected 2 <= seeds <= 1000 (a CI needs two)"
-        )
-    return {"workers": args.workers, "scheduler": args.scheduler, "serial": args.serial}
+    """Where a seeded command's runs go: the API's workers / client / serial."""
+    return {"workers": args.workers, "client": args.scheduler, "serial": args.serial}
 
 
 def cmd_reproduce(args) -> int:
     """`sandframe reproduce`: the paper's examples as a trend table (one run, or --seeds N)."""
-    from master.studies.reproduce import (
-        merge_seed_tables,
-        read_seed_table,
-        reproduce,
-        reproduce_seeds,
-        seeds_table,
-        table,
-        write_seed_table,
-    )
+    from master import api
 
-    if args.merge and args.seeds is not None:
-        raise ConfigError(
-            "reproduce: --merge joins tables already made and runs nothing: give it without --seeds"
-        )
-    if args.first_seed != 1 and args.seeds is None:
-        raise ConfigError("reproduce: --first-seed is for --seeds N (the seeds FIRST .. FIRST + N - 1)")
     if args.merge:
-        out = merge_seed_tables([read_seed_table(Path(d)) for d in args.merge])
-        write_seed_table(out, Path(args.out))
-        print(seeds_table(out))
+        if args.seeds is not None:
+            raise ConfigError(
+                "reproduce: --merge joins tables already made and runs nothing: give it without --seeds"
+            )
+        out = api.merge_reproduce(args.merge, args.out)
+        print(api.reproduce_markdown(out))
         print(f"wrote {args.out}/reproduce-seeds.md and reproduce-seeds.json (seeds {out['seed_list']})")
         return 0
+    if args.first_seed != 1 and args.seeds is None:
+        raise ConfigError("reproduce: --first-seed is for --seeds N (the seeds FIRST .. FIRST + N - 1)")
+    if args.seeds is not None and args.ramp_cycles:
+        raise ConfigError("reproduce: --ramp-cycles is for the single run; --seeds runs the paper's start")
+    where = _seeds_where(args) if args.seeds is not None else {}
+    out = api.reproduce(
+        args.out, seeds=args.seeds, first_seed=args.first_seed, quick=args.quick, duration_s=args.duration,
+        steady_from_s=args.steady_from, grains=args.grains, ramp_cycles=args.ramp_cycles,
+        progress=not args.quiet, **where,
+    )  # fmt: skip
+    print(api.reproduce_markdown(out))
     if args.seeds is not None:
-        where = _seeds_where(args)
-        if args.ramp_cycles:
-            raise ConfigError(
-                "reproduce: --ramp-cycles is for the single run; --seeds runs the paper's start"
-            )
-        out = reproduce_seeds(Path(args.out), args.seeds, quick=args.quick, duration_s=args.duration,
-                              progress=not args.quiet, steady_from_s=args.steady_from,
-                              n_grains=args.grains, first_seed=args.first_seed, **where)  # fmt: skip
-        print(seeds_table(out))
         print(f"wrote {args.out}/reproduce-seeds.md and reproduce-seeds.json")
-        return 0
-    rows = reproduce(Path(args.out), quick=args.quick, progress=not args.quiet, duration_s=args.duration,
-                     ramp_cycles=args.ramp_cycles, steady_from_s=args.steady_from,
-                     n_grains=args.grains)  # fmt: skip
-    print(table(rows))
-    print(f"wrote {args.out}/reproduce.md, reproduce.json and PNG plots")
+    else:
+        print(f"wrote {args.out}/reproduce.md, reproduce.json and PNG plots")
     return 0
 
 
 def cmd_fmu_env(args) -> int:
     """`sandframe fmu-env`: the environment a non-Python FMI host needs for our FMUs."""
-    from master.fmu.env import environment, shell_lines
+    from master import api
+    from master.fmu.env import shell_lines
 
-    env = environment()
+    env = api.fmu_environment()
     if args.shell:
         print(shell_lines(env))
     else:
@@ -256,51 +221,34 @@ def cmd_fmu_env(args) -> int:
 
 def cmd_export_ssp(args) -> int:
     """`sandframe export-ssp SCENE -o FILE`: the scene as an SSP 1.0 package."""
-    from master.cosim import scene as scenes
-    from master.cosim.ssp import export_ssp
+    from master import api
 
-    out = Path(args.output)
-    if out.is_dir():
-        raise ConfigError(f"export-ssp: -o {args.output!r} is a folder; expected the path of the .ssp file")
-    path = export_ssp(scenes.load(args.scene), out)
-    print(f"wrote {path}")
+    print(f"wrote {api.export_ssp(args.scene, args.output)}")
     return 0
 
 
 def cmd_accuracy(args) -> int:
     """`sandframe accuracy SCENE`: error against cost over each accuracy knob's ladder."""
-    from master.cosim import scene as scenes
-    from master.studies.accuracy import study, write
+    from master import api
 
-    plan = scenes.load(args.scene)
-    target = args.target
-    if args.duration:
-        plan = plan.with_changes(duration_s=args.duration)
-    if args.seeds is not None:
-        from master.studies.accuracy import seeds_study, write_seeds
-
-        where = _seeds_where(args)
-        say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
-        result = seeds_study(plan, args.seeds, progress=say, **where)
-        out = write_seeds(result, Path(args.out) / f"accuracy-{plan.name}")
-        print((out / "accuracy-seeds.md").read_text())
-        print(f"wrote {out}/accuracy-seeds.md and accuracy-seeds.json")
-        return 0
-    result = study(plan, progress=(lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr)))
-    out = write(result, Path(args.out) / f"accuracy-{plan.name}", target)
-    print((out / "accuracy.md").read_text())
-    print(f"wrote {out}/accuracy.md, accuracy.json, pareto.png")
+    where = _seeds_where(args) if args.seeds is not None else {}
+    out = api.accuracy(
+        args.scene, out=args.out, seeds=args.seeds, duration_s=args.duration, target=args.target,
+        progress=not args.quiet, **where,
+    )  # fmt: skip
+    name = "accuracy-seeds" if args.seeds is not None else "accuracy"
+    print((out / f"{name}.md").read_text())
+    also = "accuracy-seeds.json" if args.seeds is not None else "accuracy.json, pareto.png"
+    print(f"wrote {out}/{name}.md, {also}")
     return 0
 
 
 def cmd_bench(args) -> int:
     """`sandframe bench`: DEM grain-steps per second, FMU overhead and LAMMPS side by side."""
-    from master.studies.bench import run_all, table
+    from master import api
 
-    out = run_all(
-        Path(args.out), progress=(lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
-    )
-    print(table(out))
+    out = api.bench(args.out, progress=not args.quiet)
+    print(api.bench_markdown(out))
     print(f"wrote {args.out}/bench.md and bench.json")
     return 0
 
@@ -363,12 +311,11 @@ def cmd_deposit(args) -> int:
 
 def cmd_report(args) -> int:
     """`sandframe report RUN_DIR`: a finished run's site response computed again from its files."""
+    from master import api
     from master.analysis.site import COHERENCE_MIN, PEAK_KEY
-    from master.output.rundir import recompute_site_response
 
     run_dir = Path(args.run_dir)
-    analysis = {"damping": args.damping} | ({"smoothing_b": args.smoothing_b} if args.smoothing_b else {})
-    site, pngs = recompute_site_response(run_dir, analysis)
+    site, pngs = api.report(run_dir, damping=args.damping, smoothing_b=args.smoothing_b)
     tf, rs, ar = site["transfer_function"], site["response_spectrum"], site["arias"]
     print(f"{run_dir}:")
     print(f"  transfer function |H1| peak {tf[f'peak_amplitude_{PEAK_KEY}']:.3g} at "
@@ -393,95 +340,30 @@ def cmd_report(args) -> int:
 
 def cmd_identify(args) -> int:
     """`sandframe identify`: storey crack depth ratios from natural frequencies (given or from a run)."""
-    import json
+    from master import api
 
-    from master.analysis.identify import frequencies_from_run, identify, n_storeys_of, reference_ratios
-    from master.cosim import scene as scenes
-    from master.output.rundir import read_run
-
-    structure, reference = {}, None
-    scene_file, label = args.scene, "the scene's a/h"
-    if scene_file is None and args.run and (Path(args.run) / "scene.toml").is_file():
-        scene_file, label = Path(args.run) / "scene.toml", "the run's a/h (its scene.toml)"
-    if scene_file:
-        plan = scenes.load(scene_file) if args.scene else _structure_of_run_scene(Path(scene_file))
-        if len(plan.structures) > 1:
-            raise ConfigError(
-                f"identify: {scene_file} sweeps {len(plan.structures)} structures; give --scene with the one "
-                "whose frame to invert"
-            )
-        frame = next(iter(plan.structures.values()), {})
-        structure = {k: v for k, v in frame.items() if k != "storey_crack_depth_ratios"}
-        if "storey_crack_depth_ratios" in frame:  # the run's own a/h: shown for comparison
-            reference = (label, frame["storey_crack_depth_ratios"])
-    if args.true is not None:
-        reference = ("true a/h (--true)", args.true)
-    if reference is not None:  # checked before the inversion runs
-        reference = (reference[0], reference_ratios(reference[1], n_storeys_of(structure)))
-    noise = args.noise
-    if (args.frequencies is None) == (args.run is None):
-        raise ConfigError("identify: give either --frequencies F1 F2 ... [Hz] or --run RUN_DIR")
-    estimate = None
-    if args.run:
-        try:
-            t_s, signals, summary = read_run(Path(args.run))
-        except ValueError as err:
-            raise ConfigError(f"identify: {err}") from None
-        estimate = frequencies_from_run(
-            t_s,
-            signals,
-            args.modes,
-            output_only=args.output_only,
-            excitation_hz=args.excitation_hz,
-            nperseg=args.nperseg,
-            where=str(args.run),
-        ) | {"run": str(args.run), "scene": summary.get("scene")}
-        freqs = estimate["frequencies_hz"]
+    result = api.identify(
+        frequencies=args.frequencies, run=args.run, scene=args.scene, modes=args.modes,
+        output_only=args.output_only, excitation_hz=args.excitation_hz, nperseg=args.nperseg,
+        noise=args.noise, uniform=args.uniform, bootstrap=args.bootstrap, true=args.true, out=args.out,
+    )  # fmt: skip
+    estimate = result["estimate"]
+    if estimate is not None:
         how = f"{estimate['method']}, resolution {estimate['resolution_hz']:.3g} Hz"
-        print(f"frequencies from {args.run} ({how}): " + ", ".join(f"{f:.3f}" for f in freqs) + " Hz")
-    else:
-        freqs = args.frequencies
-    if args.bootstrap == 1:
-        raise ConfigError(
-            "--bootstrap = 1 is not allowed: expected 0 (none) or at least 2 draws (a spread needs two)"
-        )
-    result = identify(freqs, structure, noise_rel=noise, uniform=args.uniform, bootstrap=args.bootstrap)
-    result["estimate"] = estimate
-    if reference is not None:
-        result["reference"] = {"label": reference[0], "crack_depth_ratios": reference[1]}
+        freqs = ", ".join(f"{f:.3f}" for f in estimate["frequencies_hz"])
+        print(f"frequencies from {args.run} ({how}): {freqs} Hz")
     for line in result["identifiability"]:
         print(f"  {line}")
     if args.out:
-        from master.output.plots import plot_identification
-
-        out = Path(args.out)
-        out.write_text(json.dumps(result, indent=2))
-        png = plot_identification(result, out.with_suffix(".png"))
-        print(f"wrote {out} and {png}")
+        print(f"wrote {' and '.join(result['written'])}")
     return 0
-
-
-def _structure_of_run_scene(path: Path):
-    """The [structure] (and [sweep]) of a run folder's scene.toml, as a plan: the rest (records,
-    soil) may point at files relative to a folder the run no longer knows."""
-    import tomllib
-
-    from master.cosim.scene import plan_from_dict
-
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
-        raise ConfigError(f"identify: {path} cannot be read as a scene ({err}); give --scene") from None
-    if "structure" not in data:
-        raise ConfigError(f"identify: {path} has no [structure]: the run had no frame to identify")
-    return plan_from_dict({k: data[k] for k in ("structure", "sweep") if k in data}, name="run")
 
 
 def cmd_scenes(args) -> int:
     """`sandframe scenes`: the shipped scenes with their one-line descriptions."""
-    from master.cosim.scene import shipped_scenes
+    from master import api
 
-    for name, text in shipped_scenes():
+    for name, text in api.shipped_scenes():
         print(f"  {name:<24} {text}")
     return 0
 

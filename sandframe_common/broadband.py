@@ -26,6 +26,7 @@ import numpy as np
 BROADBAND_KINDS = ("white_noise", "sweep")
 RECORD_KINDS = ("record",) + BROADBAND_KINDS  # driven by samples: a step's mean acceleration
 MAX_SIGNAL_DURATION_S = 3600.0
+DEFAULT_BAND_HZ = (5.0, 100.0)  # band_low_hz, band_high_hz when a broadband motion names none
 
 
 def sample_step_s(band_high_hz: float) -> float:

@@ -5,6 +5,7 @@ checked once, by the config dataclass that owns the field.
 """
 
 import difflib
+import inspect
 from dataclasses import dataclass
 
 from .errors import ConfigError
@@ -34,6 +35,15 @@ class Param:
         if self.kind == "reals":
             return format_reals(self.default)
         return self.default
+
+
+def default_of(owner, name: str):
+    """The default of a config dataclass's field (or of a function's keyword): each default is
+    declared once, where the core uses it, and the parameter tables read it from there."""
+    fields = getattr(owner, "__dataclass_fields__", None)
+    if fields is not None:
+        return fields[name].default
+    return inspect.signature(owner).parameters[name].default
 
 
 def format_reals(values) -> str:

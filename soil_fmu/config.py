@@ -18,7 +18,13 @@ contact stiffness is scaled (looser sand, softer contacts):
 import math
 from dataclasses import dataclass, field, replace
 
-from sandframe_common.broadband import BROADBAND_KINDS, RECORD_KINDS, broadband_record, check_broadband
+from sandframe_common.broadband import (
+    BROADBAND_KINDS,
+    DEFAULT_BAND_HZ,
+    RECORD_KINDS,
+    broadband_record,
+    check_broadband,
+)
 from sandframe_common.errors import (
     ConfigError,
     finite,
@@ -35,7 +41,7 @@ from sandframe_common.motion import (
     check_base_motion,
     ramp_seconds,
 )
-from sandframe_common.params import Param, parse
+from sandframe_common.params import Param, default_of, parse
 from sandframe_common.records import read_record
 
 TABLE1_DENSITY = 2600.0
@@ -471,24 +477,56 @@ def estimated_memory_mb(n_grains: int) -> float:
 # The SoilDeposit FMU's parameters: the adapter registers these, the scene checks its keys and
 # types against them, and SoilConfig.from_parameters reads them. Ranges live in the dataclasses.
 PARAMETERS = (
-    Param("width_m", "real", 1.0, "width of the laterally periodic column [m]"),
-    Param("n_layers", "integer", 4, "number of equal layers, bottom first [-]"),
+    Param("width_m", "real", default_of(Deposit, "width_m"), "width of the laterally periodic column [m]"),
+    Param(
+        "n_layers",
+        "integer",
+        default_of(default_layers, "n_layers"),
+        "number of equal layers, bottom first [-]",
+    ),
     Param(
         "n_grains",
         "integer",
-        4000,
+        default_of(default_layers, "n_grains"),
         "grains in the deposit; their size is set so they fill deposit_height_m [-]",
     ),
-    Param("deposit_height_m", "real", 1.9, "target deposit height that sizes the grains [m]"),
+    Param(
+        "deposit_height_m",
+        "real",
+        default_of(default_layers, "height_m"),
+        "target deposit height that sizes the grains [m]",
+    ),
     Param(
         "preset", "string", "dense", "'dense', 'medium' or 'loose' (settling friction and stiffness scale)"
     ),
-    Param("density_kg_m3", "real", TABLE1_DENSITY, "grain density [kg/m3]"),
-    Param("k_n", "real", TABLE1_KN, "normal contact stiffness [N/m] (before the preset's scale)"),
-    Param("k_s", "real", TABLE1_KS, "tangential contact stiffness [N/m] (before the preset's scale)"),
-    Param("restitution", "real", 0.5, "normal restitution coefficient e_n, 0 < e_n <= 1 [-]"),
-    Param("friction", "real", 0.5, "dynamic friction coefficient mu_d >= 0 [-] (0 skips tangential work)"),
-    Param("rolling_friction", "real", 0.0, "rolling resistance coefficient >= 0 [-] (0 = off)"),
+    Param("density_kg_m3", "real", default_of(Layer, "density_kg_m3"), "grain density [kg/m3]"),
+    Param(
+        "k_n", "real", default_of(Layer, "k_n"), "normal contact stiffness [N/m] (before the preset's scale)"
+    ),
+    Param(
+        "k_s",
+        "real",
+        default_of(Layer, "k_s"),
+        "tangential contact stiffness [N/m] (before the preset's scale)",
+    ),
+    Param(
+        "restitution",
+        "real",
+        default_of(Layer, "restitution"),
+        "normal restitution coefficient e_n, 0 < e_n <= 1 [-]",
+    ),
+    Param(
+        "friction",
+        "real",
+        default_of(Layer, "friction"),
+        "dynamic friction coefficient mu_d >= 0 [-] (0 skips tangential work)",
+    ),
+    Param(
+        "rolling_friction",
+        "real",
+        default_of(Layer, "rolling_friction"),
+        "rolling resistance coefficient >= 0 [-] (0 = off)",
+    ),
     Param(
         "stiffness_reference_radius_m",
         "real",
@@ -497,10 +535,30 @@ PARAMETERS = (
         "grain-count refinement keeps the sand's density, modulus and wave velocity (sphere mass); "
         "0 = k as given [m]",
     ),
-    Param("mass_model", "string", "sphere", "'sphere' (4/3 pi r^3 rho) or 'disk' (pi r^2 t rho)"),
-    Param("disk_thickness_m", "real", 1.0, "disk thickness t for mass_model='disk' [m]"),
-    Param("gravity_m_s2", "real", 9.81, "gravitational acceleration, 0 < g <= 100 [m/s2]"),
-    Param("seed", "integer", 1, "random seed of the deposit generation (the packing sample) [-]"),
+    Param(
+        "mass_model",
+        "string",
+        default_of(Deposit, "mass_model"),
+        "'sphere' (4/3 pi r^3 rho) or 'disk' (pi r^2 t rho)",
+    ),
+    Param(
+        "disk_thickness_m",
+        "real",
+        default_of(Deposit, "disk_thickness_m"),
+        "disk thickness t for mass_model='disk' [m]",
+    ),
+    Param(
+        "gravity_m_s2",
+        "real",
+        default_of(Deposit, "gravity_m_s2"),
+        "gravitational acceleration, 0 < g <= 100 [m/s2]",
+    ),
+    Param(
+        "seed",
+        "integer",
+        default_of(Deposit, "seed"),
+        "random seed of the deposit generation (the packing sample) [-]",
+    ),
     Param(
         "settle_friction",
         "real",
@@ -510,38 +568,51 @@ PARAMETERS = (
     Param(
         "packing_fraction",
         "real",
-        0.0,
+        default_of(SoilConfig, "packing_fraction_target"),
         "target bulk packing fraction (2D), reached by choosing the settling friction; 0 = not set [-]",
     ),
     Param(
         "relative_density",
         "real",
-        -1.0,
+        default_of(SoilConfig, "relative_density"),
         "target relative density D_r between the loosest and densest preparation; -1 = not set [-]",
     ),
     Param(
         "excitation_kind",
         "string",
-        "displacement",
+        default_of(Excitation, "kind"),
         "'displacement' | 'velocity' | 'acceleration' (A sin 2 pi f t), 'record', 'white_noise', "
         "'sweep', 'input', 'none'",
     ),
     Param(
         "amplitude",
         "real",
-        DEFAULT_AMPLITUDE,
+        default_of(Excitation, "amplitude"),
         "amplitude A: white_noise RMS, sweep peak, in m/s2; harmonic [m, m/s or m/s2 by excitation_kind]",
     ),
-    Param("frequency_hz", "real", DEFAULT_FREQUENCY_HZ, "harmonic frequency f [Hz]"),
+    Param("frequency_hz", "real", default_of(Excitation, "frequency_hz"), "harmonic frequency f [Hz]"),
     Param(
-        "ramp_cycles", "integer", 0, "cosine ramp of the amplitude over this many cycles, 0 = impulsive start"
+        "ramp_cycles",
+        "integer",
+        default_of(Excitation, "ramp_cycles"),
+        "cosine ramp of the amplitude over this many cycles, 0 = impulsive start",
     ),
     Param(
         "record_file", "string", "", "record for 'record': PEER .AT2 (g) or two columns time, acceleration"
     ),
     Param("record_scale", "real", 1.0, "factor on the record's accelerations [-]"),
-    Param("band_low_hz", "real", 5.0, "white_noise: lowest frequency; sweep: start frequency [Hz]"),
-    Param("band_high_hz", "real", 100.0, "white_noise: highest frequency; sweep: end frequency [Hz]"),
+    Param(
+        "band_low_hz",
+        "real",
+        DEFAULT_BAND_HZ[0],
+        "white_noise: lowest frequency; sweep: start frequency [Hz]",
+    ),
+    Param(
+        "band_high_hz",
+        "real",
+        DEFAULT_BAND_HZ[1],
+        "white_noise: highest frequency; sweep: end frequency [Hz]",
+    ),
     Param("noise_seed", "integer", 1, "white_noise: random seed of the signal [-]"),
     Param(
         "signal_duration_s", "real", 1.0, "white_noise / sweep: length, tapers included; zero after it [s]"
@@ -551,30 +622,50 @@ PARAMETERS = (
     Param(
         "record_pad",
         "boolean",
-        False,
+        default_of(Excitation, "record_pad"),
         "zero acceleration where the record does not reach (default: a step beyond it is refused)",
     ),
-    Param("dt_fraction", "real", 0.04, "automatic DEM step as a fraction of the shortest contact period [-]"),
-    Param("dt_s", "real", 0.0, "explicit DEM step [s], 0 = automatic"),
+    Param(
+        "dt_fraction",
+        "real",
+        default_of(Numerics, "dt_fraction"),
+        "automatic DEM step as a fraction of the shortest contact period [-]",
+    ),
+    Param("dt_s", "real", default_of(Numerics, "dt_s"), "explicit DEM step [s], 0 = automatic"),
     Param(
         "allow_unstable",
         "boolean",
-        False,
+        default_of(Numerics, "allow_unstable"),
         "allow dt_s above the stability limit (instability is then stopped)",
     ),
     Param(
         "threads",
         "integer",
-        0,
+        default_of(Numerics, "threads"),
         "force-pass threads, 0 = automatic (1 or 2, whichever is faster now, the same bits) [-]",
     ),
-    Param("max_grains", "integer", 200_000, "largest deposit accepted (work and memory bound) [-]"),
-    Param("surface_band_diameters", "real", 2.0, "surface band thickness in mean grain diameters [-]"),
-    Param("record_energy", "boolean", False, "compute the kinetic energy output each step"),
+    Param(
+        "max_grains",
+        "integer",
+        default_of(Numerics, "max_grains"),
+        "largest deposit accepted (work and memory bound) [-]",
+    ),
+    Param(
+        "surface_band_diameters",
+        "real",
+        default_of(Outputs, "surface_band_diameters"),
+        "surface band thickness in mean grain diameters [-]",
+    ),
+    Param(
+        "record_energy",
+        "boolean",
+        default_of(Outputs, "energy"),
+        "compute the kinetic energy output each step",
+    ),
     Param(
         "record_probes",
         "boolean",
-        False,
+        default_of(Outputs, "probes"),
         "measure a band at each layer interface: the probe outputs (the depth profile)",
     ),
 )

@@ -71,7 +71,7 @@ class SoilModel:
     from its settled height) [m], one per interface, bottom first; ``probe_height_m`` is
     each band's settled mean height above the base [m], ``surface_band_height_m`` the
     surface band's. With the bedrock (height 0) and the surface band they make the depth
-    profile of a run (master.site.depth_profile).
+    profile of a run (master.analysis.site.depth_profile).
     """
 
     def __init__(self, config: SoilConfig, use_cache: bool = True, progress=None):

@@ -6,11 +6,13 @@
   same declarations the FMUs register their variables from), with type and default.
 - ``<!-- sandframe:results -->`` becomes the table of docs/results/*/manifest.json.
 - ``changelog.md`` is the repository's CHANGELOG.md.
+- ``<!-- sandframe:include results/NAME/FILE.md -->`` becomes that result's table.
 
 It also keeps reproduce's table labels from reading as Markdown reference links.
 """
 
 import json
+import re
 from pathlib import Path
 
 from mkdocs.structure.files import File
@@ -67,7 +69,24 @@ def on_files(files, config):
     return files
 
 
+INCLUDE = re.compile(r"<!-- sandframe:include (\S+) -->")
+
+
+def include_results(markdown: str) -> str:
+    """``<!-- sandframe:include results/NAME/FILE.md -->`` becomes that file's text: a page shows
+    a result's own table, not a copy of it that could drift."""
+
+    def text(m):
+        path = ROOT / "docs" / m[1]
+        if not path.is_file():
+            raise FileNotFoundError(f"sandframe:include names {m[1]}, which is not in docs/")
+        return path.read_text(encoding="utf-8")
+
+    return INCLUDE.sub(text, markdown)
+
+
 def on_page_markdown(markdown, page, config, files):
+    markdown = include_results(markdown)
     # reproduce's row labels end in "[%] [steady, from 1.5 s]", which Markdown would read as a
     # reference link: keep them text
     markdown = markdown.replace("] [steady", "] \\[steady")

@@ -14,6 +14,10 @@ from scipy import stats as _st
 
 from sandframe_common.errors import ConfigError
 
+# How the intervals every table reports are made, in the words the tables record.
+T_INTERVAL = "95 % confidence interval of the mean, Student t (master.analysis.stats.mean_ci)"
+WELCH_INTERVAL = "Welch's interval of a difference of means (master.analysis.stats)"
+
 
 def t_half_width(std, n: int, level: float = 0.95):
     """Half-width of the Student-t interval of a mean: t(1 - alpha/2, n - 1) std / sqrt(n).

@@ -13,7 +13,7 @@
     [analysis]   damping (of the response spectra, default 0.05), smoothing_b (Konno-Ohmachi
                  bandwidth of the transfer function; default none), steady_from_s (start of the
                  steady window; default after the ramp and the deposit's first-mode settling)
-    [study]      seeds, grid, zip: many members of this scene (master/study.py)
+    [study]      seeds, grid, zip: many members of this scene (master.studies.members)
 
 Unknown keys, wrong types and out-of-range values are refused with the key path,
 the value and what is allowed ("did you mean" for near misses), before any FMU is built
@@ -29,7 +29,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from sandframe_common.broadband import RECORD_KINDS
+from sandframe_common.broadband import DEFAULT_BAND_HZ, RECORD_KINDS
 from sandframe_common.errors import ConfigError
 from sandframe_common.motion import DEFAULT_AMPLITUDE, DEFAULT_FREQUENCY_HZ
 from sandframe_common.params import did_you_mean
@@ -118,7 +118,7 @@ SCHEMA = {
         "smoothing_b": _num(0.0, lo_open=True),
         "steady_from_s": NONNEG,
     },
-    "study": None,  # read by master.study (`sandframe study`); a plain run runs the base scene
+    "study": None,  # read by master.studies.members (`sandframe study`); a plain run runs the base scene
 }
 
 # What each key of the master's own tables means (with its unit): the parameter reference of
@@ -172,7 +172,6 @@ _SOIL_FROM_BEDROCK = (
 # A broadband kind's amplitude is an acceleration (white noise: RMS, sweep: peak) [m/s2]; these
 # defaults stay well below g, so that no grain lifts off (a small-strain test).
 BROADBAND_AMPLITUDE_M_S2 = {"white_noise": 0.5, "sweep": 1.0}
-BROADBAND_BAND_HZ = (5.0, 100.0)  # band_low_hz, band_high_hz when a broadband kind gives none
 
 
 def core_tables():
@@ -215,7 +214,6 @@ def _validate_with_core(section: str, build, params: dict):
 
 
 MAX_RECORDING_BYTES = 4 * 2**30  # the recording is held in memory: refuse what cannot fit
-GRAIN_STEP_S = 4e-8  # about what one grain-step costs here (sandframe bench), for estimates
 
 
 def _check_work(plan: "Plan", soil_config) -> None:
@@ -246,8 +244,8 @@ def _check_work(plan: "Plan", soil_config) -> None:
     limit = float(plan.max_grain_steps)
     if work > limit:
         raise SceneError(
-            f"the run is not allowed: it needs at least {work:.3g} grain-steps (about "
-            f"{work * GRAIN_STEP_S / 3600:.3g} h here); expected at most run.max_grain_steps = {limit:.3g} "
+            f"the run is not allowed: it needs at least {work:.3g} grain-steps (`sandframe bench` measures "
+            f"this machine's grain-steps per second); expected at most run.max_grain_steps = {limit:.3g} "
             "(a shorter run, fewer grains, or raise run.max_grain_steps if you mean it)"
         )
 
@@ -317,7 +315,7 @@ class Plan:
     signals_are_default: bool = True  # no [outputs] signals: record all the FMUs' outputs
     analysis: dict = field(default_factory=dict)  # [analysis]: damping, smoothing_b (analysis.site)
     start_from: tuple | None = None  # (run folder, t [s]): fork the soil from a checkpoint
-    max_grain_steps: float = 1e12  # refuse a run estimated above this
+    max_grain_steps: float = 1e12  # refuse a run estimated above this many grain-steps
     # The scene as given (TOML text) and the folder its relative paths are taken from: what a
     # run folder's scene.toml records. None for a plan changed in Python (with_changes).
     source_text: str | None = field(default=None, compare=False, repr=False)
@@ -386,7 +384,7 @@ class Plan:
 def key_defaults() -> dict[str, dict]:
     """The default of each key of the master's own tables (what a scene that omits it gets)."""
     plan = {f.name: f.default for f in dataclasses.fields(Plan) if f.default is not dataclasses.MISSING}
-    bedrock = _default_bedrock() | {"band_low_hz": BROADBAND_BAND_HZ[0], "band_high_hz": BROADBAND_BAND_HZ[1]}
+    bedrock = _default_bedrock() | {"band_low_hz": DEFAULT_BAND_HZ[0], "band_high_hz": DEFAULT_BAND_HZ[1]}
     return {"run": {k: plan.get(k) for k in SCHEMA["run"]}, "bedrock": bedrock}
 
 
@@ -418,8 +416,8 @@ def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None
     given = _check_table("bedrock", data.get("bedrock", {}), SCHEMA["bedrock"])
     bedrock = {**_default_bedrock(), **given}
     if bedrock["kind"] in BROADBAND_AMPLITUDE_M_S2:
-        bedrock.setdefault("band_low_hz", BROADBAND_BAND_HZ[0])
-        bedrock.setdefault("band_high_hz", BROADBAND_BAND_HZ[1])
+        bedrock.setdefault("band_low_hz", DEFAULT_BAND_HZ[0])
+        bedrock.setdefault("band_high_hz", DEFAULT_BAND_HZ[1])
         if "amplitude" not in given:
             bedrock["amplitude"] = BROADBAND_AMPLITUDE_M_S2[bedrock["kind"]]
         if "signal_duration_s" not in given:  # the whole run, from its start

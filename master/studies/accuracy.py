@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from master.analysis.signals import fourier_ratio_at, peak, rms, top_node
-from master.analysis.stats import difference_ci, mean_ci
+from master.analysis.stats import T_INTERVAL, WELCH_INTERVAL, difference_ci, mean_ci
 from master.cosim.monolithic import run_monolithic
 from master.cosim.scene import Plan
 from master.output.plots import plot_accuracy_pareto
@@ -401,7 +401,7 @@ def seeds_study(plan: Plan, seeds: int, progress=print, **where) -> dict:
                 rows.append(row)
     walls = [r["wall_s"] for s in per_seed.values() for r in s["table"]]
     return {"scene": plan.name, "seeds": seeds, "rows": rows, "per_seed": per_seed,
-            "confidence": "95 %, Student t (means), Welch (grain-count levels); master/stats.py",
+            "confidence": f"{T_INTERVAL}; grain-count levels: {WELCH_INTERVAL}",
             "total_run_wall_s": float(sum(walls))}  # fmt: skip
 
 

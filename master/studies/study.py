@@ -26,7 +26,7 @@ import sys
 import time
 from pathlib import Path
 
-from master.analysis.stats import mean_ci
+from master.analysis.stats import T_INTERVAL, mean_ci
 from master.output.plots import plot_study
 from sandframe_common.atomic import atomic_write
 from sandframe_common.errors import ConfigError, SetupError
@@ -167,7 +167,7 @@ def write_tables(study: Study, out_dir: Path, records: dict, plots: bool = True)
         "seeds": study.seeds,
         "members": counts,
         "complete": counts["ok"] == len(rows),
-        "confidence": {"level": 0.95, "method": "Student t on the mean (master/stats.py)"},
+        "confidence": {"level": 0.95, "method": T_INTERVAL},
         # The code the members ran (their keys name it), not the code on disk when the stats are
         # written: an edit during a study relabelled every finished member's numbers.
         "code_version": study.code_version or code_version(),

@@ -1,6 +1,6 @@
 """Hosts exit cleanly after using our FMUs (review A6): pythonfmu 0.7's exit double free, fixed.
 
-See master/fmu_binary.py for the fault. Unfixed, ``fmpy simulate SoilDeposit.fmu`` aborted
+See master/fmu/binary.py for the fault. Unfixed, ``fmpy simulate SoilDeposit.fmu`` aborted
 with "corrupted double-linked list" (exit 134) in 3 to 7 of every 8 runs on this machine.
 """
 

@@ -52,7 +52,9 @@ def test_a_run_in_memory_returns_signals_with_units_and_a_table():
     assert calls and calls[-1] == pytest.approx((0.05, 0.05))
     df = result.to_dataframe()
     assert df.index.name == "time_s" and len(df) == 51
-    np.testing.assert_array_equal(df["node4.displacement [m]"].to_numpy(), result.signals["node4.displacement"])
+    np.testing.assert_array_equal(
+        df["node4.displacement [m]"].to_numpy(), result.signals["node4.displacement"]
+    )
     # the bedrock's acceleration is A (2 pi f)^2 sin(2 pi f t) for a displacement A sin(2 pi f t);
     # the recorded signal is the step mean, within 1 % of the peak at h = 1 ms, f = 20 Hz
     peak = 1e-4 * (2 * np.pi * 20.0) ** 2

@@ -1,4 +1,4 @@
-"""Site-response measures (master/site.py) against closed forms and independent methods."""
+"""Site-response measures (master.analysis.site) against closed forms and independent methods."""
 
 import math
 

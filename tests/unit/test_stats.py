@@ -1,4 +1,4 @@
-"""Ensemble statistics (master/stats.py) on synthetic samples with a known mean."""
+"""Ensemble statistics (master.analysis.stats) on synthetic samples with a known mean."""
 
 import numpy as np
 import pytest
