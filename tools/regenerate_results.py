@@ -243,10 +243,13 @@ def regenerate(name: str) -> Path:
         for keep in ("scene.toml",):
             if (final / keep).is_file():
                 shutil.copy2(final / keep, scratch / keep)
+        # the commands of this Python's environment: its `sandframe` and its `python`
+        bin_dir = str(Path(sys.executable).parent)
+        env = {**os.environ, "PATH": bin_dir + os.pathsep + os.environ.get("PATH", "")}
         for command in art.commands:
             line = command.format(out=scratch)
             print(f"[{name}] {line}", file=sys.stderr, flush=True)
-            subprocess.run(line, shell=True, cwd=ROOT, check=True)
+            subprocess.run(line, shell=True, cwd=ROOT, check=True, env=env)
         write_manifest(name, scratch, {
             "code_version": code_version(), "machine": machine(),
             "date": datetime.now(UTC).strftime("%Y-%m-%d"),
@@ -277,7 +280,12 @@ def main(argv=None) -> int:
     if unknown or not names:
         ap.error(f"unknown result {unknown[0]!r}; see --list" if unknown else "name a result, or --all")
     for name in names:
-        print(f"{name}: {regenerate(name)}")
+        try:
+            print(f"{name}: {regenerate(name)}")
+        except subprocess.CalledProcessError as err:
+            print(f"{name}: not regenerated, the committed one is unchanged ({err.cmd!r} exited "
+                  f"{err.returncode})", file=sys.stderr)  # fmt: skip
+            return 1
     return 0
 
 
