@@ -51,7 +51,10 @@ def _study(scene: str, *after: str) -> tuple[str, ...]:
 ARTEFACTS = {
     "default-run": Artefact(
         "the default scene's run folder: the figures of Getting started",
-        ("sandframe run default --quiet --out {out}/runs", "mv {out}/runs/default-*/* {out}/"),
+        (
+            "sandframe run default --quiet --out {out}/runs",
+            "mv {out}/runs/default-*/* {out}/ && rm -r {out}/runs",
+        ),
         "summary.json",
         1,
     ),
@@ -102,7 +105,10 @@ ARTEFACTS = {
     ),
     "site-response": Artefact(
         "the site_response scene's run: transfer function, spectra, depth profile",
-        ("sandframe run site_response --quiet --out {out}/runs", "mv {out}/runs/site_response-*/* {out}/"),
+        (
+            "sandframe run site_response --quiet --out {out}/runs",
+            "mv {out}/runs/site_response-*/* {out}/ && rm -r {out}/runs",
+        ),
         "summary.json",
         1,
     ),
@@ -238,6 +244,7 @@ def regenerate(name: str) -> Path:
     art = ARTEFACTS[name]
     final = RESULTS_DIR / name
     scratch = Path(tempfile.mkdtemp(prefix=f"{name}-", dir=RESULTS_DIR))
+    scratch.chmod(0o755)  # a result folder as any other (mkdtemp makes it private)
     try:
         # inputs a result keeps beside its outputs (a scene of its own) come along
         for keep in ("scene.toml",):
