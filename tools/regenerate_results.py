@@ -195,11 +195,16 @@ ARTEFACTS = {
 
 
 def code_version() -> str:
-    """``git describe --always --dirty`` of the checkout (a dirty tree is said so)."""
+    """``git describe --always`` of the checkout, ``-dirty`` when a tracked file outside
+    docs/results differs from it (the results being regenerated do not make the code dirty)."""
     try:
-        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=ROOT, capture_output=True,
-                             text=True, check=True)  # fmt: skip
-        return out.stdout.strip()
+        run = {"cwd": ROOT, "capture_output": True, "text": True, "check": True}
+        version = subprocess.run(["git", "describe", "--always"], **run).stdout.strip()
+        changed = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)docs/results"],
+            **run,
+        ).stdout.strip()
+        return version + ("-dirty" if changed else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown (not a git checkout)"
 
