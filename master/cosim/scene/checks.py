@@ -1,0 +1,162 @@
+"""A plan checked as a whole before anything is built: a whole number of steps, a recording
+that fits, work that can finish, a fork from a saved state of the same deposit, a record that
+covers the run, the cores' range checks on every FMU's parameters; and the warnings a user
+should read. The plan is taken as it is (duck-typed: :class:`.plan.Plan` calls these)."""
+
+import math
+import tomllib
+from pathlib import Path
+
+from sandframe_common.broadband import RECORD_KINDS
+from sandframe_common.records import check_coverage
+
+from .schema import SceneError, check_params, core_tables, validate_with_core
+
+MAX_RECORDING_BYTES = 4 * 2**30  # the recording is held in memory: refuse what cannot fit
+
+
+def check_work(plan, soil_config) -> None:
+    """Estimate the work and the memory of a run before any of it is done, and refuse what
+    cannot finish or fit, naming the estimate."""
+    n_rec = plan.n_steps // plan.output_interval_steps + 1
+    n_sig = len(plan.signals) + 1
+    if 8.0 * n_rec * n_sig > MAX_RECORDING_BYTES:
+        raise SceneError(
+            f"run.duration_s = {plan.duration_s:g} is not allowed: recording {n_sig - 1} signals at "
+            f"{n_rec:.3g} times needs {8.0 * n_rec * n_sig / 2**30:.3g} GiB; expected at most "
+            f"{MAX_RECORDING_BYTES / 2**30:g} GiB (raise run.output_interval_steps or record fewer "
+            "[outputs] signals)"
+        )
+    if soil_config is None:
+        return
+    dt = soil_config.dem_step_bound_s()
+    per_step = max(1, math.ceil(plan.step_s / dt - 1e-9))
+    from soil_fmu.config import MAX_DEM_STEPS_PER_STEP
+
+    if per_step > MAX_DEM_STEPS_PER_STEP:
+        raise SceneError(
+            f"run.step_s = {plan.step_s:g} s is not allowed: with a DEM step of at most {dt:.3g} s it asks "
+            f"for {per_step:.3g} DEM steps per communication step; expected at most "
+            f"{MAX_DEM_STEPS_PER_STEP:.0e} (a shorter step_s, or a larger soil.dt_s)"
+        )
+    work = float(per_step) * plan.n_steps * soil_config.deposit.n_grains
+    limit = float(plan.max_grain_steps)
+    if work > limit:
+        raise SceneError(
+            f"the run is not allowed: it needs at least {work:.3g} grain-steps (`sandframe bench` measures "
+            f"this machine's grain-steps per second); expected at most run.max_grain_steps = {limit:.3g} "
+            "(a shorter run, fewer grains, or raise run.max_grain_steps if you mean it)"
+        )
+
+
+def check_fork(plan) -> None:
+    """A fork starts from the saved soil state of another run: its [soil] must be that run's
+    (the state is of that deposit) and its start time a whole number of this run's steps."""
+    run_dir, t_fork = plan.start_from
+    k = round(t_fork / plan.step_s)
+    if abs(k * plan.step_s - t_fork) > 1e-9 * max(1.0, t_fork):
+        raise SceneError(
+            f"run.start_from = ...@{t_fork:g} is not allowed: expected a whole number of run.step_s = "
+            f"{plan.step_s} s"
+        )
+    try:
+        saved = tomllib.loads((Path(run_dir) / "scene.toml").read_text(encoding="utf-8")).get("soil")
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+        raise SceneError(f"run.start_from: {run_dir}/scene.toml cannot be read ({err})") from None
+    soil_table, _ = core_tables()
+    theirs = check_params("soil", soil_table, saved or {})
+    ours = plan.soil or {}
+    defaults = {p.name: p.default for p in soil_table}
+
+    def value(table, key):
+        return table.get(key, defaults.get(key))
+
+    differ = [k for k in sorted(set(theirs) | set(ours)) if value(theirs, k) != value(ours, k)]
+    if differ:
+        key, also = differ[0], f" (also different: {', '.join(differ[1:])})" if differ[1:] else ""
+        raise SceneError(
+            f"run.start_from: soil.{key} = {value(ours, key)!r} is not allowed: the saved state is of the "
+            f"deposit with soil.{key} = {value(theirs, key)!r} ({run_dir}/scene.toml); a fork keeps the "
+            f"soil parameters{also}"
+        )
+
+
+def check_run(plan) -> tuple[str, ...]:
+    """The run as a whole: a whole number of steps, a recording that records, the cores'
+    range checks on every FMU's parameters; returns the warnings a user should read."""
+    if plan.duration_s < plan.step_s:
+        raise SceneError(
+            f"run.duration_s = {plan.duration_s} is not allowed: expected >= run.step_s = {plan.step_s}"
+        )
+    steps = plan.duration_s / plan.step_s
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        raise SceneError(
+            f"run.duration_s = {plan.duration_s} is not allowed: expected a whole number of run.step_s = "
+            f"{plan.step_s} (it is {steps:.6g} steps; e.g. {round(steps) * plan.step_s:.6g} s)"
+        )
+    if plan.output_interval_steps > plan.n_steps or plan.n_steps % plan.output_interval_steps:
+        raise SceneError(
+            f"run.output_interval_steps = {plan.output_interval_steps} is not allowed: expected a divisor "
+            f"of the run's {plan.n_steps} steps (so that the run's end is recorded)"
+        )
+    from frame_fmu.config import StructureConfig
+    from soil_fmu.config import SoilConfig
+
+    from ..bedrock import Bedrock
+
+    if plan.start_from is not None:
+        if plan.soil is None:
+            raise SceneError("run.start_from forks a saved soil state: the scene needs a [soil]")
+        from ..checkpoint import find
+
+        try:
+            find(plan.start_from[0], plan.start_from[1], plan.step_s)
+        except ValueError as err:
+            raise SceneError(f"run.start_from: {err}") from None
+        check_fork(plan)
+    if plan.soil is not None:
+        soil_config = validate_with_core("soil", SoilConfig.from_parameters, plan.soil_parameters())
+    else:
+        soil_config = None
+    check_work(plan, soil_config)
+    try:
+        # The base motion once: the soil config has read the record already; without soil the
+        # bedrock twin reads and checks it.
+        if soil_config is not None:
+            exc = soil_config.excitation
+            t_rec, pad = (exc.record_time_s, exc.record_pad) if exc.kind in RECORD_KINDS else (None, True)
+        else:
+            bedrock = Bedrock(plan.bedrock)
+            t_rec, pad = (bedrock.t_rec, bedrock.pad) if bedrock.kind in RECORD_KINDS else (None, True)
+        if t_rec is not None:  # the run's whole span, a fork's included: t_fork .. t_fork + duration
+            t_fork = 0.0 if plan.start_from is None else round(plan.start_from[1] / plan.step_s) * plan.step_s
+            check_coverage(t_rec, t_fork + plan.n_steps * plan.step_s, "bedrock.record_file", pad)
+    except ValueError as err:
+        raise SceneError(str(err)) from None
+    for label, params in plan.structures.items():
+        section = f"structure ({label})" if label else "structure"
+        validate_with_core(
+            section, lambda p: StructureConfig.from_parameters(p).substeps(plan.step_s), params
+        )
+    b = plan.bedrock
+    nyquist = 0.5 / plan.step_s
+    warnings = []
+    if b["kind"] in ("displacement", "velocity", "acceleration"):
+        f = float(b["frequency_hz"])
+        if f > nyquist:
+            warnings.append(
+                f"bedrock.frequency_hz = {f:g} Hz is above the Nyquist frequency 1/(2 h) = {nyquist:g} Hz of "
+                f"run.step_s = {plan.step_s} s: the step-mean signals alias or vanish; "
+                f"use step_s < {0.5 / f:.3g} s"
+            )
+    if soil_config is not None:
+        dep = soil_config.deposit
+        run_mu = min(layer.friction for layer in dep.layers)
+        if dep.settle_friction > run_mu and soil_config.density_target is None:
+            warnings.append(
+                f"soil: the deposit settles with friction {dep.settle_friction:g} but is shaken with "
+                f"{run_mu:g}: a packing held up by more friction than it has compacts when the run starts "
+                "(measured on example3_loose, settled at 0.8 and shaken at 0.5: the surface sank 71 mm of "
+                "1.9 m in the first second); set settle_friction <= friction for a stable start"
+            )
+    return tuple(warnings)
