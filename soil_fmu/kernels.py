@@ -174,7 +174,7 @@ def pair_coefficients(nb_start, nb_j, mass, mat, tables, coef):
 
     Computed once per list rebuild: the dashpot's square root and division, and the pair's
     materials and table look-ups, come off every contact evaluation (the pass reads one row
-    per pair; with the energy out of the pass 1.06-1.13x on the whole step)."""
+    per pair; performance log, "Unsigned indices, pair rows")."""
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
     n = mass.shape[0]
     for i in range(n):
@@ -198,9 +198,9 @@ def wall_damping(mass, mat, kn_t, beta_t, cn_wall):
 
 
 # The contact law and force passes may assume finite values and reassociate (not the
-# integrator, whose finite-checks must stay): 17 % faster on the 4000-grain deposit
-# (A/B alternated in one process: 187 -> 155 us per force pass); the DEM tests (closed-form
-# collisions, brute force to 1e-11, energy, chain modes) run on this same code. sqrt stays exact.
+# integrator, whose finite-checks must stay): measured faster on the 4000-grain deposit (the
+# performance log); the DEM tests (closed-form collisions, brute force to 1e-11, energy, chain
+# modes) run on this same code. sqrt stays exact.
 # Named slots of a force pass's statistics (N_FORCE_STATS,), filled by compute_forces.
 FORCE_MAX_OVERLAP = 0  # largest overlap / radius [-]
 FORCE_BASE_FORCE = 1  # total normal force of the grains on the base [N]
@@ -349,7 +349,8 @@ def _grain_contacts(
     disp2 = 0.0
     for i_ in range(lo, hi):
         # Unsigned indices: numba wraps a signed index that might be negative (a compare and a
-        # select on every array access); an unsigned one it uses as it is. 1.5x on this pass.
+        # select on every array access); an unsigned one it uses as it is (performance log,
+        # "Unsigned indices, pair rows").
         i = uint64(i_)
         xi, yi = S[i, 0], S[i, 1]
         vxi, vyi = S[i, 2], S[i, 3]
@@ -678,9 +679,9 @@ def _serial_forces(
         B = acc[c]
         _start_rows(B, lo, int(cstats[c, FORCE_REACH]) + 1, mass, gravity, c == 0)
         # Each chunk's rows finished after its pass, not in it as the threads finish theirs: the
-        # same bits either way, and on one thread finishing in the pass cost 4-12 % of the step
-        # on the resting default deposit (benchmarks/ab_trees.py), where it gains the threads
-        # 1.17-1.19x (their second region shrinks to the rows an earlier chunk reaches into).
+        # same bits either way, and on one thread finishing in the pass cost time where it gains
+        # the threads (their second region shrinks to the rows an earlier chunk reaches into;
+        # performance log, "Finished in the pass").
         r, b, k, d = _chunk_contacts(lo, hi, S, B, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
                                      nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential,
                                      rolling, hi, A0, mass, gravity, kick, damping, ref_pos)  # fmt: skip

@@ -16,8 +16,9 @@ from sandframe_common.mechanics import springs_in_series
 from . import kernels as K
 from .threads import CHUNKED_MIN_GRAINS, FORCE_CHUNKS, ThreadChooser, cores_available, work_ns
 
-# At most this much work in one kernel call (about 2 s at 40 ns per grain-step): the longest a
-# second Ctrl-C waits for Python. Settling calls the kernel in chunks of the same size.
+# At most this much work in one kernel call (a few seconds of one core: `sandframe bench`
+# measures its grain-steps per second): the longest a second Ctrl-C waits for Python. Settling
+# calls the kernel in chunks of the same size.
 KERNEL_CALL_GRAIN_STEPS = 5e7
 
 

@@ -33,37 +33,33 @@ import time
 
 FORCE_CHUNKS = 2  # the force pass's summation order for threads = 0, 1 and 2 (one per core here)
 # Below this many grains two threads did not pay on an idle machine and the plain one-chunk pass
-# was the fastest (benchmarks/bench_threads.py, idle, best of 2-3: two threads 0.81x, 0.82x and
-# 0.95x one at 500, 1000 and 2000 grains, 1.68x at 4000; the chunked pass 0.88x and 0.93x the
-# plain one at 500 and 1000 grains), so threads 0 and 1 run the plain pass there and automatic
-# never threads: every small deposit's numbers are those it always gave.
+# was the fastest (benchmarks/bench_threads.py; the measurement is in the performance log, "Two
+# threads"), so threads 0 and 1 run the plain pass there and automatic never threads: every
+# small deposit's numbers are those it always gave.
 CHUNKED_MIN_GRAINS = 3000
 TRIAL_FIRST = 4  # calls before the first trial, and after a switch
 # A trial is this many calls, the last one judged: the first call with the other setting pays for
 # the switch itself (the thread pool waking, the other core's caches filling), and judged alone it
-# lost: the paper's deposit timed 33 ns a grain-step for that call against 25 ns for the next
-# ones and 32 ns on one thread, so automatic kept one thread for most of a short run.
+# lost, so automatic kept one thread for most of a short run (performance log, "Threads on a
+# shaken deposit").
 TRIAL_CALLS = 2
 TRIAL_MAX = 4096  # calls between trials at most (about 90 s at 4000 grains)
 BUDGET = 0.02  # the share of a run that lost trials may cost
 WIN = 0.95  # a trial is kept when it takes < WIN x the current setting's time per unit of work
 # Two threaded calls in a row this much slower than their recent time call a trial at once. Not
-# one: the paper's run on an idle machine has a threaded call 2-5x its neighbours every second or
-# so (a core taken for a few ms), and a trial of one thread judged against that one call won and
-# sent the run to one thread until the next trial of two (15-27 switches, 10-27 % of the calls
-# on one thread, 8 % slower than threads = 2).
+# one: on an idle machine a threaded call now and then takes a few times its neighbours' time (a
+# core taken for a few ms), and a trial of one thread judged against that one call won and sent
+# the run to one thread until the next trial (performance log, "Threads on a shaken deposit").
 SURGE = 2.0
 RECENT = 0.3  # weight of the newest call in a setting's recent time (exponential average)
 
 
-# What a kernel call costs on one thread, by what it does (benchmarks/bench_pass_costs.py: the
-# resting 4000-grain deposit as it is, spread three times apart and spread by a fraction of the
-# skin; idle, best of 7, two runs): a grain's row 7.9 ns a step, a listed pair 2.0-2.3 ns, a pair
-# in touch 7.9-8.1 ns more, a list rebuild 173 ns a grain. The chooser weighs a call's time against this work,
-# not against its grain-steps: a shaken deposit's cost a grain-step swings 2x as its top flies
-# and lands (the paper's run: 22-46 ns on one thread), and judged per grain-step a trial of one
-# thread in a light phase beat two threads' recent time from a heavy one (27 switches and 16-20 %
-# of the calls on one thread in the paper's run, 8 % slower than threads = 2).
+# What a kernel call costs on one thread, by what it does: a grain's row a step, a listed pair, a
+# pair in touch, a list rebuild a grain (the weights benchmarks/bench_pass_costs.py measured; only
+# their ratios matter: the chooser compares two settings' time per unit of this work). Not per
+# grain-step: a shaken deposit's cost a grain-step swings as its top flies and lands, and judged
+# per grain-step a trial of one thread in a light phase beat two threads' recent time from a heavy
+# one (performance log, "Threads on a shaken deposit").
 WORK_GRAIN_NS = 7.9
 WORK_PAIR_NS = 2.2
 WORK_CONTACT_NS = 8.0
