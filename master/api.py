@@ -279,10 +279,17 @@ def resume(run_dir: str | Path, *, progress: Progress = False, plots: bool = Tru
     data, info = folder.read_scene_for_resume(run_dir)
     plan = scenes.plan_from_dict(data, name=info["name"], base_dir=Path(info["scene_dir"]))
     every, keep = info["checkpoint_every_steps"], int(info.get("keep_checkpoints", checkpoints.KEEP))
-    state = checkpoints.read(run_dir)
     for w in plan.warnings:
         warn(w)
-    return _execute(plan, run_dir, False, progress, plots, checkpoint=(every, run_dir, keep), resume=state)
+    refused = []
+    while True:  # the newest checkpoint whose files and FMU states can be used, saying which not
+        state = checkpoints.read(run_dir, skip=refused)
+        try:
+            return _execute(plan, run_dir, False, progress, plots, checkpoint=(every, run_dir, keep),
+                            resume=state)  # fmt: skip
+        except checkpoints.StateRefused as err:
+            warn(f"{err}; falling back to the checkpoint before it")
+            refused.append(err.path)
 
 
 def _execute(plan: Plan, run_dir, monolithic, progress, plots, checkpoint=None, resume=None) -> Result:
@@ -343,9 +350,10 @@ def deposit(
     dict
         What ``deposit.json`` holds.
     """
-    from master.studies.deposit import identify_deposit
+    from master.studies.deposit import DEFAULTS, identify_deposit
 
-    plan = load_scene(scene)
+    plan = _deposit_scene(scene, options.get("duration_s", DEFAULTS["duration_s"]),
+                          options.get("ring_down_s", DEFAULTS["ring_down_s"]))  # fmt: skip
     allowed = {"duration_s", "rms_m_s2", "band", "resolution_hz", "seed", "ring_down_s"}
     unknown = sorted(set(options) - allowed)
     if unknown:
@@ -357,6 +365,29 @@ def deposit(
         return identify_deposit(plan, Path(out), progress=progress, **options)
     with tempfile.TemporaryDirectory(prefix="sandframe-deposit-") as tmp:
         return identify_deposit(plan, Path(tmp), progress=progress, **options)
+
+
+def _deposit_scene(scene: SceneLike, duration_s, ring_down_s) -> Plan:
+    """The scene a deposit test runs on: its [soil] and step, checked (the work estimated) for
+    the test's own duration, not for the scene's [run] (a 2 s test of a scene whose own run is
+    100 s is not that run)."""
+    if isinstance(scene, Plan):
+        return scene
+    if isinstance(scene, Mapping):
+        data, name, base = json.loads(json.dumps(scene)), "scene", Path.cwd()
+    else:
+        path = scenes.resolve(scene)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as err:
+            raise scenes.SceneError(f"{path}: not valid TOML: {err}") from None
+        name, base = path.stem, path.parent
+    if "soil" not in data:
+        raise ConfigError(f"deposit: scene {name!r} has no [soil]: nothing to identify")
+    run = {k: v for k, v in (data.get("run") or {}).items() if k in ("step_s", "max_grain_steps")}
+    if isinstance(duration_s, int | float) and isinstance(ring_down_s, int | float) and duration_s > 0:
+        run["duration_s"] = float(duration_s) + max(float(ring_down_s), 0.0)
+    return load_scene({"run": run, "soil": data["soil"]}, name=name, base_dir=base)
 
 
 # -- studies --------------------------------------------------------------------------------

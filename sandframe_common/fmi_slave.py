@@ -288,6 +288,8 @@ class GuardedSlave(Fmi2Slave):
                 "t_next": None if math.isnan(t_next) else t_next,
             }
         except Exception as err:  # noqa: BLE001
+            if "pickle" in str(err).lower():  # numpy's advice to unpickle: never ours to give
+                return {"_invalid": "the bytes are not a state this FMU wrote (damaged or foreign)"}
             return {"_invalid": f"{type(err).__name__}: {err}"}
 
 

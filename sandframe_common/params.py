@@ -13,6 +13,7 @@ from .errors import ConfigError
 # reals: a list, or numbers in text separated by blanks (commas and semicolons are read too, but
 # not written: a CSV writer such as ecos' does not quote them, and a comma shifts every column).
 KINDS = ("real", "integer", "boolean", "string", "reals")
+INT32 = (-(2**31), 2**31 - 1)
 
 
 @dataclass(frozen=True)
@@ -71,10 +72,14 @@ def coerce(param: Param, value, path: str | None = None):
         return float(value)
     if kind == "integer":
         if isinstance(value, bool) or not isinstance(value, int):
-            if isinstance(value, float) and value.is_integer() and abs(value) < 2**53:
-                return int(value)
-            raise _type_error(path, value, "an integer")
-        return int(value)
+            if not (isinstance(value, float) and value.is_integer() and abs(value) < 2**53):
+                raise _type_error(path, value, "an integer")
+        value = int(value)
+        if not INT32[0] <= value <= INT32[1]:  # what the FMU's Integer variable can hold
+            raise _type_error(
+                path, value, f"an integer in {INT32[0]} .. {INT32[1]} (an FMI Integer is 32-bit)"
+            )
+        return value
     if kind == "boolean":
         if not isinstance(value, bool | int) or value not in (0, 1, True, False):
             raise _type_error(path, value, "true or false")

@@ -361,6 +361,13 @@ class SoilConfig:
         deposit = apply_preset(deposit, p["preset"])
         if p["settle_friction"] != -1.0:  # the preparation asked for directly, not the preset's
             require_range("settle_friction", p["settle_friction"], 0.0, 10.0, "(-1: the preset's)")
+            target = "packing_fraction" if p["packing_fraction"] != 0.0 else "relative_density"
+            if p["packing_fraction"] != 0.0 or p["relative_density"] != -1.0:
+                raise ConfigError(
+                    f"settle_friction = {p['settle_friction']:g} and {target} = {p[target]:g} are not "
+                    "allowed together: a density target chooses the settling friction itself; give one of "
+                    "them"
+                )
             deposit = replace(deposit, settle_friction=p["settle_friction"])
         kind = p["excitation_kind"]
         rec_t, rec_a = (), ()

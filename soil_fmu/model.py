@@ -21,7 +21,7 @@ from . import kernels as K
 from .config import MAX_DEM_STEPS_PER_STEP, OUTPUTS, RECORD_KINDS, SoilConfig
 from .density import with_density
 from .measure import measure_deposit, surface_band
-from .packing import contact_period, deposit_key, load_or_settle
+from .packing import contact_period, deposit_key, forget_cached, load_or_settle
 from .system import GrainSystem, SoilInstabilityError, pair_tables
 
 _MOTION = {
@@ -91,6 +91,22 @@ class SoilModel:
         state, self.from_cache = load_or_settle(
             dep, use_cache=use_cache, progress=progress, threads=config.numerics.threads
         )
+        try:
+            self._start(config, state)
+        except ConfigError:
+            raise  # the scene's own problem (a probe band with no grain): not the cache's
+        except Exception as err:  # noqa: BLE001 - a cached entry this model cannot start from
+            if not self.from_cache:
+                raise
+            forget_cached(dep, f"the model cannot start from it ({type(err).__name__}: {err})")
+            state, self.from_cache = load_or_settle(
+                dep, use_cache=use_cache, progress=progress, threads=config.numerics.threads
+            )
+            self._start(config, state)
+
+    def _start(self, config: SoilConfig, state: dict) -> None:
+        """The grain system, step, base motion and measurement groups from a settled ``state``."""
+        dep = config.deposit
         self.settle_time_s = float(state.get("settle_time_s", np.nan))
         self.settle_releases = int(state.get("settle_releases", 0))
         tables = pair_tables(dep.layers)

@@ -253,10 +253,26 @@ def contact_period(mass, kn_table) -> float:
 _STATE_FIELDS = ("pos", "radius", "mass", "inertia", "mat", "wall_hist")
 
 
+def cache_path(deposit: Deposit) -> Path:
+    """The deposit cache entry of ``deposit``."""
+    return cache_dir() / f"deposit-{deposit_key(deposit)}.npz"
+
+
+def forget_cached(deposit: Deposit, why: str) -> None:
+    """Remove ``deposit``'s cache entry, with a warning naming it and ``why``: the next
+    :func:`load_or_settle` settles it again."""
+    path = cache_path(deposit)
+    warn(f"deposit cache entry {path} cannot be used ({why}); it is removed and the deposit settled again")
+    try:
+        path.unlink()
+    except OSError:
+        pass
+
+
 def load_or_settle(deposit: Deposit, use_cache: bool = True, progress=None, threads: int = 0):
     """Settled (pos, radius, mass, inertia, mat, wall_hist, nb_start, nb_j, nb_hist) and
     whether it came from the cache; ``threads`` settles (see :func:`settle`)."""
-    path = cache_dir() / f"deposit-{deposit_key(deposit)}.npz"
+    path = cache_path(deposit)
     if use_cache and path.exists():
         state = _read_cached(path, deposit)
         if state is not None:
@@ -316,6 +332,9 @@ def check_settled_state(state: dict, deposit: Deposit) -> None:
         raise ValueError(
             f"grains lie outside 0 <= y <= {top:.3g} m (below the base or above any settled column)"
         )
+    lift = float(np.min(pos[:, 1] - radius))
+    if lift > 0.01 * r_max:  # a settled column rests on its base, its lowest grains pressed on it
+        raise ValueError(f"no grain rests on the base (the lowest is {lift:.3g} m above it): not settled")
     start, nbj = np.asarray(state["nb_start"]), np.asarray(state["nb_j"])
     if (
         start[0] != 0
@@ -343,14 +362,10 @@ def _read_cached(path: Path, deposit: Deposit):
         check_settled_state(state, deposit)
         return state
     except Exception as err:  # noqa: BLE001 - zip, pickle, EOF, shape: any unusable entry is rebuilt
-        warn(
-            f"deposit cache entry {path} cannot be used ({type(err).__name__}: {err}); it is removed "
-            "and the deposit settled again"
-        )
-        try:
-            path.unlink()
-        except OSError:
-            pass
+        why = str(err)
+        if "pickle" in why.lower():  # numpy's advice to unpickle a file we did not write: not ours to give
+            why = "it holds data that is not a settled deposit of this project"
+        forget_cached(deposit, f"{type(err).__name__}: {why}")
         return None
 
 

@@ -150,9 +150,13 @@ def sdof_response(t_s, acc, period_s, damping: float = 0.05):
 
 
 def default_periods(t_s) -> np.ndarray:
-    """60 log-spaced periods from 4 sampling steps (shorter ones the record cannot resolve) to 2 s."""
+    """60 log-spaced periods from 4 sampling steps (shorter ones the record cannot resolve) to 2 s
+    or half the record, whichever is shorter (an oscillator slower than that has not swung twice
+    within the record: its peak says more of the record's length than of its content)."""
     h = sample_step(t_s)
-    return np.geomspace(max(4.0 * h, 0.005), 2.0, 60)
+    t_min = max(4.0 * h, 0.005)
+    t_max = min(2.0, 0.5 * float(np.asarray(t_s)[-1] - np.asarray(t_s)[0]))
+    return np.geomspace(t_min, max(t_max, 2.0 * t_min), 60)
 
 
 def response_spectrum(t_s, acc, periods_s=None, damping: float = 0.05) -> dict:
@@ -250,15 +254,20 @@ def first_mode(tf: dict) -> tuple[float | None, float | None]:
     return float(f[k]), float((f[hi] - f[lo]) / (2.0 * f[k]))
 
 
-def steady_from(t_s, surface, bedrock, t_ramp_s: float = 0.0, assumed_damping: float = 0.05) -> dict:
+def steady_from(t_s, surface, bedrock, t_ramp_s: float = 0.0, assumed_damping: float = 0.05,
+                first: tuple | None = None) -> dict:  # fmt: skip
     """Default start of the steady window: after the ramp and the deposit's first-mode settling
     time 3 / (2 pi f1 zeta1) (95 % of a first-mode transient decayed), at most half the run.
 
-    f1 and zeta1 come from the run's own transfer function (:func:`first_mode`); an unresolved
-    damping is taken as ``assumed_damping`` and said so."""
+    ``first``: (f1 [Hz], zeta1) of the run's resonances in order (the run summary's
+    ``site_response.resonances``: the lowest coherent resonance, not the tallest peak, which can
+    be a higher mode); without it, the run's own transfer function's first coherent peak
+    (:func:`first_mode`). An unresolved damping is taken as ``assumed_damping`` and said so."""
     t = np.asarray(t_s, dtype=float)
-    tf = transfer_function(t, surface, bedrock)
-    f1, z1 = first_mode(tf)
+    if first is not None:
+        f1, z1 = first
+    else:
+        f1, z1 = first_mode(transfer_function(t, surface, bedrock))
     out = {"f1_hz": f1, "zeta1": z1, "zeta1_assumed": z1 is None, "ramp_s": t_ramp_s}
     zeta = assumed_damping if z1 is None else max(z1, 1e-3)
     settle = 3.0 / (2.0 * math.pi * f1 * zeta) if f1 else math.inf
@@ -269,8 +278,8 @@ def steady_from(t_s, surface, bedrock, t_ramp_s: float = 0.0, assumed_damping: f
     notes = []
     if f1 is None:  # no settling time to wait: not the whole run with its start, the second half
         notes.append(
-            f"no first mode found (no transfer-function peak with coherence above {COHERENCE_MIN}): the "
-            "window is the run's second half, not a measured steady state"
+            f"no first mode found (no resonance with coherence above {COHERENCE_MIN} where the base has "
+            "input): the window is the run's second half, not a measured steady state"
         )
     if t_ramp_s > out["steady_from_s"]:
         notes.append(

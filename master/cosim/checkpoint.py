@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from sandframe_common.atomic import atomic_write
-from sandframe_common.errors import ConfigError
+from sandframe_common.errors import ConfigError, warn
 
 PATTERN = "checkpoint-k*.npz"
 KEEP = 3  # the newest checkpoints kept by default (0: all)
@@ -93,9 +93,49 @@ def find(run_dir: Path, t_s: float | None = None, step_s: float | None = None) -
     return path
 
 
-def read(run_dir: Path, t_s: float | None = None, step_s: float | None = None) -> dict:
-    """A checkpoint read back (the latest, or the one at ``t_s``): step, time, loop state, FMU states."""
-    path = find(run_dir, t_s, step_s)
+class StateRefused(ConfigError):
+    """An FMU refused a checkpoint's saved state (damaged bytes): the resume falls back to the
+    checkpoint before it."""
+
+    def __init__(self, path: str, instance: str, why: str):
+        super().__init__(f"resume: {path}: FMU instance {instance!r} refused its saved state ({why})")
+        self.path = path
+
+
+def _reason(err: Exception) -> str:
+    """A damaged file's reason in our words: numpy's advice to unpickle what it cannot read is
+    never given (the project writes no pickles; a file that needs one is not ours)."""
+    text = str(err)
+    if "allow_pickle" in text or "pickle" in text.lower():
+        return "it holds data that is not a checkpoint of this project (damaged or foreign)"
+    return f"{type(err).__name__}: {text}" if text else type(err).__name__
+
+
+def read(run_dir: Path, t_s: float | None = None, step_s: float | None = None, skip=()) -> dict:
+    """A checkpoint read back (the latest, or the one at ``t_s``): step, time, loop state, FMU
+    states. The latest that can be read: a damaged or cut newest one (or one in ``skip``: its
+    state was refused) is warned of by name and the one before it is taken; none readable is a
+    ConfigError naming each."""
+    if t_s is not None:
+        return _read_one(find(run_dir, t_s, step_s), run_dir)
+    find(run_dir)  # none at all: said so
+    problems = []
+    for path in sorted(Path(run_dir).glob(PATTERN), reverse=True):
+        if str(path) in {str(x) for x in skip}:
+            continue
+        try:
+            state = _read_one(path, run_dir)
+        except ConfigError as err:
+            problems.append(str(err))
+            continue
+        for why in problems:
+            warn(f"{why}; resuming from the checkpoint before it, {path.name}")
+        return state
+    raise ConfigError("resume: no checkpoint of " + repr(str(run_dir)) + " can be used: " + "; ".join(
+        problems or [f"every one was refused ({', '.join(map(str, skip))})"]))  # fmt: skip
+
+
+def _read_one(path: Path, run_dir: Path) -> dict:
     try:
         with np.load(path, allow_pickle=False) as arc:
             meta = json.loads(str(arc["meta"]))
@@ -107,7 +147,7 @@ def read(run_dir: Path, t_s: float | None = None, step_s: float | None = None) -
     except ConfigError:
         raise
     except Exception as err:  # noqa: BLE001 - a damaged file: say which
-        raise ConfigError(f"resume: {path} cannot be read ({type(err).__name__}: {err})") from None
+        raise ConfigError(f"resume: {path} cannot be read ({_reason(err)})") from None
     return {
         "path": str(path),
         "k": int(meta["k"]),

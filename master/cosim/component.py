@@ -7,6 +7,8 @@ Leaving the ``with`` block terminates and frees the instance and removes its
 unzip folder, whatever happened.
 """
 
+import ast
+import re
 import shutil
 from pathlib import Path
 
@@ -64,8 +66,29 @@ class FmuStepError(SimulationError):
     def __init__(self, instance: str, time_s: float | None, status: str, call: str, log: list[str]):
         self.instance, self.time_s, self.status, self.log = instance, time_s, status, log
         at = "" if time_s is None else f" at t = {time_s:.6g} s"
+        ours = [w for w in (our_refusal(line, call) for line in log) if w]
+        if ours:  # our FMU's own sentence, not pythonfmu's wrapping of it
+            super().__init__(f"FMU '{instance}' refused {call}{at}: {'; '.join(ours)}")
+            return
         text = "; ".join(log) if log else "(no log message)"
         super().__init__(f"FMU '{instance}' returned {status} from {call}{at}: {text}")
+
+
+_REFUSAL = re.compile(r"FmuRefusal\((?P<text>'(?:[^'\\]|\\.)*'|\"(?:[^\"\\]|\\.)*\")\)", re.S)
+
+
+def our_refusal(line: str, call: str) -> str | None:
+    """The sentence our FMU refused a call with, out of pythonfmu's log line ("Fatal py exception
+    encountered: [call] PyObject_CallMethod FmuRefusal('call: Model: ...')"), or None for
+    another line. The call's name before it is dropped (the message names the call)."""
+    m = _REFUSAL.search(line)
+    if m is None:
+        return None
+    try:
+        text = ast.literal_eval(m["text"])
+    except (ValueError, SyntaxError):
+        return None
+    return text[len(call) + 2 :] if text.startswith(f"{call}: ") else text
 
 
 class Component:

@@ -87,8 +87,8 @@ def run_cosim(
                 info.setdefault("frequencies_hz", {})[label or "structure"] = frame.get(modes)
                 frames.append((frame, frame_signals_of(plan, label, frame.outputs())))
         except FmuStepError as err:
-            if Interrupt.requested:  # Ctrl-C while an FMU settled: it refused the call
-                return failed(f"{Interrupt.why()} while the FMUs started: {err}", interrupted=True)
+            if Interrupt.requested:  # Ctrl-C while an FMU settled: it refused the call, for that reason
+                return failed(f"{Interrupt.why()} while the FMUs started", interrupted=True)
             return failed(str(err))
         except KeyboardInterrupt:
             return failed(f"{Interrupt.why()} while the FMUs started", interrupted=True)
@@ -131,7 +131,12 @@ def run_cosim(
                 blob = resume["fmus"].get(comp.name)
                 if blob is None:
                     raise ConfigError(f"resume: the checkpoint has no state for FMU instance {comp.name!r}")
-                comp.set_state_bytes(blob)
+                try:
+                    comp.set_state_bytes(blob)
+                except FmuStepError as err:  # a damaged state: the resume takes the checkpoint before
+                    raise ckpt.StateRefused(
+                        resume["path"], comp.name, "; ".join(err.log) or str(err)
+                    ) from None
             loop.restore(resume["loop"])
             info["resumed_from_t_s"] = resume["t_s"]
         save = None

@@ -40,6 +40,20 @@ def scene_sha256(text: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def input_files(plan) -> list[str]:
+    """The files a plan reads besides its scene (a record), as absolute paths."""
+    record = (plan.bedrock or {}).get("record_file")
+    return [str(Path(record).resolve())] if record else []
+
+
+def file_sha256(path: Path) -> str:
+    """The hash of a file's bytes (a missing file: 'missing')."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return "missing"
+
+
 def write_scene(
     run_dir: Path, plan, checkpoint_every_steps: int | None = None, keep_checkpoints: int = 0
 ) -> None:
@@ -63,6 +77,8 @@ def write_scene(
             "step_s": plan.step_s,
             "keep_checkpoints": keep_checkpoints,
             "scene_sha256": scene_sha256(text),
+            # the files the scene names: a resume must read the same inputs
+            "inputs_sha256": {path: file_sha256(Path(path)) for path in input_files(plan)},
         }
         atomic_write(run_dir / "run.json", lambda p: p.write_text(json.dumps(run_info, indent=2)))
 
@@ -92,4 +108,12 @@ def read_scene_for_resume(run_dir: Path) -> tuple[dict, dict]:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"resume: {run_dir / 'scene.toml'} is not valid TOML ({err})") from None
+    for path, digest in (run_info.get("inputs_sha256") or {}).items():
+        now = file_sha256(Path(path))
+        if now != digest:
+            what = "is gone" if now == "missing" else "was changed"
+            raise ConfigError(
+                f"resume: {path}, which the scene reads, {what} after the run started: a resumed run "
+                "would mix two inputs under one label; restore the file, or start a new run"
+            )
     return data, run_info

@@ -66,12 +66,26 @@ def summary(result) -> dict:
                         rest_from_s=broadband_rest_from(result.plan))  # fmt: skip
     if site is not None:
         out["site_response"] = site
-    out.update(start_and_steady(result))
+    out.update(start_and_steady(result, first_resonance(site)))
     return finite_or_none(out)
 
 
-def start_and_steady(result) -> dict:
-    """How the bedrock motion started, and every metric over the steady window."""
+def first_resonance(site: dict | None) -> tuple | None:
+    """(f1 [Hz], its damping ratio or None) from a site response's resonances in order: the one
+    f1 a run reports, in the steady window as in the resonances. Its damping from the ring-down
+    where the run has one, else from the half-power band; None without a coherent f1."""
+    found = (site or {}).get("resonances") or {}
+    modes = found.get("resonances") or []
+    if not modes or not modes[0].get("coherent"):
+        return None
+    decay = found.get("free_decay") or {}
+    zeta = decay.get("damping_ratio") or modes[0].get("damping_ratio_half_power")
+    return float(modes[0]["frequency_hz"]), (float(zeta) if zeta else None)
+
+
+def start_and_steady(result, first: tuple | None = None) -> dict:
+    """How the bedrock motion started, and every metric over the steady window (its default
+    start from ``first``, the run's f1 and damping: :func:`first_resonance`)."""
     b = result.plan.bedrock
     kind, cycles = b["kind"], int(b.get("ramp_cycles", 0))
     t_ramp = ramp_seconds(kind, cycles, float(b["frequency_hz"]))
@@ -98,8 +112,10 @@ def start_and_steady(result) -> dict:
         and t.size >= 32
         and np.any(sig["bedrock_acceleration"] != 0)
     ):
-        how = steady_from(t, sig["surface_acceleration"], sig["bedrock_acceleration"], t_ramp)
-        how["source"] = "ramp + 3 / (2 pi f1 zeta1), f1 and zeta1 from this run's transfer function"
+        # one f1 everywhere: the resonances' first, or none (then the run's second half, said so)
+        how = steady_from(t, sig["surface_acceleration"], sig["bedrock_acceleration"], t_ramp,
+                          first=first or (None, None))  # fmt: skip
+        how["source"] = "ramp + 3 / (2 pi f1 zeta1), f1 and zeta1 from site_response.resonances (in order)"
     else:
         return out
     if how["steady_from_s"] >= t[-1]:
@@ -167,6 +183,12 @@ def read_run(run_dir: Path) -> tuple[np.ndarray, dict[str, np.ndarray], dict]:
         summ = json.loads((run_dir / "summary.json").read_text())
     except (OSError, ValueError, UnicodeDecodeError) as err:
         refuse(err)
+    if not isinstance(summ, dict):
+        refuse(f"summary.json holds a {type(summ).__name__}, not the run's summary")
+    for key in ("duration_s", "step_s"):
+        value = summ.get(key)
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            refuse(f"summary.json's {key} is {value!r}, not a number")
     if not lines:
         refuse("results.csv is empty")
     header = lines[0].split(",")

@@ -76,7 +76,11 @@ def noise_plan(
         soil["record_probes"] = True
     return plan_from_dict(
         {
-            "run": {"duration_s": duration_s + ring_down_s, "step_s": plan.step_s},
+            "run": {
+                "duration_s": duration_s + ring_down_s,
+                "step_s": plan.step_s,
+                "max_grain_steps": plan.max_grain_steps,
+            },
             "bedrock": {
                 "kind": "white_noise",
                 "signal_duration_s": duration_s,
@@ -110,7 +114,11 @@ def pulse_plan(
     atomic_write(record, lambda p: p.write_text("time [s],acceleration [m/s2]\n" + body + "\n"))
     bedrock = {"kind": "record", "record_file": str(record), "record_pad": True}
     return plan_from_dict(
-        {"run": {"duration_s": n * step, "step_s": step}, "bedrock": bedrock, "soil": soil},
+        {
+            "run": {"duration_s": n * step, "step_s": step, "max_grain_steps": plan.max_grain_steps},
+            "bedrock": bedrock,
+            "soil": soil,
+        },
         name=f"{plan.name}-{'rest' if rest else 'pulse'}",
     )
 
@@ -163,6 +171,11 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
     """Both tests on ``plan``'s deposit; writes deposit.json and deposit.png into ``out_dir``."""
     if plan.soil is None:
         raise ConfigError(f"deposit: scene {plan.name!r} has no [soil]: nothing to identify")
+    if not duration_s * band[0] >= 4.0:  # the noise's own check would name a key the user never wrote
+        raise ConfigError(
+            f"deposit: duration_s (--duration) = {duration_s:g} s is not allowed: expected at least 4 "
+            f"periods of the band's lowest frequency, {band[0]:g} Hz (--band-low): {4.0 / band[0]:g} s"
+        )
     if band[1] > 0.5 / plan.step_s:
         raise ConfigError(
             f"--band-high = {band[1]:g} Hz is not allowed: expected at most the Nyquist frequency "

@@ -29,7 +29,7 @@ import numpy as np
 from master.analysis.column import resonance_summary, ring_down_summary
 from master.analysis.signals import peak, rms
 from master.analysis.site import depth_profile
-from master.cosim.scene import SCHEMA, SceneError, core_tables, plan_from_dict
+from master.cosim.scene import SCHEMA, SceneError, check_params, core_tables, plan_from_dict
 from sandframe_common.atomic import atomic_write
 from sandframe_common.broadband import BROADBAND_KINDS
 from sandframe_common.errors import ConfigError, warn
@@ -155,9 +155,42 @@ def _check_axes(kind: str, table, used: set) -> dict:
             raise SceneError(f"study.{kind}: axis {name!r} is given twice (grid, zip or [sweep])")
         if not isinstance(values, list) or not values:
             raise SceneError(f"study.{kind}.{name!r} = {values!r} is not allowed: expected a non-empty list")
+        same = _same_values(section, key, values) if kind == "grid" else None  # zip: by row, below
+        if same:
+            raise SceneError(
+                f"study.{kind}.{name!r} lists {same[0]!r} and {same[1]!r}: they are the same value (one "
+                "structure, one deposit) and would run as two members; give each value once"
+            )
         used.add(name)
         axes[name] = values
     return axes
+
+
+def _canonical(section: str, key: str, value) -> str | None:
+    """``value`` as the FMU takes it, as text ("0.6", 0.6 and "0.60" for a list of reals are one),
+    or None where the check refuses it (left to the member's own check)."""
+    try:
+        if section in ("soil", "structure"):
+            soil, frame = core_tables()
+            canon = check_params(section, soil if section == "soil" else frame, {key: value})[key]
+        else:
+            canon = float(value) if isinstance(value, int | float) and not isinstance(value, bool) else value
+    except (ConfigError, TypeError, ValueError):
+        return None
+    return json.dumps(canon, sort_keys=True, default=str)
+
+
+def _same_values(section: str, key: str, values: list):
+    """The first two of ``values`` that are one value as the FMU takes it, or None."""
+    seen = {}
+    for v in values:
+        mark = _canonical(section, key, v)
+        if mark is None:
+            continue
+        if mark in seen:
+            return seen[mark], v
+        seen[mark] = v
+    return None
 
 
 def parse_study(data: dict, name: str, base_dir: Path | None = None) -> Study:
@@ -188,6 +221,19 @@ def parse_study(data: dict, name: str, base_dir: Path | None = None) -> Study:
     if zipped and len({len(v) for v in zipped.values()}) > 1:
         lengths = ", ".join(f"{k}: {len(v)}" for k, v in zipped.items())
         raise SceneError(f"study.zip lists are taken together and must be equally long; they are {lengths}")
+    if zipped:
+        rows = {}
+        for k, row in enumerate(zip(*zipped.values(), strict=True)):
+            marks = []
+            for name, v in zip(zipped, row, strict=True):
+                section, _, key = name.partition(".")
+                marks.append(_canonical(section, key, v))
+            if None not in marks and tuple(marks) in rows:
+                raise SceneError(
+                    f"study.zip rows {rows[tuple(marks)] + 1} and {k + 1} are the same point "
+                    f"({', '.join(f'{n} = {v!r}' for n, v in zip(zipped, row, strict=True))}): give each once"
+                )
+            rows.setdefault(tuple(marks), k)
     if "sweep" in data:  # the cheap path: one more structure axis (shares the soil run)
         sw = data["sweep"]
         if not isinstance(sw, dict) or "key" not in sw or not isinstance(sw.get("values"), list):

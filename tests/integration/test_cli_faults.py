@@ -356,3 +356,83 @@ def test_a_full_disk_while_drawing_the_plots_names_the_plot_and_leaves_no_half_p
     run_dir = next(out.iterdir())
     assert f"{run_dir / 'structure.png'}: No space left on device (nothing written)" in err
     assert not list(run_dir.glob("*.png")) and not list(run_dir.glob(".*tmp*"))
+
+
+def test_resume_falls_back_over_a_cut_or_refused_newest_checkpoint_and_says_which(tmp_path, capsys):
+    # A truncated newest checkpoint, then one whose soil state is damaged: each used to end the
+    # resume (with numpy's advice to unpickle "if you trust the file" for the second). Each is
+    # named, and the run goes on from the checkpoint before it, to the same results.
+    import warnings
+    import zipfile
+
+    from master.api import resume
+
+    run_dir = checkpointed_run(tmp_path, 0.3, every_s=0.1)
+    whole = np.loadtxt(run_dir / "results.csv", delimiter=",", skiprows=1)
+    newest, older = sorted(run_dir.glob("checkpoint-k*.npz"), reverse=True)[:2]
+    newest.write_bytes(newest.read_bytes()[:200])  # cut short, as a full disk or a kill leaves it
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = resume(run_dir)
+    said = " | ".join(str(w.message) for w in caught)
+    assert result.complete and f"{newest} cannot be read" in said and older.name in said
+    np.testing.assert_array_equal(np.loadtxt(run_dir / "results.csv", delimiter=",", skiprows=1), whole)
+
+    # the next: a checkpoint whose archive reads but whose soil state is garbage
+    newest = sorted(run_dir.glob("checkpoint-k*.npz"))[-1]
+    with np.load(newest, allow_pickle=False) as arc:
+        kept = {k: arc[k] for k in arc.files}
+    kept["fmu/soil"] = np.frombuffer(b"PK\x03\x04 not a state" * 8, dtype=np.uint8)
+    np.savez(newest, **kept)
+    assert zipfile.is_zipfile(newest)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = resume(run_dir)
+    said = " | ".join(str(w.message) for w in caught)
+    assert result.complete and "refused its saved state" in said and "falling back" in said
+    assert "allow_pickle" not in said and "trust" not in said
+    np.testing.assert_array_equal(np.loadtxt(run_dir / "results.csv", delimiter=",", skiprows=1), whole)
+
+
+def test_resume_refuses_a_record_changed_after_the_run_started(tmp_path, capsys):
+    # resume hashed scene.toml but not the files it names: a record overwritten between the run
+    # and the resume gave a run of two inputs, marked complete
+    record = tmp_path / "rec.csv"
+    t = np.arange(0, 0.5001, 1e-3)
+    record.write_text(
+        "time [s], acceleration [m/s2]\n" + "".join(f"{x:.4f}, {np.sin(40 * x):.6f}\n" for x in t)
+    )
+    scene = tmp_path / "rec.toml"
+    scene.write_text('[run]\nduration_s = 0.2\n[bedrock]\nkind = "record"\nrecord_file = "rec.csv"\n'
+                     '[structure]\nstorey_crack_depth_ratios = 0.6\n')  # fmt: skip
+    out = tmp_path / "runs"
+    assert (
+        main(["run", str(scene), "--out", str(out), "--quiet", "--no-plots", "--checkpoint-every", "0.1"])
+        == 0
+    )
+    (run_dir,) = out.iterdir()
+    record.write_text(record.read_text().replace("0.0010, ", "0.0010, 9"))
+    capsys.readouterr()
+    assert main(["resume", str(run_dir), "--quiet", "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert f"{record.resolve()}, which the scene reads, was changed after the run started" in err
+    record.unlink()
+    assert main(["resume", str(run_dir), "--quiet", "--no-plots"]) == 2
+    assert "which the scene reads, is gone" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("summary", "why"),
+    [("[1, 2]", "summary.json holds a list, not the run's summary"),
+     ('{"duration_s": "0.05", "step_s": 0.001}', "summary.json's duration_s is '0.05', not a number")],
+)  # fmt: skip
+def test_report_on_a_damaged_summary_is_one_line_not_a_traceback(summary, why, tmp_path, capsys):
+    scene = tmp_path / "f.toml"
+    scene.write_text("[run]\nduration_s = 0.05\n[structure]\n")
+    assert main(["run", str(scene), "--out", str(tmp_path), "--quiet", "--no-plots"]) == 0
+    (run_dir,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    (run_dir / "summary.json").write_text(summary)
+    capsys.readouterr()
+    assert main(["report", str(run_dir)]) == 2
+    err = capsys.readouterr().err
+    assert why in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

@@ -308,9 +308,9 @@ def test_structures_sharing_a_soil_member_share_its_soil_run(tmp_path):
         # 1e7 points: refused by its size before it is built (it took 3.7 GB, then MemoryError)
         (
             'grid = { "soil.friction" = ['
-            + ", ".join(["0.5"] * 1000)
+            + ", ".join(f"{0.5 + k * 1e-4:.4f}" for k in range(1000))
             + '], "bedrock.amplitude" = ['
-            + ", ".join(["1e-4"] * 10000)
+            + ", ".join(f"{(k + 1) * 1e-8:.8g}" for k in range(10000))
             + "] }",
             r"10000000 points x 1 seeds = 10000000 members: more than 100000",
         ),
@@ -585,6 +585,8 @@ def test_a_member_key_follows_the_content_of_its_record_file(tmp_path):
     rec.write_text("".join(f"{k * 1e-3}, {k % 7 - 3}\n" for k in range(200)))
     text = (
         SCENE.replace('kind = "displacement"', 'kind = "record"\nrecord_file = "rec.csv"')
+        .replace("amplitude = 4e-4\n", "")  # a record reads no amplitude or frequency: refused
+        .replace("frequency_hz = 20.0\n", "")
         + "[study]\nseeds = 1\n"
     )
     before, _ = _study(tmp_path, text, name="rec")

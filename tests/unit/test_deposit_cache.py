@@ -59,6 +59,12 @@ WRONG = {
     "two grains in one place": (lambda s: s["pos"].__setitem__(1, s["pos"][s["nb_j"][0]]), "overlap"),
     "another grain count": (lambda s: s.update(pos=s["pos"][:-1]), "grains, not 120"),
     "a NaN height": (lambda s: s["pos"].__setitem__((3, 1), np.nan), "non-finite"),
+    # every grain lifted 5 cm: inside every range, but resting on nothing (it failed each later
+    # run at start with numpy's "zero-size array to reduction operation maximum", and was kept)
+    "every grain lifted 5 cm": (
+        lambda s: s["pos"].__setitem__((slice(None), 1), s["pos"][:, 1] + 0.05),
+        "no grain rests on the base",
+    ),
 }
 
 
@@ -86,3 +92,31 @@ def test_a_physically_wrong_cache_entry_is_settled_again(deposit):
 def test_a_real_settling_passes_the_check(deposit):
     dep, good, _ = deposit
     check_settled_state(good, dep)  # no error: the check refuses only what is wrong
+
+
+def test_an_entry_the_model_cannot_start_from_is_named_removed_and_settled_again(deposit, monkeypatch):
+    # Whatever passes the check but fails when the model starts from it is the cache's fault
+    # too: named, removed, settled again, the run goes on (the entry used to stay and fail
+    # every later run the same way).
+    from soil_fmu import model as soil_model
+    from soil_fmu.config import SoilConfig
+
+    dep, good, path = deposit
+    real = soil_model.SoilModel._start
+    calls = []
+
+    def start_once_broken(self, config, state):
+        calls.append(self.from_cache)
+        if self.from_cache and len(calls) == 1:
+            raise ValueError("zero-size array to reduction operation maximum which has no identity")
+        return real(self, config, state)
+
+    monkeypatch.setattr(soil_model.SoilModel, "_start", start_once_broken)
+    config = SoilConfig(deposit=dep)
+    with pytest.warns(
+        SandframeWarning, match=rf"deposit cache entry {path} cannot be used \(the model cannot start"
+    ):
+        model = soil_model.SoilModel(config)
+    assert calls == [True, False] and not model.from_cache
+    np.testing.assert_array_equal(model.system.pos, good["pos"])  # the same deposit, settled again
+    assert path.exists()  # written anew by the settling

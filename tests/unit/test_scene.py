@@ -82,8 +82,14 @@ def test_an_output_interval_that_does_not_divide_the_run_is_refused_before_it_ru
     [
         # 1e9 DEM steps per communication step (Ctrl-C went unanswered for 30 s)
         ({"soil": {"dt_s": 1e-12}, "structure": {}}, r"asks for 1e\+09 DEM steps per communication step"),
-        # the recording of 1e15 samples (a numpy traceback asking for 7 PiB)
-        ({"run": {"duration_s": 1e12}, "structure": {}}, r"needs 1\.\d+e\+08 GiB; expected at most 4 GiB"),
+        # 1e15 communication steps (a numpy traceback asking for 7 PiB once): refused by their
+        # count before anything else is estimated, naming the step
+        (
+            {"run": {"duration_s": 1e12}, "structure": {}},
+            r"run.step_s = 0.001 s is not allowed: .* 1e\+15 communication steps; expected at most 1e\+09",
+        ),
+        # a recording of 1e8 samples of 14 signals: 11 GiB held in memory
+        ({"run": {"duration_s": 1e5}, "structure": {}}, r"needs 11\.\d GiB; expected at most 4 GiB"),
         # 6000 s of the paper's deposit (1.2e12 grain-steps at the default step, over 10 hours
         # here): said, with the way to ask for it anyway
         (
@@ -147,3 +153,88 @@ def test_every_key_of_the_masters_tables_is_described_for_the_parameter_referenc
     described = {s: set(keys) for s, keys in KEY_DOCS.items()}
     declared = {s: set(keys) for s, keys in SCHEMA.items() if isinstance(keys, dict)}
     assert described == declared
+
+
+FRAME_ONLY = {"run": {"duration_s": 1.0, "step_s": 1e-3}, "structure": {}}
+
+
+@pytest.mark.parametrize(
+    ("bedrock", "message"),
+    [
+        # a key the kind does not read was accepted and ignored
+        ({"kind": "white_noise", "frequency_hz": 20.0},
+         r"bedrock.frequency_hz is not allowed with kind = 'white_noise'"),
+        ({"kind": "displacement", "band_low_hz": 5.0},
+         r"bedrock.band_low_hz is not allowed with kind = 'displacement'"),
+        # a band above Nyquist reached the structure as RMS 0.033 of the 0.5 asked, marked complete
+        ({"kind": "white_noise", "band_high_hz": 1e5},
+         r"band_high_hz = 100000 Hz is not allowed: expected at most the Nyquist"),
+        ({"kind": "sweep", "band_high_hz": 600.0},
+         r"band_high_hz = 600 Hz is not allowed: expected at most the Nyquist"),
+        # a 1 s run inside a 10 s signal's 2 s start taper (RMS 0.27 of 0.5): 4 periods in the run
+        (
+            {"kind": "white_noise", "band_low_hz": 1.0, "signal_duration_s": 10.0},
+            r"run.duration_s = 1 s is not allowed with bedrock.band_low_hz = 1 Hz: expected at least 4 "
+            r"periods",
+        ),
+        # the FMU's Integer is 32-bit: 2^31 passed the scene and failed at FMU start
+        ({"kind": "white_noise", "noise_seed": 2**31},
+         r"noise_seed = 2147483648 is not allowed: expected <= 2147483647"),
+    ],
+)  # fmt: skip
+def test_a_base_motion_the_run_would_not_deliver_is_refused(bedrock, message):
+    with pytest.raises(SceneError, match=message):
+        plan_from_dict({**FRAME_ONLY, "bedrock": bedrock})
+
+
+def test_a_band_below_nyquist_and_a_run_of_four_periods_pass():
+    plan_from_dict(
+        {**FRAME_ONLY, "bedrock": {"kind": "white_noise", "band_low_hz": 4.0, "band_high_hz": 500.0}}
+    )
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        # a step of 1e-300 s was refused naming run.duration_s, with a 300-digit step count
+        (
+            {"run": {"duration_s": 0.3, "step_s": 1e-300, "output_interval_steps": 1000000},
+             "structure": {}},
+            r"run.step_s = 1e-300 s is not allowed: the run's 0.3 s would take 3e\+299 communication steps",
+        ),
+        # a structure-only run had no bound at all (an ETA of 4.4 years was accepted)
+        (
+            {"run": {"duration_s": 1e6, "output_interval_steps": 1000},
+             "structure": {"max_internal_step_s": 1e-6}},
+            r"its structures need 4e\+12 degree-of-freedom steps .* run.max_grain_steps",
+        ),
+        # settle_friction was silently dropped beside a density target
+        (
+            {"run": {"duration_s": 0.01}, "soil": {"settle_friction": 0.2, "packing_fraction": 0.8}},
+            r"settle_friction = 0.2 and packing_fraction = 0.8 are not allowed together",
+        ),
+        ({"run": {"duration_s": 0.01}, "soil": {"seed": 2**40}},
+         r"soil.seed = 1099511627776 is not allowed: expected an integer in"),
+    ],
+)  # fmt: skip
+def test_runs_and_inputs_that_cannot_be_what_was_asked_are_refused(data, message):
+    with pytest.raises(SceneError, match=message):
+        plan_from_dict(data)
+
+
+def test_grid_values_that_are_one_structure_are_refused_and_zip_rows_once():
+    from master.studies.members import parse_study
+
+    base = {"run": {"duration_s": 0.01}, "structure": {}}
+    grid = {"structure.storey_crack_depth_ratios": ["0.6", 0.6, "0.60"]}
+    with pytest.raises(SceneError, match=r"lists '0.6' and 0.6: they are the same value"):
+        parse_study({**base, "study": {"grid": grid}}, name="s")
+    zipped = {
+        "structure.storey_crack_depth_ratios": ["0.6", "0.3", 0.6],
+        "bedrock.amplitude": [1e-4, 1e-4, 1e-4],
+    }
+    with pytest.raises(SceneError, match=r"study.zip rows 1 and 3 are the same point"):
+        parse_study({**base, "study": {"zip": zipped}}, name="s")
+    # a zip column may repeat a value: its rows differ
+    zipped["bedrock.amplitude"] = [1e-4, 1e-4, 2e-4]
+    assert len(parse_study({**base, "study": {"zip": zipped}}, name="s").members) == 3

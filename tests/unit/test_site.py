@@ -212,3 +212,13 @@ def test_the_steady_window_says_when_it_found_no_first_mode_or_lies_inside_the_r
     out = steady_from(t, 2 * x + 0.01 * rng.normal(size=t.size), x, t_ramp_s=10.0)
     assert out["within_ramp"] and "lies inside the ramp" in out["note"]
     assert out["steady_from_s"] == pytest.approx(t[-1] / 2)
+
+
+def test_the_default_spectrum_periods_stay_within_half_the_record():
+    # A 0.3 s record cannot say what a 2 s oscillator does (it has not swung once): the default
+    # periods end at half the record; a long record keeps the usual 2 s.
+    from master.analysis.site import default_periods
+
+    short = default_periods(np.arange(301) * 1e-3)
+    assert short[-1] == pytest.approx(0.15) and short[0] == pytest.approx(0.005)
+    assert default_periods(np.arange(10_001) * 1e-3)[-1] == pytest.approx(2.0)

@@ -7,11 +7,15 @@ import math
 import tomllib
 from pathlib import Path
 
-from sandframe_common.broadband import RECORD_KINDS
+from sandframe_common.broadband import BROADBAND_KINDS, RECORD_KINDS
 from sandframe_common.records import check_coverage
 
 from .schema import SceneError, check_params, core_tables, validate_with_core
 
+# A run of more communication steps than this is refused before anything else is estimated (at a
+# microsecond a step it is a quarter of an hour of stepping alone; a step count this large is
+# almost always a step_s typed wrong).
+MAX_COMMUNICATION_STEPS = 1e9
 MAX_RECORDING_BYTES = 4 * 2**30  # the recording is held in memory: refuse what cannot fit
 
 
@@ -89,6 +93,12 @@ def check_run(plan) -> tuple[str, ...]:
             f"run.duration_s = {plan.duration_s} is not allowed: expected >= run.step_s = {plan.step_s}"
         )
     steps = plan.duration_s / plan.step_s
+    if steps > MAX_COMMUNICATION_STEPS:
+        raise SceneError(
+            f"run.step_s = {plan.step_s:g} s is not allowed: the run's {plan.duration_s:g} s would take "
+            f"{steps:.3g} communication steps; expected at most {MAX_COMMUNICATION_STEPS:.0e} (a longer "
+            "step_s, or a shorter run.duration_s)"
+        )
     if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
         raise SceneError(
             f"run.duration_s = {plan.duration_s} is not allowed: expected a whole number of run.step_s = "
@@ -100,6 +110,7 @@ def check_run(plan) -> tuple[str, ...]:
             f"of the run's {plan.n_steps} steps (so that the run's end is recorded)"
         )
     from frame_fmu.config import StructureConfig
+    from frame_fmu.structure import build_chain
     from soil_fmu.config import SoilConfig
 
     from ..bedrock import Bedrock
@@ -115,10 +126,15 @@ def check_run(plan) -> tuple[str, ...]:
             raise SceneError(f"run.start_from: {err}") from None
         check_fork(plan)
     if plan.soil is not None:
+        # The work first, from the deposit alone: a base motion is generated (white noise, a
+        # sweep) or read (a record) only for a run that can be afforded (an hour of noise took
+        # 36 s to generate before its run was refused).
+        bare = {**plan.soil_parameters(), "excitation_kind": "none"}
+        check_work(plan, validate_with_core("soil", SoilConfig.from_parameters, bare))
         soil_config = validate_with_core("soil", SoilConfig.from_parameters, plan.soil_parameters())
     else:
         soil_config = None
-    check_work(plan, soil_config)
+        check_work(plan, None)
     try:
         # The base motion once: the soil config has read the record already; without soil the
         # bedrock twin reads and checks it.
@@ -133,13 +149,17 @@ def check_run(plan) -> tuple[str, ...]:
             check_coverage(t_rec, t_fork + plan.n_steps * plan.step_s, "bedrock.record_file", pad)
     except ValueError as err:
         raise SceneError(str(err)) from None
+    frame_work = 0.0
     for label, params in plan.structures.items():
         section = f"structure ({label})" if label else "structure"
-        validate_with_core(
-            section, lambda p: StructureConfig.from_parameters(p).substeps(plan.step_s), params
-        )
+        config = validate_with_core(section, StructureConfig.from_parameters, params)
+        substeps = validate_with_core(section, lambda c: c.substeps(plan.step_s), config)
+        frame_work += float(substeps) * build_chain(config).n_dof * plan.n_steps
+    check_structure_work(plan, frame_work)
     b = plan.bedrock
     nyquist = 0.5 / plan.step_s
+    if b["kind"] in BROADBAND_KINDS:
+        check_band(plan, nyquist)
     warnings = []
     if b["kind"] in ("displacement", "velocity", "acceleration"):
         f = float(b["frequency_hz"])
@@ -160,3 +180,38 @@ def check_run(plan) -> tuple[str, ...]:
                 "1.9 m in the first second); set settle_friction <= friction for a stable start"
             )
     return tuple(warnings)
+
+
+def check_band(plan, nyquist: float) -> None:
+    """A broadband base motion the run can carry: its band below the Nyquist frequency of the
+    communication step (the structure and the recording see step means: a band above it reaches
+    them as a fraction of the RMS asked), and at least 4 periods of its lowest frequency inside
+    the run (a shorter run lies in the signal's start taper)."""
+    b = plan.bedrock
+    high, low = float(b["band_high_hz"]), float(b["band_low_hz"])
+    if high > nyquist:
+        raise SceneError(
+            f"bedrock.band_high_hz = {high:g} Hz is not allowed: expected at most the Nyquist frequency "
+            f"1/(2 h) = {nyquist:g} Hz of run.step_s = {plan.step_s} s (the structure sees each step's mean: "
+            f"a band above it would arrive as a fraction of the RMS asked); use step_s <= {0.5 / high:.3g} s "
+            "or a lower band_high_hz"
+        )
+    span = min(float(b["signal_duration_s"]), plan.n_steps * plan.step_s)
+    if span * low < 4.0:
+        raise SceneError(
+            f"run.duration_s = {plan.duration_s:g} s is not allowed with bedrock.band_low_hz = {low:g} Hz: "
+            f"expected at least 4 periods of the band's lowest frequency in the run ({4.0 / low:g} s; a "
+            "shorter run lies in the signal's start taper and sees a fraction of its RMS)"
+        )
+
+
+def check_structure_work(plan, frame_work: float) -> None:
+    """The structures' Newmark work (sub-steps x degrees of freedom), bounded like the soil's
+    grain-steps: a run without soil is bounded too."""
+    limit = float(plan.max_grain_steps)
+    if frame_work > limit:
+        raise SceneError(
+            f"the run is not allowed: its structures need {frame_work:.3g} degree-of-freedom steps "
+            f"(Newmark sub-steps x degrees of freedom); expected at most run.max_grain_steps = {limit:.3g} "
+            "(a shorter run, a longer step_s, or raise run.max_grain_steps if you mean it)"
+        )

@@ -11,7 +11,15 @@ from sandframe_common.params import did_you_mean
 
 from .checks import check_run
 from .plan import Plan, default_bedrock
-from .schema import BROADBAND_AMPLITUDE_M_S2, SCHEMA, SceneError, check_params, check_table, core_tables
+from .schema import (
+    BROADBAND_AMPLITUDE_M_S2,
+    SCHEMA,
+    SceneError,
+    check_keys_of_kind,
+    check_params,
+    check_table,
+    core_tables,
+)
 
 SCENE_DIR = Path(__file__).resolve().parents[2] / "scenes"  # master/scenes, shipped as package data
 
@@ -35,6 +43,7 @@ def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None
     if start_from is not None:
         f["start_from"] = parse_start_from(start_from, base_dir)
     given = check_table("bedrock", data.get("bedrock", {}), SCHEMA["bedrock"])
+    check_keys_of_kind(given)
     bedrock = {**default_bedrock(), **given}
     if bedrock["kind"] in BROADBAND_AMPLITUDE_M_S2:
         bedrock.setdefault("band_low_hz", DEFAULT_BAND_HZ[0])

@@ -77,7 +77,7 @@ SCHEMA = {
         "record_pad": _boolean,
         "band_low_hz": POS,
         "band_high_hz": POS,
-        "noise_seed": _num(0, integer=True),
+        "noise_seed": _num(0, 2**31 - 1, integer=True),  # an FMI Integer: 32 bits
         "signal_duration_s": POS,
     },
     "soil": None,  # from soil_fmu.config.PARAMETERS (see core_tables)
@@ -102,7 +102,8 @@ KEY_DOCS = {
         "order": "'gauss-seidel' (soil first, the frame sees this step's surface) or 'jacobi'",
         "output_interval_steps": "record every N-th communication step [-]",
         "start_from": "'RUN_DIR@t': start the soil from a checkpoint saved at t [s] of another run",
-        "max_grain_steps": "refuse a run estimated above this many grain-steps [-]",
+        "max_grain_steps": "refuse a run estimated above this many grain-steps (the soil) or "
+        "degree-of-freedom steps (the structures) [-]",
     },
     "bedrock": {
         "kind": "'displacement', 'velocity', 'acceleration' (A sin 2 pi f t of that quantity), "
@@ -197,3 +198,26 @@ def check_table(path: str, table, schema: dict) -> dict:
         check = schema[key]
         out[key] = value if check is None else check(f"{path}.{key}", value)
     return out
+
+
+# Which [bedrock] keys each kind reads; any other given key is refused (it would be ignored).
+KIND_KEYS = {
+    "displacement": ("amplitude", "frequency_hz", "ramp_cycles"),
+    "velocity": ("amplitude", "frequency_hz", "ramp_cycles"),
+    "acceleration": ("amplitude", "frequency_hz", "ramp_cycles"),
+    "record": ("record_file", "record_scale", "record_start_s", "record_end_s", "record_pad"),
+    "white_noise": ("amplitude", "band_low_hz", "band_high_hz", "noise_seed", "signal_duration_s"),
+    "sweep": ("amplitude", "band_low_hz", "band_high_hz", "signal_duration_s"),
+}
+
+
+def check_keys_of_kind(given: dict) -> None:
+    """Refuse a [bedrock] key its kind does not read (``frequency_hz`` with white noise, a band
+    with a displacement): every key a scene gives is used or refused."""
+    kind = given.get("kind", "displacement")
+    used = KIND_KEYS[kind]
+    for key in given:
+        if key != "kind" and key not in used:
+            raise SceneError(
+                f"bedrock.{key} is not allowed with kind = {kind!r}: it reads only {', '.join(used)}"
+            )
