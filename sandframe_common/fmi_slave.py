@@ -214,7 +214,12 @@ class GuardedSlave(Fmi2Slave):
                 return False
             self.step(t, h)
         except BaseException as err:  # noqa: BLE001 - Ctrl-C included: the step is refused, state kept
-            msg = f"{self.modelName}: step [{current_time:.6g}, +{step_size:.6g}] s refused: {err}"
+            why = (
+                "interrupted (Ctrl-C or SIGTERM reached the host)"
+                if isinstance(err, KeyboardInterrupt)
+                else err
+            )
+            msg = f"{self.modelName}: step [{current_time:.6g}, +{step_size:.6g}] s refused: {why}"
             self.log(msg, Fmi2Status.error)
             return False
         self.publish()

@@ -149,12 +149,80 @@ def _read_columns(path, lines, name):
 
 
 def read_record(path, name: str = "record_file", scale: float = 1.0, start_s: float = 0.0,
-                end_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+                end_s: float = 0.0, taper_s: float = 0.0,
+                baseline: bool = False) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(time [s], acceleration [m/s2]) arrays of a record file (.AT2 or two columns), its
     window [start_s, end_s] (end_s = 0: to the end; the window's first sample becomes t = 0)
-    times ``scale``.
+    times ``scale``; then, as asked, a cosine taper of ``taper_s`` at each end of the window (the
+    acceleration starts and ends at 0) and a baseline correction (:func:`baseline_corrected`:
+    the drift a window's integration from rest builds up, removed).
 
     Raises :class:`ConfigError` naming ``name``, the file and, for a bad sample, its line."""
+    t, a = _read_window(path, name, scale, start_s, end_s)
+    if not (np.isfinite(taper_s) and 0.0 <= taper_s <= 0.5 * (t[-1] - t[0])):
+        raise ConfigError(
+            f"record_taper_s = {taper_s!r} is not allowed: expected 0 <= record_taper_s <= half the "
+            f"record's window ({0.5 * (t[-1] - t[0]):.4g} s)"
+        )
+    if taper_s > 0.0:
+        a = a * end_taper(t, taper_s)
+    if baseline:
+        a = baseline_corrected(t, a)
+    return t, a
+
+
+def end_taper(t: np.ndarray, taper_s: float) -> np.ndarray:
+    """A window rising as (1 - cos) / 2 over ``taper_s`` at the start and falling so at the end."""
+    rise = np.clip((t - t[0]) / taper_s, 0.0, 1.0)
+    fall = np.clip((t[-1] - t) / taper_s, 0.0, 1.0)
+    return 0.25 * (1.0 - np.cos(np.pi * rise)) * (1.0 - np.cos(np.pi * fall))
+
+
+def integrate_from_rest(t: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(velocity [m/s], displacement [m]) of an acceleration from rest, linear between samples
+    (the base integrates a record so)."""
+    dt = np.diff(t)
+    v = np.concatenate([[0.0], np.cumsum(0.5 * (a[1:] + a[:-1]) * dt)])
+    d = np.concatenate([[0.0], np.cumsum(v[:-1] * dt + (a[:-1] / 3.0 + a[1:] / 6.0) * dt * dt)])
+    return v, d
+
+
+def baseline_corrected(t: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """The acceleration less the polynomial c0 + c1 t + c2 t^2 + c3 t^3 whose displacement from
+    rest fits the window's displacement from rest best (least squares). A window whose ground
+    moved at its start drifts from rest as -v0 t; the correction takes about 95 % of that drift
+    out (what is left, about 4 % of v0 times the window, lies near its start: the base gains
+    the ground's velocity there), and the base still starts at rest, where an initial velocity
+    would be an impulsive start."""
+    _, d = integrate_from_rest(t, a)
+    span = max(float(t[-1] - t[0]), 1e-300)
+    tau = (t - t[0]) / span
+    # the displacement from rest of tau^k is tau^(k+2) / ((k+1)(k+2)) (in units of span^2)
+    basis = np.vstack([tau ** (k + 2) / ((k + 1) * (k + 2)) for k in range(4)]).T
+    c = np.linalg.lstsq(basis, d / span**2, rcond=None)[0]
+    return a - sum(c[k] * tau**k for k in range(4))
+
+
+def window_drift(path, name: str = "record_file", scale: float = 1.0, start_s: float = 0.0,
+                 end_s: float = 0.0, taper_s: float = 0.0, baseline: bool = False) -> dict:  # fmt: skip
+    """What a window [start_s, end_s] does to the base: the ground's velocity at the window's
+    start (the record integrated from its own start), and the peak displacement of the base
+    driven from rest by the window as the run takes it (tapered, baseline-corrected as asked)
+    against the ground's own peak over the same span."""
+    t_all, a_all = _read_window(path, name, scale, 0.0, 0.0)
+    v_all, d_all = integrate_from_rest(t_all, a_all)
+    t, a = read_record(path, name, scale, start_s, end_s, taper_s=taper_s, baseline=baseline)
+    _, d_win = integrate_from_rest(t, a)
+    span = (t_all >= start_s - 1e-12) & ((t_all <= end_s + 1e-12) if end_s > 0.0 else True)
+    return {
+        "ground_velocity_at_start_m_s": float(np.interp(start_s, t_all, v_all)),
+        "base_peak_displacement_m": float(np.max(np.abs(d_win))),
+        "ground_peak_displacement_m": float(np.max(np.abs(d_all[span]))) if span.any() else 0.0,
+    }
+
+
+def _read_window(path, name, scale, start_s, end_s) -> tuple[np.ndarray, np.ndarray]:
+    """The record's window times ``scale`` (see :func:`read_record`)."""
     if not (np.isfinite(scale) and scale != 0.0):
         raise ConfigError(f"record_scale = {scale!r} is not allowed: expected a finite, non-zero factor")
     if not (

@@ -377,6 +377,8 @@ class SoilConfig:
                 scale=p["record_scale"],
                 start_s=p["record_start_s"],
                 end_s=p["record_end_s"],
+                taper_s=p["record_taper_s"],
+                baseline=p["record_baseline"],
             )
         elif kind in BROADBAND_KINDS:  # generated, then a record like any other (broadband.py)
             band = (p["band_low_hz"], p["band_high_hz"], p["signal_duration_s"])
@@ -626,6 +628,13 @@ PARAMETERS = (
     ),
     Param("record_start_s", "real", 0.0, "start of the record window, its new t = 0 [s]"),
     Param("record_end_s", "real", 0.0, "end of the record window, 0 = the record's end [s]"),
+    Param("record_taper_s", "real", 0.0, "cosine taper at each end of the record window, 0 = none [s]"),
+    Param(
+        "record_baseline",
+        "boolean",
+        False,
+        "baseline-correct the record window (remove the displacement drift of its start from rest)",
+    ),
     Param(
         "record_pad",
         "boolean",

@@ -41,8 +41,17 @@ def bulk_packing_fraction(deposit, progress=None) -> float:
     state, _ = load_or_settle(deposit, progress=progress)
     pos, r = state["pos"], state["radius"]
     _, surface = surface_band(pos, r, deposit.width_m, 0.0)
-    margin = MARGIN_DIAMETERS * 2.0 * float(np.mean(r))
-    return packing_fraction(pos[:, 1], r, deposit.width_m, margin, surface - margin)
+    diameter = 2.0 * float(np.mean(r))
+    margin = MARGIN_DIAMETERS * diameter
+    phi = packing_fraction(pos[:, 1], r, deposit.width_m, margin, surface - margin)
+    if surface - 2.0 * margin < diameter or not np.isfinite(phi):  # no bulk to measure ("nan to nan")
+        raise ConfigError(
+            f"a density target needs a bulk to measure: this deposit settles {surface / diameter:.3g} mean "
+            f"diameters high, and the bulk window lies {MARGIN_DIAMETERS:g} diameters inside the base and "
+            f"the surface; expected a deposit at least {2 * MARGIN_DIAMETERS + 1:g} diameters high (more "
+            "grains, or a narrower width_m)"
+        )
+    return phi
 
 
 def density_range(deposit, progress=None) -> dict:

@@ -40,6 +40,8 @@ class Bedrock:
                 scale=float(spec.get("record_scale", 1.0)),
                 start_s=float(spec.get("record_start_s", 0.0)),
                 end_s=float(spec.get("record_end_s", 0.0)),
+                taper_s=float(spec.get("record_taper_s", 0.0)),
+                baseline=bool(spec.get("record_baseline", False)),
             )
             rec_a = self.a_rec
         self.pad = bool(spec.get("record_pad", False)) or self.kind in BROADBAND_KINDS

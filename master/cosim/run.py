@@ -164,6 +164,9 @@ def run_cosim(
             )
         except FmuStepError as err:
             complete, message, interrupted = False, str(err), Interrupt.requested
+            if interrupted:  # the second Ctrl-C stopped the step itself; the FMU undid it
+                at = "" if err.time_s is None else f" at t = {err.time_s:.6g} s"
+                message = f"{Interrupt.why()} within the step{at} (the FMUs undid it)"
         info["stepping_wall_s"] = time.perf_counter() - t_loop
         return loop.result(complete, message, interrupted, wall_s=time.perf_counter() - t_wall,
                            instantiated=names, info=info)  # fmt: skip

@@ -141,8 +141,10 @@ def _pin_soil_fmu(out_dir: Path) -> dict:
     from master.fmu.build import SOIL, ensure_fmu
 
     pinned = out_dir / "fmus" / f"{SOIL.model_name}.fmu"
-    pinned.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(ensure_fmu(SOIL), pinned)
+    source = ensure_fmu(SOIL)
+    # whole or not at all, and a failure names the copy (a full disk named the project's own FMU
+    # and left half of one in the output folder)
+    atomic_write(pinned, lambda tmp: shutil.copyfile(source, tmp), make_parents=True)
     return {SOIL.model_name: str(pinned)}
 
 

@@ -45,3 +45,25 @@ def test_the_deposit_command_refuses_a_scene_without_soil_and_a_band_above_nyqui
     soil.write_text("[run]\nstep_s = 1e-3\n\n" + soil_table())
     assert main(["deposit", str(soil), "--band-high", "800", "--out", str(tmp_path / "y")]) == 2
     assert "Nyquist" in capsys.readouterr().err
+
+
+def test_a_full_disk_while_pinning_the_fmu_names_the_copy_and_leaves_no_half_fmu(tmp_path, monkeypatch):
+    # `sandframe deposit --out` on a full disk named the project's own fmus/SoilDeposit.fmu and
+    # left half an FMU in the output folder
+    import errno
+    import shutil
+
+    from master.studies.deposit import _pin_soil_fmu
+
+    def full_disk(src, dst):
+        with open(dst, "wb") as fh:
+            fh.write(b"PK\x03\x04 half")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(shutil, "copyfile", full_disk)
+    out = tmp_path / "dep"
+    with pytest.raises(OSError) as caught:
+        _pin_soil_fmu(out)
+    assert caught.value.filename == str(out / "fmus" / "SoilDeposit.fmu")
+    assert "(nothing written)" in caught.value.strerror
+    assert list((out / "fmus").iterdir()) == []

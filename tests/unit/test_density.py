@@ -81,3 +81,17 @@ def test_the_settling_friction_can_be_asked_for_directly():
     assert cfg.deposit.settle_friction == 0.25
     with pytest.raises(ConfigError, match="settle_friction"):
         SoilConfig.from_parameters({**SMALL_SOIL, "settle_friction": -0.5})
+
+
+def test_a_deposit_too_thin_for_a_bulk_window_is_refused_naming_why(tmp_path, monkeypatch):
+    # 60 grains in a 1 m wide column settle about two diameters high: the bulk window (3
+    # diameters inside the base and the surface) is empty, and the refusal read "packing
+    # fractions nan to nan"
+    from soil_fmu.config import Deposit, default_layers
+
+    monkeypatch.setenv("SANDFRAME_CACHE", str(tmp_path))
+    thin = Deposit(width_m=1.0, layers=default_layers(n_layers=1, n_grains=60, height_m=0.05, width_m=1.0))
+    with pytest.raises(
+        ConfigError, match=r"a density target needs a bulk to measure: .* at least 7 diameters"
+    ):
+        with_density(thin, packing_fraction_target=0.8)

@@ -95,3 +95,61 @@ def test_record_reader_refuses_a_folder_and_a_missing_file(tmp_path):
         read_record(tmp_path)
     with pytest.raises(ConfigError, match="cannot be read"):
         read_record(tmp_path / "nope.csv")
+
+
+def test_integration_from_rest_is_the_exact_one_of_a_piecewise_linear_acceleration():
+    # a = cos(w t): v = sin(w t) / w, d = (1 - cos(w t)) / w^2; at 2000 samples a period the
+    # piecewise-linear interpolation errs by about (w dt)^2 / 12 = 8.2e-7 of each amplitude (1/w
+    # and 2/w^2): asserted within twice that
+    from sandframe_common.records import integrate_from_rest
+
+    w = 2 * np.pi
+    t = np.linspace(0.0, 3.0, 6001)
+    v, d = integrate_from_rest(t, np.cos(w * t))
+    np.testing.assert_allclose(v, np.sin(w * t) / w, rtol=0, atol=1.7e-6 / w)
+    np.testing.assert_allclose(d, (1 - np.cos(w * t)) / w**2, rtol=0, atol=1.7e-6 * 2 / w**2)
+
+
+def ground_record(tmp_path):
+    """20 s of ground moving as v = 0.1 sin(2 pi t) m/s (a = 0.1 w cos(w t), d = 0.1 (1 - cos) / w
+    m: at most 0.032 m): at t = 6.8 s the ground moves at -0.095 m/s."""
+    w = 2 * np.pi
+    t = np.arange(0.0, 20.0 + 1e-9, 0.005)
+    path = tmp_path / "ground.csv"
+    path.write_text(
+        "time [s], acceleration [m/s2]\n" + "".join(f"{x:.4f}, {0.1 * w * np.cos(w * x):.9g}\n" for x in t)
+    )
+    return path
+
+
+def test_a_window_started_from_rest_drifts_and_the_scene_says_so_with_the_choices(tmp_path):
+    from master.cosim.scene import plan_from_dict
+    from sandframe_common.records import integrate_from_rest, read_record, window_drift
+
+    path = ground_record(tmp_path)
+    drift = window_drift(path, start_s=6.8)
+    assert drift["ground_velocity_at_start_m_s"] == pytest.approx(0.1 * np.sin(2 * np.pi * 6.8), rel=1e-3)
+    assert drift["ground_peak_displacement_m"] == pytest.approx(0.2 / (2 * np.pi), rel=1e-3)
+    # from rest the window's base runs off as v0 t: 0.095 m/s over 13.2 s, about 1.25 m
+    assert drift["base_peak_displacement_m"] == pytest.approx(0.0951 * 13.2, rel=0.05)
+    scene = {"run": {"duration_s": 10.0}, "structure": {},
+             "bedrock": {"kind": "record", "record_file": str(path), "record_start_s": 6.8}}  # fmt: skip
+    said = " ".join(plan_from_dict(scene).warnings)
+    assert "starts the base from rest at record_start_s = 6.8 s" in said and "record_baseline = true" in said
+    # baseline-corrected: 95 % of the drift is gone (what is left, about 4 % of v0 x 13.2 s, lies
+    # near the window's start), the base within 3x the ground's own amplitude, and no warning
+    t, a = read_record(path, start_s=6.8, baseline=True)
+    _, d = integrate_from_rest(t, a)
+    assert np.max(np.abs(d)) < 0.06 * drift["base_peak_displacement_m"]
+    assert np.max(np.abs(d)) < 3 * drift["ground_peak_displacement_m"]
+    corrected = {**scene, "bedrock": {**scene["bedrock"], "record_baseline": True}}
+    assert not any("from rest" in w for w in plan_from_dict(corrected).warnings)
+    # tapered: the window's acceleration starts and ends at 0, but the drift stays, and is said
+    t, a = read_record(path, start_s=6.8, taper_s=1.0)
+    assert a[0] == 0.0 and a[-1] == 0.0
+    tapered = {**scene, "bedrock": {**scene["bedrock"], "record_taper_s": 1.0}}
+    assert any("from rest" in w for w in plan_from_dict(tapered).warnings)
+    with pytest.raises(
+        ConfigError, match="record_taper_s = 9.0 is not allowed: expected 0 <= record_taper_s"
+    ):
+        read_record(path, start_s=6.8, taper_s=9.0)

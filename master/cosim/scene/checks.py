@@ -8,7 +8,7 @@ import tomllib
 from pathlib import Path
 
 from sandframe_common.broadband import BROADBAND_KINDS, RECORD_KINDS
-from sandframe_common.records import check_coverage
+from sandframe_common.records import check_coverage, window_drift
 
 from .schema import SceneError, check_params, core_tables, validate_with_core
 
@@ -169,6 +169,8 @@ def check_run(plan) -> tuple[str, ...]:
                 f"run.step_s = {plan.step_s} s: the step-mean signals alias or vanish; "
                 f"use step_s < {0.5 / f:.3g} s"
             )
+    if b["kind"] == "record" and float(b.get("record_start_s", 0.0)) > 0.0:
+        warnings += window_warning(b)  # what the window does to the base state
     if soil_config is not None:
         dep = soil_config.deposit
         run_mu = min(layer.friction for layer in dep.layers)
@@ -215,3 +217,25 @@ def check_structure_work(plan, frame_work: float) -> None:
             f"(Newmark sub-steps x degrees of freedom); expected at most run.max_grain_steps = {limit:.3g} "
             "(a shorter run, a longer step_s, or raise run.max_grain_steps if you mean it)"
         )
+
+
+def window_warning(b: dict) -> list[str]:
+    """What a record window does to the base state, said where it matters: the base starts from
+    rest at the window's start, so where the ground was moving then, the base's displacement
+    drifts (-v0 t) far past the ground's own. Measured on the window as the run takes it (a
+    taper does not remove that drift; the baseline correction does, mostly)."""
+    taper, baseline = float(b.get("record_taper_s", 0.0)), bool(b.get("record_baseline", False))
+    drift = window_drift(
+        b["record_file"], "bedrock.record_file", float(b.get("record_scale", 1.0)),
+        float(b["record_start_s"]), float(b.get("record_end_s", 0.0)), taper, baseline,
+    )  # fmt: skip
+    base, ground = drift["base_peak_displacement_m"], drift["ground_peak_displacement_m"]
+    if base <= 3.0 * ground + 1e-3:
+        return []
+    fix = "" if baseline else "; set bedrock.record_baseline = true to remove most of the drift"
+    return [
+        f"bedrock: the record window starts the base from rest at record_start_s = "
+        f"{b['record_start_s']:g} s, where the ground moved at {drift['ground_velocity_at_start_m_s']:.3g} "
+        f"m/s: integrated from rest, the base's displacement reaches {base:.3g} m where the ground's own "
+        f"peaks at {ground:.3g} m{fix}"
+    ]

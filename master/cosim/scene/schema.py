@@ -75,6 +75,8 @@ SCHEMA = {
         "record_start_s": NONNEG,
         "record_end_s": NONNEG,
         "record_pad": _boolean,
+        "record_taper_s": NONNEG,
+        "record_baseline": _boolean,
         "band_low_hz": POS,
         "band_high_hz": POS,
         "noise_seed": _num(0, 2**31 - 1, integer=True),  # an FMI Integer: 32 bits
@@ -116,6 +118,11 @@ KEY_DOCS = {
         "record_start_s": "start of the record's window; it becomes t = 0 [s]",
         "record_end_s": "end of the record's window [s]",
         "record_pad": "zero acceleration outside the record instead of refusing a run it does not cover",
+        "record_taper_s": "a cosine taper at each end of the record's window [s]: the base starts and "
+        "ends at rest",
+        "record_baseline": "remove the displacement drift a window builds when its base starts from rest "
+        "while the ground was moving (a cubic fitted to the displacement, its second derivative "
+        "subtracted)",
         "band_low_hz": "white noise / sweep: lowest frequency [Hz]",
         "band_high_hz": "white noise / sweep: highest frequency [Hz]",
         "noise_seed": "white noise: the generator's seed [-]",
@@ -138,7 +145,8 @@ KEY_DOCS = {
 # Scene keys that the scene sets itself (from [bedrock]), not the user in [soil].
 SOIL_FROM_BEDROCK = (
     "excitation_kind", "amplitude", "frequency_hz", "ramp_cycles", "record_file", "record_scale",
-    "record_start_s", "record_end_s", "record_pad", "band_low_hz", "band_high_hz", "noise_seed",
+    "record_start_s", "record_end_s", "record_pad", "record_taper_s", "record_baseline", "band_low_hz",
+    "band_high_hz", "noise_seed",
     "signal_duration_s",
 )  # fmt: skip
 # A broadband kind's amplitude is an acceleration (white noise: RMS, sweep: peak) [m/s2]; these
@@ -205,7 +213,15 @@ KIND_KEYS = {
     "displacement": ("amplitude", "frequency_hz", "ramp_cycles"),
     "velocity": ("amplitude", "frequency_hz", "ramp_cycles"),
     "acceleration": ("amplitude", "frequency_hz", "ramp_cycles"),
-    "record": ("record_file", "record_scale", "record_start_s", "record_end_s", "record_pad"),
+    "record": (
+        "record_file",
+        "record_scale",
+        "record_start_s",
+        "record_end_s",
+        "record_pad",
+        "record_taper_s",
+        "record_baseline",
+    ),
     "white_noise": ("amplitude", "band_low_hz", "band_high_hz", "noise_seed", "signal_duration_s"),
     "sweep": ("amplitude", "band_low_hz", "band_high_hz", "signal_duration_s"),
 }
