@@ -48,11 +48,21 @@ __all__ = [
     "Result",
     "SandframeWarning",
     "StudyResult",
+    "accuracy",
+    "bench",
+    "build_fmus",
     "deposit",
+    "export_ssp",
+    "fmu_info",
+    "identify",
     "load_scene",
+    "merge_reproduce",
     "read_run",
+    "report",
+    "reproduce",
     "resume",
     "run",
+    "shipped_scenes",
     "study",
 ]
 
@@ -107,8 +117,13 @@ def load_scene(
     """
     if isinstance(scene, Plan):
         return scene
+    if not (scene is None or isinstance(scene, str | Path | Mapping)):
+        raise ConfigError(
+            f"scene = {scene!r:.80} is not allowed: expected a scene file, a shipped scene's name, a dict "
+            "of the scene's tables or a loaded scene"
+        )
     if isinstance(scene, Mapping):
-        data = json.loads(json.dumps(scene))  # a deep copy of plain data; refuses what TOML cannot hold
+        data = plain_scene(scene)
         base = Path(base_dir) if base_dir is not None else Path.cwd()
         plan = scenes.plan_from_dict(data, name=name or "scene", base_dir=base)
         plan = dataclasses.replace(plan, source_text=tomli_w.dumps(data), source_dir=str(base.resolve()))
@@ -117,6 +132,27 @@ def load_scene(
     for w in plan.warnings:
         warn(w)
     return plan
+
+
+def plain_scene(scene: Mapping) -> dict:
+    """A deep copy of a scene given as a dict, as TOML holds it: numpy numbers become Python's,
+    a value TOML cannot hold is refused naming its key path."""
+
+    def plain(value, path):
+        if isinstance(value, Mapping):
+            return {str(k): plain(v, f"{path}.{k}" if path else str(k)) for k, v in value.items()}
+        if isinstance(value, list | tuple | np.ndarray):
+            return [plain(v, f"{path}[{i}]") for i, v in enumerate(list(value))]
+        if isinstance(value, np.generic):
+            return value.item()
+        if value is None or isinstance(value, bool | int | float | str):
+            return value
+        raise ConfigError(
+            f"{path} = {value!r:.60} is not allowed: expected a number, a string, a boolean, a list or a "
+            "table"
+        )
+
+    return plain(scene, "")
 
 
 # -- results --------------------------------------------------------------------------------
@@ -374,7 +410,7 @@ def _deposit_scene(scene: SceneLike, duration_s, ring_down_s) -> Plan:
     if isinstance(scene, Plan):
         return scene
     if isinstance(scene, Mapping):
-        data, name, base = json.loads(json.dumps(scene)), "scene", Path.cwd()
+        data, name, base = plain_scene(scene), "scene", Path.cwd()
     else:
         path = scenes.resolve(scene)
         try:
@@ -472,7 +508,7 @@ def study(
 
     _check_progress(progress)
     if isinstance(scene, Mapping):
-        data, name, base = json.loads(json.dumps(scene)), "study", Path.cwd()
+        data, name, base = plain_scene(scene), "study", Path.cwd()
     else:
         path = scenes.resolve(scene)
         try:

@@ -17,7 +17,7 @@ def new_run_dir(root: Path, name: str) -> Path:
     """A fresh folder ``root/<name>-<timestamp>[-n]``: a second run never overwrites a first."""
     root = Path(root)
     if root.exists() and not root.is_dir():
-        raise ConfigError(f"--out = {str(root)!r} is a file; expected a folder for the run folders")
+        raise ConfigError(f"out (--out) = {str(root)!r} is a file; expected a folder for the run folders")
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     base = root / f"{name}-{stamp}"
     k = 1

@@ -113,3 +113,35 @@ def test_a_study_returns_its_members_as_a_table_without_an_output_folder():
             2 * by[(ah, 1e-4)]["top_peak_displacement_m"], rel=1e-9
         )
     assert set(df["status"]) == {"ok"} and len(df) == 4
+
+
+def test_a_dict_scene_takes_numpy_numbers_and_refuses_what_toml_cannot_hold():
+    # a notebook's numbers are numpy's: they were a TypeError from deep inside json
+    plan = sandframe.load_scene(
+        {**FRAME, "run": {"duration_s": np.float64(0.05), "output_interval_steps": np.int64(5)}}
+    )
+    assert plan.output_interval_steps == 5 and type(plan.output_interval_steps) is int
+    with pytest.raises(
+        sandframe.ConfigError, match=r"run.duration_s = \{0.1\} is not allowed: expected a number"
+    ):
+        sandframe.load_scene({**FRAME, "run": {"duration_s": {0.1}}})
+    with pytest.raises(
+        sandframe.ConfigError, match=r"scene = \['run'\] is not allowed: expected a scene file"
+    ):
+        sandframe.load_scene(["run"])
+
+
+def test_every_command_has_its_api_function():
+    # the command line only parses and calls these: each is public and documented
+    import inspect
+
+    commands = (
+        "run", "resume", "study", "deposit", "reproduce", "merge_reproduce", "accuracy", "bench",
+        "report", "identify", "build_fmus", "fmu_info", "export_ssp", "shipped_scenes", "read_run",
+    )  # fmt: skip
+    for name in commands:
+        function = getattr(sandframe, name)
+        assert inspect.getdoc(function), name
+    frequencies = [10.52858368122494, 30.07755111609822, 45.975748992910454, 56.79535236390127]
+    found = sandframe.identify(frequencies=frequencies)  # the damaged frame's own, exactly
+    assert found["crack_depth_ratios"] == pytest.approx([0.6] * 4, abs=0.01)
