@@ -3,7 +3,7 @@
 Defaults are the paper's: a 0.60 x 0.60 m concrete section, E = 32 164 195.1 kN/m2,
 a 3 m column, and the four-storey frame of example 2 (95 t, 90 t, 90 t, 90 t,
 h = 3 m, two columns per storey). What the paper leaves open follows
-``shared/paper/MODEL.md``: Poisson's ratio 0.2, concrete density 2500 kg/m3,
+the documentation's model page (docs/model.md): Poisson's ratio 0.2, concrete density 2500 kg/m3,
 5 % damping on modes 1 and 2.
 """
 

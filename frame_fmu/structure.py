@@ -4,7 +4,7 @@ Both structures are chains clamped to a moving base: degree of freedom i is
 joined to i-1 (or to the base for i = 0) by a spring of stiffness k_i. The
 global stiffness is assembled from these element stiffnesses (k for intact,
 k^D of eq 10 for cracked ones). The paper's printed matrices (13)-(14) are not
-used: their free rows do not sum to zero (see shared/paper/MODEL.md).
+used: their free rows do not sum to zero (see docs/model.md).
 """
 
 from dataclasses import dataclass

@@ -1,6 +1,6 @@
 """Frozen, validated configuration of the soil deposit (SI units throughout).
 
-Defaults follow the paper's Table 1 and ``shared/paper/MODEL.md``: grain density
+Defaults follow the paper's Table 1 and the model page (docs/model.md): grain density
 2600 kg/m3, k_n = 1.2e6 N/m, k_s = 9.6e5 N/m, 4000 grains in four layers filling
 about 1.9 m; e_n = 0.5, mu_d = 0.5; radii uniform in [0.8, 1.2] x mean; a laterally
 periodic column 1.0 m wide; sphere mass (4/3) pi r^3 rho unless ``mass_model='disk'``.

@@ -26,7 +26,7 @@ from .tables import plain, table, write_seed_table
 def reproduce(out_dir: Path, quick: bool = False, progress: bool = True, duration_s: float | None = None,
               ramp_cycles: int = 0, steady_from_s: float | None = None,
               n_grains: int | None = None):  # fmt: skip
-    """Run the paper's examples once each and write the trend table against MODEL.md."""
+    """Run the paper's examples once each and write the trend table against the paper's reported trends."""
     out_dir = Path(out_dir)
     duration = duration_s or example_duration_s(quick)
     steady_from = 0.5 * duration if steady_from_s is None else float(steady_from_s)
