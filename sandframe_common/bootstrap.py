@@ -9,7 +9,9 @@ beside their sources, so running from there would compile (10+ s) at every insta
 deposit cache's folder) and puts that folder first on ``sys.path``: every later process, in
 any host, imports the same files and finds numba's cache warm. The copy is atomic (a rename),
 so two processes starting at once are safe. Copied into FMUs as ``sandframe_bootstrap.py``;
-standard library only.
+standard library only, and importable by any Python 3 (no annotation a Python older than the
+building one cannot evaluate): a host may start another Python, and then this module is what
+says so (:func:`require`).
 """
 
 import hashlib
@@ -22,12 +24,12 @@ from pathlib import Path
 PACKAGES = ("sandframe_common", "soil_fmu", "frame_fmu")
 
 
-def cache_root() -> Path:
+def cache_root():
     """sandframe's per-user cache folder: $SANDFRAME_CACHE or ~/.cache/sandframe."""
     return Path(os.environ.get("SANDFRAME_CACHE", Path.home() / ".cache" / "sandframe"))
 
 
-def _bundle_hash(resources: Path, packages: list[str]) -> str:
+def _bundle_hash(resources, packages):
     h = hashlib.sha256()
     for pkg in packages:
         for f in sorted((resources / pkg).rglob("*.py")):
@@ -36,7 +38,7 @@ def _bundle_hash(resources: Path, packages: list[str]) -> str:
     return h.hexdigest()[:16]
 
 
-def use_bundle(resources) -> Path | None:
+def use_bundle(resources):
     """Put the stable copy of the packages bundled in ``resources`` first on sys.path; returns
     its folder, or None when ``resources`` holds none (e.g. at build time).
 
@@ -76,15 +78,39 @@ def use_bundle(resources) -> Path | None:
     return dest
 
 
-def require(resources) -> None:
-    """Refuse, with what to do, when the Python running the FMU lacks a package it needs.
+def built_version(resources):
+    """'3.11': the Python version that built the FMU (resources/sandframe_python.cfg), or None."""
+    cfg = Path(resources) / "sandframe_python.cfg"
+    try:
+        for line in cfg.read_text().splitlines():
+            if line.startswith("version="):
+                return line.split("=", 1)[1].strip() or None
+    except OSError:
+        pass
+    return None
 
-    ``resources/requirements.txt`` lists them (numpy with numba or scipy). The host may run
-    another Python than the one that built the FMU (a Python host uses its own interpreter);
-    pythonfmu would report only ``No module named 'numpy'`` from deep in the instantiation, so
-    this names the interpreter, what it lacks and the command that installs it."""
+
+def require(resources):
+    """Refuse, with what to do, when the Python running the FMU cannot run it: one older than
+    the Python that built it (its code uses that version's language), or one that lacks a
+    package it needs (``resources/requirements.txt``: numpy with numba or scipy).
+
+    The host may run another Python than the one that built the FMU (a Python host uses its
+    own interpreter; a C host loads the python3 on PATH when the building one is gone):
+    pythonfmu would report a syntax or type error, or only ``No module named 'numpy'``, from
+    deep in the instantiation, so this names the versions, the interpreter, what it lacks and
+    the command that installs it."""
     import importlib.util
 
+    built = built_version(resources)
+    running = "{}.{}".format(*sys.version_info[:2])  # noqa: UP032 - read by any Python 3
+    here = f"Python {sys.version.split()[0]} at {sys.prefix}"
+    if built and tuple(int(x) for x in built.split(".")[:2]) > tuple(sys.version_info[:2]):
+        raise ImportError(
+            f"this FMU was built with Python {built}, and its code needs Python {built} or later; the "
+            f"Python that runs it is {here}: put Python {built}'s python3 on PATH, or set "
+            "SANDFRAME_LIBPYTHON to its shared libpython (and SANDFRAME_PYTHON to its executable)"
+        )
     req = Path(resources) / "requirements.txt"
     if not req.is_file():
         return
@@ -92,10 +118,19 @@ def require(resources) -> None:
     names = [ln.split(">=")[0].split("==")[0].strip() for ln in lines]
     missing = [n for n in names if importlib.util.find_spec(n) is None]
     if missing:
-        version = sys.version.split()[0]
+        exe = sys.executable if sys.executable and os.path.exists(sys.executable) else None
+        pip = f"{exe or os.path.join(sys.prefix, 'bin', 'python' + running)} -m pip install {' '.join(lines)}"
+        other = (
+            f" (this FMU was built with Python {built}; the host runs Python {running}, whose own "
+            "packages it needs)"
+            if built and built != running
+            else ""
+        )
+        gone = ""
+        if sys.executable and not exe:
+            gone = f"; the Python that built the FMU ({sys.executable}) is gone"
         raise ImportError(
-            f"this FMU needs {', '.join(missing)} in the Python that runs it, and that Python "
-            f"({sys.executable or 'embedded'}, Python {version}) has not got them: install them with "
-            f"`{sys.executable or 'python'} -m pip install {' '.join(lines)}`, or run the host with "
-            "the Python that built the FMU (resources/sandframe_python.cfg)"
+            f"this FMU needs {', '.join(missing)} in the Python that runs it, and that Python ({here}) "
+            f"has not got them{other}{gone}: install them with `{pip}`, or run the host with the "
+            "Python that built the FMU (resources/sandframe_python.cfg)"
         )

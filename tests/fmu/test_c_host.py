@@ -184,3 +184,54 @@ def test_the_soil_fmu_runs_in_a_c_host_without_the_project(host, soil_fmu_path, 
         ref.append(model.surface_acceleration)
     # The FMU's own copy of the same code on the same cached deposit: round-off only.
     np.testing.assert_allclose(data[:, 1], ref, rtol=1e-9, atol=1e-9 * np.max(np.abs(ref)))
+
+
+PYENV = Path.home() / ".pyenv" / "versions"
+
+
+def other_python(version: str):
+    """(libpython, executable) of pyenv's Python ``version`` (e.g. '3.6'), or None."""
+    for root in sorted(PYENV.glob(f"{version}.*")):
+        libs = sorted((root / "lib").glob(f"libpython{version}*.so.1.0"))
+        exe = root / "bin" / f"python{version}"
+        if libs and exe.exists():
+            return libs[0], exe
+    return None
+
+
+@pytest.mark.parametrize(
+    ("version", "said"),
+    [
+        # 3.6 read the bootstrap's annotations and failed with "'type' object is not subscriptable"
+        ("3.6", "this FMU was built with Python 3.{minor}, and its code needs Python 3.{minor} or later"),
+        # 3.12 without numpy said only that numpy was missing
+        ("3.12", "(this FMU was built with Python 3.{minor}; the host runs Python 3.12, whose own "
+                 "packages it needs)"),
+    ],
+)  # fmt: skip
+def test_a_python_of_another_version_is_told_so(version, said, host, frame_fmu_path, tmp_path):
+    found = other_python(version)
+    if found is None or version == f"{sys.version_info.major}.{sys.version_info.minor}":
+        pytest.skip(f"no shared Python {version} here (pyenv)")
+    probe = subprocess.run([str(found[1]), "-c", "import numpy"], capture_output=True)
+    if probe.returncode == 0:
+        pytest.skip(f"Python {version} here has numpy")
+    env = {"SANDFRAME_LIBPYTHON": str(found[0]), "SANDFRAME_PYTHON": str(found[1])}
+    proc = run_host(host, frame_fmu_path, tmp_path, env, 1, [{}])
+    assert proc.returncode == 1
+    assert said.format(minor=sys.version_info.minor) in proc.stderr, proc.stderr[-2000:]
+    assert "not subscriptable" not in proc.stderr
+
+
+def test_a_python_whose_executable_is_gone_is_not_told_to_pip_install_into_it(host, frame_fmu_path, tmp_path):
+    found = other_python("3.12") if sys.version_info[:2] != (3, 12) else other_python("3.13")
+    if found is None:
+        pytest.skip("no other shared Python here (pyenv)")
+    if subprocess.run([str(found[1]), "-c", "import numpy"], capture_output=True).returncode == 0:
+        pytest.skip("that Python has numpy")
+    gone = tmp_path / "venv-removed" / "bin" / "python3"
+    env = {"SANDFRAME_LIBPYTHON": str(found[0]), "SANDFRAME_PYTHON": str(gone)}
+    proc = run_host(host, frame_fmu_path, tmp_path, env, 1, [{}])
+    assert proc.returncode == 1
+    assert f"the Python that built the FMU ({gone}) is gone" in proc.stderr, proc.stderr[-2000:]
+    assert f"`{gone} -m pip" not in proc.stderr
