@@ -794,6 +794,12 @@ def build_fmus(which: list[str] | None = None, *, out: str | Path | None = None,
         raise ConfigError(f"frame_output_nodes = {frame_output_nodes} is not allowed: expected 1..1000")
     if out_dir.exists() and not out_dir.is_dir():
         raise ConfigError(f"out = {str(out_dir)!r} is a file; expected a folder for the FMUs")
+    try:  # here, not in the build's own process (which printed a traceback)
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ConfigError(
+            f"out = {str(out_dir)!r} cannot be made a folder for the FMUs: {err.strerror}"
+        ) from None
     paths = []
     for name in which or list(SPECS):
         layout = (

@@ -436,3 +436,12 @@ def test_report_on_a_damaged_summary_is_one_line_not_a_traceback(summary, why, t
     assert main(["report", str(run_dir)]) == 2
     err = capsys.readouterr().err
     assert why in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_build_fmus_into_a_folder_that_cannot_be_made_is_one_line(tmp_path, capsys):
+    # it was a traceback from the build's own process (NotADirectoryError in pathlib)
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    assert main(["build-fmus", "CrackedFrame", "--out", str(blocker / "fmus")]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be made a folder for the FMUs: Not a directory" in err and "Traceback" not in err
