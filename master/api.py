@@ -403,21 +403,22 @@ def deposit(
         return identify_deposit(plan, Path(tmp), progress=progress, **options)
 
 
+def _tables(scene, default_name: str) -> tuple[dict, str, Path]:
+    """(the scene's tables, its name, the folder its relative paths are taken from), not yet
+    validated: from a dict (named ``default_name``, paths from the current folder) or a file."""
+    if isinstance(scene, Mapping):
+        return plain_scene(scene), default_name, Path.cwd()
+    data, path, _ = scenes.read_tables(scene)
+    return data, path.stem, path.parent
+
+
 def _deposit_scene(scene: SceneLike, duration_s, ring_down_s) -> Plan:
     """The scene a deposit test runs on: its [soil] and step, checked (the work estimated) for
     the test's own duration, not for the scene's [run] (a 2 s test of a scene whose own run is
     100 s is not that run)."""
     if isinstance(scene, Plan):
         return scene
-    if isinstance(scene, Mapping):
-        data, name, base = plain_scene(scene), "scene", Path.cwd()
-    else:
-        path = scenes.resolve(scene)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as err:
-            raise scenes.SceneError(f"{path}: not valid TOML: {err}") from None
-        name, base = path.stem, path.parent
+    data, name, base = _tables(scene, "scene")
     if "soil" not in data:
         raise ConfigError(f"deposit: scene {name!r} has no [soil]: nothing to identify")
     run = {k: v for k, v in (data.get("run") or {}).items() if k in ("step_s", "max_grain_steps")}
@@ -507,15 +508,7 @@ def study(
     from master.studies.study import read_members_table, run_study
 
     _check_progress(progress)
-    if isinstance(scene, Mapping):
-        data, name, base = plain_scene(scene), "study", Path.cwd()
-    else:
-        path = scenes.resolve(scene)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as err:
-            raise scenes.SceneError(f"{path}: not valid TOML: {err}") from None
-        name, base = path.stem, path.parent
+    data, name, base = _tables(scene, "study")
     if seeds is not None or grid is not None:
         spec = dict(data.get("study", {}))
         if seeds is not None:
@@ -523,18 +516,11 @@ def study(
         if grid is not None:
             spec["grid"] = dict(grid)
         data["study"] = spec
-    if workers is not None and (not isinstance(workers, int) or workers < 1):
-        raise ConfigError(f"workers = {workers!r} is not allowed: expected an integer >= 1")
-    if sum(bool(x) for x in (serial, client is not None, workers)) > 1:
-        raise ConfigError("serial, client and workers exclude each other: pick one")
-    scheduler = None
-    if client is not None:
-        scheduler = client if isinstance(client, str) else client.scheduler.address
+    on = _where(workers, client, serial)
     plan = parse_study(data, name=name, base_dir=base)
 
     def go(where: Path) -> StudyResult:
-        stats = run_study(plan, where, workers=workers, scheduler=scheduler, serial=serial,
-                          progress=progress, retry_failed=retry_failed, plots=plots)  # fmt: skip
+        stats = run_study(plan, where, **on, progress=progress, retry_failed=retry_failed, plots=plots)
         points = {m.key: m.point for m in plan.members}  # the grid's values as given, not as CSV text
         rows = [{**row, **points.get(row["key"], {})} for row in read_members_table(where)]
         return StudyResult(rows, stats, where if out is not None else None)

@@ -12,50 +12,8 @@ See the documentation's API reference for each function. The implementation live
 ``master`` (the co-simulation master), ``soil_fmu`` and ``frame_fmu`` (the physics cores).
 """
 
-from master.api import (
-    Result,
-    SandframeWarning,
-    StudyResult,
-    accuracy,
-    bench,
-    build_fmus,
-    deposit,
-    export_ssp,
-    fmu_info,
-    identify,
-    load_scene,
-    merge_reproduce,
-    read_run,
-    report,
-    reproduce,
-    resume,
-    run,
-    shipped_scenes,
-    study,
-)
+from master import api as _api
+from master.api import *  # noqa: F403 - the API is master.api's __all__, named once there
 from sandframe_common.errors import ConfigError, SandframeError, SetupError
 
-__all__ = [
-    "ConfigError",
-    "Result",
-    "SandframeError",
-    "SandframeWarning",
-    "SetupError",
-    "StudyResult",
-    "accuracy",
-    "bench",
-    "build_fmus",
-    "deposit",
-    "export_ssp",
-    "fmu_info",
-    "identify",
-    "load_scene",
-    "merge_reproduce",
-    "read_run",
-    "report",
-    "reproduce",
-    "resume",
-    "run",
-    "shipped_scenes",
-    "study",
-]
+__all__ = [*_api.__all__, "ConfigError", "SandframeError", "SetupError"]

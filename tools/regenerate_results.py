@@ -210,16 +210,11 @@ def code_version() -> str:
 
 
 def machine() -> str:
-    """The CPU model and core count, as a person reads them."""
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
+    """The CPU model and core count, as a person reads them (the CPU as the seeded tables
+    record it: master.studies.reproduce.machine)."""
+    from master.studies.reproduce import machine as table_machine
+
+    return f"{table_machine()['cpu']}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
 def write_manifest(name: str, folder: Path, provenance: dict) -> Path:

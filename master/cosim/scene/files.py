@@ -142,16 +142,23 @@ def resolve(scene: str | Path | None) -> Path:
 
 def load(scene: str | Path | None) -> Plan:
     """The validated plan of a scene file or shipped scene name."""
+    data, path, text = read_tables(scene)
+    plan = plan_from_dict(data, name=path.stem, base_dir=path.parent)
+    return dataclasses.replace(plan, source_text=text, source_dir=str(path.resolve().parent))
+
+
+def read_tables(scene: str | Path | None) -> tuple[dict, Path, str]:
+    """(the tables, the file, its text) of a scene file or shipped scene name, not yet
+    validated (a study or a deposit test changes them first); a file that cannot be read or is
+    not TOML refused naming it."""
     path = resolve(scene)
     try:
         text = path.read_text(encoding="utf-8")
-        data = tomllib.loads(text)
+        return tomllib.loads(text), path, text
     except tomllib.TOMLDecodeError as err:
         raise SceneError(f"{path}: not valid TOML: {err}") from err
     except (OSError, UnicodeDecodeError) as err:
         raise SceneError(f"scene {str(path)!r} cannot be read: {err}") from err
-    plan = plan_from_dict(data, name=path.stem, base_dir=path.parent)
-    return dataclasses.replace(plan, source_text=text, source_dir=str(path.resolve().parent))
 
 
 def shipped_scenes() -> list[tuple[str, str]]:
