@@ -19,17 +19,18 @@ from sandframe_common.bootstrap import cache_root
 from sandframe_common.errors import SetupError
 
 
-def _fmu_dir() -> Path:
-    """The checkout's fmus/ when this is a checkout (an editable install); installed from a wheel,
+def fmu_folder(root: Path) -> Path:
+    """Where the FMUs are built for the code under ``root`` (the folder holding ``master/``):
+    the checkout's fmus/ when it is a checkout (an editable install); installed from a wheel,
     the user's cache (``$SANDFRAME_CACHE/fmus`` or ``~/.cache/sandframe/fmus``), never
     site-packages."""
-    root = Path(__file__).resolve().parents[2]
+    root = Path(root)
     if (root / "pyproject.toml").is_file() and (root / "fmus").is_dir():
         return root / "fmus"
     return cache_root() / "fmus"
 
 
-FMU_DIR = _fmu_dir()
+FMU_DIR = fmu_folder(Path(__file__).resolve().parents[2])
 
 
 @dataclass(frozen=True)

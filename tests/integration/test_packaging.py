@@ -9,7 +9,7 @@ import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-PACKAGES = ("master", "soil_fmu", "frame_fmu", "sandframe_common")
+PACKAGES = ("sandframe", "master", "soil_fmu", "frame_fmu", "sandframe_common")
 
 
 def test_the_wheel_holds_every_module_and_scene_of_the_checkout(tmp_path):
@@ -36,3 +36,18 @@ def test_the_wheel_holds_every_module_and_scene_of_the_checkout(tmp_path):
     }
     assert expected - shipped == set()
     assert any(name.startswith("master/scenes/") and name.endswith(".toml") for name in shipped)
+
+
+def test_installed_from_a_wheel_the_fmus_build_into_the_users_cache(tmp_path, monkeypatch):
+    # site-packages is no place to build into (often read-only, shared by users); a checkout
+    # keeps its fmus/
+    from master.fmu.build import fmu_folder
+
+    monkeypatch.setenv("SANDFRAME_CACHE", str(tmp_path / "cache"))
+    site = tmp_path / "site-packages"
+    (site / "master" / "fmu").mkdir(parents=True)
+    assert fmu_folder(site) == tmp_path / "cache" / "fmus"
+    checkout = tmp_path / "checkout"
+    (checkout / "fmus").mkdir(parents=True)
+    (checkout / "pyproject.toml").write_text("")
+    assert fmu_folder(checkout) == checkout / "fmus"
