@@ -280,7 +280,11 @@ def plot_depth_profile(whole: dict, steady: dict | None, out_dir: Path, title: s
     ax.legend(fontsize=7)
     bx.set(xlabel="vertical strain [-] (per layer)", title="peak strain of each layer")
     bx.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))
-    bx.legend(fontsize=7)
+    if bx.get_legend_handles_labels()[0]:
+        bx.legend(fontsize=7)
+    else:  # a layer's strain needs its two bounding points' displacements in the recording
+        bx.text(0.5, 0.5, "no layer strain: the probes' and surface's\ndisplacements were not recorded",
+                ha="center", va="center", transform=bx.transAxes, fontsize=8, color="0.4")  # fmt: skip
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     path = Path(out_dir) / "depth_profile.png"
