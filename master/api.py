@@ -290,6 +290,8 @@ def run(
             raise ConfigError("checkpoints need the co-simulation (the FMUs' states): drop monolithic")
         if out is None:
             raise ConfigError("checkpoints are written into the run folder: give out")
+        if isinstance(checkpoint_every_s, bool) or not isinstance(checkpoint_every_s, int | float):
+            raise ConfigError(f"checkpoint_every_s = {checkpoint_every_s!r} is not allowed: expected seconds")
         every = round(checkpoint_every_s / plan.step_s)
         if not (every >= 1 and abs(every * plan.step_s - checkpoint_every_s) <= 1e-9 * checkpoint_every_s):
             raise ConfigError(
