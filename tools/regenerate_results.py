@@ -66,25 +66,25 @@ ARTEFACTS = {
     ),
     "reproduce-seeds-paper": Artefact(
         "the paper's trend table over 8 packing seeds (4000 grains)",
-        ("sandframe reproduce --seeds 8 --out {out}",),
+        ("sandframe reproduce --seeds 8 --out {out}", "rm -r {out}/runs"),
         "reproduce-seeds.md",
         10,
     ),
     "reproduce-seeds": Artefact(
         "the trend table over 8 seeds of the quick 400-grain deposit",
-        ("sandframe reproduce --quick --seeds 8 --out {out}",),
+        ("sandframe reproduce --quick --seeds 8 --out {out}", "rm -r {out}/runs"),
         "reproduce-seeds.md",
         4,
     ),
     "reproduce-seeds-paper-8000": Artefact(
         "the trend table at 8000 grains of the same sand, 8 seeds",
-        ("sandframe reproduce --seeds 8 --grains 8000 --out {out}",),
+        ("sandframe reproduce --seeds 8 --grains 8000 --out {out}", "rm -r {out}/runs"),
         "reproduce-seeds.md",
         35,
     ),
     "reproduce-seeds-paper-16000-8": Artefact(
         "the trend table at 16 000 grains of the same sand, 8 seeds",
-        ("sandframe reproduce --seeds 8 --grains 16000 --out {out}",),
+        ("sandframe reproduce --seeds 8 --grains 16000 --out {out}", "rm -r {out}/runs"),
         "reproduce-seeds.md",
         150,
     ),
@@ -142,7 +142,11 @@ ARTEFACTS = {
     ),
     "accuracy-example2_frame_surface": Artefact(
         "error against cost for each accuracy knob on the paper's run (0.3 s)",
-        ("sandframe accuracy example2_frame_surface --duration 0.3 --out {out}",),
+        (
+            "sandframe accuracy example2_frame_surface --duration 0.3 --out {out}",
+            "mv {out}/accuracy-example2_frame_surface/* {out}/ "
+            "&& rmdir {out}/accuracy-example2_frame_surface",
+        ),
         "accuracy.md",
         10,
     ),
