@@ -107,3 +107,40 @@ def test_a_runs_summary_refines_its_grid_until_f1_is_resolved_and_says_when_it_c
     y = np.fft.irfft(np.fft.rfft(x) * continuum_transfer(f, [(H, V, 0.002, RHO)]), n)  # band 0.4 Hz
     out = resonance_summary(t, y, x)
     assert "note" in out and out["resonances"][0]["frequency_hz"] == pytest.approx(V / (4 * H), rel=0.02)
+
+
+@pytest.mark.parametrize(
+    "layers",
+    [
+        [(0.4, 180.0, 0.02, 1500.0)],  # one layer: f1 = v / 4H = 112.5 Hz
+        [(0.1, 150.0, 0.03, 1450.0), (0.15, 190.0, 0.02, 1500.0), (0.2, 220.0, 0.01, 1550.0)],
+    ],
+)
+def test_the_continuum_column_is_pystratas_linear_column(layers):
+    # An independent code for the same 1D wave problem (a layered viscoelastic column on a
+    # rigid base, input "within" at the base, output at the free surface): pystrata's
+    # linear-elastic propagation, with its complex modulus set to ours, G (1 + 2 i zeta)
+    # ("seed"; its default "kramer" form differs by zeta^2: 1 % at these peaks). The two agree
+    # to round-off (measured: 2e-14 relative).
+    pystrata = pytest.importorskip("pystrata", reason="the crosscheck extra is not installed")
+    from master.analysis.column import continuum_transfer
+
+    old = pystrata.site.COMP_MODULUS_MODEL
+    pystrata.site.COMP_MODULUS_MODEL = "seed"
+    try:
+        f = np.linspace(1.0, 600.0, 600)
+        g = 9.81 / 1000.0  # pystrata takes unit weights in kN/m3
+        profile = pystrata.site.Profile(
+            [pystrata.site.Layer(pystrata.site.SoilType(f"l{i}", rho * g, None, zeta), h, v)
+             for i, (h, v, zeta, rho) in enumerate(layers)]
+            + [pystrata.site.Layer(pystrata.site.SoilType("rigid", 1e3, None, 0.0), 0.0, 1e9)]
+        )  # fmt: skip
+        depth = sum(layer[0] for layer in layers)
+        calc = pystrata.propagation.LinearElasticCalculator()
+        base = profile.location("within", depth=depth)
+        calc(pystrata.motion.Motion(freqs=f), profile, base)
+        theirs = calc.calc_accel_tf(base, profile.location("outcrop", depth=0.0))
+    finally:
+        pystrata.site.COMP_MODULUS_MODEL = old
+    ours = continuum_transfer(f, layers)
+    np.testing.assert_allclose(ours, theirs, rtol=1e-10)
