@@ -16,6 +16,7 @@ import json
 import os
 import platform
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -276,6 +277,11 @@ def regenerate(name: str) -> Path:
         raise
 
 
+def _stop(signum, frame):
+    """SIGTERM (kill, timeout, a scheduler) stops as Ctrl-C does: the scratch folder is removed."""
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("names", nargs="*", help="results to make again (see --list)")
@@ -286,6 +292,7 @@ def main(argv=None) -> int:
         for name, art in ARTEFACTS.items():
             print(f"{name:<34} ~{art.minutes:>4g} min  {art.what}")
         return 0
+    signal.signal(signal.SIGTERM, _stop)
     names = list(ARTEFACTS) if args.all else args.names
     unknown = [n for n in names if n not in ARTEFACTS]
     if unknown or not names:
