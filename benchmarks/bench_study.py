@@ -6,7 +6,7 @@ Members: the paper's deposit (4000 grains, 1.9 m, dense) under the damaged four-
 ``seeds`` packing samples x two bedrock amplitudes, each its own soil run. The deposits are
 settled (and numba's cache warmed) first, outside the timings, as a user's second study would
 find them. Then, alternated ``repeats`` times in this one run (best of each kept): serial with
-threads = 1, serial with threads = 2 (the best single-run setting on an idle machine, README:
+threads = 1, serial with threads = 2 (the best single-run setting on an idle machine, docs/guide/studies.md:
 threads), and a local cluster of two worker processes with one thread each. Reports the
 ratios, grain-steps per second, the per-member overhead (FMU start and deposit load, result
 transfer) as a share of the member's wall time, and each worker's peak memory.

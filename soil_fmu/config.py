@@ -230,7 +230,7 @@ class Numerics:
     ``dt_fraction``: automatic step as a fraction of the shortest contact period
     T_c = 2 pi sqrt(m_eff,min / k_n,max) (default 0.04: about 12 steps per collision, which
     lasts T_c / 2; the largest step whose every metric of the paper's run stayed within noise of
-    0.005's, paired by seed over 8 seeds: README "What accuracy costs"). Never above half the
+    0.005's, paired by seed over 8 seeds: docs/validation/accuracy.md). Never above half the
     deposit's stability limit.
     ``dt_s``: an explicit step instead (0 = automatic); above the stability limit it is
     refused unless ``allow_unstable`` (then instability is detected and stopped).

@@ -45,7 +45,7 @@ SETTLE_LOCAL_DAMPING = 0.3  # Cundall's non-viscous damping coefficient, settlin
 # Settling's own step and skin, fixed (not the run's): a run's dt_fraction ladder must shake the
 # same deposit. A change here changes every deposit: bump PACKING_VERSION with it.
 # Why 0.05: 2.5x fewer steps; on the paper's dense deposit the 8 seeds' packing fraction,
-# coordination and height stay within sampling noise of 0.02's (README, "Settling").
+# coordination and height stay within sampling noise of 0.02's (docs/model.md, "Settling").
 SETTLE_NUMERICS = Numerics(dt_fraction=0.05, skin_ratio=0.3)
 SETTLE_MAX_TIME_S = 30.0
 # A settled deposit is released (velocities zeroed, no local damping, as a run starts it) for

@@ -35,7 +35,7 @@ def main():
     ap.add_argument(
         "--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "micromechanics" / "map.png")
     )
-    ap.add_argument("--table", action="store_true", help="print the README table too")
+    ap.add_argument("--table", action="store_true", help="print the table of the deposit page too")
     ap.add_argument(
         "--recompute-damping", action="store_true",
         help="read f1's damping from each member's series with this code's free_decay_damping, not "
@@ -152,7 +152,7 @@ def member_stats(study: Path, points) -> list:
 
 
 def print_table(study: Path) -> None:
-    """The README table from the members' records (see the module docstring)."""
+    """The deposit page's table from the members' records (see the module docstring)."""
     from master.analysis.stats import mean_ci
 
     records = [json.loads(f.read_text()) for f in sorted((study / "members").glob("*.json"))]

@@ -76,7 +76,7 @@ def _member_runs(results: dict, key: str):
 def machine() -> dict:
     """What ran the table: the CPU and the libraries that compile and sum its numbers. The same
     seed settles to the same deposit on one kind of machine, not across them (numba compiles for
-    the host CPU; README "Same seed, same deposit?"), so a table says where it was made."""
+    the host CPU; docs/validation/paper.md, "Same seed, same deposit?"), so a table says where it was made."""
     import platform
 
     import numba
