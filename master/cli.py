@@ -258,8 +258,6 @@ def cmd_study(args) -> int:
     from master import api
     from master.cosim.interrupt import Interrupt
 
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers = {args.workers} is not allowed: expected at least 1")
     if sum(bool(x) for x in (args.serial, args.scheduler, args.workers)) > 1:
         raise ConfigError("--serial, --scheduler and --workers exclude each other: pick one")
     result = api.study(
@@ -288,18 +286,20 @@ def cmd_study(args) -> int:
 def cmd_deposit(args) -> int:
     """`sandframe deposit SCENE`: the deposit's small-strain properties, identified as on a shaking table."""
     from master import api
+    from master.cosim.scene import resolve
     from master.output.folder import default_folder
     from master.studies.deposit import summary_lines
 
-    plan = api.load_scene(args.scene)
-    out = Path(args.out) if args.out else default_folder(f"deposit-{plan.name}")
+    # the scene as the API takes it (its [run] is not the test's), named for the default folder
+    out = Path(args.out) if args.out else default_folder(f"deposit-{resolve(args.scene).stem}")
     if args.band_low >= args.band_high:
         raise ConfigError(
             f"--band-low = {args.band_low:g} Hz is not allowed: expected below "
             f"--band-high = {args.band_high:g} Hz"
         )
     result = api.deposit(
-        plan, out=out, duration_s=args.duration, rms_m_s2=args.rms, band=(args.band_low, args.band_high),
+        args.scene, out=out, duration_s=args.duration, rms_m_s2=args.rms,
+        band=(args.band_low, args.band_high),
         resolution_hz=args.resolution, seed=args.noise_seed, progress=not args.quiet,
         ring_down_s=args.ring_down,
     )  # fmt: skip

@@ -67,3 +67,15 @@ def test_a_full_disk_while_pinning_the_fmu_names_the_copy_and_leaves_no_half_fmu
     assert caught.value.filename == str(out / "fmus" / "SoilDeposit.fmu")
     assert "(nothing written)" in caught.value.strerror
     assert list((out / "fmus").iterdir()) == []
+
+
+def test_the_deposit_command_checks_its_test_not_the_scenes_own_run(tmp_path, capsys):
+    # The scene's own [run] (2000 s of 20 000 grains: far over run.max_grain_steps) is not
+    # what `sandframe deposit` runs; the command went on to refuse the scene for it. Here the
+    # test itself is then refused for a reason of its own (a band above Nyquist), which shows
+    # the scene's run was not the one checked.
+    scene = tmp_path / "big.toml"
+    scene.write_text("[run]\nduration_s = 2000.0\noutput_interval_steps = 1000\n[soil]\nn_grains = 20000\n")
+    assert main(["deposit", str(scene), "--band-high", "600", "--out", str(tmp_path / "d"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "grain-steps" not in err and "--band-high = 600 Hz is not allowed" in err
