@@ -54,7 +54,7 @@ def main() -> None:
             s.restore_state(state)
             t0 = time.perf_counter()
             K.run_steps(args.steps, 0.0, model.dt_s, s.grains(), s.tables(), s.lists(), s.wall(),
-                        (K.MOTION_HARMONIC_DISPLACEMENT, 0.0, 0.0, 0.0), s.base,
+                        (K.MOTION_HARMONIC_DISPLACEMENT, 0.0, 0.0, 0.0), s.base, s.frame(),
                         (gravity, s.width, s.skin, s.capacity, s.tangential, s.rolling, 0.0, 0.5), s.stats,
                         s.status, s._scratch)  # fmt: skip
             best = min(best, time.perf_counter() - t0)

@@ -321,7 +321,7 @@ def load_forces(force, torque, A):
 @njit(cache=True, inline="always", error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _grain_contacts(
     lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
-    wall_hist, wall_cn, dt, tangential, rolling, finish_from, A0, mass, gravity, kick, damping, ref_pos,
+    wall_hist, wall_cn, dt, tangential, rolling, finish_from, A0, mass, gx, gy, kick, damping, ref_pos,
 ):  # fmt: skip
     """The listed pairs and the base contact of grains lo..hi-1, added into the accumulator rows
     A (n, ACC_COLUMNS); returns (largest overlap / radius, normal force on the base [N],
@@ -448,7 +448,7 @@ def _grain_contacts(
         if i_ >= finish_from:
             row = _finish_row(A[i, 0], A[i, 1], A[i, 2], xi, yi, vxi, vyi, wi, S[i, 6], S[i, 7],
                               ref_pos[i, 0], ref_pos[i, 1], kick, dt, damping, tangential, lo > 0,
-                              mass[i], gravity)  # fmt: skip
+                              mass[i], gx, gy)  # fmt: skip
             disp2 = max(disp2, _store_row(S, A0, i, row))
     return max_ratio, base_force, n_contacts, disp2
 
@@ -456,7 +456,7 @@ def _grain_contacts(
 @njit(cache=True, error_model="numpy", fastmath=False)  # explicit: else inherited from the pass
 def _finish_row(
     fx, fy, tq, x, y, vx, vy, w, inv_m, inertia, ref_x, ref_y, kick, dt, damping, tangential, onto_gravity,
-    mass, gravity,
+    mass, gx, gy,
 ):  # fmt: skip
     """A grain's force (fx, fy, tq) is final (``onto_gravity``: a later chunk's terms, which
     the chunks' sum adds onto chunk 0's row, here gravity alone: 0 + fx, -m g + fy, 0 + tq):
@@ -467,8 +467,8 @@ def _finish_row(
     the same bits from the fastmath pass, from :func:`_finish_rows` and as the separate sweeps
     (_kick_drift) gave them."""
     if onto_gravity:
-        fx = 0.0 + fx
-        fy = -mass * gravity + fy
+        fx = (0.0 - mass * gx) + fx
+        fy = -mass * gy + fy
         tq = 0.0 + tq
     if damping > 0.0:
         if vx != 0.0:
@@ -506,7 +506,7 @@ def _store_row(S, A, i, row):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)  # explicit: not inherited from the pass
-def _finish_rows(lo, hi, acc, c, cstats, mass, gravity, S, kick, dt, damping, tangential, ref_pos):
+def _finish_rows(lo, hi, acc, c, cstats, mass, gx, gy, S, kick, dt, damping, tangential, ref_pos):
     """Rows lo..hi-1 of chunk c, once chunks 0..c are in (the threads: the rows of c >= 1 that
     an earlier chunk adds into; one thread: every row):
     each row the sum of chunks 0..c (((0 + 1) + ...) + c; the chunks after c add nothing to
@@ -522,8 +522,8 @@ def _finish_rows(lo, hi, acc, c, cstats, mass, gravity, S, kick, dt, damping, ta
             sy = A0[i, 1]
             sq = A0[i, 2]
         else:
-            sx = 0.0
-            sy = -mass[i] * gravity
+            sx = 0.0 - mass[i] * gx
+            sy = -mass[i] * gy
             sq = 0.0
         for q in range(1, c + 1):
             if q == c or i_ <= cstats[q, FORCE_REACH]:
@@ -532,7 +532,7 @@ def _finish_rows(lo, hi, acc, c, cstats, mass, gravity, S, kick, dt, damping, ta
                 sq += acc[q, i, 2]
         row = _finish_row(sx, sy, sq, S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 6], S[i, 7],
                           ref_pos[i, 0], ref_pos[i, 1], kick, dt, damping, tangential, False, 0.0,
-                          0.0)  # fmt: skip
+                          0.0, 0.0)  # fmt: skip
         disp2 = max(disp2, _store_row(S, A0, i, row))
     return disp2
 
@@ -565,7 +565,7 @@ def _earlier_reach(c, cstats):
 @njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _chunk_contacts(
     lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
-    wall_hist, wall_cn, dt, tangential, rolling, finish_from, A0, mass, gravity, kick, damping, ref_pos,
+    wall_hist, wall_cn, dt, tangential, rolling, finish_from, A0, mass, gx, gy, kick, damping, ref_pos,
 ):  # fmt: skip
     """:func:`_grain_contacts` compiled for the scene's case (constant flags): a frictionless
     scene does no tangential or rolling work at all, a scene without rolling no rolling work.
@@ -574,14 +574,14 @@ def _chunk_contacts(
     if rolling:
         return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
                                nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, True, finish_from, A0,
-                               mass, gravity, kick, damping, ref_pos)  # fmt: skip
+                               mass, gx, gy, kick, damping, ref_pos)  # fmt: skip
     if tangential:
         return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
                                nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, False, finish_from, A0,
-                               mass, gravity, kick, damping, ref_pos)  # fmt: skip
+                               mass, gx, gy, kick, damping, ref_pos)  # fmt: skip
     return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
                            nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, False, False, finish_from, A0,
-                           mass, gravity, kick, damping, ref_pos)  # fmt: skip
+                           mass, gx, gy, kick, damping, ref_pos)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
@@ -643,7 +643,7 @@ def compute_forces(
     pack_grains(grains, packed)
     cstats = np.empty((n_chunks, N_FORCE_STATS))  # once per call, not per step
     chunk_reach(pairs[0], pairs[1], pos.shape[0], cstats)
-    _serial_forces(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
+    _serial_forces(packed, grains, tables, pairs, wall, 0.0, gravity, width, base_y, base_v, dt, tangential,
                    rolling, stats, acc, cstats, 0.0, 0.0, packed)  # fmt: skip
     stats[FORCE_SPRINGS] = spring_energy(packed, mat, tables, pairs, wall[0], width, base_y, tangential,
                                          rolling)  # fmt: skip
@@ -652,7 +652,7 @@ def compute_forces(
 
 @njit(cache=True, error_model="numpy")
 def _serial_forces(
-    S, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats, acc,
+    S, grains, tables, pairs, wall, gx, gy, width, base_y, base_v, dt, tangential, rolling, stats, acc,
     cstats, kick, damping, ref_pos,
 ):  # fmt: skip
     """The one-thread force pass from packed rows already filled (:func:`compute_forces`), in
@@ -677,15 +677,15 @@ def _serial_forces(
         lo = c * n // n_chunks
         hi = (c + 1) * n // n_chunks
         B = acc[c]
-        _start_rows(B, lo, int(cstats[c, FORCE_REACH]) + 1, mass, gravity, c == 0)
+        _start_rows(B, lo, int(cstats[c, FORCE_REACH]) + 1, mass, gx, gy, c == 0)
         # Each chunk's rows finished after its pass, not in it as the threads finish theirs: the
         # same bits either way, and on one thread finishing in the pass cost time where it gains
         # the threads (their second region shrinks to the rows an earlier chunk reaches into;
         # performance log, "Finished in the pass").
         r, b, k, d = _chunk_contacts(lo, hi, S, B, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
                                      nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential,
-                                     rolling, hi, A0, mass, gravity, kick, damping, ref_pos)  # fmt: skip
-        d = _finish_rows(lo, hi, acc, c, cstats, mass, gravity, S, kick, dt, damping, tangential, ref_pos)
+                                     rolling, hi, A0, mass, gx, gy, kick, damping, ref_pos)  # fmt: skip
+        d = _finish_rows(lo, hi, acc, c, cstats, mass, gx, gy, S, kick, dt, damping, tangential, ref_pos)
         max_ratio = max(max_ratio, r)
         base_force += b
         n_contacts += k
@@ -697,13 +697,13 @@ def _serial_forces(
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _start_rows(B, lo, hi, mass, gravity, first):
-    """Rows lo..hi-1 of a chunk's accumulator at their start: (0, -m g, 0) for the first chunk,
-    zero for a later one."""
+def _start_rows(B, lo, hi, mass, gx, gy, first):
+    """Rows lo..hi-1 of a chunk's accumulator at their start: (-m gx, -m gy, 0) for the first
+    chunk (gravity, and the pseudo-force of an accelerating frame), zero for a later one."""
     for q_ in range(lo, hi):
         q = uint64(q_)
-        B[q, 0] = 0.0
-        B[q, 1] = -mass[q] * gravity if first else 0.0
+        B[q, 0] = 0.0 - mass[q] * gx if first else 0.0
+        B[q, 1] = -mass[q] * gy if first else 0.0
         B[q, 2] = 0.0
 
 
@@ -722,7 +722,7 @@ def compute_forces_parallel(
     acc, packed, cstats = buffers
     pack_grains(grains, packed)
     chunk_reach(pairs[0], pairs[1], pos.shape[0], cstats)
-    _parallel_call(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
+    _parallel_call(packed, grains, tables, pairs, wall, 0.0, gravity, width, base_y, base_v, dt, tangential,
                    rolling, stats, acc, cstats, 0.0, 0.0, packed)  # fmt: skip
     stats[FORCE_SPRINGS] = spring_energy(packed, mat, tables, pairs, wall[0], width, base_y, tangential,
                                          rolling)  # fmt: skip
@@ -731,7 +731,7 @@ def compute_forces_parallel(
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _parallel_call(
-    S, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential, rolling, stats, acc,
+    S, grains, tables, pairs, wall, gx, gy, width, base_y, base_v, dt, tangential, rolling, stats, acc,
     cstats, kick, damping, ref_pos,
 ):  # fmt: skip
     """:func:`_parallel_forces` with the bundles unpacked."""
@@ -739,14 +739,14 @@ def _parallel_call(
     kn_t, ks_t, beta_t, mu_t, mur_t = tables
     nb_start, nb_j, nb_hist, nb_coef = pairs
     wall_hist, wall_cn = wall
-    _parallel_forces(S, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v, nb_start, nb_j,
+    _parallel_forces(S, mass, mat, kn_t, ks_t, mu_t, mur_t, gx, gy, width, base_y, base_v, nb_start, nb_j,
                      nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential, rolling, stats, acc, cstats, kick,
                      damping, ref_pos)  # fmt: skip
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def _parallel_forces(
-    S, mass, mat, kn_t, ks_t, mu_t, mur_t, gravity, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
+    S, mass, mat, kn_t, ks_t, mu_t, mur_t, gx, gy, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
     wall_hist, wall_cn, dt, tangential, rolling, stats, acc, cstats, kick, damping, ref_pos,
 ):  # fmt: skip
     """The threaded force pass from packed rows already filled, one chunk per thread, each row
@@ -761,11 +761,11 @@ def _parallel_forces(
     for c in prange(n_chunks):
         A = acc[c]
         lo = c * n // n_chunks
-        _start_rows(A, lo, int(cstats[c, FORCE_REACH]) + 1, mass, gravity, c == 0)
+        _start_rows(A, lo, int(cstats[c, FORCE_REACH]) + 1, mass, gx, gy, c == 0)
         r, b, k, d = _chunk_contacts(lo, (c + 1) * n // n_chunks, S, A, mat, kn_t, ks_t, mu_t, mur_t, width,
                                      base_y, base_v, nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt,
                                      tangential, rolling, max(lo, _earlier_reach(c, cstats) + 1), A0, mass,
-                                     gravity, kick, damping, ref_pos)  # fmt: skip
+                                     gx, gy, kick, damping, ref_pos)  # fmt: skip
         cstats[c, FORCE_MAX_OVERLAP] = r
         cstats[c, FORCE_BASE_FORCE] = b
         cstats[c, FORCE_CONTACTS] = k
@@ -777,7 +777,7 @@ def _parallel_forces(
         lo = c * n // n_chunks
         earlier = _earlier_reach(c, cstats)
         if c > 0 and earlier >= lo:
-            d = _finish_rows(lo, min((c + 1) * n // n_chunks, earlier + 1), acc, c, cstats, mass, gravity, S,
+            d = _finish_rows(lo, min((c + 1) * n // n_chunks, earlier + 1), acc, c, cstats, mass, gx, gy, S,
                              kick, dt, damping, tangential, ref_pos)  # fmt: skip
             cstats[c, FORCE_DISP2] = max(cstats[c, FORCE_DISP2], d)
     stats[FORCE_MAX_OVERLAP] = 0.0
@@ -803,7 +803,8 @@ STAT_KINETIC = 5  # kinetic energy at the end [J]
 STAT_GRAVITY = 6  # gravitational energy at the end [J]
 STAT_SPRINGS = 7  # contact-spring energy at the end [J]
 STAT_CONTACT_STEPS = 8  # contacts summed over the steps (the call's work: soil_fmu.threads.work_ns)
-N_STATS = 9
+STAT_FRAME_WORK = 9  # work of the moving frame's pseudo-force on the grains [J] (0 without one)
+N_STATS = 10
 # Slots of ``out_status`` (2,).
 STATUS_CODE = 0
 STATUS_STEPS = 1
@@ -820,7 +821,7 @@ def _kick_drift(S, A, kick, dt, tangential, ref_pos):
         i = uint64(i_)
         row = _finish_row(A[i, 0], A[i, 1], A[i, 2], S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 6],
                           S[i, 7], ref_pos[i, 0], ref_pos[i, 1], kick, dt, 0.0, tangential, False, 0.0,
-                          0.0)  # fmt: skip
+                          0.0, 0.0)  # fmt: skip
         disp2 = max(disp2, _store_row(S, A, i, row))
     return disp2
 
@@ -879,6 +880,37 @@ def _advance_base(motion, base, t, dt):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _frame_kick(S, A, mass, dgx, dgy):
+    """Forces A of a force pass made in a frame accelerating at (gx, gy) made those of one at
+    (gx + dgx, gy + dgy): a held acceleration that changed since (the call's opening kick; the
+    fixed grains' rows do not matter, their inverse mass is 0)."""
+    for i in range(S.shape[0]):
+        A[i, 0] -= mass[i] * dgx
+        A[i, 1] -= mass[i] * dgy
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _fix_grains(S, fixed):
+    """The fixed grains (a rough base) as bodies of infinite mass and inertia in the packed
+    rows: a kick leaves them at rest, as they are in the base's frame."""
+    for q in range(fixed.shape[0]):
+        i = fixed[q]
+        S[i, 6] = 0.0
+        S[i, 7] = math.inf
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _momentum(S, mass):
+    """(sum m vx, sum m vy) of the packed rows [kg m/s] (the fixed grains are at rest)."""
+    px = 0.0
+    py = 0.0
+    for i in range(S.shape[0]):
+        px += mass[i] * S[i, 2]
+        py += mass[i] * S[i, 3]
+    return px, py
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def current_list(lists):
     """(start, j, hist, coef) of the live buffer of ``lists`` (see run_steps)."""
     bufs_start, bufs_j, bufs_hist, bufs_coef, current, ref_pos = lists
@@ -888,7 +920,7 @@ def current_list(lists):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _force_pass(
-    grains, tables, lists, wall, gravity, width, base_y, base_v, dt, tangential, rolling, scratch, kick,
+    grains, tables, lists, wall, gx, gy, width, base_y, base_v, dt, tangential, rolling, scratch, kick,
     local_damping,
 ):  # fmt: skip
     """Forces at the new positions (the packed rows are current), serial or threaded (by the
@@ -898,10 +930,10 @@ def _force_pass(
     acc, packed, cstats, fstats, threaded = scratch
     pairs = current_list(lists)
     if acc.shape[0] > 1 and threaded[0] != 0:
-        _parallel_call(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
+        _parallel_call(packed, grains, tables, pairs, wall, gx, gy, width, base_y, base_v, dt, tangential,
                        rolling, fstats, acc, cstats, kick, local_damping, lists[5])  # fmt: skip
     else:  # one chunk, or the same chunks on this thread: the same bits as the threads give
-        _serial_forces(packed, grains, tables, pairs, wall, gravity, width, base_y, base_v, dt, tangential,
+        _serial_forces(packed, grains, tables, pairs, wall, gx, gy, width, base_y, base_v, dt, tangential,
                        rolling, fstats, acc, cstats, kick, local_damping, lists[5])  # fmt: skip
 
 
@@ -928,7 +960,8 @@ def _energies(grains, gravity):
 
 
 @njit(cache=True, error_model="numpy")
-def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params, stats, out_status, scratch):
+def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, frame, params, stats, out_status,
+              scratch):  # fmt: skip
     """Advance ``n_steps`` velocity-Verlet steps of size ``dt`` from time ``t0``.
 
     grains : (pos, vel, omega, force, torque, radius, mass, inertia, mat), updated
@@ -938,6 +971,14 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
         skin/2 since the last build, makes the other one live)
     wall : (wall_hist, wall_cn) contact history and dashpots against the base
     motion : (kind, amp, omega_f, t_ramp) of the base; ``base`` (3,) its (y, v, a), updated
+    frame : (motion_x, motion_y, base_x, base_y, applied, fixed, active): the base's motion
+        simulated in its own frame (the grains' velocities relative to it), as a pseudo-force
+        -m a on every grain: ``motion_x`` / ``motion_y`` as ``motion``, their states
+        ``base_x`` / ``base_y`` (3,) (x, v, a) updated; ``applied`` (2,) the frame's (ax, ay)
+        in the forces now; ``fixed`` (k,) int64 grains fixed to the base (a rough base), at
+        rest in the frame; ``active`` 0 leaves all of it out (the plane base moved in y alone,
+        the paper's: not one operation more). The plane base (``base``) and the frame's y may
+        not both move (the caller's rule).
     params : (gravity, width, skin, capacity, tangential, rolling, local_damping,
         max_overlap_ratio); ``local_damping`` (0..1) is used only while a deposit settles
     stats : (N_STATS,) written at the named STAT_* slots; out_status : (2,) [code, steps done]
@@ -953,6 +994,7 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     Allocates nothing.
     """
     gravity, width, skin, capacity, tangential, rolling, local_damping, max_overlap_ratio = params
+    motion_x, motion_y, base_x, base_fy, applied, fixed, active = frame
     fstats = scratch[3]
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
     # Within the call the grains live in the packed rows and their forces in the accumulator
@@ -963,6 +1005,16 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     live = current_list(lists)
     chunk_reach(live[0], live[1], S.shape[0], scratch[2])  # Python may have changed the list since
     load_forces(force, torque, A)
+    gx = 0.0
+    ay = 0.0
+    frame_work = 0.0
+    if active:
+        _fix_grains(S, fixed)
+        # The frame's acceleration at t0 (a held one may have changed since the forces were made)
+        gx = base_motion(motion_x[0], motion_x[1], motion_x[2], motion_x[3], t0, base_x)[2]
+        ay = base_motion(motion_y[0], motion_y[1], motion_y[2], motion_y[3], t0, base_fy)[2]
+        if gx != applied[0] or ay != applied[1]:
+            _frame_kick(S, A, mass, gx - applied[0], ay - applied[1])
     max_ratio_seen = 0.0
     base_force_sum = 0.0
     base_work = 0.0
@@ -975,6 +1027,9 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
         t = t0 + step * dt
         if step == 0:
             disp2 = _kick_drift(S, A, half, dt, tangential, lists[5])
+            if active:  # the pseudo-force's work over the drift, at the drift's velocities
+                px, py = _momentum(S, mass)
+                frame_work -= (gx * px + ay * py) * dt
         else:  # the force pass of the step before made this step's kick and drift, row by row
             disp2 = fstats[FORCE_DISP2]
         if disp2 > 0.25 * skin * skin:
@@ -992,14 +1047,25 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
                 stats[STAT_BASE_WORK] = base_work
                 stats[STAT_CONTACT_STEPS] = contact_steps
                 stats[STAT_REBUILDS] = rebuilds
+                stats[STAT_FRAME_WORK] = frame_work
+                applied[0] = gx
+                applied[1] = ay
                 return
             rebuilds += 1
             live = current_list(lists)
             chunk_reach(live[0], live[1], S.shape[0], scratch[2])
         base_y, v_half = _advance_base(motion, base, t, dt)
         kick = dt if step + 1 < n_steps else 0.0  # the last step's closing half kick is below
-        _force_pass(grains, tables, lists, wall, gravity, width, base_y, v_half, dt, tangential, rolling,
-                    scratch, kick, local_damping)  # fmt: skip
+        if active:
+            _advance_base(motion_x, base_x, t, dt)
+            _advance_base(motion_y, base_fy, t, dt)
+            gx = base_x[2]
+            ay = base_fy[2]
+        _force_pass(grains, tables, lists, wall, gx, gravity + ay, width, base_y, v_half, dt, tangential,
+                    rolling, scratch, kick, local_damping)  # fmt: skip
+        if active and kick > 0.0:
+            px, py = _momentum(S, mass)
+            frame_work -= (gx * px + ay * py) * dt
         base_force_sum += fstats[FORCE_BASE_FORCE]
         base_work += fstats[FORCE_BASE_FORCE] * v_half * dt  # the base pushes the grains up
         contact_steps += fstats[FORCE_CONTACTS]
@@ -1023,6 +1089,9 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, params
     stats[STAT_REBUILDS] = rebuilds
     stats[STAT_BASE_WORK] = base_work
     stats[STAT_CONTACT_STEPS] = contact_steps
+    stats[STAT_FRAME_WORK] = frame_work
+    applied[0] = gx
+    applied[1] = ay
     stats[STAT_KINETIC] = ke
     stats[STAT_GRAVITY] = pe
     live = current_list(lists)
@@ -1120,8 +1189,8 @@ def fire_steps(n_steps, grains, tables, lists, wall, base_y, params, fire, out_s
             live = current_list(lists)
             chunk_reach(live[0], live[1], n, cstats)
         fire[FIRE_TIME] += dt
-        _force_pass(grains, tables, lists, wall, gravity, width, base_y, 0.0, dt, False, False, scratch, 0.0,
-                    0.0)  # fmt: skip
+        _force_pass(grains, tables, lists, wall, 0.0, gravity, width, base_y, 0.0, dt, False, False, scratch,
+                    0.0, 0.0)  # fmt: skip
         if fstats[FORCE_MAX_OVERLAP] > max_overlap_ratio or not math.isfinite(fstats[FORCE_BASE_FORCE]):
             finite = math.isfinite(fstats[FORCE_BASE_FORCE])
             out_status[STATUS_CODE] = STATUS_OVERLAP if finite else STATUS_NON_FINITE
@@ -1150,3 +1219,20 @@ def group_means(vel, pos, group, inv_count, out_v, out_y):
     for g in range(out_v.size):
         out_v[g] *= inv_count[g]
         out_y[g] *= inv_count[g]
+
+
+@njit(cache=True, error_model="numpy")
+def group_means_x(vel, pos, group, inv_count, out_v, out_x):
+    """As :func:`group_means` for the horizontal: each group's mean x velocity ``out_v`` and
+    mean x position ``out_x`` (unwrapped: x is never folded into the cell)."""
+    for g in range(out_v.size):
+        out_v[g] = 0.0
+        out_x[g] = 0.0
+    for i in range(vel.shape[0]):
+        g = group[i]
+        if g >= 0:
+            out_v[g] += vel[i, 0]
+            out_x[g] += pos[i, 0]
+    for g in range(out_v.size):
+        out_v[g] *= inv_count[g]
+        out_x[g] *= inv_count[g]

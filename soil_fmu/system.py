@@ -112,6 +112,15 @@ class GrainSystem:
         self.tangential = bool(tangential)
         self.rolling = bool(rolling)
         self.base = np.zeros(3)  # y [m], v [m/s], a [m/s2]
+        # The base's motion simulated in its own frame (a pseudo-force; kernels.run_steps' frame):
+        # x (horizontal, always so) and y (a rough base's vertical); their (x, v, a) and the
+        # frame's acceleration (ax, ay) in the forces now.
+        self.base_x = np.zeros(3)
+        self.base_fy = np.zeros(3)
+        self.frame_applied = np.zeros(2)
+        self.fixed = np.zeros(0, np.int64)  # grains fixed to the base (a rough base)
+        self.frame_motion = ((K.MOTION_CONSTANT_ACCELERATION, 0.0, 0.0, 0.0),) * 2
+        self.frame_active = 0
         self.wall_hist = np.zeros((n, 2))
         self.wall_cn = np.zeros(n)
         self.ref_pos = self.pos.copy()
@@ -169,6 +178,24 @@ class GrainSystem:
         """(start, j, hist, coef) of the live neighbour list (coef: kernels.PAIR_* rows)."""
         c = int(self.current[0])
         return (self.nb_start[c], self.nb_j[c], self.nb_hist[c], self.nb_coef[c])
+
+    def frame(self) -> tuple:
+        """(motion_x, motion_y, base_x, base_fy, applied, fixed, active): kernels.run_steps' frame."""
+        mx, my = self.frame_motion
+        return (mx, my, self.base_x, self.base_fy, self.frame_applied, self.fixed, self.frame_active)
+
+    def set_frame(self, motion_x=None, motion_y=None, fixed=None) -> None:
+        """The base's motion in its own frame: ``motion_x`` / ``motion_y`` (kind, amp, omega_f,
+        t_ramp) or None (at rest; a held acceleration goes in base_x / base_fy[2]), and the grains
+        ``fixed`` to the base (their velocities and spins set to rest). With neither motion nor
+        fixed grains the frame is off: the kernel runs as without one, bit for bit."""
+        rest = (K.MOTION_CONSTANT_ACCELERATION, 0.0, 0.0, 0.0)
+        self.frame_motion = (tuple(motion_x or rest), tuple(motion_y or rest))
+        if fixed is not None:
+            self.fixed = np.ascontiguousarray(fixed, dtype=np.int64)
+            self.vel[self.fixed] = 0.0
+            self.omega[self.fixed] = 0.0
+        self.frame_active = int(motion_x is not None or motion_y is not None or self.fixed.size > 0)
 
     def wall(self) -> tuple:
         """(wall_hist, wall_cn): contact history and dashpots against the base."""
@@ -288,6 +315,7 @@ class GrainSystem:
         """
         done = 0
         work = 0.0
+        frame_work = 0.0
         max_ratio = 0.0
         force_sum = 0.0  # base force x steps, over every kernel call of this run
         if self._energy is None:
@@ -303,13 +331,14 @@ class GrainSystem:
                 K.run_steps,
                 min(n_steps - done, chunk), t0 + done * dt, dt, self.grains(), self.tables(), self.lists(),
                 self.wall(),
-                (motion_kind, amp, omega_f, t_ramp), self.base,
+                (motion_kind, amp, omega_f, t_ramp), self.base, self.frame(),
                 (self.gravity, self.width, self.skin, self.capacity, self.tangential, self.rolling,
                  local_damping, max_overlap_ratio),
                 self.stats, self.status, self._scratch,
             )  # fmt: skip
             done += steps
             work += float(self.stats[K.STAT_BASE_WORK])
+            frame_work += float(self.stats[K.STAT_FRAME_WORK])
             max_ratio = max(max_ratio, float(self.stats[K.STAT_MAX_OVERLAP]))
             force_sum += float(self.stats[K.STAT_BASE_FORCE]) * steps
             e = self.stats
@@ -330,9 +359,9 @@ class GrainSystem:
                     f"dt = {dt:.4g} s): {what}. Use a smaller numerics.dt_s or the automatic step."
                 )
         if check_energy:
-            excess = self._energy - e_start - work
+            excess = self._energy - e_start - work - frame_work
             scale = float(np.sum(self.mass)) * max(self.gravity, 1.0) * float(np.mean(self.radius))
-            tol = 1e-3 * scale + 1e-2 * (abs(e_start - self._pe_start) + abs(work))
+            tol = 1e-3 * scale + 1e-2 * (abs(e_start - self._pe_start) + abs(work) + abs(frame_work))
             if excess > tol or not math.isfinite(excess):
                 raise SoilInstabilityError(
                     f"DEM integration unstable between t = {t0:.6g} s and {t0 + n_steps * dt:.6g} s "
@@ -340,6 +369,7 @@ class GrainSystem:
                     f"(allowed {tol:.3g} J). Use a smaller numerics.dt_s or the automatic step."
                 )
         self.stats[K.STAT_BASE_WORK] = work
+        self.stats[K.STAT_FRAME_WORK] = frame_work
         # After a buffer overflow the kernel was called more than once: the step's statistics
         # cover all of its calls.
         self.stats[K.STAT_MAX_OVERLAP] = max_ratio
@@ -380,7 +410,8 @@ class GrainSystem:
         self._energy = None
 
     # -- state (rollback of a refused step; FMU get/set state) -----------------------------------
-    _STATE_ARRAYS = ("pos", "vel", "omega", "force", "torque", "base", "wall_hist", "ref_pos")
+    _STATE_ARRAYS = ("pos", "vel", "omega", "force", "torque", "base", "wall_hist", "ref_pos", "base_x",
+                     "base_fy", "frame_applied")  # fmt: skip
 
     def new_state(self) -> dict:
         """Buffers for :meth:`save_state`, allocated once."""
@@ -406,7 +437,10 @@ class GrainSystem:
     def restore_state(self, state: dict) -> None:
         """Back to a state saved by :meth:`save_state` (the list goes into buffer 0)."""
         for k in self._STATE_ARRAYS:
-            np.copyto(getattr(self, k), state[k])
+            if k in state:
+                np.copyto(getattr(self, k), state[k])
+            else:  # a state saved before the base moved in its own frame: the frame at rest
+                getattr(self, k)[...] = 0.0
         m = int(state["nb_start"][-1])
         if m > self.capacity:
             self._allocate(int(m * 1.5) + 16)
