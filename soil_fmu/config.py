@@ -139,7 +139,7 @@ def stiffness_at_radius(layers: tuple[Layer, ...], reference_radius_m: float) ->
 
 @dataclass(frozen=True, kw_only=True)
 class Excitation:
-    """Prescribed vertical bedrock motion.
+    """Prescribed bedrock motion along one axis (the vertical one, or ``SoilConfig.excitation_x``).
 
     kind: 'displacement' (y = A sin 2 pi f t, A in m), 'velocity' (v = A sin, A in m/s),
     'acceleration' (a = A sin, A in m/s2), 'record' (``record_time_s``,
@@ -297,6 +297,11 @@ class SoilConfig:
 
     deposit: Deposit = field(default_factory=Deposit)
     excitation: Excitation = field(default_factory=Excitation)
+    # The horizontal component (along the periodic x; kind 'none': the paper's vertical shaking)
+    excitation_x: Excitation = field(default_factory=lambda: Excitation(kind="none"))
+    # 'plane' (a flat frictional base), 'rough' (the grains on it fixed to it) or 'auto' (rough
+    # with a horizontal component, else plane): BASE_CONTACTS
+    base_contact: str = "auto"
     numerics: Numerics = field(default_factory=Numerics)
     outputs: Outputs = field(default_factory=Outputs)
     # Density as input (soil_fmu.density): the settling friction is chosen to reach one of
@@ -315,6 +320,8 @@ class SoilConfig:
 
     def __post_init__(self):
         check_density_target(self.packing_fraction_target, self.relative_density)
+        require("base_contact", self.base_contact, " | ".join(map(repr, BASE_CONTACTS)),
+                self.base_contact in BASE_CONTACTS)  # fmt: skip
         n = self.deposit.n_grains
         if n > self.numerics.max_grains:
             raise ConfigError(
@@ -369,30 +376,8 @@ class SoilConfig:
                     "them"
                 )
             deposit = replace(deposit, settle_friction=p["settle_friction"])
-        kind = p["excitation_kind"]
-        rec_t, rec_a = (), ()
-        if kind == "record":
-            rec_t, rec_a = read_record(
-                p["record_file"],
-                scale=p["record_scale"],
-                start_s=p["record_start_s"],
-                end_s=p["record_end_s"],
-                taper_s=p["record_taper_s"],
-                baseline=p["record_baseline"],
-            )
-        elif kind in BROADBAND_KINDS:  # generated, then a record like any other (broadband.py)
-            band = (p["band_low_hz"], p["band_high_hz"], p["signal_duration_s"])
-            check_broadband(kind, p["amplitude"], *band)
-            rec_t, rec_a = broadband_record(kind, p["amplitude"], *band, p["noise_seed"])
-        excitation = Excitation(
-            kind=kind,
-            amplitude=p["amplitude"],
-            frequency_hz=p["frequency_hz"],
-            ramp_cycles=p["ramp_cycles"],
-            record_time_s=tuple(float(x) for x in rec_t),
-            record_acceleration_m_s2=tuple(float(x) for x in rec_a),
-            record_pad=p["record_pad"] or kind in BROADBAND_KINDS,  # they end at rest: zero after
-        )
+        excitation = excitation_of(p)
+        excitation_x = excitation_of({k: p[X_PREFIX + k] for k in MOTION_PARAMETERS}, X_PREFIX)
         numerics = Numerics(
             dt_fraction=p["dt_fraction"],
             dt_s=p["dt_s"],
@@ -413,6 +398,8 @@ class SoilConfig:
         return cls(
             deposit=deposit,
             excitation=excitation,
+            excitation_x=excitation_x,
+            base_contact=p["base_contact"],
             numerics=numerics,
             outputs=outputs,
             packing_fraction_target=p["packing_fraction"],
@@ -437,6 +424,18 @@ class SoilConfig:
         return self.numerics.dt_fraction * 2.0 * math.pi * math.sqrt(0.5 * min(masses) / k_max)
 
     @property
+    def horizontal(self) -> bool:
+        """Whether the base moves horizontally (a horizontal excitation kind other than 'none')."""
+        return self.excitation_x.kind != "none"
+
+    @property
+    def rough_base(self) -> bool:
+        """Whether the grains on the base are fixed to it: 'rough', or 'auto' with a horizontal
+        component (a flat plane lets the lowest grains roll and slip under shear: docs, the
+        deposit in shear)."""
+        return self.base_contact == "rough" or (self.base_contact == "auto" and self.horizontal)
+
+    @property
     def tangential(self) -> bool:
         """Tangential springs and rotation are simulated only when some friction is nonzero."""
         return any(L.friction > 0.0 or L.rolling_friction > 0.0 for L in self.deposit.layers)
@@ -445,6 +444,44 @@ class SoilConfig:
     def rolling(self) -> bool:
         """Rolling resistance is simulated only when some layer has a rolling friction."""
         return any(L.rolling_friction > 0.0 for L in self.deposit.layers)
+
+
+BASE_CONTACTS = ("auto", "plane", "rough")
+
+
+def excitation_of(p: dict, prefix: str = "") -> Excitation:
+    """The Excitation of one axis from its parameters (the names of MOTION_PARAMETERS, already
+    parsed; ``prefix`` names them in messages: 'x_' for the horizontal axis)."""
+    kind = p["excitation_kind"]
+    rec_t, rec_a = (), ()
+    try:
+        if kind == "record":
+            rec_t, rec_a = read_record(
+                p["record_file"],
+                prefix + "record_file",
+                scale=p["record_scale"],
+                start_s=p["record_start_s"],
+                end_s=p["record_end_s"],
+                taper_s=p["record_taper_s"],
+                baseline=p["record_baseline"],
+            )
+        elif kind in BROADBAND_KINDS:  # generated, then a record like any other (broadband.py)
+            band = (p["band_low_hz"], p["band_high_hz"], p["signal_duration_s"])
+            check_broadband(kind, p["amplitude"], *band, prefix=prefix)
+            rec_t, rec_a = broadband_record(kind, p["amplitude"], *band, p["noise_seed"])
+        return Excitation(
+            kind=kind,
+            amplitude=p["amplitude"],
+            frequency_hz=p["frequency_hz"],
+            ramp_cycles=p["ramp_cycles"],
+            record_time_s=tuple(float(x) for x in rec_t),
+            record_acceleration_m_s2=tuple(float(x) for x in rec_a),
+            record_pad=p["record_pad"] or kind in BROADBAND_KINDS,  # they end at rest: zero after
+        )
+    except ConfigError as err:
+        if not prefix or str(err).startswith(prefix):
+            raise
+        raise ConfigError(f"{prefix}{err}") from None
 
 
 def check_density_target(packing_fraction_target: float, relative_density: float) -> None:
@@ -686,6 +723,41 @@ PARAMETERS = (
     ),
 )
 
+# The parameters of one axis's base motion (excitation_of reads them): the vertical axis's as
+# named, the horizontal's with X_PREFIX, generated from them (one table: the same kinds, ranges
+# and defaults, but the kind 'none').
+MOTION_PARAMETERS = (
+    "excitation_kind", "amplitude", "frequency_hz", "ramp_cycles", "record_file", "record_scale",
+    "band_low_hz", "band_high_hz", "noise_seed", "signal_duration_s", "record_start_s", "record_end_s",
+    "record_taper_s", "record_baseline", "record_pad",
+)  # fmt: skip
+X_PREFIX = "x_"
+
+
+def _horizontal(param: Param) -> Param:
+    text = param.description
+    if param.name == "excitation_kind":
+        return replace(
+            param,
+            name=X_PREFIX + param.name,
+            default="none",
+            description="horizontal (x) base motion: " + text + "; 'none' (default): vertical only",
+        )
+    return replace(param, name=X_PREFIX + param.name, description="horizontal (x) base motion: " + text)
+
+
+PARAMETERS = (
+    *PARAMETERS,
+    *(_horizontal(q) for q in PARAMETERS if q.name in MOTION_PARAMETERS),
+    Param(
+        "base_contact",
+        "string",
+        default_of(SoilConfig, "base_contact"),
+        "'plane' (flat frictional base), 'rough' (the grains resting on it fixed to it) or 'auto' "
+        "(rough with a horizontal motion, else plane)",
+    ),
+)
+
 # At most this many DEM steps in one communication step (the frame caps its Newmark sub-steps
 # at 1e5): about 40 s of the paper's 4000-grain deposit, and a step that long cannot be stopped.
 MAX_DEM_STEPS_PER_STEP = 1_000_000
@@ -699,6 +771,9 @@ PROBE_OUTPUTS = tuple(
     for q, text in (
         ("acceleration", "mean vertical acceleration over the last step of the band at interface {k} [m/s2]"),
         ("displacement", "mean vertical displacement of the band at interface {k} from settling [m]"),
+        ("acceleration_x", "mean horizontal acceleration over the last step of the band at interface {k} "
+         "[m/s2]"),
+        ("displacement_x", "mean horizontal displacement of the band at interface {k} from settling [m]"),
     )
 )  # fmt: skip
 
@@ -715,4 +790,17 @@ OUTPUTS = (
     ("base_force", "mean normal force of the grains on the bedrock over the last step [N]"),
     ("max_overlap_ratio", "largest contact overlap / grain radius during the last step [-] (health)"),
     ("kinetic_energy", "kinetic energy of the grains [J] (0 unless record_energy)"),
+    ("surface_acceleration_x", "mean horizontal acceleration of the surface band over the last step [m/s2]"),
+    ("surface_velocity_x", "mean horizontal velocity of the surface band [m/s]"),
+    ("surface_displacement_x", "mean horizontal displacement of the surface band from its settled place [m]"),
+    ("base_acceleration_x", "the base's (bedrock's) horizontal acceleration, mean over the last step [m/s2]"),
+    ("base_velocity_x", "the base's (bedrock's) horizontal velocity [m/s]"),
+    ("base_displacement_x", "the base's (bedrock's) horizontal displacement [m]"),
+    (
+        "base_slip_x",
+        "base slip: mean horizontal displacement of the lowest free grains (those that rested "
+        "on the base, or on its fixed grains) against the base since settling [m]",
+    ),
 )
+# The outputs a vertical-only run leaves at 0 (a run records them with a horizontal component).
+HORIZONTAL_OUTPUTS = tuple(name for name, _ in OUTPUTS if name.endswith("_x"))

@@ -34,6 +34,9 @@ _LOCALS = (
     ("surface_band_height_m", Real, "settled mean height of the surface band above the base [m]",
      "surface_band_height_m"),
     ("probes_total", Integer, "layer-interface probes measured (0 unless record_probes) [-]", "n_probes"),
+    ("base_contact_used", String, "the base in use: 'plane' (flat, frictional) or 'rough' (the grains "
+     "resting on it fixed to it)", "base_contact"),
+    ("fixed_grains_total", Integer, "grains fixed to a rough base (0 on the plane) [-]", "n_fixed"),
     ("settled_packing_fraction", Real, "bulk packing fraction (2D area fraction) of the settled deposit [-]",
      "deposit_state:packing_fraction"),
     ("settled_void_ratio", Real, "bulk void ratio of the settled deposit [-]", "deposit_state:void_ratio"),
@@ -93,14 +96,15 @@ class SoilDeposit(GuardedSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
     description = (
         "2D DEM sand deposit (round grains, spring-dashpot contacts, Coulomb friction, gravity, "
-        "layers) in a laterally periodic column shaken vertically at its rigid base; outputs the "
-        "free-surface acceleration"
+        "layers) in a laterally periodic column shaken at its rigid base, vertically, horizontally or both; "
+        "outputs the free-surface motion"
     )
     parameters = PARAMETERS
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.bedrock_acceleration_input = 0.0
+        self.bedrock_acceleration_x = 0.0
         for name, kind, _, _ in _LOCALS:
             setattr(self, name, _ZERO[kind])
         self.register_variable(
@@ -108,6 +112,13 @@ class SoilDeposit(GuardedSlave):
                 "bedrock_acceleration_input",
                 causality=Fmi2Causality.input,
                 description="bedrock acceleration for excitation_kind='input' [m/s2]",
+            )
+        )
+        self.register_variable(
+            Real(
+                "bedrock_acceleration_x",
+                causality=Fmi2Causality.input,
+                description="horizontal bedrock acceleration for x_excitation_kind='input' [m/s2]",
             )
         )
         out = dict(
@@ -139,8 +150,9 @@ class SoilDeposit(GuardedSlave):
             setattr(self, name, _CAST[kind](value))
         for k, height in enumerate(m.probe_height_m):
             setattr(self, _PROBE_HEIGHTS[k][0], float(height))
-        self._probe_names = tuple((f"probe{k}_acceleration", f"probe{k}_displacement")
-                                  for k in range(1, m.n_probes + 1))  # fmt: skip
+        quantities = ("acceleration", "displacement", "acceleration_x", "displacement_x")
+        probes = range(1, m.n_probes + 1)
+        self._probe_names = tuple(tuple(f"probe{k}_{q}" for q in quantities) for k in probes)
         self.log(
             f"SoilDeposit: {m.n_grains} grains, {m.mass_model} mass, dt = {m.dt_s:.4g} s, "
             f"surface at {m.deposit_height_m:.4g} m ({'cached' if m.from_cache else 'settled now'})"
@@ -149,13 +161,15 @@ class SoilDeposit(GuardedSlave):
 
     def step(self, t: float, h: float) -> None:
         """Advance the model over one communication step."""
-        self.model.advance(t, h, float(self.bedrock_acceleration_input))
+        self.model.advance(t, h, float(self.bedrock_acceleration_input), float(self.bedrock_acceleration_x))
 
     def publish(self) -> None:
         """Copy the model's outputs into the FMU's variables."""
         m = self.model
         for name, _ in _OUTPUTS:
             setattr(self, name, float(getattr(m, name)))
-        for k, (acc, disp) in enumerate(self._probe_names):  # none unless record_probes
+        for k, (acc, disp, acc_x, disp_x) in enumerate(self._probe_names):  # none unless record_probes
             setattr(self, acc, float(m.probe_acceleration[k]))
             setattr(self, disp, float(m.probe_displacement[k]))
+            setattr(self, acc_x, float(m.probe_acceleration_x[k]))
+            setattr(self, disp_x, float(m.probe_displacement_x[k]))

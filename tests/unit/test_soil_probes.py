@@ -101,8 +101,9 @@ def test_probe_outputs_survive_a_state_round_trip_and_a_refused_step():
 
 def test_without_probes_the_model_keeps_no_probe_group():
     m = shaken(120.0, probes=False)
-    assert m.n_probes == 0 and m.n_groups == 1
+    assert m.n_probes == 0 and m.n_groups == 2  # the surface band and the base slip's grains
     assert m.probe_acceleration.size == 0 and m.probe_displacement.size == 0
+    assert m.probe_acceleration_x.size == 0 and m.probe_displacement_x.size == 0
 
 
 def test_more_interfaces_than_the_fmu_has_probe_outputs_is_refused_by_name():
