@@ -3,11 +3,20 @@
 import numpy as np
 
 # A recorded signal's unit from its name's last word (node4.acceleration, base_force, ...).
-UNITS = {"acceleration": "m/s2", "velocity": "m/s", "displacement": "m", "force": "N", "ratio": "-"}
+UNITS = {
+    "acceleration": "m/s2",
+    "velocity": "m/s",
+    "displacement": "m",
+    "slip": "m",
+    "force": "N",
+    "ratio": "-",
+}
 
 
 def unit_of(signal: str) -> str:
-    """The unit of a recorded signal, from the quantity its name ends with ('-' if none)."""
+    """The unit of a recorded signal, from the quantity its name ends with, before an axis
+    suffix ``_x`` ('-' if none)."""
+    signal = signal[:-2] if signal.endswith("_x") else signal
     for key, unit in UNITS.items():
         if signal.endswith(key):
             return unit

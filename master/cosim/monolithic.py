@@ -76,7 +76,8 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
 
     loop = Loop(plan, tuple(signals), progress)
     complete, message, interrupted = loop.run(soil_step if soil else None, soil_get if soil else None, frames)
-    info = {"grain_steps": soil.grain_steps, "deposit": json.loads(soil.deposit_state_json)} if soil else {}
+    info = {"grain_steps": soil.grain_steps, "deposit": json.loads(soil.deposit_state_json),
+            "base_contact": soil.base_contact, "fixed_grains": soil.n_fixed} if soil else {}  # fmt: skip
     if soil is not None and plan.n_probes:
         info.update(
             probe_heights_m=soil.probe_height_m.tolist(), surface_band_height_m=soil.surface_band_height_m

@@ -72,6 +72,8 @@ def run_cosim(
                     n_grains=soil.get_integer(["grains_total"])[0],
                     mass_model=plan.soil.get("mass_model", "sphere"),
                     deposit=unpack_deposit(soil.get_string(["deposit_state"])[0]),
+                    base_contact=soil.get_string(["base_contact_used"])[0],
+                    fixed_grains=soil.get_integer(["fixed_grains_total"])[0],
                 )
                 if text:
                     sys.stderr.write(f"deposit: {describe_deposit(info['deposit'])}\n")

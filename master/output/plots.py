@@ -73,6 +73,20 @@ def plot_run(result, out_dir: Path, summary: dict | None = None) -> list[Path]:
         if site is not None:
             steady = ((summary or {}).get("steady") or {}).get("depth_profile")
             files += plot_site(site, out_dir, result.plan.name, steady_profile=steady)
+    horizontal = (summary or {}).get("horizontal")
+    if "base_acceleration_x" in sig and "surface_acceleration_x" in sig:
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+        ax.plot(t, sig["surface_acceleration_x"], lw=0.8, label="surface")
+        ax.plot(t, sig["base_acceleration_x"], lw=0.8, label="base (bedrock)")
+        ax.set(xlabel="time [s]", ylabel="horizontal acceleration [m/s2]", title=result.plan.name)
+        ax.legend()
+        fig.tight_layout()
+        files.append(out_dir / "accelerations_x.png")
+        save(fig, files[-1], 120)
+        plt.close(fig)
+        if horizontal and horizontal.get("site_response"):
+            files += plot_site(horizontal["site_response"], out_dir, f"{result.plan.name}: horizontal (SH)",
+                               filename="site_response_x.png")  # fmt: skip
     swept = sorted({s.split("/")[0] for s in sig if "/" in s})
     if swept:
         files += _plot_sweep(result, swept, out_dir, plt)
@@ -199,11 +213,12 @@ def plot_column_identification(result: dict, path: Path) -> Path:
     return path
 
 
-def plot_site(site: dict, out_dir: Path, title: str, steady_profile: dict | None = None) -> list[Path]:
-    """site_response.png from a site response (recorder.site_summary): |H1| with the coherence
-    below it, 5 %-damped PSA of bedrock and surface, their ratio; depth_profile.png where the
-    run measured probes (with the steady window's profile where given). Values read back from
-    summary.json may be null where they were not finite: drawn as gaps."""
+def plot_site(site: dict, out_dir: Path, title: str, steady_profile: dict | None = None,
+              filename: str = "site_response.png") -> list[Path]:  # fmt: skip
+    """``filename`` (site_response.png) from a site response (recorder.site_summary): |H1| with
+    the coherence below it, 5 %-damped PSA of bedrock and surface, their ratio; depth_profile.png
+    where the run measured probes (with the steady window's profile where given). Values read
+    back from summary.json may be null where they were not finite: drawn as gaps."""
     plt = _plt()
 
     def arr(x):
@@ -241,7 +256,7 @@ def plot_site(site: dict, out_dir: Path, title: str, steady_profile: dict | None
     ax.set(xlabel="period [s]", ylabel="PSA surface / bedrock", title="spectral ratio")
     fig.suptitle(title, fontsize=10)
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.12, top=0.86, wspace=0.3)
-    path = Path(out_dir) / "site_response.png"
+    path = Path(out_dir) / filename
     save(fig, path, 110)
     plt.close(fig)
     files = [path]

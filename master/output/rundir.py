@@ -67,7 +67,54 @@ def summary(result) -> dict:
     if site is not None:
         out["site_response"] = site
     out.update(start_and_steady(result, first_resonance(site)))
+    if result.plan.bedrock_x is not None:
+        out["horizontal"] = horizontal_summary(result)
     return finite_or_none(out)
+
+
+def horizontal_summary(result) -> dict:
+    """The horizontal component of a run: how its base motion started, the base the soil used and
+    its slip (the lowest free grains against the base), the surface's amplification, and the
+    site response (transfer function, PSA, Arias, resonances) of surface_acceleration_x over
+    base_acceleration_x."""
+    t, sig, plan = result.time_s, result.signals, result.plan
+    b = plan.bedrock_x
+    out = {"bedrock_start": motion_start(b), "base_contact": result.info.get("base_contact")}
+    if "fixed_grains" in result.info:
+        out["fixed_grains"] = result.info["fixed_grains"]
+    slip, base = sig.get("base_slip_x"), sig.get("base_displacement_x")
+    if slip is not None and slip.size:
+        out["base_slip_m"] = {
+            "peak": peak(slip), "rms": rms(slip), "end": float(slip[-1]),
+            "peak_over_base_peak_displacement": (peak(slip) / peak(base)) if base is not None and peak(base)
+            else None,
+        }  # fmt: skip
+    ps, pb = (
+        peak(sig.get("surface_acceleration_x", np.zeros(0))),
+        peak(sig.get("base_acceleration_x", np.zeros(0))),
+    )
+    if ps is not None and pb:
+        out["amplification_peak_surface_over_bedrock"] = ps / pb
+    rest = broadband_rest_from(plan, b)
+    site = site_summary(t, sig, plan.analysis, rest_from_s=rest, surface="surface_acceleration_x",
+                        bedrock="base_acceleration_x")  # fmt: skip
+    if site is not None:
+        out["site_response"] = site
+    return out
+
+
+def motion_start(b: dict) -> str:
+    """How one axis's base motion starts, in words."""
+    kind, cycles = b["kind"], int(b.get("ramp_cycles", 0))
+    t_ramp = ramp_seconds(kind, cycles, float(b["frequency_hz"]))
+    if kind in BROADBAND_KINDS:
+        taper = taper_s(float(b["signal_duration_s"]), float(b["band_low_hz"]))
+        return f"{kind.replace('_', ' ')} from rest (cosine taper over {taper:.4g} s)"
+    if kind == "none":
+        return "at rest (no motion along this axis)"
+    return ("record" if kind == "record"
+            else f"cosine ramp over {cycles} cycles ({t_ramp:.4g} s)" if cycles
+            else "impulsive (the paper's closed form at t = 0)")  # fmt: skip
 
 
 def first_resonance(site: dict | None) -> tuple | None:
@@ -89,14 +136,7 @@ def start_and_steady(result, first: tuple | None = None) -> dict:
     b = result.plan.bedrock
     kind, cycles = b["kind"], int(b.get("ramp_cycles", 0))
     t_ramp = ramp_seconds(kind, cycles, float(b["frequency_hz"]))
-    if kind in BROADBAND_KINDS:
-        taper = taper_s(float(b["signal_duration_s"]), float(b["band_low_hz"]))
-        start = f"{kind.replace('_', ' ')} from rest (cosine taper over {taper:.4g} s)"
-    else:
-        start = ("record" if kind == "record"
-                 else f"cosine ramp over {cycles} cycles ({t_ramp:.4g} s)" if cycles
-                 else "impulsive (the paper's closed form at t = 0)")  # fmt: skip
-    out = {"bedrock_start": start}
+    out = {"bedrock_start": motion_start(b)}
     t, sig = result.time_s, result.signals
     given = result.plan.analysis.get("steady_from_s")
     if t.size < 2 or not all(np.isfinite(v).all() for v in sig.values()):
@@ -128,11 +168,11 @@ def start_and_steady(result, first: tuple | None = None) -> dict:
     return out
 
 
-def broadband_rest_from(plan) -> float | None:
-    """When a broadband base motion that stops before the run's end stops [s]: its
-    ``signal_duration_s`` (the base at rest after it); None for other kinds, a signal that
-    fills the run, or a run forked from a checkpoint (start_from: another clock)."""
-    b = plan.bedrock or {}
+def broadband_rest_from(plan, b: dict | None = None) -> float | None:
+    """When a broadband base motion (``b``, default [bedrock]) that stops before the run's end
+    stops [s]: its ``signal_duration_s`` (the base at rest after it); None for other kinds, a
+    signal that fills the run, or a run forked from a checkpoint (start_from: another clock)."""
+    b = (plan.bedrock if b is None else b) or {}
     if b.get("kind") not in BROADBAND_KINDS or plan.start_from is not None:
         return None
     end = float(b.get("signal_duration_s", plan.duration_s))
@@ -140,12 +180,14 @@ def broadband_rest_from(plan) -> float | None:
 
 
 def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = None,
-                 rest_from_s: float | None = None) -> dict | None:  # fmt: skip
-    """Transfer function, response spectra and Arias intensity of a run with soil, and its
+                 rest_from_s: float | None = None, surface: str = "surface_acceleration",
+                 bedrock: str = "bedrock_acceleration") -> dict | None:  # fmt: skip
+    """Transfer function, response spectra and Arias intensity of a run with soil (of the
+    ``surface`` signal over the ``bedrock`` one: the vertical component by default), and its
     depth profile where ``geometry`` (the run's info: probe heights) says it measured one;
     None when the run has no surface and bedrock record, or one too short or not finite, or
     the bedrock never moved."""
-    s, b = signals.get("surface_acceleration"), signals.get("bedrock_acceleration")
+    s, b = signals.get(surface), signals.get(bedrock)
     if (
         s is None
         or b is None

@@ -108,3 +108,35 @@ def test_the_fmu_reports_the_settled_deposit_as_the_core_measures_it(soil_fmu_pa
     # and a run carries it into its summary (master.output.rundir.summary takes result.info)
     res = run_cosim(plan_from_dict({"run": {"duration_s": 0.002, "step_s": 1e-3}, "soil": PARAMS}, name="d"))
     assert res.info["deposit"]["packing_fraction"] == pytest.approx(core["packing_fraction"], rel=1e-12)
+
+
+def test_horizontal_input_drives_the_x_outputs_as_in_the_core(soil_fmu_path):
+    """The live input bedrock_acceleration_x through FMI against the core given the same input; a
+    two-component motion (the vertical harmonic and the horizontal input) at once."""
+    params = {**PARAMS, "x_excitation_kind": "input", "n_layers": 4, "record_probes": True}
+    names = ["surface_acceleration_x", "surface_displacement_x", "base_acceleration_x", "base_slip_x",
+             "probe1_acceleration_x", "surface_acceleration", "fixed_grains_total"]  # fmt: skip
+
+    def a_x(t):
+        return 2.0 * np.sin(2 * np.pi * 30.0 * t)
+
+    with Component(soil_fmu_path, "soil", params) as comp:
+        assert comp.get_string(["base_contact_used"])[0] == "rough"
+        vrs = comp.vr(names[:-1])
+        fmu = []
+        for k in range(80):
+            comp.set({"bedrock_acceleration_x": a_x(k * H)})
+            comp.do_step(k * H, H)
+            fmu.append(comp.get_real(vrs))
+        n_fixed = comp.get_integer(["fixed_grains_total"])[0]
+    model = SoilModel(SoilConfig.from_parameters(params))
+    core = []
+    for k in range(80):
+        model.advance(k * H, H, bedrock_acceleration_x=a_x(k * H))
+        core.append([getattr(model, n) for n in names[:4]]
+                    + [model.probe_acceleration_x[0], model.surface_acceleration])  # fmt: skip
+    assert n_fixed == model.n_fixed > 0
+    fmu, core = np.array(fmu), np.array(core)
+    np.testing.assert_allclose(fmu, core, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(fmu[:, 2], [a_x(k * H) for k in range(80)], rtol=1e-12, atol=1e-12)
+    assert np.abs(fmu[:, 0]).max() > 0.5  # the surface moved sideways

@@ -125,11 +125,18 @@ def check_run(plan) -> tuple[str, ...]:
         except ValueError as err:
             raise SceneError(f"run.start_from: {err}") from None
         check_fork(plan)
+    if plan.soil is None and plan.bedrock_x is not None:
+        raise SceneError(
+            "[bedrock_x] moves the soil's base horizontally: the scene needs a [soil] (a structure driven "
+            "by the bedrock directly takes the vertical [bedrock] only)"
+        )
+    if plan.soil is None and plan.bedrock["kind"] == "none":
+        raise SceneError("bedrock.kind = 'none' is not allowed without [soil]: the structure would not move")
     if plan.soil is not None:
         # The work first, from the deposit alone: a base motion is generated (white noise, a
         # sweep) or read (a record) only for a run that can be afforded (an hour of noise took
         # 36 s to generate before its run was refused).
-        bare = {**plan.soil_parameters(), "excitation_kind": "none"}
+        bare = {**plan.soil_parameters(), "excitation_kind": "none", "x_excitation_kind": "none"}
         check_work(plan, validate_with_core("soil", SoilConfig.from_parameters, bare))
         soil_config = validate_with_core("soil", SoilConfig.from_parameters, plan.soil_parameters())
     else:
@@ -138,15 +145,18 @@ def check_run(plan) -> tuple[str, ...]:
     try:
         # The base motion once: the soil config has read the record already; without soil the
         # bedrock twin reads and checks it.
+        records = []
         if soil_config is not None:
-            exc = soil_config.excitation
-            t_rec, pad = (exc.record_time_s, exc.record_pad) if exc.kind in RECORD_KINDS else (None, True)
+            for name, exc in (("bedrock", soil_config.excitation), ("bedrock_x", soil_config.excitation_x)):
+                if exc.kind in RECORD_KINDS:
+                    records.append((name, exc.record_time_s, exc.record_pad))
         else:
             bedrock = Bedrock(plan.bedrock)
-            t_rec, pad = (bedrock.t_rec, bedrock.pad) if bedrock.kind in RECORD_KINDS else (None, True)
-        if t_rec is not None:  # the run's whole span, a fork's included: t_fork .. t_fork + duration
+            if bedrock.kind in RECORD_KINDS:
+                records.append(("bedrock", bedrock.t_rec, bedrock.pad))
+        for name, t_rec, pad in records:  # the run's whole span, a fork's included: t_fork .. + duration
             t_fork = 0.0 if plan.start_from is None else round(plan.start_from[1] / plan.step_s) * plan.step_s
-            check_coverage(t_rec, t_fork + plan.n_steps * plan.step_s, "bedrock.record_file", pad)
+            check_coverage(t_rec, t_fork + plan.n_steps * plan.step_s, f"{name}.record_file", pad)
     except ValueError as err:
         raise SceneError(str(err)) from None
     frame_work = 0.0
@@ -156,21 +166,28 @@ def check_run(plan) -> tuple[str, ...]:
         substeps = validate_with_core(section, lambda c: c.substeps(plan.step_s), config)
         frame_work += float(substeps) * build_chain(config).n_dof * plan.n_steps
     check_structure_work(plan, frame_work)
-    b = plan.bedrock
     nyquist = 0.5 / plan.step_s
-    if b["kind"] in BROADBAND_KINDS:
-        check_band(plan, nyquist)
     warnings = []
-    if b["kind"] in ("displacement", "velocity", "acceleration"):
-        f = float(b["frequency_hz"])
-        if f > nyquist:
-            warnings.append(
-                f"bedrock.frequency_hz = {f:g} Hz is above the Nyquist frequency 1/(2 h) = {nyquist:g} Hz of "
-                f"run.step_s = {plan.step_s} s: the step-mean signals alias or vanish; "
-                f"use step_s < {0.5 / f:.3g} s"
-            )
-    if b["kind"] == "record" and float(b.get("record_start_s", 0.0)) > 0.0:
-        warnings += window_warning(b)  # what the window does to the base state
+    for name, b in (("bedrock", plan.bedrock), ("bedrock_x", plan.bedrock_x)):
+        if b is None:
+            continue
+        if b["kind"] in BROADBAND_KINDS:
+            check_band(plan, nyquist, b, name)
+        if b["kind"] in ("displacement", "velocity", "acceleration"):
+            f = float(b["frequency_hz"])
+            if f > nyquist:
+                warnings.append(
+                    f"{name}.frequency_hz = {f:g} Hz is above the Nyquist frequency 1/(2 h) = {nyquist:g} Hz "
+                    f"of run.step_s = {plan.step_s} s: the step-mean signals alias or vanish; "
+                    f"use step_s < {0.5 / f:.3g} s"
+                )
+        if b["kind"] == "record" and float(b.get("record_start_s", 0.0)) > 0.0:
+            warnings += window_warning(b, name)  # what the window does to the base state
+    if plan.horizontal and plan.structures:
+        warnings.append(
+            "structure: driven by the surface's vertical motion only (the frame's sway is not modelled in "
+            "this version); the surface's horizontal motion is recorded"
+        )
     if soil_config is not None:
         dep = soil_config.deposit
         run_mu = min(layer.friction for layer in dep.layers)
@@ -184,16 +201,17 @@ def check_run(plan) -> tuple[str, ...]:
     return tuple(warnings)
 
 
-def check_band(plan, nyquist: float) -> None:
-    """A broadband base motion the run can carry: its band below the Nyquist frequency of the
-    communication step (the structure and the recording see step means: a band above it reaches
-    them as a fraction of the RMS asked), and at least 4 periods of its lowest frequency inside
-    the run (a shorter run lies in the signal's start taper)."""
-    b = plan.bedrock
+def check_band(plan, nyquist: float, b: dict | None = None, name: str = "bedrock") -> None:
+    """A broadband base motion ``b`` (default: [bedrock]; ``name`` its table) the run can carry:
+    its band below the Nyquist frequency of the communication step (the structure and the
+    recording see step means: a band above it reaches them as a fraction of the RMS asked), and
+    at least 4 periods of its lowest frequency inside the run (a shorter run lies in the
+    signal's start taper)."""
+    b = plan.bedrock if b is None else b
     high, low = float(b["band_high_hz"]), float(b["band_low_hz"])
     if high > nyquist:
         raise SceneError(
-            f"bedrock.band_high_hz = {high:g} Hz is not allowed: expected at most the Nyquist frequency "
+            f"{name}.band_high_hz = {high:g} Hz is not allowed: expected at most the Nyquist frequency "
             f"1/(2 h) = {nyquist:g} Hz of run.step_s = {plan.step_s} s (the structure sees each step's mean: "
             f"a band above it would arrive as a fraction of the RMS asked); use step_s <= {0.5 / high:.3g} s "
             "or a lower band_high_hz"
@@ -201,7 +219,7 @@ def check_band(plan, nyquist: float) -> None:
     span = min(float(b["signal_duration_s"]), plan.n_steps * plan.step_s)
     if span * low < 4.0:
         raise SceneError(
-            f"run.duration_s = {plan.duration_s:g} s is not allowed with bedrock.band_low_hz = {low:g} Hz: "
+            f"run.duration_s = {plan.duration_s:g} s is not allowed with {name}.band_low_hz = {low:g} Hz: "
             f"expected at least 4 periods of the band's lowest frequency in the run ({4.0 / low:g} s; a "
             "shorter run lies in the signal's start taper and sees a fraction of its RMS)"
         )
@@ -219,22 +237,22 @@ def check_structure_work(plan, frame_work: float) -> None:
         )
 
 
-def window_warning(b: dict) -> list[str]:
+def window_warning(b: dict, name: str = "bedrock") -> list[str]:
     """What a record window does to the base state, said where it matters: the base starts from
     rest at the window's start, so where the ground was moving then, the base's displacement
     drifts (-v0 t) far past the ground's own. Measured on the window as the run takes it (a
     taper does not remove that drift; the baseline correction does, mostly)."""
     taper, baseline = float(b.get("record_taper_s", 0.0)), bool(b.get("record_baseline", False))
     drift = window_drift(
-        b["record_file"], "bedrock.record_file", float(b.get("record_scale", 1.0)),
+        b["record_file"], f"{name}.record_file", float(b.get("record_scale", 1.0)),
         float(b["record_start_s"]), float(b.get("record_end_s", 0.0)), taper, baseline,
     )  # fmt: skip
     base, ground = drift["base_peak_displacement_m"], drift["ground_peak_displacement_m"]
     if base <= 3.0 * ground + 1e-3:
         return []
-    fix = "" if baseline else "; set bedrock.record_baseline = true to remove most of the drift"
+    fix = "" if baseline else f"; set {name}.record_baseline = true to remove most of the drift"
     return [
-        f"bedrock: the record window starts the base from rest at record_start_s = "
+        f"{name}: the record window starts the base from rest at record_start_s = "
         f"{b['record_start_s']:g} s, where the ground moved at {drift['ground_velocity_at_start_m_s']:.3g} "
         f"m/s: integrated from rest, the base's displacement reaches {base:.3g} m where the ground's own "
         f"peaks at {ground:.3g} m{fix}"

@@ -42,24 +42,17 @@ def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None
     f: dict = {"name": name, **run}
     if start_from is not None:
         f["start_from"] = parse_start_from(start_from, base_dir)
-    given = check_table("bedrock", data.get("bedrock", {}), SCHEMA["bedrock"])
-    check_keys_of_kind(given)
-    bedrock = {**default_bedrock(), **given}
-    if bedrock["kind"] in BROADBAND_AMPLITUDE_M_S2:
-        bedrock.setdefault("band_low_hz", DEFAULT_BAND_HZ[0])
-        bedrock.setdefault("band_high_hz", DEFAULT_BAND_HZ[1])
-        if "amplitude" not in given:
-            bedrock["amplitude"] = BROADBAND_AMPLITUDE_M_S2[bedrock["kind"]]
-        if "signal_duration_s" not in given:  # the whole run, from its start
-            duration = f.get("duration_s", Plan.__dataclass_fields__["duration_s"].default)
-            offset = f["start_from"][1] if f.get("start_from") else 0.0
-            bedrock["signal_duration_s"] = float(duration) + float(offset)
-    if bedrock.get("kind") == "record" and not bedrock.get("record_file"):
-        raise SceneError("bedrock.record_file is missing: expected a file path for kind = 'record'")
-    rec = bedrock.get("record_file")
-    if rec and base_dir is not None and not Path(rec).is_absolute():
-        bedrock["record_file"] = str((Path(base_dir) / rec).resolve())
-    f["bedrock"] = bedrock
+    # Without [bedrock], the paper's vertical harmonic, unless the scene moves its base
+    # horizontally ([bedrock_x] alone): then the base is still vertically.
+    vertical = default_bedrock() if "bedrock_x" not in data or "bedrock" in data else still_bedrock()
+    f["bedrock"] = motion_table("bedrock", data.get("bedrock", {}), vertical, f, base_dir)
+    if "bedrock_x" in data:
+        given = data["bedrock_x"]
+        if not isinstance(given, dict) or "kind" not in given:
+            raise SceneError(
+                "bedrock_x.kind is missing: expected the horizontal motion's kind (as in [bedrock])"
+            )
+        f["bedrock_x"] = motion_table("bedrock_x", given, default_bedrock(), f, base_dir)
     soil_table, frame_table = core_tables()
     if "soil" in data:
         f["soil"] = check_params("soil", soil_table, data["soil"])
@@ -101,6 +94,37 @@ def plan_from_dict(data: dict, name: str = "scene", base_dir: Path | None = None
         ("[study] is read by `sandframe study`; this runs the base scene once",) if "study" in data else ()
     )
     return dataclasses.replace(plan, warnings=notes + check_run(plan))
+
+
+def still_bedrock() -> dict:
+    """A base that does not move along one axis (kind 'none')."""
+    return {**default_bedrock(), "kind": "none", "amplitude": 0.0}
+
+
+def motion_table(name: str, table, defaults: dict, run: dict, base_dir) -> dict:
+    """One axis's base motion ([bedrock] or [bedrock_x]) checked and completed: its kind's
+    defaults (a broadband kind's band, amplitude and length: the whole run), the record's path
+    taken from the scene's folder."""
+    given = check_table(name, table, SCHEMA[name])
+    check_keys_of_kind(given, name)
+    motion = {**defaults, **given}
+    if motion["kind"] in BROADBAND_AMPLITUDE_M_S2:
+        motion.setdefault("band_low_hz", DEFAULT_BAND_HZ[0])
+        motion.setdefault("band_high_hz", DEFAULT_BAND_HZ[1])
+        if "amplitude" not in given:
+            motion["amplitude"] = BROADBAND_AMPLITUDE_M_S2[motion["kind"]]
+        if "signal_duration_s" not in given:  # the whole run, from its start
+            duration = run.get("duration_s", Plan.__dataclass_fields__["duration_s"].default)
+            offset = run["start_from"][1] if run.get("start_from") else 0.0
+            motion["signal_duration_s"] = float(duration) + float(offset)
+    if motion["kind"] == "none" and "amplitude" not in given:
+        motion["amplitude"] = 0.0
+    if motion.get("kind") == "record" and not motion.get("record_file"):
+        raise SceneError(f"{name}.record_file is missing: expected a file path for kind = 'record'")
+    rec = motion.get("record_file")
+    if rec and base_dir is not None and not Path(rec).is_absolute():
+        motion["record_file"] = str((Path(base_dir) / rec).resolve())
+    return motion
 
 
 def parse_start_from(text: str, base_dir) -> tuple:

@@ -11,20 +11,30 @@ from .checks import check_run
 from .schema import SOIL_FROM_BEDROCK
 
 
-def soil_outputs(record_energy: bool = False) -> tuple[str, ...]:
+def soil_outputs(record_energy: bool = False, horizontal: bool = False) -> tuple[str, ...]:
     """The SoilDeposit FMU's outputs a run records by default (soil_fmu.config.OUTPUTS; the
-    kinetic energy only with record_energy, it is 0 otherwise), probes apart."""
-    from soil_fmu.config import OUTPUTS
+    kinetic energy only with record_energy, it is 0 otherwise; the horizontal ones only where
+    the base moves horizontally), probes apart."""
+    from soil_fmu.config import HORIZONTAL_OUTPUTS, OUTPUTS
 
-    return tuple(name for name, _ in OUTPUTS if record_energy or name != "kinetic_energy")
+    return tuple(
+        name
+        for name, _ in OUTPUTS
+        if (record_energy or name != "kinetic_energy") and (horizontal or name not in HORIZONTAL_OUTPUTS)
+    )
 
 
-def probe_signals(n_probes: int) -> tuple[str, ...]:
-    """The soil FMU's probe outputs of a deposit with ``n_probes`` layer interfaces."""
+def probe_signals(n_probes: int, horizontal: bool = False) -> tuple[str, ...]:
+    """The soil FMU's probe outputs of a deposit with ``n_probes`` layer interfaces (the
+    horizontal ones where the base moves horizontally)."""
     from soil_fmu.config import PROBE_OUTPUTS
 
     wanted = {f"probe{k}_" for k in range(1, n_probes + 1)}
-    return tuple(name for name, _ in PROBE_OUTPUTS if name[: name.index("_") + 1] in wanted)
+    return tuple(
+        name
+        for name, _ in PROBE_OUTPUTS
+        if name[: name.index("_") + 1] in wanted and (horizontal or not name.endswith("_x"))
+    )
 
 
 @functools.cache
@@ -69,6 +79,7 @@ class Plan:
     order: str = "gauss-seidel"
     output_interval_steps: int = 1
     bedrock: dict = field(default_factory=default_bedrock)
+    bedrock_x: dict | None = None  # the horizontal base motion ([bedrock_x]); None: vertical only
     soil: dict | None = None
     structure: dict | None = None
     sweep: dict | None = None
@@ -120,13 +131,22 @@ class Plan:
 
     def soil_parameters(self) -> dict:
         """The SoilDeposit FMU's parameters: [soil] plus the base motion from [bedrock]."""
+        from soil_fmu.config import X_PREFIX
+
         params = dict(self.soil or {})
-        b = self.bedrock
-        params["excitation_kind"] = b.get("kind", "displacement")
-        for key in SOIL_FROM_BEDROCK[1:]:
-            if key in b:
-                params[key] = b[key]
+        for prefix, b in (("", self.bedrock), (X_PREFIX, self.bedrock_x)):
+            if b is None:
+                continue
+            params[prefix + "excitation_kind"] = b.get("kind", "displacement")
+            for key in SOIL_FROM_BEDROCK[1:]:
+                if key in b:
+                    params[prefix + key] = b[key]
         return params
+
+    @property
+    def horizontal(self) -> bool:
+        """Whether the base moves horizontally ([bedrock_x] with a kind other than 'none')."""
+        return self.bedrock_x is not None and self.bedrock_x.get("kind") != "none"
 
     @property
     def n_probes(self) -> int:
@@ -138,7 +158,9 @@ class Plan:
     def available_signals(self) -> tuple[str, ...]:
         """Every signal this plan's FMUs (or the bedrock twin) can record."""
         if self.soil is not None:
-            sig = soil_outputs(bool(self.soil.get("record_energy", False))) + probe_signals(self.n_probes)
+            sig = soil_outputs(bool(self.soil.get("record_energy", False)), self.horizontal) + probe_signals(
+                self.n_probes, self.horizontal
+            )
         else:
             sig = BEDROCK_SIGNALS
         return sig + self.frame_signals()

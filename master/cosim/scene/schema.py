@@ -66,7 +66,7 @@ SCHEMA = {
         "max_grain_steps": _num(1.0),
     },
     "bedrock": {
-        "kind": _choice("displacement", "velocity", "acceleration", "record", "white_noise", "sweep"),
+        "kind": _choice("displacement", "velocity", "acceleration", "record", "white_noise", "sweep", "none"),
         "amplitude": _num(),
         "frequency_hz": POS,
         "ramp_cycles": _num(0, 1000, integer=True),
@@ -82,6 +82,7 @@ SCHEMA = {
         "noise_seed": _num(0, 2**31 - 1, integer=True),  # an FMI Integer: 32 bits
         "signal_duration_s": POS,
     },
+    "bedrock_x": None,  # the keys of [bedrock] (below)
     "soil": None,  # from soil_fmu.config.PARAMETERS (see core_tables)
     "structure": None,  # from frame_fmu.config.PARAMETERS
     "sweep": {"key": _string, "values": None},
@@ -93,6 +94,7 @@ SCHEMA = {
     },
     "study": None,  # read by master.studies.members (`sandframe study`); a plain run runs the base scene
 }
+SCHEMA["bedrock_x"] = SCHEMA["bedrock"]
 
 # What each key of the master's own tables means (with its unit): the parameter reference of
 # the documentation is generated from SCHEMA, this and the FMUs' parameter tables
@@ -109,7 +111,8 @@ KEY_DOCS = {
     },
     "bedrock": {
         "kind": "'displacement', 'velocity', 'acceleration' (A sin 2 pi f t of that quantity), "
-        "'record', 'white_noise' or 'sweep'",
+        "'record', 'white_noise', 'sweep' or 'none' (the base still vertically: with [bedrock_x], a "
+        "horizontal motion alone; the default when a scene gives [bedrock_x] and no [bedrock])",
         "amplitude": "A of the harmonic [m, m/s or m/s2]; white noise: RMS, sweep: peak [m/s2]",
         "frequency_hz": "f of the harmonic [Hz]",
         "ramp_cycles": "raise the amplitude over N cycles, (1 - cos) / 2 (0: the paper's impulsive start)",
@@ -129,6 +132,30 @@ KEY_DOCS = {
         "signal_duration_s": "white noise / sweep: length of the signal, tapered at both ends [s] "
         "(default: the run)",
     },
+    "bedrock_x": {
+        "kind": "the horizontal (x) base motion, along the periodic column's width: the same kinds as "
+        "[bedrock] (a PEER .AT2 is usually a horizontal component); with [bedrock], a two-component "
+        "motion",
+        **{
+            key: "as in [bedrock], for the horizontal component"
+            for key in (
+                "amplitude",
+                "frequency_hz",
+                "ramp_cycles",
+                "record_file",
+                "record_scale",
+                "record_start_s",
+                "record_end_s",
+                "record_pad",
+                "record_taper_s",
+                "record_baseline",
+                "band_low_hz",
+                "band_high_hz",
+                "noise_seed",
+                "signal_duration_s",
+            )
+        },  # fmt: skip
+    },
     "sweep": {
         "key": "a [structure] parameter to vary: every value drives its own structure from one soil run",
         "values": "the list of values of that parameter",
@@ -142,7 +169,8 @@ KEY_DOCS = {
     },
 }
 
-# Scene keys that the scene sets itself (from [bedrock]), not the user in [soil].
+# Scene keys that the scene sets itself (from [bedrock]; with the prefix "x_", from
+# [bedrock_x]), not the user in [soil].
 SOIL_FROM_BEDROCK = (
     "excitation_kind", "amplitude", "frequency_hz", "ramp_cycles", "record_file", "record_scale",
     "record_start_s", "record_end_s", "record_pad", "record_taper_s", "record_baseline", "band_low_hz",
@@ -158,8 +186,10 @@ def core_tables():
     """The FMUs' parameter tables (imported lazily: the cores load numba)."""
     from frame_fmu.config import PARAMETERS as FRAME_PARAMETERS
     from soil_fmu.config import PARAMETERS as SOIL_PARAMETERS
+    from soil_fmu.config import X_PREFIX
 
-    soil = tuple(p for p in SOIL_PARAMETERS if p.name not in SOIL_FROM_BEDROCK)
+    from_scene = SOIL_FROM_BEDROCK + tuple(X_PREFIX + k for k in SOIL_FROM_BEDROCK)
+    soil = tuple(p for p in SOIL_PARAMETERS if p.name not in from_scene)
     return soil, FRAME_PARAMETERS
 
 
@@ -224,16 +254,16 @@ KIND_KEYS = {
     ),
     "white_noise": ("amplitude", "band_low_hz", "band_high_hz", "noise_seed", "signal_duration_s"),
     "sweep": ("amplitude", "band_low_hz", "band_high_hz", "signal_duration_s"),
+    "none": (),
 }
 
 
-def check_keys_of_kind(given: dict) -> None:
-    """Refuse a [bedrock] key its kind does not read (``frequency_hz`` with white noise, a band
-    with a displacement): every key a scene gives is used or refused."""
+def check_keys_of_kind(given: dict, table: str = "bedrock") -> None:
+    """Refuse a [bedrock] (or [bedrock_x]) key its kind does not read (``frequency_hz`` with
+    white noise, a band with a displacement): every key a scene gives is used or refused."""
     kind = given.get("kind", "displacement")
     used = KIND_KEYS[kind]
     for key in given:
         if key != "kind" and key not in used:
-            raise SceneError(
-                f"bedrock.{key} is not allowed with kind = {kind!r}: it reads only {', '.join(used)}"
-            )
+            reads = f"it reads only {', '.join(used)}" if used else "it reads no other key"
+            raise SceneError(f"{table}.{key} is not allowed with kind = {kind!r}: {reads}")
