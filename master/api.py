@@ -368,7 +368,9 @@ def deposit(
 ) -> dict:
     """A scene's deposit on a virtual shaking table: its vertical resonances f1.., f1's damping
     (half-power and ring-down), v_p from f1 and from a pulse's time of flight, the constrained
-    modulus M = rho v_p^2, beside the measured density and coordination.
+    modulus M = rho v_p^2, beside the measured density and coordination; with
+    ``direction='x'`` the same shaken horizontally (SH waves: v_s and G = rho v_s^2), with v_s
+    a third way, from a static test (gravity tilted by a small angle), and the three compared.
 
     Parameters
     ----------
@@ -381,7 +383,7 @@ def deposit(
     **options
         The test's settings, each with its default in ``sandframe deposit --help``:
         ``duration_s``, ``rms_m_s2``, ``band`` (low, high) [Hz], ``resolution_hz``, ``seed``,
-        ``ring_down_s``.
+        ``ring_down_s``, ``direction`` ('y' or 'x').
 
     Returns
     -------
@@ -392,7 +394,7 @@ def deposit(
 
     plan = _deposit_scene(scene, options.get("duration_s", DEFAULTS["duration_s"]),
                           options.get("ring_down_s", DEFAULTS["ring_down_s"]))  # fmt: skip
-    allowed = {"duration_s", "rms_m_s2", "band", "resolution_hz", "seed", "ring_down_s"}
+    allowed = {"duration_s", "rms_m_s2", "band", "resolution_hz", "seed", "ring_down_s", "direction"}
     unknown = sorted(set(options) - allowed)
     if unknown:
         raise ConfigError(f"deposit: {unknown[0]!r} is not an option; allowed: {', '.join(sorted(allowed))}")

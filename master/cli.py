@@ -301,7 +301,7 @@ def cmd_deposit(args) -> int:
         args.scene, out=out, duration_s=args.duration, rms_m_s2=args.rms,
         band=(args.band_low, args.band_high),
         resolution_hz=args.resolution, seed=args.noise_seed, progress=not args.quiet,
-        ring_down_s=args.ring_down,
+        ring_down_s=args.ring_down, direction=args.direction,
     )  # fmt: skip
     print(f"wrote {out / 'deposit.json'} and {out / 'deposit.png'}")
     for line in summary_lines(result):
@@ -438,7 +438,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_study)
 
     p = sub.add_parser(
-        "deposit", help="a scene's deposit identified on a virtual shaking table: f1..f3, damping, v_p, M"
+        "deposit",
+        help="a scene's deposit identified on a virtual shaking table: f1..f3, damping, v_p and M "
+        "(vertical) or v_s and G (--direction x)",
     )
     p.add_argument("scene", help="a scene with [soil] (name or file): its deposit is tested")
     p.add_argument("--duration", type=positive, default=8.0, help="white-noise test length [s] (default 8)")
@@ -454,6 +456,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--ring-down", type=nonnegative, default=1.0,
         help="the base at rest this long after the noise [s]: f1's damping from the ring-down (1; 0: none)",
+    )  # fmt: skip
+    p.add_argument(
+        "--direction", choices=("y", "x"), default="y",
+        help="y: shaken vertically (P waves, the paper's; default); x: horizontally (SH waves: v_s from f1, "
+        "from a pulse and from a static test with gravity tilted, G = rho v_s^2)",
     )  # fmt: skip
     p.add_argument("--out", help="output folder (default runs/deposit-SCENE-TIME)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")

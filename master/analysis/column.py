@@ -219,6 +219,36 @@ def arrival_speed(heights_m, times_s) -> dict:
     return {"v_p_m_s": float(slope), "intercept_m": float(intercept), "interval_v_p_m_s": intervals}
 
 
+def static_shear(heights_m, displacements_m, acceleration_m_s2: float, height_m: float) -> dict:
+    """Shear-wave velocity from a static shear test: a column on a rigid base under a uniform
+    horizontal body force per mass ``acceleration_m_s2`` (gravity tilted by a small angle) with
+    a uniform shear modulus G shears as u(z) = (a / v_s^2) (H z - z^2 / 2) (tau(z) = rho a (H - z),
+    du/dz = tau / G, u(0) = 0), so v_s^2 = a (H z - z^2 / 2) / u(z) at each measuring point (the
+    v_s of the column below it); the whole profile's v_s by least squares on u = c s(z),
+    c = a / v_s^2; ``shape_misfit``, the RMS of u - c s over the RMS of u, says how far the
+    profile is from the uniform column's (0 for a uniform G; a G that grows with depth, as
+    confinement makes it in a sand, bends it)."""
+    z = np.asarray(heights_m, dtype=float)
+    u = np.asarray(displacements_m, dtype=float)
+    a, h = float(acceleration_m_s2), float(height_m)
+    shape = h * z - 0.5 * z**2
+    points = [
+        {"height_m": float(zk), "displacement_m": float(uk),
+         "v_s_m_s": float(math.sqrt(a * sk / uk)) if uk * a > 0 and sk > 0 else None}
+        for zk, uk, sk in zip(z, u, shape, strict=True)
+    ]  # fmt: skip
+    c = float(np.dot(u, shape) / np.dot(shape, shape))
+    fit_ok = c * a > 0
+    misfit = float(np.sqrt(np.mean((u - c * shape) ** 2)) / np.sqrt(np.mean(u**2))) if np.any(u) else None
+    return {
+        "v_s_m_s": float(math.sqrt(a / c)) if fit_ok else None,
+        "acceleration_m_s2": a,
+        "height_m": h,
+        "points": points,
+        "shape_misfit": misfit,
+    }
+
+
 def travel_time(t_s, reference, signal_values, t_max_s: float) -> float:
     """Delay [s] of ``signal_values`` behind ``reference`` (a pulse passing two points): the lag
     of their cross-correlation's peak over [t_0, t_max_s], refined by a parabola.

@@ -153,10 +153,11 @@ def plot_deposit(state: dict, path: Path, title: str) -> Path:
     return path
 
 
-def plot_column_identification(result: dict, path: Path) -> Path:
+def plot_column_identification(result: dict, path: Path, wave: str = "p") -> Path:
     """deposit.png of `sandframe deposit`: the DEM's |H1| (grey where the coherence does not
     pass the threshold) with the fitted uniform and the layered continuum columns and the
-    resonances found; the coherence below; the pulse's arrival times against height."""
+    resonances found; the coherence below; the pulse's arrival times against height. ``wave``
+    's' labels the velocities v_s (a horizontal test: the record still has P-wave keys)."""
     from master.analysis.column import continuum_transfer
 
     plt = _plt()
@@ -178,7 +179,8 @@ def plot_column_identification(result: dict, path: Path) -> Path:
         model = np.abs(
             continuum_transfer(f[1:], [(ident["height_m"], fit["v_p_m_s"], fit["damping_ratio"], 1.0)])
         )
-        ax.semilogy(f[1:], model, "k--", lw=0.9, label=f"uniform continuum: v_p {fit['v_p_m_s']:.0f} m/s, "
+        ax.semilogy(f[1:], model, "k--", lw=0.9,
+                    label=f"uniform continuum: v_{wave} {fit['v_p_m_s']:.0f} m/s, "
                     f"zeta {fit['damping_ratio']:.3f} ({fit['rms_log10_ratio']:.2f} dec. RMS)")  # fmt: skip
     lay = result.get("layered_continuum")
     if lay:
@@ -189,7 +191,8 @@ def plot_column_identification(result: dict, path: Path) -> Path:
         ax.annotate(f"f{k} {r['frequency_hz']:.1f} Hz", (r["frequency_hz"], r["amplitude"]),
                     textcoords="offset points", xytext=(4, 6), fontsize=8)  # fmt: skip
     band = result["white_noise"]["band_hz"]
-    ax.set(ylabel="|surface / base|", title=f"{result['scene']}: white-noise test",
+    waves = result.get("waves", "vertical (P waves)")
+    ax.set(ylabel="|surface / base|", title=f"{result['scene']}: white-noise test, {waves}",
            xlim=(0, min(f[-1], 1.2 * band[1])))  # fmt: skip
     ax.legend(fontsize=7, loc="upper right")
     axc.plot(f, coh, lw=0.8, color="tab:orange")
@@ -202,7 +205,7 @@ def plot_column_identification(result: dict, path: Path) -> Path:
         axp.plot(t, h, "o", label="delay behind the base (cross-correlation)")
         tt = np.linspace(min(t), max(t), 10)
         axp.plot(tt, pulse["intercept_m"] + pulse["v_p_m_s"] * tt / 1e3, "k--", lw=0.8,
-                 label=f"slope v_p = {pulse['v_p_m_s']:.0f} m/s")  # fmt: skip
+                 label=f"slope v_{wave} = {pulse['v_p_m_s']:.0f} m/s")  # fmt: skip
         axp.set(xlabel="travel time [ms]", ylabel="height above the base [m]", title="pulse travel time")
         axp.legend(fontsize=8)
     else:

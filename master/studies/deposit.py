@@ -42,6 +42,7 @@ from master.analysis.column import (
     continuum_transfer,
     free_decay_damping,
     identify_column,
+    static_shear,
     travel_time,
 )
 from master.analysis.site import COHERENCE_MIN, transfer_function
@@ -65,12 +66,34 @@ DEFAULTS = {
 }
 MAX_PROBE_INTERFACES = 9
 
+# What the tests shake and read, by direction: 'y' the paper's vertical (P waves), 'x' the
+# horizontal along the periodic width (SH waves).
+DIRECTIONS = {
+    "y": {"table": "bedrock", "surface": "surface_acceleration", "base": "bedrock_acceleration",
+          "probe": "probe{k}_acceleration", "wave": "p", "words": "vertical (P waves)"},
+    "x": {"table": "bedrock_x", "surface": "surface_acceleration_x", "base": "base_acceleration_x",
+          "probe": "probe{k}_acceleration_x", "wave": "s", "words": "horizontal (SH waves)"},
+}  # fmt: skip
+# The static test's largest shear strain (at the base), of the column the resonance measured
+STATIC_STRAIN = 5e-6
+
+
+def direction_of(direction: str) -> dict:
+    """The DIRECTIONS entry, or the value refused by name."""
+    if direction not in DIRECTIONS:
+        raise ConfigError(
+            f"direction = {direction!r} is not allowed: expected 'y' (vertical, P waves, the paper's) or "
+            "'x' (horizontal, SH waves)"
+        )
+    return DIRECTIONS[direction]
+
 
 def noise_plan(
-    plan: Plan, duration_s: float, rms: float, band: tuple, seed: int, ring_down_s: float = 0.0
-) -> Plan:
+    plan: Plan, duration_s: float, rms: float, band: tuple, seed: int, ring_down_s: float = 0.0,
+    direction: str = "y",
+) -> Plan:  # fmt: skip
     """The white-noise test of ``plan``'s deposit: soil only, probes on where layers allow;
-    ``duration_s`` of noise, then the base at rest for ``ring_down_s``."""
+    ``duration_s`` of noise along ``direction``, then the base at rest for ``ring_down_s``."""
     soil = dict(plan.soil)
     if 2 <= int(soil.get("n_layers", 4)) <= MAX_PROBE_INTERFACES + 1:
         soil["record_probes"] = True
@@ -81,7 +104,7 @@ def noise_plan(
                 "step_s": plan.step_s,
                 "max_grain_steps": plan.max_grain_steps,
             },
-            "bedrock": {
+            DIRECTIONS[direction]["table"]: {
                 "kind": "white_noise",
                 "signal_duration_s": duration_s,
                 "amplitude": rms,
@@ -99,10 +122,11 @@ PULSE_PEAK_M_S2 = 0.5  # well below g, and 10-100x the settled deposit's own res
 
 
 def pulse_plan(
-    plan: Plan, record: Path, period_s: float, travel_s: float, peak: float, rest: bool = False
-) -> Plan:
-    """The pulse test: one sine period of base acceleration from ``record``, probes on;
-    ``rest``: the same run with the base at rest (the deposit's own residual motion)."""
+    plan: Plan, record: Path, period_s: float, travel_s: float, peak: float, rest: bool = False,
+    direction: str = "y",
+) -> Plan:  # fmt: skip
+    """The pulse test: one sine period of base acceleration along ``direction`` from ``record``,
+    probes on; ``rest``: the same run with the base at rest (the deposit's own residual motion)."""
     step = period_s / 40.0
     n = max(10, int(math.ceil((2.0 * travel_s + period_s) / step)))
     soil = dict(plan.soil)
@@ -116,10 +140,42 @@ def pulse_plan(
     return plan_from_dict(
         {
             "run": {"duration_s": n * step, "step_s": step, "max_grain_steps": plan.max_grain_steps},
-            "bedrock": bedrock,
+            DIRECTIONS[direction]["table"]: bedrock,
             "soil": soil,
         },
         name=f"{plan.name}-{'rest' if rest else 'pulse'}",
+    )
+
+
+def tilt_plan(plan: Plan, folder: Path, tilt_rad: float, f1_hz: float, rest: bool = False) -> Plan:
+    """The static shear test: gravity tilted by ``tilt_rad`` about the column's axis (the base's
+    frame accelerating at -g sin(theta) horizontally and g (1 - cos(theta)) vertically), raised
+    over 10 periods of f1 by a half-cosine (no dynamic overshoot to speak of) and held for 40;
+    ``rest``: the same run untilted (the settled deposit's own creep, subtracted)."""
+    period = 1.0 / f1_hz
+    ramp, hold = 10.0 * period, 40.0 * period
+    step = min(plan.step_s, period / 20.0)
+    n = int(math.ceil((ramp + hold) / step))
+    t = np.linspace(0.0, ramp + hold, 401)
+    shape = np.where(t < ramp, 0.5 * (1.0 - np.cos(np.pi * np.minimum(t / ramp, 1.0))), 1.0)
+    scale = 0.0 if rest else 1.0
+    g = float((plan.soil or {}).get("gravity_m_s2", 9.81))
+    tables = {}
+    for table, a in (("bedrock_x", -g * math.sin(tilt_rad)), ("bedrock", g * (1.0 - math.cos(tilt_rad)))):
+        path = folder / f"tilt-{table}{'-rest' if rest else ''}.csv"
+        body = "\n".join(f"{x:.9g},{scale * a * y:.9g}" for x, y in zip(t, shape, strict=True))
+        atomic_write(path, lambda p, body=body: p.write_text("time [s],acceleration [m/s2]\n" + body + "\n"))
+        tables[table] = {"kind": "record", "record_file": str(path), "record_pad": True}
+    soil = dict(plan.soil)
+    if 2 <= int(soil.get("n_layers", 4)) <= MAX_PROBE_INTERFACES + 1:
+        soil["record_probes"] = True
+    return plan_from_dict(
+        {
+            "run": {"duration_s": n * step, "step_s": step, "max_grain_steps": plan.max_grain_steps},
+            **tables,
+            "soil": soil,
+        },
+        name=f"{plan.name}-{'untilted' if rest else 'tilted'}",
     )
 
 
@@ -169,8 +225,11 @@ BAND = (DEFAULTS["band_low_hz"], DEFAULTS["band_high_hz"])
 def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["duration_s"],
                      rms_m_s2: float = DEFAULTS["rms_m_s2"], band=BAND,
                      resolution_hz: float = DEFAULTS["resolution_hz"], seed: int = 1, progress: bool = False,
-                     ring_down_s: float = DEFAULTS["ring_down_s"]) -> dict:  # fmt: skip
-    """Both tests on ``plan``'s deposit; writes deposit.json and deposit.png into ``out_dir``."""
+                     ring_down_s: float = DEFAULTS["ring_down_s"], direction: str = "y") -> dict:  # fmt: skip
+    """The tests on ``plan``'s deposit along ``direction`` ('y': vertical, P waves; 'x':
+    horizontal, SH waves, with the static shear test besides); writes deposit.json and
+    deposit.png into ``out_dir``."""
+    axis = direction_of(direction)
     if plan.soil is None:
         raise ConfigError(f"deposit: scene {plan.name!r} has no [soil]: nothing to identify")
     if not duration_s * band[0] >= 4.0:  # the noise's own check would name a key the user never wrote
@@ -186,14 +245,15 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     fmus = _pin_soil_fmu(out_dir)
-    noise = _run(noise_plan(plan, duration_s, rms_m_s2, band, seed, ring_down_s), out_dir, progress, fmus)
+    noise_test = noise_plan(plan, duration_s, rms_m_s2, band, seed, ring_down_s, direction)
+    noise = _run(noise_test, out_dir, progress, fmus)
     info, sig = noise.info, noise.signals
     deposit = info["deposit"]
     height = float(info["settled_height_m"])
     rho = deposit.get("bulk_density_kg_m3")
     t = noise.time_s
     forced = t <= duration_s  # H1 over the noise; the ring-down after it
-    surface, base = np.asarray(sig["surface_acceleration"]), np.asarray(sig["bedrock_acceleration"])
+    surface, base = np.asarray(sig[axis["surface"]]), np.asarray(sig[axis["base"]])
     nperseg = _resolution_nperseg(int(forced.sum()), plan.step_s, resolution_hz)
     tf = transfer_function(t[forced], surface[forced], base[forced], nperseg=nperseg)
     from scipy import signal
@@ -208,10 +268,12 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
             ident["note"] = ident["note"].replace(
                 DAMPING_FROM_FIT, "damping is read from the ring-down after the noise (free_decay)"
             )
-    surface_peak = float(np.max(np.abs(sig["surface_acceleration"])))
+    surface_peak = float(np.max(np.abs(sig[axis["surface"]])))
     small_strain = surface_peak < SMALL_STRAIN_SURFACE_G * G
     result = {
         "scene": plan.name,
+        "direction": direction,
+        "waves": axis["words"],
         "deposit": deposit,
         "white_noise": {
             "duration_s": duration_s,
@@ -221,7 +283,7 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
             "seed": seed,
             "nperseg": nperseg,
             "resolution_hz": float(tf["frequency_hz"][1]),
-            "peak_bedrock_m_s2": float(np.max(np.abs(sig["bedrock_acceleration"]))),
+            "peak_bedrock_m_s2": float(np.max(np.abs(sig[axis["base"]]))),
             "peak_surface_m_s2": surface_peak,
             "small_strain": small_strain,
         },  # fmt: skip
@@ -253,22 +315,22 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
         travel = height / v_4h
         period = travel / 4.0
         record = out_dir / "pulse.csv"
-        pulse = _run(pulse_plan(plan, record, period, travel, PULSE_PEAK_M_S2), out_dir, progress, fmus)
+        pulse = _run(pulse_plan(plan, record, period, travel, PULSE_PEAK_M_S2, direction=direction), out_dir,
+                     progress, fmus)  # fmt: skip
         # The settled deposit is never quite still (residual motion of order 1e-3 m/s2 here): the
         # same run with the base at rest, subtracted, leaves the pulse's own response.
         still = out_dir / "rest.csv"
         rest = _run(
-            pulse_plan(plan, still, period, travel, PULSE_PEAK_M_S2, rest=True), out_dir, progress, fmus
-        )
-        pts = [("bedrock", 0.0, "bedrock_acceleration")]
+            pulse_plan(plan, still, period, travel, PULSE_PEAK_M_S2, rest=True, direction=direction), out_dir,
+            progress, fmus,
+        )  # fmt: skip
+        pts = [("bedrock", 0.0, axis["base"])]
         heights = pulse.info.get("probe_heights_m") or []
-        pts += [(f"probe{k + 1}", float(h), f"probe{k + 1}_acceleration") for k, h in enumerate(heights)]
-        pts.append(
-            ("surface band", float(pulse.info.get("surface_band_height_m", height)), "surface_acceleration")
-        )
+        pts += [(f"probe{k + 1}", float(h), axis["probe"].format(k=k + 1)) for k, h in enumerate(heights)]
+        pts.append(("surface band", float(pulse.info.get("surface_band_height_m", height)), axis["surface"]))
         # Each point's delay behind the base, over the incoming pulse only: until the reflection
         # from the free top reaches it (at the surface band the two coincide: one pulse, doubled).
-        base = pulse.signals["bedrock_acceleration"]
+        base = pulse.signals[axis["base"]]
         times = []
         for _, h, s in pts:
             t_max = max((2.0 * height - h) / v_4h, h / v_4h + 1.5 * period)
@@ -278,6 +340,11 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
             {"point": p, "height_m": h, "arrival_s": a} for (p, h, _), a in zip(pts, times, strict=True)
         ]
         speed["pulse_period_s"] = period
+        d_mean = float(deposit.get("mean_diameter_m") or 0.0)
+        # the pulse's wavelength in grains: at a few diameters a granular column is dispersive
+        # (its short waves travel slower than its long ones; the resonance and a static test see
+        # the long-wave limit)
+        speed["wavelength_diameters"] = speed["v_p_m_s"] * period / d_mean if d_mean else None
         speed["constrained_modulus_pa"] = rho * speed["v_p_m_s"] ** 2 if rho else None
         result["pulse"] = speed
         fit = ident["continuum_fit"]
@@ -299,17 +366,135 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
                 ],
                 "rms_log10_ratio": float(np.sqrt(np.mean((np.log10(model[use]) - np.log10(amp[use])) ** 2))),
             }
+    if direction == "x" and v_4h:
+        result["static"] = _static_test(plan, out_dir, progress, fmus, v_4h, height, ident["f1_hz"], rho)
+        pulse = result.get("pulse") or {}
+        result["shear_wave_velocity"] = three_ways(
+            v_4h,
+            pulse.get("v_p_m_s"),
+            result["static"].get("v_s_m_s"),
+            rho,
+            pulse.get("wavelength_diameters"),
+        )
+        # beside the P-wave results: the same deposit shaken vertically (the noise test alone)
+        vertical = _run(noise_plan(plan, duration_s, rms_m_s2, band, seed, 0.0, "y"), out_dir, progress, fmus)
+        sv = vertical.signals
+        tf_p = transfer_function(vertical.time_s, sv["surface_acceleration"], sv["bedrock_acceleration"],
+                                 nperseg=nperseg)  # fmt: skip
+        ident_p = identify_column(tf_p["frequency_hz"], tf_p["amplitude"], tf_p["coherence"], height, rho,
+                                  f_max=band[1], excited=excited)  # fmt: skip
+        result["p_waves"] = p_beside_s(ident_p, v_4h)
     result = finite_or_none(result)
+    plot_column_identification(result, out_dir / "deposit.png", wave=axis["wave"])
+    if direction == "x":
+        result = as_shear(result)
     text = json.dumps(result, indent=2, allow_nan=False)
     atomic_write(out_dir / "deposit.json", lambda p: p.write_text(text))
-    plot_column_identification(result, out_dir / "deposit.png")
     return result
 
 
+def _static_test(plan: Plan, out_dir: Path, progress, fmus, v_s: float, height: float, f1_hz: float, rho):
+    """The static shear test (:func:`tilt_plan`): gravity tilted so that the base's strain is
+    about STATIC_STRAIN for the resonance's v_s, the tilted run less the untilted one, averaged
+    over the hold's second half; v_s from u(z) (master.analysis.column.static_shear)."""
+    g = float((plan.soil or {}).get("gravity_m_s2", 9.81))
+    a = STATIC_STRAIN * v_s**2 / height  # gamma(0) = a H / v_s^2
+    tilt = math.asin(min(a / g, 0.5))
+    tilted = _run(tilt_plan(plan, out_dir, tilt, f1_hz), out_dir, progress, fmus)
+    still = _run(tilt_plan(plan, out_dir, tilt, f1_hz, rest=True), out_dir, progress, fmus)
+    t = tilted.time_s
+    hold = t >= t[-1] - 20.0 / f1_hz  # the hold's second half (it lasts 40 periods)
+
+    def shear(res, name):
+        return np.asarray(res.signals[name]) - np.asarray(res.signals["base_displacement_x"])
+
+    names = [f"probe{k + 1}_displacement_x" for k in range(len(tilted.info.get("probe_heights_m") or []))]
+    names.append("surface_displacement_x")
+    z = [float(h) for h in tilted.info.get("probe_heights_m") or []]
+    z.append(float(tilted.info.get("surface_band_height_m", height)))
+    u = [float(np.mean((shear(tilted, n) - shear(still, n))[hold])) for n in names]
+    wobble = [float(np.std((shear(tilted, n) - shear(still, n))[hold])) for n in names]
+    out = static_shear(z, u, g * math.sin(tilt), height)
+    out.update(
+        tilt_deg=math.degrees(tilt),
+        base_strain=g * math.sin(tilt) * height / v_s**2,
+        hold_s=[float(t[hold][0]), float(t[-1])],
+        displacement_std_over_hold_m=wobble,
+        shear_modulus_pa=rho * out["v_s_m_s"] ** 2 if rho and out["v_s_m_s"] else None,
+    )
+    return out
+
+
+def three_ways(v_resonance, v_pulse, v_static, rho, pulse_wavelength_diameters=None) -> dict:
+    """The three shear-wave velocities side by side: their spread (largest over smallest, less
+    1), whether they agree within 10 %, and where they do not, the likely reason; G = rho v_s^2
+    of each."""
+    ways = {"from_4Hf1_m_s": v_resonance, "from_pulse_m_s": v_pulse, "from_static_tilt_m_s": v_static}
+    known = [v for v in ways.values() if v]
+    spread = max(known) / min(known) - 1.0 if len(known) >= 2 else None
+    out = {**ways, "spread": spread, "within_10_percent": spread is not None and spread <= 0.10}
+    long_waves = [v for v in (v_resonance, v_static) if v]
+    if spread is not None and spread > 0.10 and v_pulse and len(long_waves) == 2:
+        agree = max(long_waves) / min(long_waves) - 1.0
+        if agree <= 0.10 and v_pulse < min(long_waves):
+            size = (
+                f"{pulse_wavelength_diameters:.3g} grain diameters long, "
+                if pulse_wavelength_diameters
+                else ""
+            )
+            out["note"] = (
+                f"the resonance and the static test (long waves: 4 H, and none) agree within {agree:.1%}; "
+                f"the pulse, {size}travels slower: a granular column is dispersive at wavelengths of a few "
+                "grains (its short waves are slower than its long ones)"
+            )
+    out["shear_modulus_pa"] = {
+        k.replace("_m_s", ""): (rho * v**2 if rho and v else None) for k, v in ways.items()
+    }
+    return out
+
+
+def p_beside_s(ident_p: dict, v_s: float) -> dict:
+    """The vertical test's f1 and v_p beside the horizontal's v_s: v_s / v_p and the Poisson's
+    ratio an isotropic elastic solid with those two velocities has, (r^2 - 2) / (2 (r^2 - 1)),
+    r = v_p / v_s."""
+    v_p = ident_p.get("v_p_from_4Hf1_m_s")
+    out = {
+        "f1_hz": ident_p.get("f1_hz"),
+        "v_p_from_4Hf1_m_s": v_p,
+        "constrained_modulus_from_4Hf1_pa": ident_p.get("constrained_modulus_from_4Hf1_pa"),
+    }
+    if v_p and v_s:
+        r2 = (v_p / v_s) ** 2
+        out["v_s_over_v_p"] = v_s / v_p
+        out["poisson_ratio_isotropic"] = (r2 - 2.0) / (2.0 * (r2 - 1.0)) if r2 > 1.0 else None
+    return out
+
+
+def as_shear(obj):
+    """A horizontal test's record in shear-wave words: the P-wave machinery's keys and notes
+    (v_p, the constrained modulus M) renamed (v_s, the shear modulus G)."""
+
+    def word(text: str) -> str:
+        return (text.replace("v_p", "v_s").replace("constrained_modulus", "shear_modulus")
+                .replace("M = rho", "G = rho"))  # fmt: skip
+
+    if isinstance(obj, dict):  # the vertical test's record beside it keeps its words
+        return {
+            k if k == "p_waves" else word(k): v if k == "p_waves" else as_shear(v) for k, v in obj.items()
+        }
+    if isinstance(obj, list):
+        return [as_shear(v) for v in obj]
+    if isinstance(obj, str):
+        return word(obj)
+    return obj
+
+
 def summary_lines(result: dict) -> list[str]:
-    """What `sandframe deposit` prints."""
+    """What `sandframe deposit` prints (a horizontal test's in shear-wave words: v_s, G)."""
     ident = result["identification"]
-    lines = []
+    shear = result.get("direction") == "x"
+    v, modulus, letter = ("v_s", "shear_modulus_pa", "G") if shear else ("v_p", "constrained_modulus_pa", "M")
+    lines = [f"{result.get('waves', DIRECTIONS['y']['words'])}:"]
     wn = result["white_noise"]
     lines.append(
         f"white noise {wn['band_hz'][0]:g}-{wn['band_hz'][1]:g} Hz at {wn['rms_m_s2']:g} m/s2 RMS for "
@@ -326,10 +511,13 @@ def summary_lines(result: dict) -> list[str]:
         )
     if ident.get("f1_hz"):
         fit = ident["continuum_fit"]
-        lines.append(f"  v_p = 4 H f1 = {ident['v_p_from_4Hf1_m_s']:.1f} m/s (H = {ident['height_m']:.3f} m)")
-        if fit.get("v_p_m_s"):
+        lines.append(
+            f"  {v} = 4 H f1 = {ident[v + '_from_4Hf1_m_s']:.1f} m/s (H = {ident['height_m']:.3f} m)"
+        )
+        if fit.get(v + "_m_s"):
             lines.append(
-                f"  uniform continuum fit: v_p {fit['v_p_m_s']:.1f} m/s, damping {fit['damping_ratio']:.3f}, "
+                f"  uniform continuum fit: {v} {fit[v + '_m_s']:.1f} m/s, "
+                f"damping {fit['damping_ratio']:.3f}, "
                 f"agreement over the coherent band: {fit['rms_log10_ratio']:.3f} decades RMS"
             )
         decay = ident.get("free_decay")
@@ -347,13 +535,39 @@ def summary_lines(result: dict) -> list[str]:
     if "pulse" in result:
         p = result["pulse"]
         lines.append(
-            f"  pulse travel time: v_p {p['v_p_m_s']:.1f} m/s, intervals "
-            + ", ".join("n/a" if v is None else f"{v:.0f}" for v in p["interval_v_p_m_s"])
+            f"  pulse travel time: {v} {p[v + '_m_s']:.1f} m/s, intervals "
+            + ", ".join("n/a" if x is None else f"{x:.0f}" for x in p[f"interval_{v}_m_s"])
             + " m/s (bottom up)"
         )
-        if p.get("constrained_modulus_pa"):
-            lines.append(f"  M = rho v_p^2 = {p['constrained_modulus_pa'] / 1e6:.1f} MPa "
+        if p.get(modulus):
+            lines.append(f"  {letter} = rho {v}^2 = {p[modulus] / 1e6:.1f} MPa "
                          f"(rho = {ident['density_kg_m3']:.0f} kg/m3)")  # fmt: skip
+    if "static" in result:
+        st = result["static"]
+        if st.get("v_s_m_s"):
+            lines.append(
+                f"  static shear (gravity tilted {st['tilt_deg']:.3g} deg, base strain "
+                f"{st['base_strain']:.2g}): v_s {st['v_s_m_s']:.1f} m/s, profile against the uniform "
+                f"column's: {st['shape_misfit']:.2f} RMS"
+            )
+    if "shear_wave_velocity" in result:
+        w = result["shear_wave_velocity"]
+        vals = ", ".join(f"{k[:-4].replace('_', ' ')} {x:.1f}" for k, x in w.items()
+                         if k.endswith("_m_s") and x)  # fmt: skip
+        verdict = (
+            "within 10 %" if w["within_10_percent"] else "NOT within 10 % (see docs: the deposit in shear)"
+        )
+        spread = "n/a" if w["spread"] is None else f"{w['spread']:.1%}"
+        lines.append(f"  v_s three ways: {vals} m/s; spread {spread}: {verdict}")
+        if w.get("note"):
+            lines.append(f"  note: {w['note']}")
+    pw = result.get("p_waves") or {}
+    if pw.get("v_s_over_v_p"):
+        lines.append(
+            f"  beside the vertical test: v_p = 4 H f1 = {pw['v_p_from_4Hf1_m_s']:.1f} m/s "
+            f"(f1 {pw['f1_hz']:.2f} Hz); v_s / v_p = {pw['v_s_over_v_p']:.3f}, Poisson's ratio "
+            f"(isotropic) {pw['poisson_ratio_isotropic']:.3f}"
+        )
     if "layered_continuum" in result:
         rms_log = result["layered_continuum"]["rms_log10_ratio"]
         lines.append(f"  layered continuum from the pulse: {rms_log:.3f} decades RMS")

@@ -79,3 +79,29 @@ def test_the_deposit_command_checks_its_test_not_the_scenes_own_run(tmp_path, ca
     assert main(["deposit", str(scene), "--band-high", "600", "--out", str(tmp_path / "d"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "grain-steps" not in err and "--band-high = 600 Hz is not allowed" in err
+
+
+@pytest.mark.slow  # six soil runs end to end (about 25 s): .ci/run runs it
+def test_the_deposit_command_identifies_the_shear_column_three_ways(tmp_path, capsys):
+    scene = tmp_path / "small.toml"
+    scene.write_text("[run]\nstep_s = 1e-3\n\n" + soil_table(n_layers=4))
+    out = tmp_path / "dep"
+    rc = main(["deposit", str(scene), "--direction", "x", "--duration", "2", "--resolution", "2", "--out",
+               str(out), "--quiet"])  # fmt: skip
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert text.splitlines()[1] == "horizontal (SH waves):" and "v_s three ways" in text
+    result = json.loads((out / "deposit.json").read_text())
+    assert result["direction"] == "x" and "v_p_from_4Hf1_m_s" not in result["identification"]
+    ways = result["shear_wave_velocity"]
+    # the long-wave velocities (the quarter-wave resonance, the static tilt) agree closely
+    assert ways["from_static_tilt_m_s"] == pytest.approx(ways["from_4Hf1_m_s"], rel=0.10)
+    assert ways["within_10_percent"] == (ways["spread"] <= 0.10)
+    assert ways["within_10_percent"] or "travels slower" in ways.get("note", "")
+    static = result["static"]
+    assert static["base_strain"] == pytest.approx(5e-6, rel=1e-6) and static["shape_misfit"] < 0.2
+    p = result["p_waves"]
+    assert 0.4 < p["v_s_over_v_p"] < 1.0  # shear waves are the slower
+    assert result["identification"]["shear_modulus_from_4Hf1_pa"] == pytest.approx(
+        result["identification"]["density_kg_m3"] * ways["from_4Hf1_m_s"] ** 2, rel=1e-9
+    )
