@@ -445,7 +445,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene", help="a scene with [soil] (name or file): its deposit is tested")
     p.add_argument("--duration", type=positive, default=8.0, help="white-noise test length [s] (default 8)")
     p.add_argument(
-        "--rms", type=positive, default=0.05, help="white-noise RMS base acceleration [m/s2] (0.05)"
+        "--rms",
+        type=positive,
+        default=None,
+        help="white-noise RMS base acceleration [m/s2] (0.05 vertically, 0.01 horizontally: the SH column is "
+        "linear at smaller strains)",
     )
     p.add_argument("--band-low", type=positive, default=2.0, help="lowest frequency of the noise [Hz] (2)")
     p.add_argument(

@@ -239,12 +239,22 @@ def static_shear(heights_m, displacements_m, acceleration_m_s2: float, height_m:
     ]  # fmt: skip
     c = float(np.dot(u, shape) / np.dot(shape, shape))
     fit_ok = c * a > 0
+    # each interval's own v_s from its strain, bottom up (the base at z = 0, u = 0):
+    # du/dz = a (H - z_mid) / v_s^2 over it
+    zz, uu = np.concatenate([[0.0], z]), np.concatenate([[0.0], u])
+    intervals = []
+    for k in range(z.size):
+        dz, du, mid = zz[k + 1] - zz[k], uu[k + 1] - uu[k], 0.5 * (zz[k] + zz[k + 1])
+        ok = dz > 0 and du * a > 0 and h > mid
+        intervals.append({"bottom_m": float(zz[k]), "top_m": float(zz[k + 1]),
+                          "v_s_m_s": float(math.sqrt(a * (h - mid) * dz / du)) if ok else None})  # fmt: skip
     misfit = float(np.sqrt(np.mean((u - c * shape) ** 2)) / np.sqrt(np.mean(u**2))) if np.any(u) else None
     return {
         "v_s_m_s": float(math.sqrt(a / c)) if fit_ok else None,
         "acceleration_m_s2": a,
         "height_m": h,
         "points": points,
+        "intervals": intervals,
         "shape_misfit": misfit,
     }
 

@@ -525,3 +525,37 @@ def plot_reproduce(runs: dict, column_ratios, presets, top: str, col_peaks, out_
     fig.tight_layout()
     save(fig, out_dir / "frame_presets.png", 120)
     plt.close(fig)
+
+
+def plot_pystrata(cross: dict, dem_tf: dict, path: Path, title: str) -> Path:
+    """deposit_pystrata.png: the DEM's |H1| (coherent bins) with pystrata's prediction through the
+    same estimator, its band over the damping's 95 % interval, and each model's resonances."""
+    plt = _plt()
+    f = np.asarray(dem_tf["frequency_hz"], dtype=float)
+    amp = np.array([np.nan if v is None else v for v in dem_tf["amplitude"]], dtype=float)
+    coh = np.array([np.nan if v is None else v for v in dem_tf["coherence"]], dtype=float)
+    h = cross["h1"]
+    fm = np.asarray(h["frequency_hz"])
+    fig, ax = plt.subplots(figsize=(9, 4.2))
+    ax.semilogy(f[1:], amp[1:], color="0.75", lw=0.8, label=f"DEM |H1|, coherence <= {COHERENCE_MIN}")
+    ax.semilogy(
+        f[1:], np.where(coh > COHERENCE_MIN, amp, np.nan)[1:], "C0", lw=1.2, label="DEM |H1| (coherent)"
+    )
+    ax.semilogy(
+        fm[1:], np.asarray(h["pystrata"])[1:], "k--", lw=1.0, label="pystrata, the DEM's profile and damping"
+    )
+    low, high = np.asarray(h["pystrata_high_damping"])[1:], np.asarray(h["pystrata_low_damping"])[1:]
+    ax.fill_between(
+        fm[1:], low, high, color="0.7", alpha=0.5, label="pystrata over the damping's 95 % interval"
+    )
+    for x in cross["frequencies"]:
+        ax.axvline(x["pystrata_hz"], color="0.4", lw=0.6, ls=":")
+    zeta = cross["damping_ratio"]
+    strain = (cross.get("shear_strain") or {}).get("peak")
+    note = f"zeta {zeta:.4f}" + (f", peak shear strain {strain:.2g}" if strain else "")
+    ax.set(xlabel="frequency [Hz]", ylabel="|surface / base| (Welch H1)", title=f"{title} ({note})")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save(fig, path, 120)
+    plt.close(fig)
+    return path

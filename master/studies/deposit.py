@@ -70,12 +70,21 @@ MAX_PROBE_INTERFACES = 9
 # horizontal along the periodic width (SH waves).
 DIRECTIONS = {
     "y": {"table": "bedrock", "surface": "surface_acceleration", "base": "bedrock_acceleration",
-          "probe": "probe{k}_acceleration", "wave": "p", "words": "vertical (P waves)"},
+          "probe": "probe{k}_acceleration", "wave": "p", "words": "vertical (P waves)",
+          "displacements": ("bedrock_displacement", "probe{k}_displacement", "surface_displacement"),
+          "strain": "vertical strain"},
     "x": {"table": "bedrock_x", "surface": "surface_acceleration_x", "base": "base_acceleration_x",
-          "probe": "probe{k}_acceleration_x", "wave": "s", "words": "horizontal (SH waves)"},
+          "probe": "probe{k}_acceleration_x", "wave": "s", "words": "horizontal (SH waves)",
+          "displacements": ("base_displacement_x", "probe{k}_displacement_x", "surface_displacement_x"),
+          "strain": "shear strain"},
 }  # fmt: skip
 # The static test's largest shear strain (at the base), of the column the resonance measured
 STATIC_STRAIN = 5e-6
+# The horizontal noise test's default RMS [m/s2]: the SH column's forced response is linear only
+# at the smallest strains - on the site_response deposit its peak |H1| fell from pystrata's (the
+# ring-down's damping) by +5, -9, -32 and -58 % at 0.01, 0.02, 0.05 and 0.1 m/s2 RMS (peak shear
+# strains 2.9e-6, 5e-6, 1e-5, 1.7e-5), while f1 moved by 1.7 % (docs: the deposit in shear)
+RMS_X_M_S2 = 0.01
 
 
 def direction_of(direction: str) -> dict:
@@ -223,13 +232,15 @@ BAND = (DEFAULTS["band_low_hz"], DEFAULTS["band_high_hz"])
 
 
 def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["duration_s"],
-                     rms_m_s2: float = DEFAULTS["rms_m_s2"], band=BAND,
+                     rms_m_s2: float | None = None, band=BAND,
                      resolution_hz: float = DEFAULTS["resolution_hz"], seed: int = 1, progress: bool = False,
                      ring_down_s: float = DEFAULTS["ring_down_s"], direction: str = "y") -> dict:  # fmt: skip
     """The tests on ``plan``'s deposit along ``direction`` ('y': vertical, P waves; 'x':
     horizontal, SH waves, with the static shear test besides); writes deposit.json and
     deposit.png into ``out_dir``."""
     axis = direction_of(direction)
+    if rms_m_s2 is None:
+        rms_m_s2 = RMS_X_M_S2 if direction == "x" else DEFAULTS["rms_m_s2"]
     if plan.soil is None:
         raise ConfigError(f"deposit: scene {plan.name!r} has no [soil]: nothing to identify")
     if not duration_s * band[0] >= 4.0:  # the noise's own check would name a key the user never wrote
@@ -269,6 +280,7 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
                 DAMPING_FROM_FIT, "damping is read from the ring-down after the noise (free_decay)"
             )
     surface_peak = float(np.max(np.abs(sig[axis["surface"]])))
+    strain = test_strain(noise, axis, height, forced)
     small_strain = surface_peak < SMALL_STRAIN_SURFACE_G * G
     result = {
         "scene": plan.name,
@@ -286,6 +298,7 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
             "peak_bedrock_m_s2": float(np.max(np.abs(sig[axis["base"]]))),
             "peak_surface_m_s2": surface_peak,
             "small_strain": small_strain,
+            "strain": strain,
         },  # fmt: skip
         "identification": ident,
         "transfer_function": {
@@ -384,6 +397,9 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
         ident_p = identify_column(tf_p["frequency_hz"], tf_p["amplitude"], tf_p["coherence"], height, rho,
                                   f_max=band[1], excited=excited)  # fmt: skip
         result["p_waves"] = p_beside_s(ident_p, v_4h)
+        result["pystrata"] = _against_pystrata(
+            result, noise, forced, nperseg, band, out_dir / "deposit_pystrata.png"
+        )
     result = finite_or_none(result)
     plot_column_identification(result, out_dir / "deposit.png", wave=axis["wave"])
     if direction == "x":
@@ -391,6 +407,27 @@ def identify_deposit(plan: Plan, out_dir: Path, duration_s: float = DEFAULTS["du
     text = json.dumps(result, indent=2, allow_nan=False)
     atomic_write(out_dir / "deposit.json", lambda p: p.write_text(text))
     return result
+
+
+def test_strain(res, axis: dict, height: float, window) -> dict | None:
+    """The test's strain between its measuring points (base, probes, surface band): each
+    interval's displacement difference over its thickness, the settled deposit's slow creep
+    (a straight line over the window) taken out; the peak and RMS over the intervals."""
+    base_name, probe_name, surface_name = axis["displacements"]
+    heights = [float(h) for h in res.info.get("probe_heights_m") or []]
+    if not heights:
+        return None
+    z = [0.0, *heights, float(res.info.get("surface_band_height_m", height))]
+    names = [base_name, *(probe_name.format(k=k + 1) for k in range(len(heights))), surface_name]
+    t = res.time_s[window]
+    u = [np.asarray(res.signals[n])[window] for n in names]
+    peaks, rmss = [], []
+    for k in range(len(z) - 1):
+        e = (u[k + 1] - u[k]) / (z[k + 1] - z[k])
+        e = e - np.polyval(np.polyfit(t, e, 1), t)
+        peaks.append(float(np.max(np.abs(e))))
+        rmss.append(float(np.sqrt(np.mean(e**2))))
+    return {"what": axis["strain"], "peak": max(peaks), "rms": max(rmss), "peak_by_interval_bottom_up": peaks}
 
 
 def _static_test(plan: Plan, out_dir: Path, progress, fmus, v_s: float, height: float, f1_hz: float, rho):
@@ -422,6 +459,35 @@ def _static_test(plan: Plan, out_dir: Path, progress, fmus, v_s: float, height: 
         displacement_std_over_hold_m=wobble,
         shear_modulus_pa=rho * out["v_s_m_s"] ** 2 if rho and out["v_s_m_s"] else None,
     )
+    return out
+
+
+def _against_pystrata(result: dict, noise, forced, nperseg: int, band, png: Path) -> dict:
+    """The DEM column in pystrata's linear SH column (master.analysis.crosscheck), drawn into
+    ``png``; said so where pystrata (the crosscheck extra) is not installed or the test gave no
+    damping or velocity profile to give it."""
+    try:
+        import pystrata  # noqa: F401
+    except ImportError:
+        return {"note": "pystrata is not installed: pip install 'sandframe[crosscheck]' for the comparison"}
+    from master.analysis.crosscheck import against_pystrata, layers_from_static
+    from master.output.plots import plot_pystrata
+
+    ident = result["identification"]
+    decay = ident.get("free_decay") or {}
+    zeta, ci = decay.get("damping_ratio"), decay.get("damping_ratio_ci95")
+    intervals = (result.get("static") or {}).get("intervals") or []
+    rho = ident.get("density_kg_m3")
+    if not (zeta and ci and rho and any(iv.get("v_s_m_s") for iv in intervals)):
+        return {"note": "no ring-down damping or static velocity profile to give pystrata (see the notes)"}
+    height = float(ident["height_m"])
+    out = against_pystrata(
+        noise.time_s, noise.signals["base_acceleration_x"], forced, nperseg, result["transfer_function"],
+        ident.get("resonances") or [], lambda z: layers_from_static(intervals, height, rho, z), zeta,
+        tuple(ci), band[1],
+    )  # fmt: skip
+    out["shear_strain"] = result["white_noise"].get("strain")
+    plot_pystrata(out, result["transfer_function"], png, f"{result['scene']}: the DEM column in pystrata")
     return out
 
 
@@ -561,6 +627,25 @@ def summary_lines(result: dict) -> list[str]:
         lines.append(f"  v_s three ways: {vals} m/s; spread {spread}: {verdict}")
         if w.get("note"):
             lines.append(f"  note: {w['note']}")
+    ps = result.get("pystrata") or {}
+    if ps.get("frequencies"):
+        fs = "; ".join(f"f{x['mode']} DEM {x['dem_hz']:.1f} / pystrata {x['pystrata_hz']:.1f} Hz "
+                       f"({x['relative_difference']:+.1%})" for x in ps["frequencies"])  # fmt: skip
+        pk = ps["peak_h1"]
+        strain = (ps.get("shear_strain") or {}).get("peak")
+        lines.append(
+            f"  against pystrata (linear SH column, rigid base; peak shear strain {strain:.2g}): {fs}"
+        )
+        lo, hi = pk["pystrata_range_over_damping_ci"]
+        wide = pk["pystrata_range_with_the_h1_error"] or [math.nan, math.nan]
+        lines.append(
+            f"    peak |H1| DEM {pk['dem']:.3g}, pystrata {pk['pystrata']:.3g} "
+            f"({pk['relative_difference']:+.1%}; "
+            f"{lo:.3g}..{hi:.3g} over the damping's 95 % interval, {wide[0]:.3g}..{wide[1]:.3g} with the DEM "
+            f"H1's own 95 % error): {'inside' if pk['inside'] else 'OUTSIDE'}"
+        )
+    elif ps.get("note"):
+        lines.append(f"  pystrata: {ps['note']}")
     pw = result.get("p_waves") or {}
     if pw.get("v_s_over_v_p"):
         lines.append(

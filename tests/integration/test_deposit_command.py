@@ -102,6 +102,14 @@ def test_the_deposit_command_identifies_the_shear_column_three_ways(tmp_path, ca
     assert static["base_strain"] == pytest.approx(5e-6, rel=1e-6) and static["shape_misfit"] < 0.2
     p = result["p_waves"]
     assert 0.4 < p["v_s_over_v_p"] < 1.0  # shear waves are the slower
+    # pystrata's linear SH column with the DEM's density, static v_s profile and ring-down damping
+    # predicts the DEM's own transfer function at a shear strain under 1e-5
+    pytest.importorskip("pystrata", reason="the crosscheck extra is not installed")
+    ps = result["pystrata"]
+    assert ps["shear_strain"]["peak"] <= 1e-5
+    assert ps["frequencies"] and all(m["within_5_percent"] for m in ps["frequencies"])
+    assert ps["peak_h1"]["inside"]
+    assert (out / "deposit_pystrata.png").stat().st_size > 10_000
     assert result["identification"]["shear_modulus_from_4Hf1_pa"] == pytest.approx(
         result["identification"]["density_kg_m3"] * ways["from_4Hf1_m_s"] ** 2, rel=1e-9
     )

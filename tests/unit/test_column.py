@@ -122,25 +122,11 @@ def test_the_continuum_column_is_pystratas_linear_column(layers):
     # linear-elastic propagation, with its complex modulus set to ours, G (1 + 2 i zeta)
     # ("seed"; its default "kramer" form differs by zeta^2: 1 % at these peaks). The two agree
     # to round-off (measured: 2e-14 relative).
-    pystrata = pytest.importorskip("pystrata", reason="the crosscheck extra is not installed")
+    pytest.importorskip("pystrata", reason="the crosscheck extra is not installed")
     from master.analysis.column import continuum_transfer
+    from master.analysis.crosscheck import pystrata_transfer
 
-    old = pystrata.site.COMP_MODULUS_MODEL
-    pystrata.site.COMP_MODULUS_MODEL = "seed"
-    try:
-        f = np.linspace(1.0, 600.0, 600)
-        g = 9.81 / 1000.0  # pystrata takes unit weights in kN/m3
-        profile = pystrata.site.Profile(
-            [pystrata.site.Layer(pystrata.site.SoilType(f"l{i}", rho * g, None, zeta), h, v)
-             for i, (h, v, zeta, rho) in enumerate(layers)]
-            + [pystrata.site.Layer(pystrata.site.SoilType("rigid", 1e3, None, 0.0), 0.0, 1e9)]
-        )  # fmt: skip
-        depth = sum(layer[0] for layer in layers)
-        calc = pystrata.propagation.LinearElasticCalculator()
-        base = profile.location("within", depth=depth)
-        calc(pystrata.motion.Motion(freqs=f), profile, base)
-        theirs = calc.calc_accel_tf(base, profile.location("outcrop", depth=0.0))
-    finally:
-        pystrata.site.COMP_MODULUS_MODEL = old
+    f = np.linspace(1.0, 600.0, 600)
+    theirs = pystrata_transfer(f, layers, modulus="seed")
     ours = continuum_transfer(f, layers)
     np.testing.assert_allclose(ours, theirs, rtol=1e-10)

@@ -103,3 +103,19 @@ def test_a_horizontal_record_speaks_of_v_s_and_g_but_keeps_the_vertical_beside_i
     assert out["pulse"] == {"v_s_m_s": 120.0, "shear_modulus_pa": 2e7}
     assert out["identification"]["note"] == "v_s = 4 H f1"
     assert out["p_waves"] == {"v_p_from_4Hf1_m_s": 190.0}
+
+
+def test_each_intervals_velocity_is_its_own():
+    """Two layers, v_s 80 over 160 m/s: the interval velocities from the strains find each."""
+    a, h, z_i = 0.5, 0.4, 0.2
+
+    def u_of(z):  # integral of a (h - s) / v(s)^2 from 0 to z
+        lo = min(z, z_i)
+        u = a * (h * lo - 0.5 * lo**2) / 160.0**2
+        if z > z_i:
+            u += a * ((h * z - 0.5 * z**2) - (h * z_i - 0.5 * z_i**2)) / 80.0**2
+        return u
+
+    z = np.array([0.1, 0.2, 0.3, 0.4])
+    out = static_shear(z, [u_of(x) for x in z], a, h)
+    assert [iv["v_s_m_s"] for iv in out["intervals"]] == pytest.approx([160.0, 160.0, 80.0, 80.0], rel=1e-9)
