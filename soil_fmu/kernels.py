@@ -208,7 +208,9 @@ FORCE_CONTACTS = 2  # contacts (pairs in touch and grains on the base)
 FORCE_SPRINGS = 3  # energy in the contact springs [J] (compute_forces*; run_steps: STAT_SPRINGS)
 FORCE_DISP2 = 4  # largest squared drift since the list build, where the pass drifted (_force_pass)
 FORCE_REACH = 5  # per chunk only (cstats): the last row the chunk adds into (chunk_reach)
-N_FORCE_STATS = 6
+FORCE_MOMENTUM_X = 6  # sum m v of the rows the pass kicked, at their new velocities [kg m/s]
+FORCE_MOMENTUM_Y = 7  # (the frame's work over the next drift: kernels.run_steps)
+N_FORCE_STATS = 8
 
 CONTACT_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "contract", "reassoc"}
 
@@ -321,7 +323,7 @@ def load_forces(force, torque, A):
 @njit(cache=True, inline="always", error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _grain_contacts(
     lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
-    wall_hist, wall_cn, dt, tangential, rolling, finish_from, A0, mass, gx, gy, kick, damping, ref_pos,
+    wall_hist, wall_cn, dt, tangential, rolling, finish_from, A0, mass, gx, gy, kick, damping, ref_pos, track,
 ):  # fmt: skip
     """The listed pairs and the base contact of grains lo..hi-1, added into the accumulator rows
     A (n, ACC_COLUMNS); returns (largest overlap / radius, normal force on the base [N],
@@ -347,6 +349,8 @@ def _grain_contacts(
     base_force = 0.0
     n_contacts = 0
     disp2 = 0.0
+    px = 0.0
+    py = 0.0
     for i_ in range(lo, hi):
         # Unsigned indices: numba wraps a signed index that might be negative (a compare and a
         # select on every array access); an unsigned one it uses as it is (performance log,
@@ -450,7 +454,10 @@ def _grain_contacts(
                               ref_pos[i, 0], ref_pos[i, 1], kick, dt, damping, tangential, lo > 0,
                               mass[i], gx, gy)  # fmt: skip
             disp2 = max(disp2, _store_row(S, A0, i, row))
-    return max_ratio, base_force, n_contacts, disp2
+            if track:  # a moving frame's work needs the kicked rows' momentum (a constant: compiled out)
+                px += mass[i] * S[i, 2]
+                py += mass[i] * S[i, 3]
+    return max_ratio, base_force, n_contacts, disp2, px, py
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)  # explicit: else inherited from the pass
@@ -506,15 +513,18 @@ def _store_row(S, A, i, row):
 
 
 @njit(cache=True, error_model="numpy", fastmath=False)  # explicit: not inherited from the pass
-def _finish_rows(lo, hi, acc, c, cstats, mass, gx, gy, S, kick, dt, damping, tangential, ref_pos):
+def _finish_rows(lo, hi, acc, c, cstats, mass, gx, gy, S, kick, dt, damping, tangential, ref_pos, track):
     """Rows lo..hi-1 of chunk c, once chunks 0..c are in (the threads: the rows of c >= 1 that
     an earlier chunk adds into; one thread: every row):
     each row the sum of chunks 0..c (((0 + 1) + ...) + c; the chunks after c add nothing to
     them, the list being a half list), a chunk that does not reach the row (cstats'
     FORCE_REACH) counted as the zero it adds (chunk 0 as gravity alone), then
-    :func:`_finish_row`; returns the largest squared drift."""
+    :func:`_finish_row`; returns the largest squared drift and the rows' momentum (x, y) at
+    their new velocities."""
     A0 = acc[0]
     disp2 = 0.0
+    px = 0.0
+    py = 0.0
     for i_ in range(lo, hi):
         i = uint64(i_)
         if i_ <= cstats[0, FORCE_REACH]:
@@ -534,7 +544,10 @@ def _finish_rows(lo, hi, acc, c, cstats, mass, gx, gy, S, kick, dt, damping, tan
                           ref_pos[i, 0], ref_pos[i, 1], kick, dt, damping, tangential, False, 0.0,
                           0.0, 0.0)  # fmt: skip
         disp2 = max(disp2, _store_row(S, A0, i, row))
-    return disp2
+        if track:
+            px += mass[i] * S[i, 2]
+            py += mass[i] * S[i, 3]
+    return disp2, px, py
 
 
 @njit(cache=True, error_model="numpy")
@@ -565,23 +578,36 @@ def _earlier_reach(c, cstats):
 @njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
 def _chunk_contacts(
     lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
-    wall_hist, wall_cn, dt, tangential, rolling, finish_from, A0, mass, gx, gy, kick, damping, ref_pos,
+    wall_hist, wall_cn, dt, tangential, rolling, finish_from, A0, mass, gx, gy, kick, damping, ref_pos, track,
 ):  # fmt: skip
     """:func:`_grain_contacts` compiled for the scene's case (constant flags): a frictionless
-    scene does no tangential or rolling work at all, a scene without rolling no rolling work.
-    A compiled call of its own (not inlined): the threaded pass calls it in its parallel loop,
-    whose lowering does not keep an inlined loop's private sums (the torques came out wrong)."""
+    scene does no tangential or rolling work at all, a scene without rolling no rolling work, a
+    base at rest in its frame (``track`` off) sums no momentum. A compiled call of its own (not
+    inlined): the threaded pass calls it in its parallel loop, whose lowering does not keep an
+    inlined loop's private sums (the torques came out wrong)."""
+    if track:
+        if rolling:
+            return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
+                                   nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, True,
+                                   finish_from, A0, mass, gx, gy, kick, damping, ref_pos, True)  # fmt: skip
+        if tangential:
+            return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
+                                   nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, False,
+                                   finish_from, A0, mass, gx, gy, kick, damping, ref_pos, True)  # fmt: skip
+        return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
+                               nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, False, False, finish_from, A0,
+                               mass, gx, gy, kick, damping, ref_pos, True)  # fmt: skip
     if rolling:
         return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
                                nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, True, finish_from, A0,
-                               mass, gx, gy, kick, damping, ref_pos)  # fmt: skip
+                               mass, gx, gy, kick, damping, ref_pos, False)  # fmt: skip
     if tangential:
         return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
                                nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, True, False, finish_from, A0,
-                               mass, gx, gy, kick, damping, ref_pos)  # fmt: skip
+                               mass, gx, gy, kick, damping, ref_pos, False)  # fmt: skip
     return _grain_contacts(lo, hi, S, A, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v, nb_start,
                            nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, False, False, finish_from, A0,
-                           mass, gx, gy, kick, damping, ref_pos)  # fmt: skip
+                           mass, gx, gy, kick, damping, ref_pos, False)  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy", fastmath=CONTACT_FASTMATH)
@@ -644,7 +670,7 @@ def compute_forces(
     cstats = np.empty((n_chunks, N_FORCE_STATS))  # once per call, not per step
     chunk_reach(pairs[0], pairs[1], pos.shape[0], cstats)
     _serial_forces(packed, grains, tables, pairs, wall, 0.0, gravity, width, base_y, base_v, dt, tangential,
-                   rolling, stats, acc, cstats, 0.0, 0.0, packed)  # fmt: skip
+                   rolling, stats, acc, cstats, 0.0, 0.0, packed, False)  # fmt: skip
     stats[FORCE_SPRINGS] = spring_energy(packed, mat, tables, pairs, wall[0], width, base_y, tangential,
                                          rolling)  # fmt: skip
     unpack_forces(acc[0], force, torque)
@@ -653,7 +679,7 @@ def compute_forces(
 @njit(cache=True, error_model="numpy")
 def _serial_forces(
     S, grains, tables, pairs, wall, gx, gy, width, base_y, base_v, dt, tangential, rolling, stats, acc,
-    cstats, kick, damping, ref_pos,
+    cstats, kick, damping, ref_pos, track,
 ):  # fmt: skip
     """The one-thread force pass from packed rows already filled (:func:`compute_forces`), in
     cstats.shape[0] chunks; the forces are left in the accumulator rows acc[0] (fx, fy, torque),
@@ -673,6 +699,8 @@ def _serial_forces(
     base_force = 0.0
     n_contacts = 0
     disp2 = 0.0
+    px = 0.0
+    py = 0.0
     for c in range(n_chunks):
         lo = c * n // n_chunks
         hi = (c + 1) * n // n_chunks
@@ -682,18 +710,25 @@ def _serial_forces(
         # same bits either way, and on one thread finishing in the pass cost time where it gains
         # the threads (their second region shrinks to the rows an earlier chunk reaches into;
         # performance log, "Finished in the pass").
-        r, b, k, d = _chunk_contacts(lo, hi, S, B, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
+        r, b, k, d, _, _ = _chunk_contacts(lo, hi, S, B, mat, kn_t, ks_t, mu_t, mur_t, width, base_y, base_v,
                                      nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential,
-                                     rolling, hi, A0, mass, gx, gy, kick, damping, ref_pos)  # fmt: skip
-        d = _finish_rows(lo, hi, acc, c, cstats, mass, gx, gy, S, kick, dt, damping, tangential, ref_pos)
+                                     rolling, hi, A0, mass, gx, gy, kick, damping, ref_pos,
+                                     track)  # fmt: skip
+        d, qx, qy = _finish_rows(
+            lo, hi, acc, c, cstats, mass, gx, gy, S, kick, dt, damping, tangential, ref_pos, track
+        )
         max_ratio = max(max_ratio, r)
         base_force += b
         n_contacts += k
         disp2 = max(disp2, d)
+        px += qx
+        py += qy
     stats[FORCE_MAX_OVERLAP] = max_ratio
     stats[FORCE_BASE_FORCE] = base_force
     stats[FORCE_CONTACTS] = n_contacts
     stats[FORCE_DISP2] = disp2
+    stats[FORCE_MOMENTUM_X] = px
+    stats[FORCE_MOMENTUM_Y] = py
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -723,7 +758,7 @@ def compute_forces_parallel(
     pack_grains(grains, packed)
     chunk_reach(pairs[0], pairs[1], pos.shape[0], cstats)
     _parallel_call(packed, grains, tables, pairs, wall, 0.0, gravity, width, base_y, base_v, dt, tangential,
-                   rolling, stats, acc, cstats, 0.0, 0.0, packed)  # fmt: skip
+                   rolling, stats, acc, cstats, 0.0, 0.0, packed, False)  # fmt: skip
     stats[FORCE_SPRINGS] = spring_energy(packed, mat, tables, pairs, wall[0], width, base_y, tangential,
                                          rolling)  # fmt: skip
     unpack_forces(acc[0], force, torque)
@@ -732,7 +767,7 @@ def compute_forces_parallel(
 @njit(cache=True, inline="always", error_model="numpy")
 def _parallel_call(
     S, grains, tables, pairs, wall, gx, gy, width, base_y, base_v, dt, tangential, rolling, stats, acc,
-    cstats, kick, damping, ref_pos,
+    cstats, kick, damping, ref_pos, track,
 ):  # fmt: skip
     """:func:`_parallel_forces` with the bundles unpacked."""
     pos, vel, omega, force, torque, radius, mass, inertia, mat = grains
@@ -741,13 +776,13 @@ def _parallel_call(
     wall_hist, wall_cn = wall
     _parallel_forces(S, mass, mat, kn_t, ks_t, mu_t, mur_t, gx, gy, width, base_y, base_v, nb_start, nb_j,
                      nb_hist, nb_coef, wall_hist, wall_cn, dt, tangential, rolling, stats, acc, cstats, kick,
-                     damping, ref_pos)  # fmt: skip
+                     damping, ref_pos, track)  # fmt: skip
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def _parallel_forces(
     S, mass, mat, kn_t, ks_t, mu_t, mur_t, gx, gy, width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
-    wall_hist, wall_cn, dt, tangential, rolling, stats, acc, cstats, kick, damping, ref_pos,
+    wall_hist, wall_cn, dt, tangential, rolling, stats, acc, cstats, kick, damping, ref_pos, track,
 ):  # fmt: skip
     """The threaded force pass from packed rows already filled, one chunk per thread, each row
     finished as :func:`_serial_forces` finishes it, in two parallel regions: the chunks'
@@ -762,14 +797,17 @@ def _parallel_forces(
         A = acc[c]
         lo = c * n // n_chunks
         _start_rows(A, lo, int(cstats[c, FORCE_REACH]) + 1, mass, gx, gy, c == 0)
-        r, b, k, d = _chunk_contacts(lo, (c + 1) * n // n_chunks, S, A, mat, kn_t, ks_t, mu_t, mur_t, width,
-                                     base_y, base_v, nb_start, nb_j, nb_hist, nb_coef, wall_hist, wall_cn, dt,
-                                     tangential, rolling, max(lo, _earlier_reach(c, cstats) + 1), A0, mass,
-                                     gx, gy, kick, damping, ref_pos)  # fmt: skip
+        r, b, k, d, qx, qy = _chunk_contacts(lo, (c + 1) * n // n_chunks, S, A, mat, kn_t, ks_t, mu_t, mur_t,
+                                             width, base_y, base_v, nb_start, nb_j, nb_hist, nb_coef,
+                                             wall_hist, wall_cn, dt, tangential, rolling,
+                                             max(lo, _earlier_reach(c, cstats) + 1), A0, mass, gx, gy, kick,
+                                             damping, ref_pos, track)  # fmt: skip
         cstats[c, FORCE_MAX_OVERLAP] = r
         cstats[c, FORCE_BASE_FORCE] = b
         cstats[c, FORCE_CONTACTS] = k
         cstats[c, FORCE_DISP2] = d
+        cstats[c, FORCE_MOMENTUM_X] = qx
+        cstats[c, FORCE_MOMENTUM_Y] = qy
     # The rows of chunk c that an earlier chunk reaches into (a row or so of the deposit: the
     # grains are numbered from the base up), finished by the thread that ran the chunk (prange's
     # static schedule gives chunk c to thread c in both regions): they stay in its core's cache.
@@ -777,18 +815,24 @@ def _parallel_forces(
         lo = c * n // n_chunks
         earlier = _earlier_reach(c, cstats)
         if c > 0 and earlier >= lo:
-            d = _finish_rows(lo, min((c + 1) * n // n_chunks, earlier + 1), acc, c, cstats, mass, gx, gy, S,
-                             kick, dt, damping, tangential, ref_pos)  # fmt: skip
+            d, qx, qy = _finish_rows(lo, min((c + 1) * n // n_chunks, earlier + 1), acc, c, cstats, mass, gx,
+                                     gy, S, kick, dt, damping, tangential, ref_pos, track)  # fmt: skip
             cstats[c, FORCE_DISP2] = max(cstats[c, FORCE_DISP2], d)
+            cstats[c, FORCE_MOMENTUM_X] += qx
+            cstats[c, FORCE_MOMENTUM_Y] += qy
     stats[FORCE_MAX_OVERLAP] = 0.0
     stats[FORCE_BASE_FORCE] = 0.0
     stats[FORCE_CONTACTS] = 0.0
     stats[FORCE_DISP2] = 0.0
+    stats[FORCE_MOMENTUM_X] = 0.0
+    stats[FORCE_MOMENTUM_Y] = 0.0
     for c in range(n_chunks):
         stats[FORCE_MAX_OVERLAP] = max(stats[FORCE_MAX_OVERLAP], cstats[c, FORCE_MAX_OVERLAP])
         stats[FORCE_BASE_FORCE] += cstats[c, FORCE_BASE_FORCE]
         stats[FORCE_CONTACTS] += cstats[c, FORCE_CONTACTS]
         stats[FORCE_DISP2] = max(stats[FORCE_DISP2], cstats[c, FORCE_DISP2])
+        stats[FORCE_MOMENTUM_X] += cstats[c, FORCE_MOMENTUM_X]
+        stats[FORCE_MOMENTUM_Y] += cstats[c, FORCE_MOMENTUM_Y]
 
 
 # --- time stepping --------------------------------------------------------------------------
@@ -921,7 +965,7 @@ def current_list(lists):
 @njit(cache=True, inline="always", error_model="numpy")
 def _force_pass(
     grains, tables, lists, wall, gx, gy, width, base_y, base_v, dt, tangential, rolling, scratch, kick,
-    local_damping,
+    local_damping, track=False,
 ):  # fmt: skip
     """Forces at the new positions (the packed rows are current), serial or threaded (by the
     scratch buffers' chunk count), each grain's locally damped when ``local_damping`` > 0 and,
@@ -931,10 +975,10 @@ def _force_pass(
     pairs = current_list(lists)
     if acc.shape[0] > 1 and threaded[0] != 0:
         _parallel_call(packed, grains, tables, pairs, wall, gx, gy, width, base_y, base_v, dt, tangential,
-                       rolling, fstats, acc, cstats, kick, local_damping, lists[5])  # fmt: skip
+                       rolling, fstats, acc, cstats, kick, local_damping, lists[5], track)  # fmt: skip
     else:  # one chunk, or the same chunks on this thread: the same bits as the threads give
         _serial_forces(packed, grains, tables, pairs, wall, gx, gy, width, base_y, base_v, dt, tangential,
-                       rolling, fstats, acc, cstats, kick, local_damping, lists[5])  # fmt: skip
+                       rolling, fstats, acc, cstats, kick, local_damping, lists[5], track)  # fmt: skip
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -1062,10 +1106,9 @@ def run_steps(n_steps, t0, dt, grains, tables, lists, wall, motion, base, frame,
             gx = base_x[2]
             ay = base_fy[2]
         _force_pass(grains, tables, lists, wall, gx, gravity + ay, width, base_y, v_half, dt, tangential,
-                    rolling, scratch, kick, local_damping)  # fmt: skip
-        if active and kick > 0.0:
-            px, py = _momentum(S, mass)
-            frame_work -= (gx * px + ay * py) * dt
+                    rolling, scratch, kick, local_damping, active != 0)  # fmt: skip
+        if active and kick > 0.0:  # the pass summed the kicked rows' momentum as it went
+            frame_work -= (gx * fstats[FORCE_MOMENTUM_X] + ay * fstats[FORCE_MOMENTUM_Y]) * dt
         base_force_sum += fstats[FORCE_BASE_FORCE]
         base_work += fstats[FORCE_BASE_FORCE] * v_half * dt  # the base pushes the grains up
         contact_steps += fstats[FORCE_CONTACTS]

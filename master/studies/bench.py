@@ -122,6 +122,45 @@ def dem_scaling(progress=print) -> list[dict]:
     return rows
 
 
+def direction_cost(progress=print, steps: int = 100, repeats: int = 5) -> dict:
+    """What shaking sideways costs: the paper's 4000-grain deposit advanced through the soil
+    core (SoilModel.advance, outputs included, 1 ms steps) shaken vertically (the paper's 20 Hz
+    displacement, on the plane), horizontally (a 20 Hz acceleration along x, on the rough base)
+    and in both at once; alternated ``repeats`` times from the settled state, best of each."""
+    from dataclasses import replace
+
+    from soil_fmu.config import Excitation
+    from soil_fmu.model import SoilModel
+
+    base = _deposit_4000()
+    x = Excitation(kind="acceleration", amplitude=1.0, frequency_hz=DEFAULT_FREQUENCY_HZ)
+    configs = {
+        "vertical": base,
+        "horizontal": replace(base, excitation=Excitation(kind="none"), excitation_x=x),
+        "two-component": replace(base, excitation_x=x),
+    }
+    models = {name: SoilModel(c) for name, c in configs.items()}
+    best = dict.fromkeys(models, math.inf)
+    for r in range(repeats):
+        names = list(models) if r % 2 == 0 else list(models)[::-1]
+        for name in names:
+            m = models[name]
+            m.reset()
+            m.advance(0.0, 1e-3)  # warm
+            t0 = time.perf_counter()
+            for k in range(1, steps + 1):
+                m.advance(k * 1e-3, 1e-3)
+            best[name] = min(best[name], time.perf_counter() - t0)
+    out = {"grains": models["vertical"].n_grains, "steps_of_1_ms": steps, "rows": []}
+    for name, m in models.items():
+        rate = m.n_grains * steps * 1e-3 / m.dt_s / best[name]
+        ratio = best[name] / best["vertical"]
+        progress(f"bench: {name} shaking, {rate:.3g} grain-steps/s, {ratio:.3f} x the vertical's time")
+        out["rows"].append({"shaking": name, "base": m.base_contact, "wall_s": best[name],
+                            "grain_steps_per_s": rate, "time_over_vertical": ratio})  # fmt: skip
+    return out
+
+
 def _arrays_mb(sys_) -> float:
     total = 0
     for v in vars(sys_).values():
@@ -263,6 +302,8 @@ def run_all(out_dir: Path, progress=print) -> dict:
     out = {"dem": dem_scaling(progress)}
     progress("bench: FMU co-simulation vs monolithic (default scene, and the paper's deposit for 0.1 s)")
     out["fmu_vs_monolithic"] = [fmu_overhead(), fmu_overhead("example2_frame_surface", 0.1)]
+    progress("bench: shaken vertically, horizontally, both (the paper's deposit)")
+    out["direction"] = direction_cost(progress)
     progress("bench: LAMMPS side by side")
     out["lammps"] = lammps_ratio(progress)
     out_dir = Path(out_dir)
@@ -292,6 +333,15 @@ def table(out) -> str:
             f"ratio {f['stepping_ratio']:.4f} ({f['fmu_step_overhead_us']:.0f} us per step); the rest is the "
             "one-off unzip and model-description parse of each FMU"
         )
+    d = out.get("direction")
+    if d:
+        head = (f"Shaking direction ({d['grains']} grains, {d['steps_of_1_ms']} steps of 1 ms through the "
+                "soil core, best of 5 alternated):")  # fmt: skip
+        lines += ["", head, "", "| shaking | base | grain-steps/s | time / vertical |", "|---|---|---|---|"]
+        for r in d["rows"]:
+            rate, ratio = r["grain_steps_per_s"], r["time_over_vertical"]
+            lines.append(f"| {r['shaking']} | {r['base']} | {rate:.3g} | {ratio:.3f} |")
+        lines.append("")
     lam = out.get("lammps")
     if lam:
         lines.append(
