@@ -271,12 +271,13 @@ def cmd_study(args) -> int:
     for p in stats["points"]:
         label = ", ".join(f"{k}={v}" for k, v in p["point"].items()) or "(base scene)"
         parts = []
-        for metric in ("amplification_peak", "top_peak_displacement_m"):
+        for metric in ("amplification_peak", "amplification_peak_x", "top_peak_displacement_m"):
             s = p["metrics"].get(metric)
             if s and s["mean"] is not None:
                 ci = f" +- {s['half_width']:.3g}" if s["half_width"] is not None else ""
                 parts.append(f"{metric} {s['mean']:.4g}{ci} (n={s['n']})")
-        print(f"  {label}: " + ("; ".join(parts) or "no finished member"))
+        none = "no finished member" if not p.get("ok") else "(its metrics: stats.csv)"
+        print(f"  {label}: " + ("; ".join(parts) or none))
     if stats["interrupted"]:
         print("sandframe: study interrupted; the same command continues it", file=sys.stderr)
         return Interrupt.exit_code()

@@ -559,3 +559,46 @@ def plot_pystrata(cross: dict, dem_tf: dict, path: Path, title: str) -> Path:
     save(fig, path, 120)
     plt.close(fig)
     return path
+
+
+def plot_modulus_curves(result: dict, path: Path) -> Path:
+    """modulus.png: G/G_max and the damping ratio against shear strain, each interval of the DEM
+    column (mean over seeds, the 95 % interval of the mean as bars) with Darendeli's curve at its
+    mean effective stress, and the Seed-Idriss sand range."""
+    plt = _plt()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.6))
+    ref = result.get("reference") or {}
+    strains = np.asarray(ref.get("strains", []), dtype=float)
+    si = ref.get("seed_idriss_sand") or {}
+    if si:
+        ax.fill_between(strains, si["mod_reduc_mean"], si["mod_reduc_upper"], color="0.85",
+                        label="Seed & Idriss sand, mean to upper")  # fmt: skip
+        bx.fill_between(strains, si["damping_lower"], si["damping_mean"], color="0.85",
+                        label="Seed & Idriss sand, lower to mean")  # fmt: skip
+    for k, iv in enumerate(result["intervals"]):
+        rows = [r for r in iv["rows"] if r["n"]]
+        x = np.array([r["strain"]["mean"] for r in rows])
+        color = f"C{k}"
+        stress = rows[0]["stress_pa"]["mean"] / 1e3 if rows else float("nan")
+        for axis, q in ((ax, "g_over_gmax"), (bx, "damping")):
+            y = np.array([r[q]["mean"] for r in rows], dtype=float)
+            err = np.array([r[q]["half_width"] or 0.0 for r in rows], dtype=float)
+            axis.errorbar(x, y, yerr=err, fmt="o-", color=color, ms=4, lw=1.0, capsize=2,
+                          label=f"DEM interval {iv['interval']} ({stress:.1f} kPa)")  # fmt: skip
+        if k < len(ref.get("darendeli", [])):
+            d = ref["darendeli"][k]
+            ax.semilogx(strains, d["g_over_gmax"], "--", color=color, lw=0.8)
+            label = "Darendeli at each interval's stress" if k == 0 else None
+            bx.semilogx(strains, d["damping"], "--", color=color, lw=0.8, label=label)
+    ax.set(xscale="log", xlabel="shear strain amplitude [-]", ylabel="G / G_max", ylim=(0, 1.1),
+           title="modulus reduction")  # fmt: skip
+    bx.set(xscale="log", xlabel="shear strain amplitude [-]", ylabel="damping ratio [-]", title="damping")
+    ax.legend(fontsize=7)
+    bx.legend(fontsize=7)
+    n = len(result.get("seeds", []))
+    fig.suptitle(f"the DEM sand against sand curves ({n} seeds; dashed: Darendeli at each interval's stress)",
+                 fontsize=10)  # fmt: skip
+    fig.tight_layout()
+    save(fig, path, 120)
+    plt.close(fig)
+    return path

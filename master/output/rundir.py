@@ -100,7 +100,31 @@ def horizontal_summary(result) -> dict:
                         bedrock="base_acceleration_x")  # fmt: skip
     if site is not None:
         out["site_response"] = site
+    loops = cyclic_loops(t, sig, result.info, b, plan.step_s)
+    if loops is not None:
+        out["stress_strain"] = loops
     return out
+
+
+def cyclic_loops(t_s, signals: dict, info: dict, b: dict, step_s: float) -> dict | None:
+    """Each interval's stress-strain loop (master.analysis.cyclic) of a run shaken horizontally
+    by a harmonic with probes: over the whole cycles from two periods after the ramp; None for
+    other runs."""
+    from master.analysis.cyclic import column_records, stress_strain
+
+    if b.get("kind") not in ("displacement", "velocity", "acceleration"):
+        return None
+    records = column_records(t_s, signals, info or {})
+    deposit = (info or {}).get("deposit") or {}
+    rho, height = deposit.get("bulk_density_kg_m3"), (info or {}).get("settled_height_m")
+    if records is None or not rho or not height:
+        return None
+    f = float(b["frequency_hz"])
+    t_from = ramp_seconds(b["kind"], int(b.get("ramp_cycles", 0)), f) + 2.0 / f
+    z, acc, disp = records
+    # the soil FMU's accelerations are means over the step ending at the sample: h / 2 late
+    return stress_strain(t_s, z, acc, disp, float(height), float(rho), f, t_from, k0=deposit.get("k0"),
+                         acceleration_lag_s=0.5 * step_s)  # fmt: skip
 
 
 def motion_start(b: dict) -> str:

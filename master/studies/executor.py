@@ -86,6 +86,8 @@ def run_job(job: dict, fmus: dict[str, bytes], _settled=None) -> dict:
                     "probe_heights_m",
                     "surface_band_height_m",
                     "deposit",
+                    "base_contact",
+                    "fixed_grains",
                 )  # fmt: skip
                 if k in info
             },

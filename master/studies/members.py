@@ -35,7 +35,7 @@ from sandframe_common.broadband import BROADBAND_KINDS
 from sandframe_common.errors import ConfigError, warn
 from sandframe_common.params import did_you_mean
 
-AXIS_SECTIONS = ("soil", "bedrock", "structure", "run")
+AXIS_SECTIONS = ("soil", "bedrock", "bedrock_x", "structure", "run")
 FINISHED = ("ok", "failed")  # outcomes a rerun keeps; 'lost' and 'interrupted' run again
 MAX_MEMBERS = 100_000
 CODE_PACKAGES = ("sandframe_common", "soil_fmu", "frame_fmu")
@@ -338,7 +338,8 @@ def split_job_result(job: dict, res: dict) -> dict[str, dict]:
 
 
 def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, broadband: bool = False,
-                   rest_from_s: float | None = None) -> dict:  # fmt: skip
+                   rest_from_s: float | None = None, horizontal: dict | None = None,
+                   step_s: float = 1e-3) -> dict:  # fmt: skip
     """The summary numbers a study compares (units in the names); with probes (``geometry``:
     the run's info: probe heights) also the depth profile's peak accelerations and layer
     strains; with the run's measured deposit (``geometry['deposit']``) its packing fraction,
@@ -346,7 +347,10 @@ def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, bro
     a sweep, so that H1 means something across the band) f1, its half-power damping and
     v_p = 4 H f1 (H: the settled height). When the broadband signal stops before the run ends
     (``rest_from_s``: the base at rest from then on), H1 is read over the signal and f1's damping
-    from the ring-down after it (master.analysis.column.free_decay_damping)."""
+    from the ring-down after it (master.analysis.column.free_decay_damping). ``horizontal``
+    (the member's [bedrock_x]): its peak surface and base accelerations and, for a harmonic with
+    probes, each interval's loop (bottom up, k = 1..: shear strain amplitude, secant shear modulus,
+    damping ratio, mean effective stress; master.analysis.cyclic)."""
 
     def peak_of(s):
         return peak(signals[s]) if s in signals else None
@@ -407,6 +411,21 @@ def member_metrics(signals: dict, time_s=None, geometry: dict | None = None, bro
             height = (geometry or {}).get("settled_height_m")
             if height:
                 out["v_p_4Hf1_m_s"] = 4.0 * float(height) * first["frequency_hz"]
+    if horizontal is not None:
+        out["surface_peak_acceleration_x_m_s2"] = peak_of("surface_acceleration_x")
+        out["base_peak_acceleration_x_m_s2"] = peak_of("base_acceleration_x")
+        out["base_slip_peak_m"] = peak_of("base_slip_x")
+        pbx = out["base_peak_acceleration_x_m_s2"]
+        out["amplification_peak_x"] = out["surface_peak_acceleration_x_m_s2"] / pbx if pbx else None
+        if time_s is not None and len(time_s):
+            from master.output.rundir import cyclic_loops
+
+            loops = cyclic_loops(np.asarray(time_s), signals, geometry or {}, horizontal, step_s)
+            for k, iv in enumerate((loops or {}).get("intervals", []), start=1):
+                out[f"interval{k}_shear_strain"] = iv["shear_strain_amplitude"]
+                out[f"interval{k}_secant_shear_modulus_pa"] = iv["secant_shear_modulus_pa"]
+                out[f"interval{k}_damping_ratio"] = iv["damping_ratio"]
+                out[f"interval{k}_mean_effective_stress_pa"] = iv["mean_effective_stress_pa"]
     return {k: (v if v is None or math.isfinite(v) else None) for k, v in out.items()}
 
 
@@ -447,7 +466,13 @@ def write_member(folder: Path, member: Member, res: dict) -> dict:
         "timing_unix_s": {k: res.get(f"{k}_unix_s") for k in ("started", "ended", "received")},
         "info": res.get("info", {}),
         "metrics": member_metrics(
-            signals, res.get("time_s"), res.get("info"), _broadband(member.data), _rest_from(member.data)
+            signals,
+            res.get("time_s"),
+            res.get("info"),
+            _broadband(member.data),
+            _rest_from(member.data),
+            horizontal=member.data.get("bedrock_x"),
+            step_s=float((member.data.get("run") or {}).get("step_s", 1e-3)),
         )
         if status == "ok"
         else {},

@@ -300,7 +300,7 @@ def test_structures_sharing_a_soil_member_share_its_soil_run(tmp_path):
         ("seeds = 0", "study.seeds = 0 is not allowed"),
         ('grid = { "soil.frcition" = [0.1] }', "did you mean 'soil.friction'"),
         ('grid = { "soil.seed" = [1, 2] }', "use study.seeds"),
-        ('grid = { "ground.amplitude" = [1] }', "section one of soil, bedrock, structure, run"),
+        ('grid = { "ground.amplitude" = [1] }', "section one of soil, bedrock, bedrock_x, structure, run"),
         ('zip = { "soil.friction" = [0.1, 0.2], "soil.restitution" = [0.5] }', "equally long"),
         ('grid = { "soil.friction" = [-1.0] }', "friction"),
         ('grid = { "soil.friction" = [] }', "non-empty list"),
