@@ -187,6 +187,32 @@ ARTEFACTS = {
         "stats.csv",
         60,
     ),
+    "deposit-shear": Artefact(
+        "the site_response deposit shaken sideways on the virtual shaking table: v_s three ways, against "
+        "pystrata, beside the vertical test",
+        (
+            "sandframe deposit site_response_shear --direction x --duration 8 --band-high 400 --quiet "
+            "--out {out}",
+        ),
+        "deposit.json",
+        2,
+    ),
+    "base-contact": Artefact(
+        "the frictional plane against the rough base under horizontal shaking: slip, f1, peak, damping",
+        ("python tools/base_contact_evidence.py --out {out}",),
+        "base_contact.md",
+        1,
+    ),
+    "modulus-reduction": Artefact(
+        "G/G_max and damping against shear strain over 8 seeds, with Darendeli and Seed-Idriss",
+        _study(
+            "modulus_reduction",
+            "python tools/modulus_curves.py {out}/study/modulus_reduction-study",
+            "cp {out}/study/modulus_reduction-study/modulus.md {out}/",
+        ),  # fmt: skip
+        "modulus.md",
+        2,
+    ),
     "bench": Artefact(
         "DEM grain-steps per second beside LAMMPS, FMU overhead, study throughput",
         (
