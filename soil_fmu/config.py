@@ -5,14 +5,18 @@ Defaults follow the paper's Table 1 and the model page (docs/model.md): grain de
 about 1.9 m; e_n = 0.5, mu_d = 0.5; radii uniform in [0.8, 1.2] x mean; a laterally
 periodic column 1.0 m wide; sphere mass (4/3) pi r^3 rho unless ``mass_model='disk'``.
 
-Presets (Fig. 11 has no numbers, these are ours): the packing density is set by the
-friction used while the deposit settles (frictionless settling packs densest), and the
-contact stiffness is scaled (looser sand, softer contacts):
+Presets (Fig. 11 has no numbers, these are ours) are preparations of one sand: the grains,
+their contacts and the friction they are shaken with are the scene's, and only how the deposit
+was poured differs - the friction while it settles, as a fraction of the friction it is shaken
+with (frictionless settling packs densest; settling with the shaking friction packs the loosest
+deposit that still stands when shaken - settled with more, it compacts as soon as it moves):
 
-    preset   settling friction   k_n, k_s scale
-    dense    0.0                 1.0
-    medium   0.3                 0.6
-    loose    0.8                 0.3
+    preset   settling friction
+    dense    0                       (the densest packing)
+    medium   0.5 x shaking friction
+    loose    1.0 x shaking friction  (the loosest that stands)
+
+A softer contact is a separate, explicit choice (``stiffness_scale``), not part of a density.
 """
 
 import math
@@ -49,11 +53,8 @@ TABLE1_KN = 1.2e6
 TABLE1_KS = 9.6e5
 ASSUMED_PACKING_FRACTION = 0.82  # 2D random dense packing, used only to size the default grains
 
-PRESETS = {
-    "dense": {"settle_friction": 0.0, "stiffness_scale": 1.0},
-    "medium": {"settle_friction": 0.3, "stiffness_scale": 0.6},
-    "loose": {"settle_friction": 0.8, "stiffness_scale": 0.3},
-}
+# preset -> settling friction as a fraction of the shaking friction (the module docstring)
+PRESETS = {"dense": 0.0, "medium": 0.5, "loose": 1.0}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -357,6 +358,10 @@ class SoilConfig:
                 p["mass_model"] == "sphere",
             )
             layers = stiffness_at_radius(layers, r_ref)
+        require_range(
+            "stiffness_scale", p["stiffness_scale"], 0.0, 100.0, "(1: k_n, k_s as given)", lo_open=True
+        )
+        layers = scale_stiffness(layers, p["stiffness_scale"])
         deposit = Deposit(
             width_m=p["width_m"],
             layers=layers,
@@ -506,12 +511,18 @@ def check_density_target(packing_fraction_target: float, relative_density: float
 
 
 def apply_preset(deposit: Deposit, preset: str) -> Deposit:
-    """Deposit with a dense / medium / loose preset applied (see the module docstring)."""
-    require("preset", preset, " | ".join(PRESETS), preset in PRESETS)
-    p = PRESETS[preset]
-    s = p["stiffness_scale"]
-    layers = tuple(replace(L, k_n=L.k_n * s, k_s=L.k_s * s) for L in deposit.layers)
-    return replace(deposit, layers=layers, settle_friction=p["settle_friction"])
+    """Deposit with a dense / medium / loose preparation (see the module docstring): settled
+    with that fraction of the smallest friction it is shaken with."""
+    require("preset", preset, " | ".join(map(repr, PRESETS)), preset in PRESETS)
+    shaking = min(L.friction for L in deposit.layers)
+    return replace(deposit, settle_friction=PRESETS[preset] * shaking)
+
+
+def scale_stiffness(layers: tuple[Layer, ...], scale: float) -> tuple[Layer, ...]:
+    """The layers with k_n and k_s times ``scale`` (a softer or stiffer contact, said as such)."""
+    if scale == 1.0:
+        return layers
+    return tuple(replace(L, k_n=L.k_n * scale, k_s=L.k_s * scale) for L in layers)
 
 
 def estimated_memory_mb(n_grains: int) -> float:
@@ -543,7 +554,11 @@ PARAMETERS = (
         "target deposit height that sizes the grains [m]",
     ),
     Param(
-        "preset", "string", "dense", "'dense', 'medium' or 'loose' (settling friction and stiffness scale)"
+        "preset",
+        "string",
+        "dense",
+        "'dense', 'medium' or 'loose': how the sand was poured (settled with 0, 0.5 or 1.0 x the "
+        "friction it is shaken with)",
     ),
     Param("density_kg_m3", "real", default_of(Layer, "density_kg_m3"), "grain density [kg/m3]"),
     Param(
@@ -580,6 +595,12 @@ PARAMETERS = (
         "k_n, k_s are those of grains of this mean radius; other sizes get k x r / r_ref, so a "
         "grain-count refinement keeps the sand's density, modulus and wave velocity (sphere mass); "
         "0 = k as given [m]",
+    ),
+    Param(
+        "stiffness_scale",
+        "real",
+        1.0,
+        "multiplies k_n and k_s: a softer (or stiffer) contact, said as such (no preset changes it) [-]",
     ),
     Param(
         "mass_model",

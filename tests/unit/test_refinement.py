@@ -66,9 +66,11 @@ def test_the_reference_radius_scales_each_layers_stiffness_by_its_radius():
         assert c.k_n == pytest.approx(K_N, rel=1e-12) and lit.k_n == K_N
         assert f.k_n == pytest.approx(0.5 * K_N, rel=1e-12)  # four times the grains: half the radius
         assert f.k_s / f.k_n == pytest.approx(c.k_s / c.k_n, rel=1e-12)
-    # the preset's stiffness scale still applies on top
+    # an explicit stiffness scale applies on top; a preset changes no stiffness
+    softer = soil(n_grains=1600, stiffness_reference_radius_m=r_ref, stiffness_scale=0.6).deposit
+    assert softer.layers[0].k_n == pytest.approx(0.6 * 0.5 * K_N, rel=1e-12)
     medium = soil(n_grains=1600, stiffness_reference_radius_m=r_ref, preset="medium").deposit
-    assert medium.layers[0].k_n == pytest.approx(0.6 * 0.5 * K_N, rel=1e-12)
+    assert medium.layers == fine.layers
 
 
 @pytest.mark.parametrize(

@@ -117,12 +117,13 @@ def test_a_deposit_settled_with_more_friction_than_it_is_shaken_with_is_warned_o
     from master.cosim.scene import plan_from_dict
     from tests.deposits import SMALL_SOIL
 
-    loose = plan_from_dict({"soil": {**SMALL_SOIL, "preset": "loose"}})  # settles at 0.8, shaken at 0.5
-    assert any("compacts when the run starts" in w for w in loose.warnings)
+    poured = plan_from_dict({"soil": {**SMALL_SOIL, "settle_friction": 0.8}})  # settles at 0.8, shaken at 0.5
+    assert any("compacts when the run starts" in w for w in poured.warnings)
     for soil in (
         {**SMALL_SOIL},
         {**SMALL_SOIL, "preset": "medium"},
-        {**SMALL_SOIL, "preset": "loose", "friction": 0.8},
+        {**SMALL_SOIL, "preset": "loose"},  # the presets stand: settled with at most the shaking friction
+        {**SMALL_SOIL, "settle_friction": 0.8, "friction": 0.8},
     ):
         assert not any("compacts" in w for w in plan_from_dict({"soil": soil}).warnings)
 

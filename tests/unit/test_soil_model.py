@@ -89,11 +89,16 @@ def test_frictionless_scene_skips_rotation():
     assert np.all(model.system.omega == 0.0)
 
 
-def test_presets_order_stiffness_and_settling_friction():
+def test_presets_are_preparations_of_one_sand():
+    """The presets differ in how the sand was poured (settled with 0, 0.5 and 1.0 x the friction it
+    is shaken with), never in its contacts."""
     dep = small_deposit()
-    dense, loose = apply_preset(dep, "dense"), apply_preset(dep, "loose")
-    assert dense.layers[0].k_n > loose.layers[0].k_n
-    assert dense.settle_friction < loose.settle_friction
+    dense, medium, loose = (apply_preset(dep, p) for p in ("dense", "medium", "loose"))
+    assert dense.layers == medium.layers == loose.layers == dep.layers
+    mu = dep.layers[0].friction
+    assert (dense.settle_friction, medium.settle_friction, loose.settle_friction) == (0.0, 0.5 * mu, mu)
+    stiff = apply_preset(small_deposit(friction=0.8), "loose")
+    assert stiff.settle_friction == 0.8  # the loosest that stands is the sand's own friction
 
 
 @pytest.mark.parametrize(

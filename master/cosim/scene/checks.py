@@ -195,8 +195,8 @@ def check_run(plan) -> tuple[str, ...]:
             warnings.append(
                 f"soil: the deposit settles with friction {dep.settle_friction:g} but is shaken with "
                 f"{run_mu:g}: a packing held up by more friction than it has compacts when the run starts "
-                "(measured on example3_loose, settled at 0.8 and shaken at 0.5: the surface sank 71 mm of "
-                "1.9 m in the first second); set settle_friction <= friction for a stable start"
+                "(measured on the paper's deposit, settled at 0.8 and shaken at 0.5: the surface sank 71 mm "
+                "of 1.9 m in the first second); set settle_friction <= friction for a stable start"
             )
     return tuple(warnings)
 
