@@ -55,6 +55,7 @@ nav:
       - Scene parameters: guide/parameters.md
       - The deposit: guide/deposit.md
       - Site response: guide/site-response.md
+      - The deposit in shear: guide/shear.md
       - Studies on Dask: guide/studies.md
       - FMUs in other tools: guide/fmus.md
       - Crack identification: guide/identification.md

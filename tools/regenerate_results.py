@@ -213,6 +213,15 @@ ARTEFACTS = {
         "modulus.md",
         2,
     ),
+    "presets-standing": Artefact(
+        "the presets under their small-strain test over 8 seeds: density, D_r, surface settlement",
+        _study(
+            "presets_standing",
+            "python tools/presets_standing.py {out}/study/presets_standing-study --out {out}",
+        ),  # fmt: skip
+        "presets_standing.md",
+        40,
+    ),
     "bench": Artefact(
         "DEM grain-steps per second beside LAMMPS, FMU overhead, study throughput",
         (
