@@ -7,7 +7,8 @@ its surface sank under the small-strain test, over packing seeds.
 Per preparation (a preset, or the study's settle_friction 1.0: the loosest these grains reach):
 the bulk packing fraction and void ratio, the relative density D_r = (e_max - e) / (e_max - e_min)
 with e_min the frictionless preparation's and e_max the one settled with friction 1.0, each of the
-same seed (paired), and the surface settlement (mean +- the 95 % interval of the mean, and the
+same seed (paired), f1 of the vertical column (the white noise's H1; the paper's input is 20 Hz),
+and the surface settlement (mean +- the 95 % interval of the mean, and the
 largest over the seeds) against the criterion: at most 0.05 % of the deposit's height. Writes
 presets_standing.md and .json.
 """
@@ -39,12 +40,13 @@ def main(argv=None) -> int:
     densest = groups.get("dense", {})
     rows = []
     for name, by_seed in groups.items():
-        e, dr, settle, ratio, phi = [], [], [], [], []
+        e, dr, settle, ratio, phi, f1 = [], [], [], [], [], []
         for seed, r in by_seed.items():
             m = r["metrics"]
             height = float(r["info"].get("settled_height_m") or 0.0)
             e.append(m.get("deposit_void_ratio"))
             phi.append(m.get("deposit_packing_fraction"))
+            f1.append(m.get("f1_hz"))
             s = m.get("surface_settlement_m")
             settle.append(s)
             ratio.append(s / height if s is not None and height else None)
@@ -57,6 +59,7 @@ def main(argv=None) -> int:
             "preparation": name, "seeds": len(by_seed),
             "settle_friction": by_seed[min(by_seed)]["scene"]["soil"].get("settle_friction", -1.0),
             "packing_fraction": mean_ci(phi), "void_ratio": mean_ci(e), "relative_density": mean_ci(dr),
+            "f1_hz": mean_ci(f1),
             "surface_settlement_m": mean_ci(settle), "settlement_over_height": mean_ci(ratio),
             "largest_settlement_over_height": worst, "stands": worst is not None and worst <= LIMIT,
         })  # fmt: skip
@@ -73,8 +76,13 @@ def main(argv=None) -> int:
             "" if c["half_width"] is None else " +- " + format(c["half_width"], fmt)
         )
 
-    lines = ["| preparation | seeds | packing fraction | void ratio | D_r | settlement [mm] | settlement / H "
-             "(largest) | stands (<= 0.05 %) |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    head = (
+        "| preparation | seeds | packing fraction | void ratio | D_r | f1 (vertical) [Hz] | settlement [mm] "
+    )
+    lines = [
+        head + "| settlement / H (largest) | stands (<= 0.05 %) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         mm = {k: (None if v is None else v * 1e3) for k, v in r["surface_settlement_m"].items()
               if k in ("mean", "half_width")}  # fmt: skip
@@ -82,7 +90,7 @@ def main(argv=None) -> int:
         lines.append(
             f"| {r['preparation']} | {r['seeds']} | {ci(r['packing_fraction'], '.4f')} | "
             f"{ci(r['void_ratio'], '.4f')} "
-            f"| {ci(r['relative_density'], '.2f')} | {ci(mm, '.3f')} | "
+            f"| {ci(r['relative_density'], '.2f')} | {ci(r['f1_hz'], '.1f')} | {ci(mm, '.3f')} | "
             f"{'n/a' if worst is None else format(worst, '.2%')} | {'yes' if r['stands'] else 'NO'} |"
         )
     (out / "presets_standing.md").write_text("\n".join(lines) + "\n")
