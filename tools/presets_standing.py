@@ -91,7 +91,7 @@ def main(argv=None) -> int:
             f"| {r['preparation']} | {r['seeds']} | {ci(r['packing_fraction'], '.4f')} | "
             f"{ci(r['void_ratio'], '.4f')} "
             f"| {ci(r['relative_density'], '.2f')} | {ci(r['f1_hz'], '.1f')} | {ci(mm, '.3f')} | "
-            f"{'n/a' if worst is None else format(worst, '.2%')} | {'yes' if r['stands'] else 'NO'} |"
+            f"{'n/a' if worst is None else format(worst, '.3%')} | {'yes' if r['stands'] else 'NO'} |"
         )
     (out / "presets_standing.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
