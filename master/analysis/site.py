@@ -310,9 +310,12 @@ def window_metrics(t_s, signals: dict, t_from: float) -> dict:
 # --------------------------------------------------------------------------- depth profile
 
 
-def depth_profile(t_s, signals: dict, geometry: dict, t_from: float = -math.inf) -> dict | None:
+def depth_profile(
+    t_s, signals: dict, geometry: dict, t_from: float = -math.inf, axis: str = "y"
+) -> dict | None:
     """Peak and RMS acceleration with depth, and the peak vertical strain of each layer, over
-    [t_from, end].
+    [t_from, end]; ``axis`` 'x': the horizontal accelerations and each layer's shear strain
+    (the ``*_x`` signals, the bedrock's as ``base_*_x``).
 
     The points, bottom up: the bedrock (height 0; signals ``bedrock_*``), the band at each
     layer interface (``probe{k}_*``, settled mean height ``geometry['probe_heights_m'][k-1]``)
@@ -329,6 +332,12 @@ def depth_profile(t_s, signals: dict, geometry: dict, t_from: float = -math.inf)
     t = np.asarray(t_s, dtype=float)
     keep = t >= t_from
     names = ["bedrock"] + [f"probe{k}" for k in range(1, len(heights) + 1)] + ["surface"]
+    suffix = "_x" if axis == "x" else ""
+
+    def signal(name: str, quantity: str) -> str:
+        stem = "base" if (name == "bedrock" and axis == "x") else name
+        return f"{stem}_{quantity}{suffix}"
+
     z = [0.0] + [float(h) for h in heights] + [float(geometry["surface_band_height_m"])]
     top = float(geometry.get("settled_height_m") or z[-1])
 
@@ -340,9 +349,9 @@ def depth_profile(t_s, signals: dict, geometry: dict, t_from: float = -math.inf)
         return (peak(w), rms(w)) if w is not None and w.size else (None, None)
 
     points = []
-    p_bed = peak_rms(window("bedrock_acceleration"))[0]
+    p_bed = peak_rms(window(signal("bedrock", "acceleration")))[0]
     for name, zk in zip(names, z, strict=True):
-        p_acc, r_acc = peak_rms(window(f"{name}_acceleration"))
+        p_acc, r_acc = peak_rms(window(signal(name, "acceleration")))
         points.append({
             "point": name, "height_m": zk, "depth_m": top - zk,
             "peak_acceleration_m_s2": p_acc, "rms_acceleration_m_s2": r_acc,
@@ -352,7 +361,7 @@ def depth_profile(t_s, signals: dict, geometry: dict, t_from: float = -math.inf)
         return None
     layers = []
     for k in range(len(z) - 1):
-        lo, hi = window(f"{names[k]}_displacement"), window(f"{names[k + 1]}_displacement")
+        lo, hi = window(signal(names[k], "displacement")), window(signal(names[k + 1], "displacement"))
         row = {"layer": k + 1, "bottom_m": z[k], "top_m": z[k + 1], "between": f"{names[k]}-{names[k + 1]}"}
         if lo is not None and hi is not None and lo.size:
             strain = (hi - lo) / (z[k + 1] - z[k])
@@ -365,7 +374,11 @@ def depth_profile(t_s, signals: dict, geometry: dict, t_from: float = -math.inf)
         layers.append(row)
     return {
         "from_s": float(t[keep][0]) if keep.any() else None,
-        "strain_convention": "vertical, (u_top - u_bottom) / thickness, positive in extension, 0 = settled",
+        "strain_convention": (
+            "shear, (u_top - u_bottom) / thickness of the horizontal displacements (du/dz), 0 = settled"
+            if axis == "x"
+            else "vertical, (u_top - u_bottom) / thickness, positive in extension, 0 = settled"
+        ),
         "points": points,
         "layers": layers,
     }

@@ -265,13 +265,17 @@ def plot_site(site: dict, out_dir: Path, title: str, steady_profile: dict | None
     files = [path]
     whole = site.get("depth_profile")
     if whole is not None:
-        files.append(plot_depth_profile(whole, steady_profile, Path(out_dir), title))
+        horizontal = whole.get("strain_convention", "").startswith("shear")
+        files.append(plot_depth_profile(whole, steady_profile, Path(out_dir), title, horizontal))
     return files
 
 
-def plot_depth_profile(whole: dict, steady: dict | None, out_dir: Path, title: str) -> Path:
+def plot_depth_profile(whole: dict, steady: dict | None, out_dir: Path, title: str,
+                       horizontal: bool = False) -> Path:  # fmt: skip
     """depth_profile.png: peak and RMS acceleration at the bedrock, the layer-interface probes
-    and the surface band against depth; each layer's peak vertical strain over its thickness."""
+    and the surface band against depth; each layer's peak vertical strain over its thickness
+    (``horizontal``: depth_profile_x.png, the horizontal accelerations and the shear strains)."""
+    axis_word, strain_word = ("horizontal", "shear") if horizontal else ("vertical", "vertical")
     plt = _plt()
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4.6), sharey=True)
     for prof, style, label in ((whole, "-", "whole run"), (steady, "--", "steady window")):
@@ -292,11 +296,11 @@ def plot_depth_profile(whole: dict, steady: dict | None, out_dir: Path, title: s
     for p in whole["points"]:
         ax.annotate(p["point"], (0, p["depth_m"]), xycoords=("axes fraction", "data"), fontsize=7,
                     xytext=(3, 3), textcoords="offset points", color="0.4")  # fmt: skip
-    ax.set(xlabel="vertical acceleration [m/s2]", ylabel="depth below the settled surface [m]",
+    ax.set(xlabel=f"{axis_word} acceleration [m/s2]", ylabel="depth below the settled surface [m]",
            title="acceleration with depth")  # fmt: skip
     ax.invert_yaxis()
     ax.legend(fontsize=7)
-    bx.set(xlabel="vertical strain [-] (per layer)", title="peak strain of each layer")
+    bx.set(xlabel=f"{strain_word} strain [-] (per layer)", title="peak strain of each layer")
     bx.ticklabel_format(axis="x", style="sci", scilimits=(-3, 3))
     if bx.get_legend_handles_labels()[0]:
         bx.legend(fontsize=7)
@@ -305,7 +309,7 @@ def plot_depth_profile(whole: dict, steady: dict | None, out_dir: Path, title: s
                 ha="center", va="center", transform=bx.transAxes, fontsize=8, color="0.4")  # fmt: skip
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    path = Path(out_dir) / "depth_profile.png"
+    path = Path(out_dir) / ("depth_profile_x.png" if horizontal else "depth_profile.png")
     save(fig, path, 110)
     plt.close(fig)
     return path

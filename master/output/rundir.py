@@ -96,8 +96,8 @@ def horizontal_summary(result) -> dict:
     if ps is not None and pb:
         out["amplification_peak_surface_over_bedrock"] = ps / pb
     rest = broadband_rest_from(plan, b)
-    site = site_summary(t, sig, plan.analysis, rest_from_s=rest, surface="surface_acceleration_x",
-                        bedrock="base_acceleration_x")  # fmt: skip
+    names = {"surface": "surface_acceleration_x", "bedrock": "base_acceleration_x", "axis": "x"}
+    site = site_summary(t, sig, plan.analysis, geometry=result.info, rest_from_s=rest, **names)
     if site is not None:
         out["site_response"] = site
     loops = cyclic_loops(t, sig, result.info, b, plan.step_s)
@@ -205,7 +205,7 @@ def broadband_rest_from(plan, b: dict | None = None) -> float | None:
 
 def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = None,
                  rest_from_s: float | None = None, surface: str = "surface_acceleration",
-                 bedrock: str = "bedrock_acceleration") -> dict | None:  # fmt: skip
+                 bedrock: str = "bedrock_acceleration", axis: str = "y") -> dict | None:  # fmt: skip
     """Transfer function, response spectra and Arias intensity of a run with soil (of the
     ``surface`` signal over the ``bedrock`` one: the vertical component by default), and its
     depth profile where ``geometry`` (the run's info: probe heights) says it measured one;
@@ -223,7 +223,7 @@ def site_summary(t_s, signals: dict, analysis: dict, geometry: dict | None = Non
     site = site_response(
         t_s, s, b, damping=analysis.get("damping", 0.05), smoothing_b=analysis.get("smoothing_b")
     )
-    profile = depth_profile(t_s, signals, geometry or {}) if all(
+    profile = depth_profile(t_s, signals, geometry or {}, axis=axis) if all(
         np.isfinite(v).all() for v in signals.values()
     ) else None  # fmt: skip
     if profile is not None:

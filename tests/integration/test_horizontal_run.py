@@ -3,6 +3,8 @@ summary per component and plots."""
 
 import json
 
+import pytest
+
 import sandframe
 from tests.deposits import SMALL_SOIL
 
@@ -33,6 +35,7 @@ def test_horizontal_run_reports_each_component_and_the_base(tmp_path):
     assert result.summary["horizontal"]["base_contact"] == "rough"
 
 
+@pytest.mark.slow  # two more runs through the FMUs (20 s): .ci/run runs it
 def test_the_plane_base_is_there_to_choose_and_slips_more(tmp_path):
     rough = sandframe.run(scene(), out=tmp_path, progress=False).summary["horizontal"]
     plane = sandframe.run(scene(base_contact="plane"), out=tmp_path, progress=False).summary["horizontal"]
@@ -40,3 +43,18 @@ def test_the_plane_base_is_there_to_choose_and_slips_more(tmp_path):
     assert (
         plane["base_slip_m"]["peak"] > rough["base_slip_m"]["peak"]
     )  # (the ratio: docs, the deposit in shear)
+
+
+@pytest.mark.slow  # a four-layer run through the FMUs (10 s): .ci/run runs it
+def test_a_horizontal_run_with_probes_has_its_shear_profile(tmp_path):
+    """Each layer's shear strain between the probes, and the horizontal accelerations with depth."""
+    s = scene(n_layers=4, record_probes=True)
+    result = sandframe.run(s, out=tmp_path, progress=False)
+    profile = result.summary["horizontal"]["site_response"]["depth_profile"]
+    assert profile["strain_convention"].startswith("shear")
+    assert [p["point"] for p in profile["points"]] == ["bedrock", "probe1", "probe2", "probe3", "surface"]
+    strains = [layer["peak_strain"] for layer in profile["layers"]]
+    assert len(strains) == 4 and all(0.0 < e < 1e-3 for e in strains)
+    # the accelerations grow up the column below its first mode, the bedrock's its base's
+    assert profile["points"][0]["peak_acceleration_m_s2"] == result.summary["peak"]["base_acceleration_x"]
+    assert (next(tmp_path.iterdir()) / "depth_profile_x.png").is_file()
