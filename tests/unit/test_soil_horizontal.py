@@ -157,3 +157,24 @@ def test_bad_horizontal_parameters_are_refused_by_name():
         SoilConfig.from_parameters({**SMALL_SOIL, "x_excitation_kind": "acceleration", "x_amplitude": 1e9})
     with pytest.raises(ConfigError, match="base_contact"):
         SoilConfig.from_parameters({**SMALL_SOIL, "base_contact": "glued"})
+
+
+def test_a_two_component_record_drives_each_axis_with_its_own_file(tmp_path):
+    """The horizontal and vertical files of one record: each axis's base takes its own file's step
+    means, as a structure on bedrock would (sandframe_common.records)."""
+    from sandframe_common.records import record_mean_acceleration
+
+    t = np.arange(0.0, 0.2001, 0.005)
+    ax, ay = 0.8 * np.sin(2 * np.pi * 15.0 * t), 0.3 * np.sin(2 * np.pi * 25.0 * t)
+    for name, a in (("h.csv", ax), ("v.csv", ay)):
+        (tmp_path / name).write_text("".join(f"{x:.6f},{y:.9f}\n" for x, y in zip(t, a, strict=True)))
+    m = model(excitation_kind="record", record_file=str(tmp_path / "v.csv"), x_excitation_kind="record",
+              x_record_file=str(tmp_path / "h.csv"))  # fmt: skip
+    assert m.base_contact == "rough"
+    for k in range(150):
+        m.advance(k * H, H)
+        want_x = record_mean_acceleration(t, ax, k * H, (k + 1) * H)
+        want_y = record_mean_acceleration(t, ay, k * H, (k + 1) * H)
+        assert m.base_acceleration_x == pytest.approx(want_x, abs=1e-9)
+        assert m.bedrock_acceleration == pytest.approx(want_y, abs=1e-9)
+    assert abs(m.surface_acceleration_x) > 0 and abs(m.surface_acceleration) > 0
