@@ -122,17 +122,18 @@ def dem_scaling(progress=print) -> list[dict]:
     return rows
 
 
-def direction_cost(progress=print, steps: int = 100, repeats: int = 5) -> dict:
+def direction_cost(progress=print, steps: int = 100, repeats: int = 5, threads: int = 0) -> dict:
     """What shaking sideways costs: the paper's 4000-grain deposit advanced through the soil
     core (SoilModel.advance, outputs included, 1 ms steps) shaken vertically (the paper's 20 Hz
     displacement, on the plane), horizontally (a 20 Hz acceleration along x, on the rough base)
-    and in both at once; alternated ``repeats`` times from the settled state, best of each."""
+    and in both at once; alternated ``repeats`` times from the settled state, best of each;
+    ``threads`` as the soil's (0: automatic)."""
     from dataclasses import replace
 
-    from soil_fmu.config import Excitation
+    from soil_fmu.config import Excitation, Numerics
     from soil_fmu.model import SoilModel
 
-    base = _deposit_4000()
+    base = replace(_deposit_4000(), numerics=Numerics(threads=threads))
     x = Excitation(kind="acceleration", amplitude=1.0, frequency_hz=DEFAULT_FREQUENCY_HZ)
     configs = {
         "vertical": base,
@@ -151,7 +152,8 @@ def direction_cost(progress=print, steps: int = 100, repeats: int = 5) -> dict:
             for k in range(1, steps + 1):
                 m.advance(k * 1e-3, 1e-3)
             best[name] = min(best[name], time.perf_counter() - t0)
-    out = {"grains": models["vertical"].n_grains, "steps_of_1_ms": steps, "rows": []}
+    out = {"grains": models["vertical"].n_grains, "steps_of_1_ms": steps, "threads": threads,
+           "repeats": repeats, "rows": []}  # fmt: skip
     for name, m in models.items():
         rate = m.n_grains * steps * 1e-3 / m.dt_s / best[name]
         ratio = best[name] / best["vertical"]
