@@ -193,6 +193,8 @@ ARTEFACTS = {
         (
             "sandframe deposit site_response_shear --direction x --duration 8 --band-high 400 --quiet "
             "--out {out}",
+            # the test runs' folders, the pinned FMU and the records: deposit.json holds what they gave
+            "cd {out} && rm -rf fmus site_response_shear-* *.csv",
         ),
         "deposit.json",
         2,
