@@ -225,8 +225,8 @@ def parse_study(data: dict, name: str, base_dir: Path | None = None) -> Study:
         rows = {}
         for k, row in enumerate(zip(*zipped.values(), strict=True)):
             marks = []
-            for name, v in zip(zipped, row, strict=True):
-                section, _, key = name.partition(".")
+            for axis, v in zip(zipped, row, strict=True):
+                section, _, key = axis.partition(".")
                 marks.append(_canonical(section, key, v))
             if None not in marks and tuple(marks) in rows:
                 raise SceneError(

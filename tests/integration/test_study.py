@@ -657,3 +657,14 @@ def test_the_stats_name_the_code_the_members_ran_not_the_code_on_disk_at_the_end
     assert stats["code_version"] == parsed
     written = json.loads((study_dir(tmp_path, study.name) / "stats.json").read_text())
     assert written["code_version"] == parsed
+
+
+def test_a_zip_study_keeps_its_scenes_name():
+    """The study's folder is named after its scene (the zip's axes once named it after the last
+    of them: 'soil.settle_friction-study')."""
+    from master.studies.members import parse_study
+    from tests.deposits import SMALL_SOIL
+
+    data = {"soil": dict(SMALL_SOIL), "study": {"zip": {"soil.preset": ["dense", "loose"],
+                                                        "soil.friction": [0.5, 0.3]}}}  # fmt: skip
+    assert parse_study(data, name="presets").name == "presets"
