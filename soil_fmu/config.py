@@ -8,13 +8,18 @@ periodic column 1.0 m wide; sphere mass (4/3) pi r^3 rho unless ``mass_model='di
 Presets (Fig. 11 has no numbers, these are ours) are preparations of one sand: the grains,
 their contacts and the friction they are shaken with are the scene's, and only how the deposit
 was poured differs - the friction while it settles, as a fraction of the friction it is shaken
-with (frictionless settling packs densest; settling with the shaking friction packs the loosest
-deposit that still stands when shaken - settled with more, it compacts as soon as it moves):
+with (frictionless settling packs densest; the more friction, the looser, until a packing held up
+by more friction than it is shaken with compacts as soon as it moves):
 
     preset   settling friction
     dense    0                       (the densest packing)
     medium   0.5 x shaking friction
-    loose    1.0 x shaking friction  (the loosest that stands)
+    loose    0.8 x shaking friction  (the loosest that stands)
+
+Measured on the paper's deposit over 8 seeds under a small-strain test (2 s of white noise at
+0.05 m/s2 RMS; docs: the deposit, "What the presets are"): settled with 0.7 and 0.8 x its
+friction it sank at most 0.0011 and 0.0013 % of its height; with 1.0 x, up to 2.3 % (some seeds
+stand, some collapse: the edge of stability), with 2 x, 4 %.
 
 A softer contact is a separate, explicit choice (``stiffness_scale``), not part of a density.
 """
@@ -54,7 +59,7 @@ TABLE1_KS = 9.6e5
 ASSUMED_PACKING_FRACTION = 0.82  # 2D random dense packing, used only to size the default grains
 
 # preset -> settling friction as a fraction of the shaking friction (the module docstring)
-PRESETS = {"dense": 0.0, "medium": 0.5, "loose": 1.0}
+PRESETS = {"dense": 0.0, "medium": 0.5, "loose": 0.8}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -557,8 +562,8 @@ PARAMETERS = (
         "preset",
         "string",
         "dense",
-        "'dense', 'medium' or 'loose': how the sand was poured (settled with 0, 0.5 or 1.0 x the "
-        "friction it is shaken with)",
+        "'dense', 'medium' or 'loose': how the sand was poured (settled with 0, 0.5 or 0.8 x the "
+        "friction it is shaken with: each stands when shaken)",
     ),
     Param("density_kg_m3", "real", default_of(Layer, "density_kg_m3"), "grain density [kg/m3]"),
     Param(

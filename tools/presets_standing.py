@@ -4,7 +4,7 @@ its surface sank under the small-strain test, over packing seeds.
     sandframe study presets_standing
     python tools/presets_standing.py runs/presets_standing-study [--out DIR]
 
-Per preparation (a preset, or the study's settle_friction 1.0: the loosest these grains reach):
+Per preparation (a preset, or one of the study's settle_friction values, the largest the loosest):
 the bulk packing fraction and void ratio, the relative density D_r = (e_max - e) / (e_max - e_min)
 with e_min the frictionless preparation's and e_max the one settled with friction 1.0, each of the
 same seed (paired), f1 of the vertical column (the white noise's H1; the paper's input is 20 Hz),
@@ -36,7 +36,9 @@ def main(argv=None) -> int:
         name = p["soil.preset"] if float(p.get("soil.settle_friction", -1.0)) < 0 else (
             f"settled with friction {float(p['soil.settle_friction']):g}")  # fmt: skip
         groups.setdefault(name, {})[r["seed"]] = r
-    loosest = next((g for n, g in groups.items() if n.startswith("settled with")), {})
+    # e_max: the preparation settled with the most friction (the study's settle_friction 1.0)
+    explicit = {float(n.rsplit(" ", 1)[-1]): g for n, g in groups.items() if n.startswith("settled with")}
+    loosest = explicit[max(explicit)] if explicit else {}
     densest = groups.get("dense", {})
     rows = []
     for name, by_seed in groups.items():

@@ -76,7 +76,7 @@ def test_the_soil_model_settles_to_the_target_and_says_how(deposit, span):
 
 def test_the_settling_friction_can_be_asked_for_directly():
     assert SoilConfig.from_parameters(SMALL_SOIL).deposit.settle_friction == 0.0  # the dense preset's
-    assert SoilConfig.from_parameters({**SMALL_SOIL, "preset": "loose"}).deposit.settle_friction == 0.5
+    assert SoilConfig.from_parameters({**SMALL_SOIL, "preset": "loose"}).deposit.settle_friction == 0.4
     cfg = SoilConfig.from_parameters({**SMALL_SOIL, "preset": "loose", "settle_friction": 0.25})
     assert cfg.deposit.settle_friction == 0.25
     with pytest.raises(ConfigError, match="settle_friction"):

@@ -90,15 +90,15 @@ def test_frictionless_scene_skips_rotation():
 
 
 def test_presets_are_preparations_of_one_sand():
-    """The presets differ in how the sand was poured (settled with 0, 0.5 and 1.0 x the friction it
+    """The presets differ in how the sand was poured (settled with 0, 0.5 and 0.8 x the friction it
     is shaken with), never in its contacts."""
     dep = small_deposit()
     dense, medium, loose = (apply_preset(dep, p) for p in ("dense", "medium", "loose"))
     assert dense.layers == medium.layers == loose.layers == dep.layers
     mu = dep.layers[0].friction
-    assert (dense.settle_friction, medium.settle_friction, loose.settle_friction) == (0.0, 0.5 * mu, mu)
-    stiff = apply_preset(small_deposit(friction=0.8), "loose")
-    assert stiff.settle_friction == 0.8  # the loosest that stands is the sand's own friction
+    assert (dense.settle_friction, medium.settle_friction, loose.settle_friction) == (0.0, 0.5 * mu, 0.8 * mu)
+    rough = apply_preset(small_deposit(friction=0.8), "loose")
+    assert rough.settle_friction == pytest.approx(0.64)  # a rougher sand pours looser
 
 
 @pytest.mark.parametrize(
