@@ -305,7 +305,8 @@ def run_all(out_dir: Path, progress=print) -> dict:
     progress("bench: FMU co-simulation vs monolithic (default scene, and the paper's deposit for 0.1 s)")
     out["fmu_vs_monolithic"] = [fmu_overhead(), fmu_overhead("example2_frame_surface", 0.1)]
     progress("bench: shaken vertically, horizontally, both (the paper's deposit)")
-    out["direction"] = direction_cost(progress)
+    # two threads, as a user's run has them (automatic threads would time the chooser's picks too)
+    out["direction"] = direction_cost(progress, threads=2)
     progress("bench: LAMMPS side by side")
     out["lammps"] = lammps_ratio(progress)
     out_dir = Path(out_dir)
@@ -337,8 +338,8 @@ def table(out) -> str:
         )
     d = out.get("direction")
     if d:
-        head = (f"Shaking direction ({d['grains']} grains, {d['steps_of_1_ms']} steps of 1 ms through the "
-                "soil core, best of 5 alternated):")  # fmt: skip
+        head = (f"Shaking direction ({d['grains']} grains, {d['threads']} threads, {d['steps_of_1_ms']} "
+                f"steps of 1 ms through the soil core, best of {d['repeats']} alternated):")  # fmt: skip
         lines += ["", head, "", "| shaking | base | grain-steps/s | time / vertical |", "|---|---|---|---|"]
         for r in d["rows"]:
             rate, ratio = r["grain_steps_per_s"], r["time_over_vertical"]
