@@ -25,8 +25,10 @@ PACKAGES = ("sandframe_common", "soil_fmu", "frame_fmu")
 
 
 def cache_root():
-    """sandframe's per-user cache folder: $SANDFRAME_CACHE or ~/.cache/sandframe."""
-    return Path(os.environ.get("SANDFRAME_CACHE", Path.home() / ".cache" / "sandframe"))
+    """sandframe's per-user cache folder: $SANDFRAME_CACHE or ~/.cache/sandframe. An empty
+    SANDFRAME_CACHE is unset (it once meant the current folder: a shell's `SANDFRAME_CACHE=`
+    filled the working tree with deposits and code copies)."""
+    return Path(os.environ.get("SANDFRAME_CACHE") or Path.home() / ".cache" / "sandframe")
 
 
 def _bundle_hash(resources, packages):

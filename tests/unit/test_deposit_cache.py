@@ -120,3 +120,15 @@ def test_an_entry_the_model_cannot_start_from_is_named_removed_and_settled_again
     assert calls == [True, False] and not model.from_cache
     np.testing.assert_array_equal(model.system.pos, good["pos"])  # the same deposit, settled again
     assert path.exists()  # written anew by the settling
+
+
+def test_an_empty_sandframe_cache_is_unset(monkeypatch):
+    """`SANDFRAME_CACHE=` (set, empty) is the default cache, not the current folder."""
+    from pathlib import Path
+
+    from sandframe_common.bootstrap import cache_root
+
+    monkeypatch.setenv("SANDFRAME_CACHE", "")
+    assert cache_root() == Path.home() / ".cache" / "sandframe"
+    monkeypatch.setenv("SANDFRAME_CACHE", "/somewhere/else")
+    assert cache_root() == Path("/somewhere/else")
