@@ -65,3 +65,13 @@ def test_a_record_file_for_bedrock_x_is_taken_from_the_scene_folder(tmp_path):
     plan = plan_from_dict({"run": {"duration_s": 0.1}, "bedrock_x": {"kind": "record", "record_file": "h.csv",
                            "record_pad": True}, "soil": SMALL_SOIL}, base_dir=tmp_path)  # fmt: skip
     assert plan.soil_parameters()["x_record_file"] == str(tmp_path / "h.csv")
+
+
+def test_a_bad_record_is_named_by_the_table_the_user_wrote_it_in(tmp_path):
+    (tmp_path / "bad.csv").write_text("0,0\n0.01,0.5\n0.02\n")
+    for table in ("bedrock", "bedrock_x"):
+        with pytest.raises(
+            SceneError, match=rf"^{table}.record_file = .*bad.csv' is not allowed: line 3 has 1 column"
+        ):
+            plan_from_dict({"run": {"duration_s": 0.02}, table: {"kind": "record", "record_file": "bad.csv"},
+                            "soil": SMALL_SOIL}, base_dir=tmp_path)  # fmt: skip

@@ -214,12 +214,29 @@ def check_params(section: str, table, values: dict) -> dict:
     return out
 
 
+def scene_key_of(param: str) -> str | None:
+    """The scene key a soil parameter came from where the scene sets it from [bedrock] or
+    [bedrock_x] ('x_record_file' -> 'bedrock_x.record_file'), else None."""
+    from soil_fmu.config import X_PREFIX
+
+    table, key = ("bedrock_x", param[len(X_PREFIX) :]) if param.startswith(X_PREFIX) else ("bedrock", param)
+    if key not in SOIL_FROM_BEDROCK:
+        return None
+    return f"{table}.{'kind' if key == 'excitation_kind' else key}"
+
+
 def validate_with_core(section: str, build, params: dict):
     """Run the core's config over the scene's parameters: its range checks, its message; the
-    config it built."""
+    config it built. A message about a soil parameter the scene set from [bedrock] or
+    [bedrock_x] names the key the user wrote there."""
     try:
         return build(params)
     except ConfigError as err:
+        text = str(err)
+        first = text.split(" ", 1)[0]
+        key = scene_key_of(first) if section == "soil" else None
+        if key is not None:
+            raise SceneError(key + text[len(first) :]) from None
         raise SceneError(f"{section}: {err}") from None
 
 
