@@ -21,6 +21,7 @@ from sandframe_common.errors import (
 from sandframe_common.params import Param, default_of, parse
 
 from .crack import check_depth_ratio
+from .sway import check_bending_depth_ratio, check_form
 
 PAPER_YOUNGS_MODULUS_PA = 32_164_195.1e3
 
@@ -47,6 +48,12 @@ class Section:
     def area_m2(self) -> float:
         """Section area [m2]."""
         return self.width_m * self.depth_m
+
+    @property
+    def second_moment_m4(self) -> float:
+        """Second moment of area for bending in the sway direction, b d^3 / 12 [m4] (the
+        crack's depth d is measured in that direction)."""
+        return self.width_m * self.depth_m**3 / 12.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -109,6 +116,13 @@ class ColumnConfig:
                     crack.height_m <= self.length_m,
                 )
 
+    def crack_height_m(self, crack: Crack) -> float:
+        """Where a crack sits along the column in bending [m]: its height_m, or the lower end
+        of its element (element 0: the clamped base, where the sway moment is largest)."""
+        if crack.height_m is not None:
+            return float(crack.height_m)
+        return self.length_m * int(crack.element) / self.n_elements
+
     def crack_element_index(self, crack: Crack) -> int:
         """Index of the cracked element (0 = at the clamped base)."""
         if crack.element is not None:
@@ -119,13 +133,16 @@ class ColumnConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class Storey:
-    """One storey of a planar frame: its columns act axially in parallel."""
+    """One storey of a planar frame: its columns act in parallel, axially and in sway (fixed-fixed
+    under rigid floors). Each column has a crack of ``crack_depth_ratio`` at ``crack_position``
+    along it (xi: 0 = base, 1 = top); the position matters in sway only."""
 
     height_m: float = 3.0
     floor_mass_kg: float = 90_000.0
     n_columns: int = 2
     section: Section = field(default_factory=Section)
     crack_depth_ratio: float = 0.0
+    crack_position: float = 0.0
 
     def __post_init__(self):
         require_range("storey_heights_m", self.height_m, 0.01, 1e3, "m")
@@ -137,6 +154,7 @@ class Storey:
             isinstance(self.n_columns, int) and self.n_columns >= 1,
         )
         check_depth_ratio("storey_crack_depth_ratios", self.crack_depth_ratio)
+        require_range("storey_crack_positions", self.crack_position, 0.0, 1.0, "(xi along the column)")
 
 
 def paper_storeys(crack_depth_ratio: float = 0.0) -> tuple[Storey, ...]:
@@ -200,9 +218,11 @@ class StructureConfig:
     frame: FrameConfig = field(default_factory=FrameConfig)
     damping: Damping = field(default_factory=Damping)
     max_step_s: float = 0.0
+    crack_form: str = "ostachowicz"  # the crack's compliance in bending (frame_fmu.sway)
 
     def __post_init__(self):
         require("structure_kind", self.kind, "'column' or 'frame'", self.kind in ("column", "frame"))
+        check_form("crack_compliance_form", self.crack_form)
         require(
             "max_internal_step_s",
             self.max_step_s,
@@ -210,6 +230,20 @@ class StructureConfig:
             finite(self.max_step_s)
             and (self.max_step_s == 0.0 or MIN_INTERNAL_STEP_S <= self.max_step_s <= 10.0),
         )
+
+    def sway_refusal(self) -> str | None:
+        """Why this structure cannot sway (a crack deeper than the bending compliance allows),
+        or None. The axial model runs regardless."""
+        if self.kind == "column":
+            depths = [("column_crack_depth_ratio", c.depth_ratio) for c in self.column.cracks]
+        else:
+            depths = [("storey_crack_depth_ratios", s.crack_depth_ratio) for s in self.frame.storeys]
+        for name, r in depths:
+            try:
+                check_bending_depth_ratio(name, r)
+            except ConfigError as err:
+                return str(err)
+        return None
 
     def substeps(self, h: float) -> int:
         """Newmark steps in a communication step of ``h`` [s]; at most MAX_SUBSTEPS."""
@@ -235,8 +269,19 @@ class StructureConfig:
             poisson=p["poisson"],
         )
         cracks = ()
+        crack_height = p["column_crack_height_m"]
+        require(
+            "column_crack_height_m",
+            crack_height,
+            f"-1 (at the lower end of column_crack_element) or 0 <= height <= column_length_m = "
+            f"{p['column_length_m']!r} m",
+            crack_height == -1.0 or (finite(crack_height) and 0.0 <= crack_height <= p["column_length_m"]),
+        )
         if p["column_crack_depth_ratio"] != 0.0:
-            cracks = (Crack(depth_ratio=p["column_crack_depth_ratio"], element=p["column_crack_element"]),)
+            place = (
+                {"element": p["column_crack_element"]} if crack_height == -1.0 else {"height_m": crack_height}
+            )
+            cracks = (Crack(depth_ratio=p["column_crack_depth_ratio"], **place),)
         column = ColumnConfig(
             length_m=p["column_length_m"],
             section=section,
@@ -260,6 +305,15 @@ class StructureConfig:
             f"1 or {len(heights)} values (one per storey)",
             len(ratios) == len(heights),
         )
+        positions = p["storey_crack_positions"]
+        if len(positions) == 1:
+            positions = positions * len(heights)
+        require(
+            "storey_crack_positions",
+            list(positions),
+            f"1 or {len(heights)} values (one per storey)",
+            len(positions) == len(heights),
+        )
         storeys = tuple(
             Storey(
                 height_m=h,
@@ -267,8 +321,9 @@ class StructureConfig:
                 n_columns=p["columns_per_storey"],
                 section=section,
                 crack_depth_ratio=r,
+                crack_position=xi,
             )
-            for h, m, r in zip(heights, masses, ratios, strict=True)
+            for h, m, r, xi in zip(heights, masses, ratios, positions, strict=True)
         )
         damping = Damping(
             kind=p["damping_kind"],
@@ -284,6 +339,7 @@ class StructureConfig:
             frame=FrameConfig(storeys=storeys),
             damping=damping,
             max_step_s=p["max_internal_step_s"],
+            crack_form=p["crack_compliance_form"],
         )
 
 
@@ -336,6 +392,12 @@ PARAMETERS = (
         "column_crack_element", "integer", 0, "column: element holding the crack, 0 = at the clamped base [-]"
     ),
     Param(
+        "column_crack_height_m",
+        "real",
+        -1.0,
+        "column: crack height along the column in bending, -1 = the lower end of column_crack_element [m]",
+    ),
+    Param(
         "column_top_mass_kg",
         "real",
         default_of(ColumnConfig, "top_mass_kg"),
@@ -364,6 +426,20 @@ PARAMETERS = (
         "reals",
         (0.0,),
         "frame: crack depth ratio a/h of each storey's columns, blank-separated or one for all [-]",
+    ),
+    Param(
+        "storey_crack_positions",
+        "reals",
+        (default_of(Storey, "crack_position"),),
+        "frame: where each storey's column cracks sit along the column in sway, 0 = base, 0.5 = "
+        "mid-height, 1 = top; blank-separated or one for all [-]",
+    ),
+    Param(
+        "crack_compliance_form",
+        "string",
+        default_of(StructureConfig, "crack_form"),
+        "a crack's compliance in bending: 'ostachowicz' (Ostachowicz-Krawczuk 1991) or "
+        "'dimarogonas' (about 20 % less compliant) [-]",
     ),
     Param(
         "damping_kind",

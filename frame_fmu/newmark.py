@@ -76,3 +76,62 @@ class AverageAcceleration:
     def energy(self) -> float:
         """Kinetic (relative) plus strain energy [J]."""
         return 0.5 * float(self.m @ self.v**2) + 0.5 * float(self.x @ self.k @ self.x)
+
+
+class MatrixAverageAcceleration:
+    """The same scheme for a consistent (full) mass matrix and an influence vector.
+
+    Solves M x'' + C x' + K x = -M r a_base(t), with r the DOFs a rigid base translation moves
+    (1 on lateral translations, 0 on rotations). The sway models use it; the axial chain keeps
+    :class:`AverageAcceleration` (lumped mass, r = 1), whose arithmetic it leaves unchanged.
+
+    Parameters
+    ----------
+    mass : (n,) lumped or (n, n) mass matrix
+    damping, stiffness : (n, n)
+    influence : (n,) influence vector r
+    """
+
+    def __init__(self, mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, influence: np.ndarray):
+        m = np.asarray(mass, dtype=float)
+        self.m = np.diag(m) if m.ndim == 1 else m
+        self.c = np.asarray(damping, dtype=float)
+        self.k = np.asarray(stiffness, dtype=float)
+        self.r = np.asarray(influence, dtype=float)
+        n = self.r.size
+        self.mr = self.m @ self.r  # load per unit base acceleration (with the minus sign below)
+        self.m_inv = scipy.linalg.cho_solve(scipy.linalg.cho_factor(self.m), np.eye(n))
+        self.x = np.zeros(n)
+        self.v = np.zeros(n)
+        self.a = np.zeros(n)
+        self._dt = None
+        self._keff_inv = None
+
+    def _factorise(self, dt: float) -> None:
+        keff = self.k + (2.0 / dt) * self.c + (4.0 / dt**2) * self.m
+        self._keff_inv = scipy.linalg.cho_solve(scipy.linalg.cho_factor(keff), np.eye(self.r.size))
+        self._dt = dt
+
+    def equilibrium_acceleration(self, base_acceleration: float) -> np.ndarray:
+        """Relative acceleration from equilibrium at the current x, v and input."""
+        return self.m_inv @ (-self.mr * base_acceleration - self.c @ self.v - self.k @ self.x)
+
+    def advance(self, base_acceleration: float, h: float, n_sub: int) -> None:
+        """Advance by ``h`` in ``n_sub`` equal steps under a constant base acceleration [m/s2]."""
+        dt = h / n_sub
+        if self._dt is None or dt != self._dt:
+            self._factorise(dt)
+        f = -self.mr * base_acceleration
+        x, v, a = self.x, self.v, self.a
+        a[:] = self.equilibrium_acceleration(base_acceleration)
+        c2, m4, m4v = 2.0 / dt, 4.0 / dt**2, 4.0 / dt
+        for _ in range(n_sub):
+            rhs = f + self.c @ (c2 * x + v) + self.m @ (m4 * x + m4v * v + a)
+            x_new = self._keff_inv @ rhs
+            v[:] = c2 * (x_new - x) - v
+            x[:] = x_new
+            a[:] = self.m_inv @ (f - self.c @ v - self.k @ x)
+
+    def energy(self) -> float:
+        """Kinetic (relative) plus strain energy [J]."""
+        return 0.5 * float(self.v @ self.m @ self.v) + 0.5 * float(self.x @ self.k @ self.x)

@@ -1,4 +1,4 @@
-"""Axial spring-mass chains: the cracked column and the lumped-mass frame.
+"""Axial spring-mass chains (the cracked column and the lumped-mass frame) and their sway models.
 
 Both structures are chains clamped to a moving base: degree of freedom i is
 joined to i-1 (or to the base for i = 0) by a spring of stiffness k_i. The
@@ -16,6 +16,13 @@ from sandframe_common.errors import ConfigError
 
 from .config import ColumnConfig, Damping, FrameConfig, StructureConfig
 from .crack import crack_spring_stiffness, series_stiffness
+from .sway import (
+    SwayMatrices,
+    cantilever_matrices,
+    chain_matrices,
+    condensed_storey_stiffness,
+    rotational_crack_compliance,
+)
 
 
 @dataclass(frozen=True)
@@ -132,3 +139,53 @@ def rayleigh_coefficients(damping: Damping, omega_rad_s: np.ndarray) -> tuple[fl
     beta_mass = 2.0 * zeta * wi * wj / (wi + wj)
     beta_stiffness = 2.0 * zeta / (wi + wj)
     return beta_mass, beta_stiffness
+
+
+def storey_sway_stiffness(storey, crack_form: str = "ostachowicz") -> float:
+    """Sway stiffness of one storey [N/m]: n_columns fixed-fixed columns under a rigid floor,
+    12 E I / L^3 each intact, each reduced by its crack (a rotational spring at its position)."""
+    sec = storey.section
+    ei = sec.youngs_modulus_pa * sec.second_moment_m4
+    cracks = []
+    if storey.crack_depth_ratio > 0.0:
+        c = rotational_crack_compliance(
+            sec.youngs_modulus_pa, sec.second_moment_m4, sec.depth_m, sec.poisson,
+            storey.crack_depth_ratio, crack_form,
+        )  # fmt: skip
+        cracks.append((storey.crack_position, c))
+    return storey.n_columns * condensed_storey_stiffness(ei, storey.height_m, cracks)
+
+
+def build_sway(cfg: StructureConfig) -> SwayMatrices:
+    """The lateral model of a column (cracked cantilever in bending) or a frame (shear frame).
+    Refused (ConfigError) where a crack is deeper than the bending compliance allows."""
+    refusal = cfg.sway_refusal()
+    if refusal is not None:
+        raise ConfigError(refusal)
+    if cfg.kind == "frame":
+        storeys = cfg.frame.storeys
+        k = [storey_sway_stiffness(s, cfg.crack_form) for s in storeys]
+        return chain_matrices(k, [s.floor_mass_kg for s in storeys], np.cumsum([s.height_m for s in storeys]))
+    col = cfg.column
+    sec = col.section
+    cracks = [
+        (col.crack_height_m(c),
+         rotational_crack_compliance(sec.youngs_modulus_pa, sec.second_moment_m4, sec.depth_m,
+                                     sec.poisson, c.depth_ratio, cfg.crack_form))
+        for c in col.cracks
+    ]  # fmt: skip
+    return cantilever_matrices(
+        col.length_m,
+        sec.youngs_modulus_pa * sec.second_moment_m4,
+        col.density_kg_m3 * sec.area_m2,
+        col.n_elements,
+        cracks,
+        col.top_mass_kg,
+    )
+
+
+def sway_modes(sway: SwayMatrices) -> tuple[np.ndarray, np.ndarray]:
+    """Natural circular frequencies [rad/s] and mass-normalised shapes of the lateral model."""
+    m = sway.mass if sway.mass.ndim == 2 else np.diag(sway.mass)
+    eigval, shapes = scipy.linalg.eigh(sway.stiffness, m)
+    return np.sqrt(np.clip(eigval, 0.0, None)), shapes
