@@ -498,12 +498,39 @@ BASE_REACTION = (
     "dynamic vertical force of the base on the structure, sum m_i a_i (gravity excluded) [N]",
     "base_reaction_n",
 )
+# Sway (frame_fmu.sway), driven by base_acceleration_x; registered after the axial outputs so
+# those keep their value references. A structure that does not sway reports 0.
+NODE_OUTPUTS_X = (
+    ("displacement_x", "horizontal (sway) displacement relative to the base [m]", "displacement_x_m"),
+    ("velocity_x", "horizontal (sway) velocity relative to the base [m/s]", "velocity_x_m_s"),
+    ("acceleration_x", "absolute horizontal (sway) acceleration [m/s2]", "acceleration_x_m_s2"),
+)
+BASE_SHEAR = (
+    "base_shear_force",
+    "dynamic horizontal force of the base on the structure, r^T M a_abs (the base shear) [N]",
+    "base_shear_n",
+)
 
 
-def output_names(n_nodes: int = OUTPUT_NODES) -> tuple[str, ...]:
-    """The FMU's output variables, in modelDescription order: nodeJ.<quantity>, then the base force."""
+def output_names(n_nodes: int = OUTPUT_NODES, sway: bool = True) -> tuple[str, ...]:
+    """The FMU's output variables, in modelDescription order: nodeJ.<quantity>, the base force,
+    then (``sway``) nodeJ.<quantity>_x and the base shear."""
     nodes = tuple(f"node{j}.{q}" for j in range(1, n_nodes + 1) for q, _, _ in NODE_OUTPUTS)
-    return nodes + (BASE_REACTION[0],)
+    names = nodes + (BASE_REACTION[0],)
+    if sway:
+        names += sway_output_names(n_nodes)
+    return names
+
+
+def sway_output_names(n_nodes: int = OUTPUT_NODES) -> tuple[str, ...]:
+    """The FMU's sway outputs: nodeJ.<quantity>_x, then the base shear."""
+    nodes = tuple(f"node{j}.{q}" for j in range(1, n_nodes + 1) for q, _, _ in NODE_OUTPUTS_X)
+    return nodes + (BASE_SHEAR[0],)
+
+
+def is_sway_output(name: str) -> bool:
+    """Whether an output name (without a structure's label) is one of the sway outputs."""
+    return name == BASE_SHEAR[0] or any(name.endswith("." + q) for q, _, _ in NODE_OUTPUTS_X)
 
 
 def node_dofs(n_dof: int, n_nodes: int = OUTPUT_NODES) -> list[int]:

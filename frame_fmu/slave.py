@@ -27,7 +27,15 @@ if sandframe_bootstrap is not None:
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial
 
-from frame_fmu.config import BASE_REACTION, NODE_OUTPUTS, OUTPUT_NODES, PARAMETERS, node_dofs
+from frame_fmu.config import (
+    BASE_REACTION,
+    BASE_SHEAR,
+    NODE_OUTPUTS,
+    NODE_OUTPUTS_X,
+    OUTPUT_NODES,
+    PARAMETERS,
+    node_dofs,
+)
 from sandframe_common.fmi_slave import GuardedSlave
 
 LAYOUT_FILE = "frame_layout.json"
@@ -53,8 +61,10 @@ class CrackedFrame(GuardedSlave):
     # a plain `fmpy simulate` gets 1 ms. For the paper's 3 s: --stop-time 3 --output-interval 1e-3.
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
     description = (
-        "Cracked column or multi-storey lumped-mass frame (axial), fracture-mechanics crack "
-        "spring, Rayleigh damping, Newmark average acceleration; input: base acceleration"
+        "Cracked column or multi-storey lumped-mass frame, axial and in sway (shear frame / "
+        "Euler-Bernoulli cantilever, cracks as rotational springs), fracture-mechanics crack "
+        "springs, Rayleigh damping, Newmark average acceleration; inputs: vertical and horizontal "
+        "base acceleration"
     )
 
     parameters = PARAMETERS
@@ -65,9 +75,12 @@ class CrackedFrame(GuardedSlave):
         self.base_acceleration = 0.0
         self.base_reaction_force = 0.0
         # node values by quantity (NODE_OUTPUTS), heights and frequencies: one slot per node
-        self._node = {q: [0.0] * self.n_out for q, _, _ in NODE_OUTPUTS}
+        self._node = {q: [0.0] * self.n_out for q, _, _ in NODE_OUTPUTS + NODE_OUTPUTS_X}
         self._height = [0.0] * self.n_out
         self._freq = [0.0] * self.n_out
+        self._freq_x = [0.0] * self.n_out
+        self.base_acceleration_x = 0.0
+        self.base_shear_force = 0.0
         self._node_dof = list(range(self.n_out))
         self.register_variable(
             Real(
@@ -107,6 +120,35 @@ class CrackedFrame(GuardedSlave):
                 self.register_variable(
                     Real(name, description=desc, getter=lambda j=j, v=values: v[j], **local), nested=False
                 )
+        # Sway, after every axial variable (their value references stay as they were).
+        self.register_variable(
+            Real(
+                "base_acceleration_x",
+                causality=Fmi2Causality.input,
+                description="absolute horizontal acceleration of the base (drives the sway) [m/s2]",
+            )
+        )
+        for j in range(self.n_out):
+            for q, desc, _ in NODE_OUTPUTS_X:
+                getter = lambda j=j, v=self._node[q]: v[j]  # noqa: E731
+                self.register_variable(
+                    Real(
+                        f"node{j + 1}.{q}", description=f"output node {j + 1}: {desc}", getter=getter, **out
+                    ),
+                    nested=False,
+                )
+        self.register_variable(Real(BASE_SHEAR[0], description=BASE_SHEAR[1], **out))
+        for j in range(self.n_out):
+            self.register_variable(
+                Real(
+                    f"frequency_sway_mode{j + 1}_hz",
+                    description=f"natural frequency of sway mode {j + 1} (0 if none, or if the structure "
+                    "cannot sway) [Hz]",
+                    getter=lambda j=j: self._freq_x[j],
+                    **local,
+                ),
+                nested=False,
+            )
 
     # -- lifecycle -------------------------------------------------------------------------
     def build_model(self, values: dict):
@@ -117,20 +159,23 @@ class CrackedFrame(GuardedSlave):
         model = FrameModel(StructureConfig.from_parameters(values))
         self._node_dof = node_dofs(model.n_dof, self.n_out)
         freq = model.modal.frequency_hz
+        freq_x = model.sway_modal.frequency_hz
         for j in range(self.n_out):
             self._height[j] = float(model.chain.height_m[self._node_dof[j]])
             self._freq[j] = float(freq[j]) if j < freq.size else 0.0
+            self._freq_x[j] = float(freq_x[j]) if j < freq_x.size else 0.0
         return model
 
     def publish(self):
         """Copy the model's output nodes and base force into the FMU's variables."""
         m = self.model
-        for q, _, attr in NODE_OUTPUTS:
+        for q, _, attr in NODE_OUTPUTS + NODE_OUTPUTS_X:
             values, slots = getattr(m, attr), self._node[q]
             for j, dof in enumerate(self._node_dof):
                 slots[j] = float(values[dof])
         self.base_reaction_force = getattr(m, BASE_REACTION[2])
+        self.base_shear_force = getattr(m, BASE_SHEAR[2])
 
     def step(self, t: float, h: float) -> None:
-        """Advance the model over one communication step under the held base acceleration."""
-        self.model.advance(t, h, float(self.base_acceleration))
+        """Advance the model over one communication step under the held base accelerations."""
+        self.model.advance(t, h, float(self.base_acceleration), float(self.base_acceleration_x))

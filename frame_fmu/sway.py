@@ -264,9 +264,15 @@ def cantilever_matrices(
 
 def chain_matrices(storey_stiffness_n_m, floor_mass_kg, heights_m) -> SwayMatrices:
     """The shear frame: floors joined by storey sway stiffnesses, lumped floor masses."""
-    from .structure import assemble_stiffness
-
-    k = assemble_stiffness(np.asarray(storey_stiffness_n_m, dtype=float))
+    ks = np.asarray(storey_stiffness_n_m, dtype=float)
+    n = ks.size
+    k = np.zeros((n, n))
+    for i in range(n):  # storey i joins floor i - 1 (the base for i = 0) to floor i
+        k[i, i] += ks[i]
+        if i > 0:
+            k[i - 1, i - 1] += ks[i]
+            k[i - 1, i] -= ks[i]
+            k[i, i - 1] -= ks[i]
     m = np.asarray(floor_mass_kg, dtype=float)
     n = m.size
     return SwayMatrices(m, k, np.ones(n), np.arange(n), np.asarray(heights_m, dtype=float))

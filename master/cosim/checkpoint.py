@@ -38,7 +38,7 @@ def write(
         atomic_write(seg, lambda tmp: np.savez(tmp, **arrays))
     path = run_dir / f"checkpoint-k{k:09d}.npz"
     meta = {"k": k, "t_s": t_s, "values": loop_state["values"], "a_prev": loop_state["a_prev"],
-            "rec": loop_state["rec"]}  # fmt: skip
+            "a_prev_x": loop_state.get("a_prev_x", 0.0), "rec": loop_state["rec"]}  # fmt: skip
     arrays = {f"fmu/{name}": np.frombuffer(blob, dtype=np.uint8) for name, blob in fmu_states.items()}
     atomic_write(path, lambda tmp: np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays))
     if keep > 0:
@@ -152,6 +152,12 @@ def _read_one(path: Path, run_dir: Path) -> dict:
         "path": str(path),
         "k": int(meta["k"]),
         "t_s": float(meta["t_s"]),
-        "loop": {"k": int(meta["k"]), "values": meta["values"], "a_prev": meta["a_prev"], "arrays": loop},
+        "loop": {
+            "k": int(meta["k"]),
+            "values": meta["values"],
+            "a_prev": meta["a_prev"],
+            "a_prev_x": float(meta.get("a_prev_x", 0.0)),
+            "arrays": loop,
+        },  # fmt: skip
         "fmus": fmus,
     }

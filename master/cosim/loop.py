@@ -3,7 +3,9 @@
 Communication times come from an integer counter, t_k = t0 + k h. Gauss-Seidel (the
 default): the soil steps [t_k, t_k+1] first and the frame steps the same interval with
 the fresh surface acceleration (the soil's mean over that interval). Jacobi: both step
-from the values at t_k, the frame using the soil output of the previous step.
+from the values at t_k, the frame using the soil output of the previous step. Where the
+base moves horizontally the frame takes the surface's horizontal acceleration too, the same
+way (soil x -> frame x).
 
 A run ends early, with what it computed so far and ``complete = False``, when an FMU refuses
 a step, when a signal becomes non-finite (the message names the first one and its time), or
@@ -21,7 +23,7 @@ from sandframe_common.errors import ConfigError
 from .bedrock import Bedrock
 from .interrupt import Interrupt
 from .progress import Progress
-from .scene import Plan, is_soil_signal
+from .scene import Plan, is_soil_signal, is_sway_output
 
 
 @dataclass
@@ -71,11 +73,11 @@ class Loop:
         return None
 
     # -- checkpoints: the loop's own state (the FMUs' states are saved by the caller) ------------
-    def state(self, k: int, values: dict, a_prev: float) -> dict:
-        """The loop's checkpoint state at step ``k``: last values, lagged input, and how many
-        samples are recorded (``rec``); the samples themselves travel as segments
-        (:meth:`recording`), each written once."""
-        return {"k": k, "values": dict(values), "a_prev": a_prev, "rec": self.rec}
+    def state(self, k: int, values: dict, a_prev: tuple) -> dict:
+        """The loop's checkpoint state at step ``k``: last values, lagged inputs (vertical,
+        horizontal), and how many samples are recorded (``rec``); the samples themselves travel
+        as segments (:meth:`recording`), each written once."""
+        return {"k": k, "values": dict(values), "a_prev": a_prev[0], "a_prev_x": a_prev[1], "rec": self.rec}
 
     def recording(self, start: int, stop: int) -> dict:
         """Recorded samples [start, stop) by name ('time', 'signal/<name>'), copies."""
@@ -94,7 +96,8 @@ class Loop:
 
     def run(self, soil_step, soil_get, frames, checkpoint=None) -> tuple[bool, str, bool]:
         """soil_step(t, h) advances the soil, soil_get() -> dict of its signals; ``frames`` is a
-        list of (step(t, h, a_base), get() -> dict), all driven by the same base signal.
+        list of (step(t, h, a_base, a_base_x), get() -> dict), all driven by the same base
+        signals (vertical, horizontal: 0 where the base moves vertically only).
         ``checkpoint``: (every_steps, save(k, loop_state)) called after every that many steps.
         After :meth:`restore` the loop continues from the checkpoint's step.
 
@@ -103,17 +106,21 @@ class Loop:
         self.progress.start()
         t_loop = time.perf_counter()
         bedrock = Bedrock(plan.bedrock) if soil_step is None else None
+        bedrock_x = Bedrock(plan.bedrock_x, "bedrock_x") if soil_step is None and plan.horizontal else None
+        sway = plan.horizontal
         resume = getattr(self, "_resume", None)
         if resume is None:
-            values = {"bedrock_acceleration": 0.0}
+            values = {"bedrock_acceleration": 0.0, "bedrock_acceleration_x": 0.0}
             if soil_get:
                 values.update(soil_get())
             for _, get in frames:
                 values.update(get())
             self.record(self.k0 * h, values)
-            a_prev, k0 = values.get("surface_acceleration", 0.0), self.k0
+            a_prev = (values.get("surface_acceleration", 0.0), values.get("surface_acceleration_x", 0.0))
+            k0 = self.k0
         else:
-            values, a_prev, k0 = dict(resume["values"]), resume["a_prev"], resume["k"]
+            values, k0 = dict(resume["values"]), resume["k"]
+            a_prev = (resume["a_prev"], resume.get("a_prev_x", 0.0))
         Interrupt.stepping = True
         k = k0
         try:
@@ -124,13 +131,17 @@ class Loop:
                 if soil_step is not None:
                     soil_step(t, h)
                     values.update(soil_get())
-                    a_new = values["surface_acceleration"]
+                    a_new = (
+                        values["surface_acceleration"],
+                        values["surface_acceleration_x"] if sway else 0.0,
+                    )
                 else:
-                    a_new = bedrock.mean_acceleration(t, t + h)
-                    values["bedrock_acceleration"] = a_new
+                    a_new = (bedrock.mean_acceleration(t, t + h),
+                             bedrock_x.mean_acceleration(t, t + h) if sway else 0.0)  # fmt: skip
+                    values["bedrock_acceleration"], values["bedrock_acceleration_x"] = a_new
                 a_base = a_new if (plan.order == "gauss-seidel" or soil_step is None) else a_prev
                 for step, get in frames:
-                    step(t, h, a_base)
+                    step(t, h, *a_base)
                     values.update(get())
                 bad = self.first_non_finite(values)
                 if bad is not None:
@@ -175,7 +186,7 @@ def split_signals(label: str, signals) -> list[tuple[str, str]]:
     prefix = f"{label}/" if label else ""
     out = []
     for s in signals:
-        if is_soil_signal(s) or s == "bedrock_acceleration":
+        if is_soil_signal(s) or s in ("bedrock_acceleration", "bedrock_acceleration_x"):
             continue
         if label and s.startswith(prefix):
             out.append((s, s[len(prefix) :]))
@@ -188,8 +199,8 @@ def frame_signals_of(plan: Plan, label: str, outputs: list[str]) -> list[tuple[s
     """The frame signals to record for one structure: the scene's choice, or (by default) every
     output of the FMU as its modelDescription lists them (any number of output nodes)."""
     prefix = f"{label}/" if label else ""
-    if plan.signals_are_default:
-        return [(prefix + name, name) for name in outputs]
+    if plan.signals_are_default:  # the sway outputs where the base moves horizontally
+        return [(prefix + name, name) for name in outputs if plan.horizontal or not is_sway_output(name)]
     pairs = split_signals(label, plan.signals)
     missing = [v for _, v in pairs if v not in outputs]
     if missing:

@@ -17,11 +17,19 @@ from .scene import Plan, is_soil_signal
 
 def _frame_getters(model):
     """Recorded name -> getter of the frame model's outputs, as the FMU publishes them."""
-    from frame_fmu.config import BASE_REACTION, NODE_OUTPUTS, OUTPUT_NODES, node_dofs
+    from frame_fmu.config import (
+        BASE_REACTION,
+        BASE_SHEAR,
+        NODE_OUTPUTS,
+        NODE_OUTPUTS_X,
+        OUTPUT_NODES,
+        node_dofs,
+    )
 
-    get = {BASE_REACTION[0]: lambda: getattr(model, BASE_REACTION[2])}
+    get = {BASE_REACTION[0]: lambda: getattr(model, BASE_REACTION[2]),
+           BASE_SHEAR[0]: lambda: getattr(model, BASE_SHEAR[2])}  # fmt: skip
     for j, dof in enumerate(node_dofs(model.n_dof, OUTPUT_NODES), start=1):
-        for q, _, attr in NODE_OUTPUTS:
+        for q, _, attr in NODE_OUTPUTS + NODE_OUTPUTS_X:
             get[f"node{j}.{q}"] = lambda d=dof, a=attr: float(getattr(model, a)[d])
     return get
 
@@ -45,15 +53,18 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
     except KeyboardInterrupt:
         return Result(plan, [], {}, complete=False, message=f"{Interrupt.why()} while settling",
                       interrupted=True)  # fmt: skip
-    frames, signals = [], [s for s in plan.signals if is_soil_signal(s) or s == "bedrock_acceleration"]
+    frames, signals = (
+        [],
+        [s for s in plan.signals if is_soil_signal(s) or s.startswith("bedrock_acceleration")],
+    )
     for label, params in plan.structures.items():
         model = FrameModel(StructureConfig.from_parameters(params))
         getters = _frame_getters(model)
         pairs = split_signals(label, plan.signals)
         signals += [k for k, _ in pairs]
 
-        def step(t, h, a, model=model):
-            model.advance(t, h, a)
+        def step(t, h, a, a_x, model=model):
+            model.advance(t, h, a, a_x)
 
         def get(pairs=pairs, getters=getters):
             return {k: getters[v]() for k, v in pairs}
@@ -69,7 +80,10 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
             return getattr(soil, name)
 
         def soil_get():
-            return {"surface_acceleration": soil.surface_acceleration, **{s: value(s) for s in soil_names}}
+            base = {"surface_acceleration": soil.surface_acceleration}
+            if plan.horizontal:
+                base["surface_acceleration_x"] = soil.surface_acceleration_x
+            return {**base, **{s: value(s) for s in soil_names}}
 
         def soil_step(t, h):
             soil.advance(t, h)

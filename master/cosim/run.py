@@ -87,6 +87,9 @@ def run_cosim(
                 names.append("CrackedFrame")
                 modes = [v for v in frame.variables if v.startswith("frequency_mode")]
                 info.setdefault("frequencies_hz", {})[label or "structure"] = frame.get(modes)
+                if plan.horizontal:
+                    sway = [v for v in frame.variables if v.startswith("frequency_sway_mode")]
+                    info.setdefault("sway_frequencies_hz", {})[label or "structure"] = frame.get(sway)
                 frames.append((frame, frame_signals_of(plan, label, frame.outputs())))
         except FmuStepError as err:
             if Interrupt.requested:  # Ctrl-C while an FMU settled: it refused the call, for that reason
@@ -94,11 +97,14 @@ def run_cosim(
             return failed(str(err))
         except KeyboardInterrupt:
             return failed(f"{Interrupt.why()} while the FMUs started", interrupted=True)
-        signals = tuple(soil_sig) + (("bedrock_acceleration",) if plan.soil is None and
-                                      "bedrock_acceleration" in plan.signals else ())  # fmt: skip
+        signals = tuple(soil_sig) + tuple(s for s in ("bedrock_acceleration", "bedrock_acceleration_x")
+                                          if plan.soil is None and s in plan.signals)  # fmt: skip
         signals += tuple(k for _, pairs in frames for k, _ in pairs)
         loop = Loop(plan, signals, progress)
-        soil_keys = soil_sig + ["surface_acceleration"]
+        soil_keys = (
+            soil_sig + ["surface_acceleration"] + (["surface_acceleration_x"] if plan.horizontal else [])
+        )
+        soil_keys = list(dict.fromkeys(soil_keys))
         soil_vr = soil.vr(soil_keys) if soil else None
 
         def soil_get():
@@ -106,11 +112,14 @@ def run_cosim(
 
         def make(frame, pairs):
             vr_out = frame.vr([v for _, v in pairs])
-            vr_in = frame.vr(["base_acceleration"])
+            # soil x -> frame x where the base moves horizontally; else the vertical input alone
+            vr_in = frame.vr(
+                ["base_acceleration", "base_acceleration_x"] if plan.horizontal else ["base_acceleration"]
+            )
             keys = [k for k, _ in pairs]
 
-            def step(t, h, a):
-                frame.set_real(vr_in, [a], t)
+            def step(t, h, a, a_x):
+                frame.set_real(vr_in, [a, a_x] if plan.horizontal else [a], t)
                 frame.do_step(t, h)
 
             def get():

@@ -1,8 +1,9 @@
 """Export a scene as an SSP 1.0 package that other SSP engines can run.
 
 The package holds SystemStructure.ssd (the components, their parameter values from the
-scene, the connection soil.surface_acceleration -> frame.base_acceleration and a default
-experiment) and the two FMUs under resources/. Only scenes whose every signal comes from
+scene, the connection soil.surface_acceleration -> frame.base_acceleration, and where the
+base moves horizontally soil.surface_acceleration_x -> frame.base_acceleration_x, and a
+default experiment) and the two FMUs under resources/. Only scenes whose every signal comes from
 an FMU can be exported: a scene without [soil] gets its bedrock signal from our master.
 """
 
@@ -72,20 +73,25 @@ def export_ssp(plan: Plan, out: Path) -> Path:
     if len(plan.structures) > 1:
         raise SceneError("export-ssp takes one structure: drop the [sweep]")
     soil_fmu = ensure_fmu(SOIL)
-    parts = [_component("soil", soil_fmu, plan.soil_parameters(), [("surface_acceleration", "output")])]
+    links = [("surface_acceleration", "base_acceleration")]
+    if plan.horizontal:
+        links.append(("surface_acceleration_x", "base_acceleration_x"))
+    parts = [_component("soil", soil_fmu, plan.soil_parameters(), [(a, "output") for a, _ in links])]
     files = [soil_fmu]
     ssv = {"soil": _parameter_set(soil_fmu, plan.soil_parameters(), namespace=True)}
     connections = ""
     if plan.structures:
         frame_fmu = ensure_fmu(FRAME)
         params = next(iter(plan.structures.values()))
-        parts.append(_component("frame", frame_fmu, params, [("base_acceleration", "input")]))
+        parts.append(_component("frame", frame_fmu, params, [(b, "input") for _, b in links]))
         files.append(frame_fmu)
         ssv["frame"] = _parameter_set(frame_fmu, params, namespace=True)
-        connections = (
-            '<ssd:Connections><ssd:Connection startElement="soil" startConnector="surface_acceleration" '
-            'endElement="frame" endConnector="base_acceleration"/></ssd:Connections>'
+        connections = "".join(
+            f'<ssd:Connection startElement="soil" startConnector="{a}" '
+            f'endElement="frame" endConnector="{b}"/>'
+            for a, b in links
         )
+        connections = f"<ssd:Connections>{connections}</ssd:Connections>"
     ssd = (
         f'<?xml version="1.0" encoding="UTF-8"?>\n<ssd:SystemStructureDescription {SSD_NS} version="1.0" '
         f"name={quoteattr(plan.name)}><ssd:System name={quoteattr(plan.name)}><ssd:Elements>{''.join(parts)}"

@@ -88,6 +88,8 @@ def run_job(job: dict, fmus: dict[str, bytes], _settled=None) -> dict:
                     "deposit",
                     "base_contact",
                     "fixed_grains",
+                    "frequencies_hz",
+                    "sway_frequencies_hz",
                 )  # fmt: skip
                 if k in info
             },

@@ -58,7 +58,8 @@ def unpack(fmu, where):
     return md, so, (Path(where) / "resources").as_uri()
 
 
-def run_host(host, fmu, tmp_path, env, n_inst, params, cfg=None):
+def run_host(host, fmu, tmp_path, env, n_inst, params, cfg=None, inputs=("base_acceleration",),
+             outputs=("node4.displacement",)):  # fmt: skip
     """Run the frame FMU in the C host; ``cfg`` replaces resources/sandframe_python.cfg."""
     md, so, uri = unpack(fmu, tmp_path / "fmu")
     if cfg is not None:
@@ -71,9 +72,9 @@ def run_host(host, fmu, tmp_path, env, n_inst, params, cfg=None):
         md.guid,
         str(N),
         repr(H),
-        str(vr["base_acceleration"]),
+        ",".join(str(vr[name]) for name in inputs),
         "harmonic",
-        str(vr["node4.displacement"]),
+        ",".join(str(vr[name]) for name in outputs),
         str(n_inst),
     ]
     for k, inst in enumerate(params):
@@ -83,13 +84,18 @@ def run_host(host, fmu, tmp_path, env, n_inst, params, cfg=None):
     return subprocess.run(args, capture_output=True, text=True, env=env, timeout=300)
 
 
-def core(ratio):
+def core(ratio, sway=False):
+    """The core's top response to the host's inputs: the axial displacement, or (``sway``) the
+    axial and sway displacements and the base shear under both components."""
     storeys = tuple(Storey(floor_mass_kg=m, crack_depth_ratio=ratio) for m in (95e3, 90e3, 90e3, 90e3))
     model = FrameModel(StructureConfig(frame=FrameConfig(storeys=storeys)))
     out = []
     for k in range(N):
-        model.advance(k * H, H, 6.3 * math.sin(2 * math.pi * 20 * (k + 0.5) * H))
-        out.append(model.displacement_m[-1])
+        a = 6.3 * math.sin(2 * math.pi * 20 * (k + 0.5) * H)
+        a_x = 2.1 * math.sin(2 * math.pi * 3 * (k + 0.5) * H) if sway else 0.0
+        model.advance(k * H, H, a, a_x)
+        out.append((model.displacement_m[-1], model.displacement_x_m[-1], model.base_shear_n)
+                   if sway else model.displacement_m[-1])  # fmt: skip
     return np.array(out)
 
 
@@ -104,6 +110,20 @@ def test_two_instances_in_a_c_host_match_the_core(host, frame_fmu_path, tmp_path
     np.testing.assert_allclose(data[:, 1], core(0.0), rtol=1e-12, atol=1e-18)
     np.testing.assert_allclose(data[:, 2], core(0.6), rtol=1e-12, atol=1e-18)
     assert not np.allclose(data[:, 1], data[:, 2])  # the two instances kept their own parameters
+
+
+def test_both_components_in_a_c_host_match_the_core(host, frame_fmu_path, tmp_path):
+    # The horizontal input and the sway outputs through plain C: the vertical and horizontal
+    # base accelerations in, the top's axial and sway displacements and the base shear out.
+    proc = run_host(
+        host, frame_fmu_path, tmp_path, {}, 1, [{"storey_crack_depth_ratios": "0.6"}],
+        inputs=("base_acceleration", "base_acceleration_x"),
+        outputs=("node4.displacement", "node4.displacement_x", "base_shear_force"),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    data = np.loadtxt(proc.stdout.splitlines(), delimiter=",")
+    np.testing.assert_allclose(data[:, 1:], core(0.6, sway=True), rtol=1e-12, atol=1e-18)
+    assert np.abs(data[:, 2]).max() > 1e-3  # it swayed (millimetres at 0.2 g, 3 Hz)
 
 
 def test_pythonfmus_own_binary_cannot_even_load_there(host, frame_fmu_path, tmp_path):

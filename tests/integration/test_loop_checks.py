@@ -13,7 +13,7 @@ def test_a_non_finite_signal_stops_the_run_and_names_itself():
     loop = Loop(plan, ("node4.displacement",), progress=False)
     state = {"k": 0}
 
-    def step(t, h, a):
+    def step(t, h, a, a_x):
         state["k"] += 1
 
     def get():

@@ -33,10 +33,9 @@ def test_a_vertical_scene_records_no_horizontal_signal():
 
 
 def test_bedrock_x_is_refused_where_it_cannot_act():
-    with pytest.raises(
-        SceneError, match=r"\[bedrock_x\] moves the soil's base horizontally: the scene needs"
-    ):
-        plan_from_dict({"bedrock_x": X_NOISE, "structure": {}})
+    # a structure on bedrock takes [bedrock_x] directly (it sways); the vertical base is still
+    on_bedrock = plan_from_dict({"bedrock_x": X_NOISE, "structure": {}})
+    assert on_bedrock.bedrock["kind"] == "none" and "bedrock_acceleration_x" in on_bedrock.signals
     with pytest.raises(SceneError, match=r"bedrock_x.kind is missing"):
         plan_from_dict({"bedrock_x": {"amplitude": 1.0}, "soil": SMALL_SOIL})
     with pytest.raises(SceneError, match=r"bedrock_x.frequency_hz is not allowed with kind = 'white_noise'"):
@@ -49,9 +48,10 @@ def test_bedrock_x_is_refused_where_it_cannot_act():
         plan_from_dict({"bedrock_x": X_NOISE, "soil": {**SMALL_SOIL, "base_contact": "glued"}})
 
 
-def test_a_horizontal_scene_with_a_structure_says_what_drives_it():
+def test_a_horizontal_scene_with_a_structure_records_its_sway():
     plan = plan_from_dict({"bedrock_x": X_NOISE, "soil": SMALL_SOIL, "structure": {}})
-    assert any("driven by the surface's vertical motion only" in w for w in plan.warnings)
+    assert not any("vertical motion only" in w for w in plan.warnings)
+    assert {"node4.displacement_x", "base_shear_force", "node4.displacement"} <= set(plan.signals)
 
 
 def test_a_record_file_for_bedrock_x_is_taken_from_the_scene_folder(tmp_path):

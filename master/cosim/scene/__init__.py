@@ -24,12 +24,20 @@ cores' own configs (``from_parameters``), whose messages are reported with the k
 
 from .checks import MAX_RECORDING_BYTES
 from .files import SCENE_DIR, key_defaults, load, plan_from_dict, read_tables, resolve, shipped_scenes
-from .plan import BEDROCK_SIGNALS, Plan, frame_outputs, is_soil_signal, probe_signals, soil_outputs
+from .plan import (
+    BEDROCK_SIGNALS,
+    Plan,
+    frame_outputs,
+    is_soil_signal,
+    is_sway_output,
+    probe_signals,
+    soil_outputs,
+)
 from .schema import BROADBAND_AMPLITUDE_M_S2, KEY_DOCS, SCHEMA, SceneError, check_params, core_tables
 
 __all__ = [
     "BEDROCK_SIGNALS", "BROADBAND_AMPLITUDE_M_S2", "KEY_DOCS", "MAX_RECORDING_BYTES", "SCENE_DIR", "SCHEMA",
-    "Plan", "SceneError", "check_params", "core_tables", "frame_outputs", "is_soil_signal", "key_defaults",
-    "load", "read_tables",
+    "Plan", "SceneError", "check_params", "core_tables", "frame_outputs", "is_soil_signal", "is_sway_output",
+    "key_defaults", "load", "read_tables",
     "plan_from_dict", "probe_signals", "resolve", "shipped_scenes", "soil_outputs",
 ]  # fmt: skip

@@ -125,13 +125,11 @@ def check_run(plan) -> tuple[str, ...]:
         except ValueError as err:
             raise SceneError(f"run.start_from: {err}") from None
         check_fork(plan)
-    if plan.soil is None and plan.bedrock_x is not None:
+    if plan.soil is None and plan.bedrock["kind"] == "none" and not plan.horizontal:
         raise SceneError(
-            "[bedrock_x] moves the soil's base horizontally: the scene needs a [soil] (a structure driven "
-            "by the bedrock directly takes the vertical [bedrock] only)"
+            "bedrock.kind = 'none' is not allowed without [soil] and a moving [bedrock_x]: the structure "
+            "would not move"
         )
-    if plan.soil is None and plan.bedrock["kind"] == "none":
-        raise SceneError("bedrock.kind = 'none' is not allowed without [soil]: the structure would not move")
     if plan.soil is not None:
         # The work first, from the deposit alone: a base motion is generated (white noise, a
         # sweep) or read (a record) only for a run that can be afforded (an hour of noise took
@@ -151,9 +149,12 @@ def check_run(plan) -> tuple[str, ...]:
                 if exc.kind in RECORD_KINDS:
                     records.append((name, exc.record_time_s, exc.record_pad))
         else:
-            bedrock = Bedrock(plan.bedrock)
-            if bedrock.kind in RECORD_KINDS:
-                records.append(("bedrock", bedrock.t_rec, bedrock.pad))
+            for name, spec in (("bedrock", plan.bedrock), ("bedrock_x", plan.bedrock_x)):
+                if spec is None:
+                    continue
+                bedrock = Bedrock(spec, name)
+                if bedrock.kind in RECORD_KINDS:
+                    records.append((name, bedrock.t_rec, bedrock.pad))
         for name, t_rec, pad in records:  # the run's whole span, a fork's included: t_fork .. + duration
             t_fork = 0.0 if plan.start_from is None else round(plan.start_from[1] / plan.step_s) * plan.step_s
             check_coverage(t_rec, t_fork + plan.n_steps * plan.step_s, f"{name}.record_file", pad)
@@ -165,6 +166,11 @@ def check_run(plan) -> tuple[str, ...]:
         config = validate_with_core(section, StructureConfig.from_parameters, params)
         substeps = validate_with_core(section, lambda c: c.substeps(plan.step_s), config)
         frame_work += float(substeps) * build_chain(config).n_dof * plan.n_steps
+        if plan.horizontal and config.sway_refusal() is not None:
+            raise SceneError(
+                f"{section}: {config.sway_refusal()}; the scene moves the base horizontally ([bedrock_x]) "
+                "and this structure cannot sway: use a crack of a/d <= 0.6, or drop [bedrock_x]"
+            )
     check_structure_work(plan, frame_work)
     nyquist = 0.5 / plan.step_s
     warnings = []
@@ -183,11 +189,6 @@ def check_run(plan) -> tuple[str, ...]:
                 )
         if b["kind"] == "record" and float(b.get("record_start_s", 0.0)) > 0.0:
             warnings += window_warning(b, name)  # what the window does to the base state
-    if plan.horizontal and plan.structures:
-        warnings.append(
-            "structure: driven by the surface's vertical motion only (the frame's sway is not modelled in "
-            "this version); the surface's horizontal motion is recorded"
-        )
     if soil_config is not None:
         dep = soil_config.deposit
         run_mu = min(layer.friction for layer in dep.layers)

@@ -50,15 +50,25 @@ def is_soil_signal(name: str) -> bool:
     return name in soil_output_names()
 
 
-def frame_outputs() -> tuple[str, ...]:
-    """The CrackedFrame FMU's outputs as built by default (frame_fmu.config.output_names); a
-    run records what the built FMU's modelDescription lists (master.cosim.loop.frame_signals_of)."""
+def frame_outputs(sway: bool = True) -> tuple[str, ...]:
+    """The CrackedFrame FMU's outputs as built by default (frame_fmu.config.output_names), the
+    sway ones with ``sway``; a run records what the built FMU's modelDescription lists
+    (master.cosim.loop.frame_signals_of)."""
     from frame_fmu.config import output_names
 
-    return output_names()
+    return output_names(sway=sway)
+
+
+def is_sway_output(name: str) -> bool:
+    """Whether a frame output (without its structure's label) is a sway output, recorded only
+    where the base moves horizontally (frame_fmu.config.is_sway_output)."""
+    from frame_fmu.config import is_sway_output as of_frame
+
+    return of_frame(name)
 
 
 BEDROCK_SIGNALS = ("bedrock_acceleration",)
+BEDROCK_SIGNALS_X = ("bedrock_acceleration_x",)  # the bedrock twin's horizontal component
 
 
 def default_bedrock() -> dict:
@@ -120,8 +130,9 @@ class Plan:
         return {f"{key}={v}": {**self.structure, key: v} for v in self.sweep["values"]}
 
     def frame_signals(self) -> tuple[str, ...]:
-        """Every structure's default outputs, prefixed with its label where there are several."""
-        outputs = frame_outputs() if self.structures else ()
+        """Every structure's default outputs (sway ones where the base moves horizontally),
+        prefixed with its label where there are several."""
+        outputs = frame_outputs(self.horizontal) if self.structures else ()
         return tuple(s if not label else f"{label}/{s}" for label in self.structures for s in outputs)
 
     @property
@@ -162,5 +173,5 @@ class Plan:
                 self.n_probes, self.horizontal
             )
         else:
-            sig = BEDROCK_SIGNALS
+            sig = BEDROCK_SIGNALS + (BEDROCK_SIGNALS_X if self.horizontal else ())
         return sig + self.frame_signals()

@@ -1,7 +1,9 @@
 /* A minimal FMI 2.0 co-simulation host: no Python, plain dlopen.
 
    host SO RESOURCE_URI GUID N_STEPS H VR_IN INPUT_KIND VR_OUT N_INST [PARAM...] [--inst] [PARAM...]
-     INPUT_KIND: 'harmonic' (6.3 sin(2 pi 20 t) at the step midpoint) or 'none'
+     VR_IN, VR_OUT: one value reference or several, comma-separated (at most 8)
+     INPUT_KIND: 'harmonic' (at the step midpoint: 6.3 sin(2 pi 20 t) into the first input,
+       2.1 sin(2 pi 3 t) into a second) or 'none'
      PARAM: r:VR:VALUE | i:VR:VALUE | s:VR:VALUE, for the instance they follow ('--inst' starts the next)
    Prints one line per step: t, then VR_OUT of each instance. Exit 1 on any non-OK status. */
 #include <dlfcn.h>
@@ -31,6 +33,18 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 #define CHECK(call) \
     if ((call) != fmi2OK) { fprintf(stderr, "%s failed\n", #call); return 1; }
 
+/* "3,17,40" -> {3, 17, 40}; returns the count. */
+static int vr_list(const char *text, fmi2ValueReference *out) {
+    int n = 0;
+    char *end;
+    while (n < 8) {
+        out[n++] = (fmi2ValueReference)strtoul(text, &end, 10);
+        if (*end != ',') break;
+        text = end + 1;
+    }
+    return n;
+}
+
 int main(int argc, char **argv) {
     if (argc < 10) { fprintf(stderr, "usage: see host.c\n"); return 2; }
     void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
@@ -41,9 +55,10 @@ int main(int argc, char **argv) {
     const char *uri = argv[2], *guid = argv[3];
     int n_steps = atoi(argv[4]);
     double h = atof(argv[5]);
-    fmi2ValueReference vr_in = (fmi2ValueReference)atoi(argv[6]);
+    fmi2ValueReference vr_in[8], vr_out[8];
+    int n_in = vr_list(argv[6], vr_in);
     int harmonic = strcmp(argv[7], "harmonic") == 0;
-    fmi2ValueReference vr_out = (fmi2ValueReference)atoi(argv[8]);
+    int n_out = vr_list(argv[8], vr_out);
     int n_inst = atoi(argv[9]);
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2Component comp[8];
@@ -74,13 +89,14 @@ int main(int argc, char **argv) {
         printf("%.17g", t + h);
         for (int k = 0; k < n_inst; k++) {
             if (harmonic) {
-                fmi2Real a = 6.3 * sin(2.0 * M_PI * 20.0 * (s + 0.5) * h);
-                CHECK(fmi2SetReal(comp[k], &vr_in, 1, &a));
+                fmi2Real a[2] = {6.3 * sin(2.0 * M_PI * 20.0 * (s + 0.5) * h),
+                                 2.1 * sin(2.0 * M_PI * 3.0 * (s + 0.5) * h)};
+                CHECK(fmi2SetReal(comp[k], vr_in, n_in < 2 ? n_in : 2, a));
             }
             CHECK(fmi2DoStep(comp[k], t, h, fmi2True));
-            fmi2Real y;
-            CHECK(fmi2GetReal(comp[k], &vr_out, 1, &y));
-            printf(",%.17g", y);
+            fmi2Real y[8];
+            CHECK(fmi2GetReal(comp[k], vr_out, n_out, y));
+            for (int j = 0; j < n_out; j++) printf(",%.17g", y[j]);
         }
         printf("\n");
     }

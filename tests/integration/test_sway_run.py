@@ -1,0 +1,91 @@
+"""A structure that sways: both base components into one structure, through the FMUs as a
+user runs it, against the monolithic reference, and exported as SSP with both connections."""
+
+import zipfile
+
+import numpy as np
+import pytest
+
+from frame_fmu.config import StructureConfig
+from frame_fmu.model import FrameModel
+from master.cosim.monolithic import run_monolithic
+from master.cosim.run import run_cosim
+from master.cosim.scene import SceneError, plan_from_dict
+from master.cosim.ssp import export_ssp
+from tests.deposits import SMALL_SOIL
+
+TWO = {
+    "bedrock": {"kind": "acceleration", "amplitude": 0.5, "frequency_hz": 20.0},
+    "bedrock_x": {"kind": "acceleration", "amplitude": 0.5, "frequency_hz": 12.0},
+}
+
+
+def plan(**sections):
+    return plan_from_dict({"run": {"duration_s": 0.05, "step_s": 1e-3}, **sections}, name="sway")
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("fmus")
+
+
+@pytest.mark.parametrize("order", ["gauss-seidel", "jacobi"])
+def test_soil_x_drives_frame_x_and_cosim_equals_monolithic(fmu_dir, order):
+    p = plan(run={"duration_s": 0.05, "step_s": 1e-3, "order": order}, soil=SMALL_SOIL,
+             structure={"storey_crack_depth_ratios": 0.6}, **TWO)  # fmt: skip
+    assert "node4.displacement_x" in p.signals and "base_shear_force" in p.signals
+    co, mono = run_cosim(p, fmu_dir=fmu_dir), run_monolithic(p)
+    assert co.complete, co.message
+    for s in ("surface_acceleration_x", "node4.displacement_x", "base_shear_force", "node4.displacement"):
+        np.testing.assert_allclose(
+            co.signals[s], mono.signals[s], rtol=1e-12, atol=1e-12 * np.max(np.abs(mono.signals[s]))
+        )
+    # the frame's sway is the response to the surface's horizontal acceleration: the same core
+    # stepped here on the recorded surface signals reproduces it (the connection is soil x ->
+    # frame x, the vertical one unchanged)
+    model = FrameModel(StructureConfig.from_parameters({"storey_crack_depth_ratios": (0.6,)}))
+    a, a_x = co.signals["surface_acceleration"], co.signals["surface_acceleration_x"]
+    lag = 0 if order == "gauss-seidel" else -1
+    top = [0.0]
+    for k in range(1, a.size):
+        j = k + lag
+        model.advance((k - 1) * 1e-3, 1e-3, a[j] if j > 0 else 0.0, a_x[j] if j > 0 else 0.0)
+        top.append(model.displacement_x_m[-1])
+    np.testing.assert_allclose(co.signals["node4.displacement_x"], top, rtol=1e-10,
+                               atol=1e-12 * np.max(np.abs(top)))  # fmt: skip
+    assert np.max(np.abs(top)) > 0
+
+
+def test_a_vertical_scene_records_no_sway_outputs():
+    p = plan(structure={})
+    assert "node4.displacement" in p.signals
+    assert not [s for s in p.signals if s.endswith("_x") or s == "base_shear_force"]
+
+
+def test_a_structure_on_bedrock_takes_the_bedrock_x_directly(fmu_dir):
+    p = plan(structure={}, **TWO)
+    assert "bedrock_acceleration_x" in p.signals
+    co, mono = run_cosim(p, fmu_dir=fmu_dir), run_monolithic(p)
+    assert co.complete, co.message
+    np.testing.assert_array_equal(co.signals["node4.displacement_x"], mono.signals["node4.displacement_x"])
+    assert np.max(np.abs(co.signals["node4.displacement_x"])) > 0
+    assert co.info["sway_frequencies_hz"]["structure"][0] == pytest.approx(3.23, abs=0.005)
+
+
+def test_a_crack_too_deep_to_sway_is_refused_when_the_base_moves_sideways():
+    with pytest.raises(SceneError, match=r"storey_crack_depth_ratios = 0.7 .*cannot sway"):
+        plan(structure={"storey_crack_depth_ratios": 0.7}, **TWO)
+    plan(structure={"storey_crack_depth_ratios": 0.7})  # vertical only: the axial spring takes it
+
+
+def test_ssp_export_carries_both_connections(tmp_path):
+    ssp = export_ssp(plan(soil=SMALL_SOIL, structure={}, **TWO), tmp_path / "two.ssp")
+    with zipfile.ZipFile(ssp) as zf:
+        ssd = zf.read("SystemStructure.ssd").decode()
+    assert 'startConnector="surface_acceleration" endElement="frame" endConnector="base_acceleration"' in ssd
+    assert (
+        'startConnector="surface_acceleration_x" endElement="frame" endConnector="base_acceleration_x"' in ssd
+    )
+    one = export_ssp(plan(soil=SMALL_SOIL, structure={}), tmp_path / "one.ssp")
+    with zipfile.ZipFile(one) as zf:
+        assert "base_acceleration_x" not in zf.read("SystemStructure.ssd").decode()
