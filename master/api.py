@@ -571,12 +571,18 @@ def reproduce(
     steady_from_s: float | None = None,
     grains: int | None = None,
     ramp_cycles: int = 0,
+    direction: str = "vertical",
     workers: int | None = None,
     client=None,
     serial: bool = False,
     progress: Progress = False,
 ) -> dict:
     """The paper's examples as a table against its reported trends.
+
+    ``direction = 'horizontal'``: the same structures on the same sand shaken sideways (the
+    frame sways, the column bends; 0.05 g at 20 Hz, master.studies.reproduce.horizontal), over
+    ``seeds`` (default 1) packing seeds, written to ``out/reproduce-horizontal.md`` and ``.json``
+    beside the vertical table of the same folder; the returned dict carries its ``markdown``.
 
     Without ``seeds``: one run per sand preset (and one on bedrock), written to
     ``out/reproduce.md``, ``reproduce.json`` and figures; returns the rows. With ``seeds = N``:
@@ -588,6 +594,19 @@ def reproduce(
     from master.studies import reproduce as rp
 
     _check_progress(progress)
+    if direction not in ("vertical", "horizontal"):
+        raise ConfigError(
+            f"reproduce: direction = {direction!r} is not allowed: expected 'vertical' or 'horizontal'"
+        )
+    if direction == "horizontal":
+        if ramp_cycles or steady_from_s is not None:
+            raise ConfigError("reproduce: ramp_cycles and steady_from_s are for the vertical table (the "
+                              "horizontal input has its own 2-cycle ramp)")  # fmt: skip
+        if seeds is not None:
+            _check_seeds(seeds)
+        return rp.reproduce_horizontal(Path(out), seeds or 1, quick=quick, duration_s=duration_s,
+                                       progress=progress, n_grains=grains, first_seed=first_seed,
+                                       **_where(workers, client, serial))  # fmt: skip
     if first_seed != 1 and seeds is None:
         raise ConfigError("reproduce: first_seed is for seeds = N (the seeds FIRST .. FIRST + N - 1)")
     if seeds is None:
@@ -616,6 +635,8 @@ def reproduce_markdown(table: dict) -> str:
     """The Markdown of a table :func:`reproduce` or :func:`merge_reproduce` returned."""
     from master.studies import reproduce as rp
 
+    if table.get("direction") == "horizontal":
+        return table["markdown"] if "markdown" in table else rp.table_x(table, None)
     return rp.seeds_table(table) if "seed_list" in table or "seeds" in table else rp.table(table)
 
 

@@ -184,6 +184,16 @@ def cmd_reproduce(args) -> int:
         print(api.reproduce_markdown(out))
         print(f"wrote {args.out}/reproduce-seeds.md and reproduce-seeds.json (seeds {out['seed_list']})")
         return 0
+    if args.direction == "horizontal":
+        if args.ramp_cycles or args.steady_from is not None:
+            raise ConfigError("reproduce: --ramp-cycles and --steady-from are for the vertical table (the "
+                              "horizontal input has its own 2-cycle ramp)")  # fmt: skip
+        out = api.reproduce(args.out, seeds=args.seeds, first_seed=args.first_seed, quick=args.quick,
+                            duration_s=args.duration, grains=args.grains, direction="horizontal",
+                            progress=not args.quiet, **_seeds_where(args))  # fmt: skip
+        print(api.reproduce_markdown(out))
+        print(f"wrote {args.out}/reproduce-horizontal.md and reproduce-horizontal.json")
+        return 0
     if args.first_seed != 1 and args.seeds is None:
         raise ConfigError("reproduce: --first-seed is for --seeds N (the seeds FIRST .. FIRST + N - 1)")
     if args.seeds is not None and args.ramp_cycles:
@@ -519,6 +529,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=str(RUNS / "reproduce"), help="output folder (default: runs/reproduce)")
     p.add_argument("--quick", action="store_true", help="a 400-grain deposit and 0.5 s (a smoke run)")
     p.add_argument("--duration", type=positive, help="simulated time [s] (default 3 s, quick 0.5 s)")
+    p.add_argument(
+        "--direction",
+        choices=("vertical", "horizontal"),
+        default="vertical",
+        help="vertical: the paper's base motion (default); horizontal: the same structures on the same "
+        "sand shaken sideways (0.05 g at 20 Hz), printed beside the vertical table of --out",
+    )
     p.add_argument(
         "--ramp-cycles",
         type=count(0, 1000),

@@ -15,6 +15,7 @@ row's numbers, over seeds with CIs), :mod:`.tables` (Markdown and JSON, merging 
 :mod:`.runner` (running them, keeping finished runs).
 """
 
+from .horizontal import reproduce_horizontal, table_x
 from .runner import load_run, machine, reproduce, reproduce_seeds, run_file, save_run
 from .scenario import COLUMN_RATIOS, PAPER, PRESETS, TOP, paper_soil, plan, structures
 from .tables import merge_seed_tables, read_seed_table, seeds_table, table, write_seed_table
@@ -22,5 +23,5 @@ from .tables import merge_seed_tables, read_seed_table, seeds_table, table, writ
 __all__ = [
     "COLUMN_RATIOS", "PAPER", "PRESETS", "TOP", "load_run", "machine", "merge_seed_tables", "paper_soil",
     "plan", "read_seed_table", "reproduce", "reproduce_seeds", "run_file", "save_run", "seeds_table",
-    "structures", "table", "write_seed_table",
+    "structures", "table", "table_x", "reproduce_horizontal", "write_seed_table",
 ]  # fmt: skip
