@@ -32,7 +32,8 @@ def test_the_wheel_holds_every_module_and_scene_of_the_checkout(tmp_path):
         str(p.relative_to(ROOT))
         for pkg in PACKAGES
         for p in (ROOT / pkg).rglob("*")
-        if p.suffix in (".py", ".toml", ".c") and "__pycache__" not in p.parts  # .c: the FMU shim
+        # .c: the FMU shim; .AT2: the shipped scenes' records
+        if p.suffix in (".py", ".toml", ".c", ".AT2") and "__pycache__" not in p.parts
     }
     assert expected - shipped == set()
     assert any(name.startswith("master/scenes/") and name.endswith(".toml") for name in shipped)

@@ -89,3 +89,29 @@ def test_ssp_export_carries_both_connections(tmp_path):
     one = export_ssp(plan(soil=SMALL_SOIL, structure={}), tmp_path / "one.ssp")
     with zipfile.ZipFile(one) as zf:
         assert "base_acceleration_x" not in zf.read("SystemStructure.ssd").decode()
+
+
+def test_the_shipped_two_component_record_runs_end_to_end(tmp_path):
+    """record_two_component.toml on the small deposit for 1 s: both PEER files read, each
+    component's response spectrum at the surface against the bedrock, the frame moved both ways."""
+    import tomllib
+
+    import sandframe
+    from master.cosim.scene import SCENE_DIR
+    from sandframe_common.records import read_record
+
+    data = tomllib.loads((SCENE_DIR / "record_two_component.toml").read_text())
+    t_h, a_h = read_record(SCENE_DIR / data["bedrock_x"]["record_file"], "h")
+    t_v, a_v = read_record(SCENE_DIR / data["bedrock"]["record_file"], "v")
+    # the documented record: 4 s at 200 per second, H1 peak 0.05 g, UP two thirds of it
+    assert t_h[-1] == pytest.approx(4.0) and np.max(np.abs(a_h)) == pytest.approx(0.05 * 9.80665)
+    assert np.max(np.abs(a_v)) == pytest.approx(0.05 * 9.80665 * 2 / 3)
+    data["soil"], data["run"]["duration_s"] = SMALL_SOIL, 1.0
+    for t in ("bedrock", "bedrock_x"):
+        data[t]["record_file"] = str(SCENE_DIR / data[t]["record_file"])
+    s = sandframe.run(data, out=tmp_path, progress=False).summary
+    assert s["complete"], s["message"]
+    for block in (s["site_response"], s["horizontal"]["site_response"]):
+        assert "response_spectrum" in block and "arias" in block
+    assert s["peak"]["node4.displacement_x"] > 0 and s["peak"]["node4.displacement"] > 0
+    assert s["peak"]["base_shear_force"] > 0
