@@ -710,8 +710,16 @@ def identify(
     bootstrap: int = 0,
     true: list[float] | None = None,
     out: str | Path | None = None,
+    direction: str = "vertical",
+    crack_position: float | None = None,
 ) -> dict:
     """Storey crack depth ratios a/h back from natural frequencies, on the frame model.
+
+    ``direction = 'horizontal'``: from sway frequencies (given, or the run's floors'
+    ``acceleration_x``): the storeys' sway stiffnesses k/k0 with a bootstrap CI (``bootstrap``
+    draws, default 200), then each storey's crack depth at ``crack_position`` (xi along the
+    column; the scene's storey_crack_positions, else the base), and what one frequency per storey
+    cannot tell apart (depth from position) - master.analysis.identify.identify_sway.
 
     Give either ``frequencies`` [Hz] (lowest first) or ``run``, a run folder whose floors'
     accelerations give ``modes`` of them (H1 from the base, or ``output_only`` peak picking
@@ -723,6 +731,18 @@ def identify(
     """
     from master.analysis.identify import frequencies_from_run, n_storeys_of, reference_ratios
     from master.analysis.identify import identify as invert
+
+    if direction not in ("vertical", "horizontal"):
+        raise ConfigError(
+            f"identify: direction = {direction!r} is not allowed: expected 'vertical' or 'horizontal'"
+        )
+    if direction == "horizontal" and uniform:
+        raise ConfigError(
+            "identify: uniform is for the axial inversion; in sway each storey's stiffness is identified"
+        )
+    if crack_position is not None and direction != "horizontal":
+        raise ConfigError("identify: crack_position is for direction = 'horizontal' (axially a crack's place "
+                          "does not matter)")  # fmt: skip
 
     structure, reference = {}, None
     scene_file, label = scene, "the scene's a/h"
@@ -737,6 +757,8 @@ def identify(
             )
         frame = next(iter(plan.structures.values()), {})
         structure = {k: v for k, v in frame.items() if k != "storey_crack_depth_ratios"}
+        if direction == "horizontal" and crack_position is None and "storey_crack_positions" in frame:
+            crack_position = float(str(frame["storey_crack_positions"]).split()[0])
         if "storey_crack_depth_ratios" in frame:  # the run's own a/h: shown for comparison
             reference = (label, frame["storey_crack_depth_ratios"])
     if true is not None:
@@ -755,21 +777,31 @@ def identify(
             t_s, signals, summ = rundir.read_run(Path(run))
         except ValueError as err:
             raise ConfigError(f"identify: {err}") from None
-        estimate = frequencies_from_run(
+        from master.analysis.identify import sway_frequencies_from_run
+
+        estimator = sway_frequencies_from_run if direction == "horizontal" else frequencies_from_run
+        estimate = estimator(
             t_s, signals, modes, output_only=output_only, excitation_hz=excitation_hz, nperseg=nperseg,
             where=str(run),
         ) | {"run": str(run), "scene": summ.get("scene")}  # fmt: skip
         frequencies = estimate["frequencies_hz"]
-    result = invert(frequencies, structure, noise_rel=noise, uniform=uniform, bootstrap=bootstrap)
+    if direction == "horizontal":
+        from master.analysis.identify import identify_sway
+
+        result = identify_sway(frequencies, structure, noise_rel=noise, bootstrap=bootstrap or 200,
+                               crack_position=crack_position)  # fmt: skip
+    else:
+        result = invert(frequencies, structure, noise_rel=noise, uniform=uniform, bootstrap=bootstrap)
     result["estimate"] = estimate
     if reference is not None:
         result["reference"] = {"label": reference[0], "crack_depth_ratios": reference[1]}
     if out is not None:
-        from master.output.plots import plot_identification
+        from master.output.plots import plot_identification, plot_identification_sway
 
         out = Path(out)
-        atomic_write(out, lambda p: p.write_text(json.dumps(result, indent=2)))
-        result["written"] = [str(out), str(plot_identification(result, out.with_suffix(".png")))]
+        atomic_write(out, lambda p: p.write_text(json.dumps(result, indent=2)), make_parents=True)
+        plot = plot_identification_sway if direction == "horizontal" else plot_identification
+        result["written"] = [str(out), str(plot(result, out.with_suffix(".png")))]
     return result
 
 

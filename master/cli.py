@@ -357,6 +357,7 @@ def cmd_identify(args) -> int:
         frequencies=args.frequencies, run=args.run, scene=args.scene, modes=args.modes,
         output_only=args.output_only, excitation_hz=args.excitation_hz, nperseg=args.nperseg,
         noise=args.noise, uniform=args.uniform, bootstrap=args.bootstrap, true=args.true, out=args.out,
+        direction=args.direction, crack_position=args.crack_position,
     )  # fmt: skip
     estimate = result["estimate"]
     if estimate is not None:
@@ -521,6 +522,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--true", type=float, nargs="+", metavar="A_H", help="known storey a/h, bottom first, to compare with"
+    )
+    p.add_argument(
+        "--direction",
+        choices=("vertical", "horizontal"),
+        default="vertical",
+        help="vertical: axial frequencies -> a/h (default); horizontal: sway frequencies -> storey "
+        "stiffnesses, then crack depth at --crack-position, with a bootstrap CI",
+    )
+    p.add_argument(
+        "--crack-position",
+        type=float,
+        metavar="XI",
+        help="with --direction horizontal: where the cracks sit along the columns, 0 = base .. 1 = top "
+        "(default: the scene's storey_crack_positions, else 0)",
     )
     p.add_argument("--out", help="write the result as JSON here, and the plot beside it (.png)")
     p.set_defaults(func=cmd_identify)

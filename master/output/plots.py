@@ -428,6 +428,45 @@ def plot_study(study, out_dir: Path, points: list[dict], metrics: list[str], ens
     return files
 
 
+def plot_identification_sway(result: dict, path: Path) -> Path:
+    """identify.png in sway: each storey's stiffness ratio k/k0 and crack depth at the given
+    position, with their 95 % bootstrap intervals (and the known a/h where given)."""
+    plt = _plt()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 3.8))
+    rows = result["storeys"]
+    storeys = np.arange(1, len(rows) + 1)
+    ratio = np.array([r["stiffness_ratio"] for r in rows])
+    ax.bar(storeys, ratio, color="C0", alpha=0.7, label="identified k/k0")
+    ci = [r.get("stiffness_ratio_ci") for r in rows]
+    if all(c is not None for c in ci):
+        lo, hi = np.array([c[0] for c in ci]), np.array([c[1] for c in ci])
+        ax.errorbar(storeys, ratio, yerr=[ratio - lo, hi - ratio], fmt="none", ecolor="k", capsize=4,
+                    label="95 % bootstrap")  # fmt: skip
+    ax.set(xlabel="storey", ylabel="sway stiffness ratio k / k0", ylim=(0, 1.1), xticks=storeys,
+           title="storey sway stiffness")  # fmt: skip
+    ax.legend(fontsize=7, loc="lower right")
+    depth = np.array([np.nan if r["crack_depth_ratio"] is None else r["crack_depth_ratio"] for r in rows])
+    bx.bar(storeys, np.nan_to_num(depth), color="C1", alpha=0.7,
+           label=f"a/d at xi = {result['crack_position']:g}")  # fmt: skip
+    for j, r in zip(storeys, rows, strict=True):
+        c = r.get("crack_depth_ci")
+        if c is not None:
+            top = 0.62 if c[1] is None else c[1]
+            bx.plot([j, j], [c[0] if c[0] is not None else 0.62, top], color="k", lw=1.5)
+    ref = result.get("reference")
+    if ref is not None:
+        bx.plot(storeys, ref["crack_depth_ratios"], "D", color="C2", label=ref["label"])
+    bx.axhline(0.6, color="0.5", ls=":", lw=1, label="a/d 0.6: the bending compliance's limit")
+    bx.set(xlabel="storey", ylabel="crack depth ratio a/d", ylim=(0, 0.7), xticks=storeys,
+           title="crack depth at the given position")  # fmt: skip
+    bx.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    path = Path(path)
+    save(fig, path, 110)
+    plt.close(fig)
+    return path
+
+
 def plot_identification(result: dict, path: Path) -> Path:
     """identify.png: identified a/h per storey with its uncertainty (and the known a/h where
     given); measured against the identified model's frequencies."""
