@@ -57,9 +57,17 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
         [],
         [s for s in plan.signals if is_soil_signal(s) or s.startswith("bedrock_acceleration")],
     )
+    sway_info = {}
     for label, params in plan.structures.items():
         model = FrameModel(StructureConfig.from_parameters(params))
         getters = _frame_getters(model)
+        if plan.horizontal:
+            from frame_fmu.config import OUTPUT_NODES, node_dofs
+
+            sway_info.setdefault("sway_frequencies_hz", {})[label or "structure"] = (
+                model.sway_modal.frequency_hz[:OUTPUT_NODES].tolist())  # fmt: skip
+            sway_info.setdefault("node_heights_m", {})[label or "structure"] = [
+                float(model.chain.height_m[d]) for d in node_dofs(model.n_dof, OUTPUT_NODES)]  # fmt: skip
         pairs = split_signals(label, plan.signals)
         signals += [k for k, _ in pairs]
 
@@ -92,6 +100,7 @@ def run_monolithic(plan: Plan, progress: bool = False) -> Result:
     complete, message, interrupted = loop.run(soil_step if soil else None, soil_get if soil else None, frames)
     info = {"grain_steps": soil.grain_steps, "deposit": json.loads(soil.deposit_state_json),
             "base_contact": soil.base_contact, "fixed_grains": soil.n_fixed} if soil else {}  # fmt: skip
+    info.update(sway_info)
     if soil is not None and plan.n_probes:
         info.update(
             probe_heights_m=soil.probe_height_m.tolist(), surface_band_height_m=soil.surface_band_height_m

@@ -90,6 +90,9 @@ def run_cosim(
                 if plan.horizontal:
                     sway = [v for v in frame.variables if v.startswith("frequency_sway_mode")]
                     info.setdefault("sway_frequencies_hz", {})[label or "structure"] = frame.get(sway)
+                    heights = sorted((v for v in frame.variables if v.endswith(".height_m")),
+                                     key=lambda v: int(v[4:v.index(".")]))  # fmt: skip
+                    info.setdefault("node_heights_m", {})[label or "structure"] = frame.get(heights)
                 frames.append((frame, frame_signals_of(plan, label, frame.outputs())))
         except FmuStepError as err:
             if Interrupt.requested:  # Ctrl-C while an FMU settled: it refused the call, for that reason

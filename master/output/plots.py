@@ -91,21 +91,24 @@ def plot_run(result, out_dir: Path, summary: dict | None = None) -> list[Path]:
     if swept:
         files += _plot_sweep(result, swept, out_dir, plt)
     nodes = sorted({s.split(".")[0] for s in sig if s.startswith("node")})
-    if nodes:
+    for sfx, name, what in (("", "structure.png", "structure response"),
+                            ("_x", "structure_x.png", "sway")):  # fmt: skip
+        if not nodes or not any(f"{n}.displacement{sfx}" in sig for n in nodes):
+            continue
         fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
         for q, ax, unit in zip(
             ("displacement", "velocity", "acceleration"), axes, ("m", "m/s", "m/s2"), strict=True
         ):
             for n in nodes:
-                key = f"{n}.{q}"
+                key = f"{n}.{q}{sfx}"
                 if key in sig:
                     ax.plot(t, sig[key], lw=0.8, label=n)
-            ax.set_ylabel(f"{q} [{unit}]")
+            ax.set_ylabel(f"{q}{' (horizontal)' if sfx else ''} [{unit}]")
         axes[0].legend(ncol=4, fontsize=8)
-        axes[0].set_title(f"{result.plan.name}: structure response (relative disp./vel., absolute acc.)")
+        axes[0].set_title(f"{result.plan.name}: {what} (relative disp./vel., absolute acc.)")
         axes[-1].set_xlabel("time [s]")
         fig.tight_layout()
-        files.append(out_dir / "structure.png")
+        files.append(out_dir / name)
         save(fig, files[-1], 120)
         plt.close(fig)
     return files

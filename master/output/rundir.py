@@ -69,7 +69,35 @@ def summary(result) -> dict:
     out.update(start_and_steady(result, first_resonance(site)))
     if result.plan.bedrock_x is not None:
         out["horizontal"] = horizontal_summary(result)
+    sway = sway_summary(result)
+    if sway:
+        out["sway"] = sway
     return finite_or_none(out)
+
+
+def sway_summary(result) -> dict:
+    """Per structure that swayed: the peak drift ratio between consecutive output nodes (the
+    interstorey drift of a frame: |u_j - u_{j-1}| / (h_j - h_{j-1}), the base below node 1),
+    the top's peak sway and the peak base shear. Empty where nothing swayed."""
+    heights = result.info.get("node_heights_m") or {}
+    out = {}
+    for label, h in heights.items():
+        prefix = "" if label == "structure" else f"{label}/"
+        disp = [result.signals.get(f"{prefix}node{j}.displacement_x") for j in range(1, len(h) + 1)]
+        if any(d is None for d in disp) or not any(np.any(d) for d in disp):
+            continue
+        below, h_below, drift = np.zeros_like(disp[0]), 0.0, []
+        for d, hj in zip(disp, h, strict=True):
+            drift.append(float(np.max(np.abs(d - below))) / (hj - h_below) if hj > h_below else None)
+            below, h_below = d, hj
+        shear = result.signals.get(f"{prefix}base_shear_force")
+        out[label] = {
+            "node_heights_m": list(h),
+            "peak_drift_ratio": drift,
+            "peak_top_displacement_x_m": float(np.max(np.abs(disp[-1]))),
+            "peak_base_shear_n": None if shear is None else float(np.max(np.abs(shear))),
+        }
+    return out
 
 
 def horizontal_summary(result) -> dict:

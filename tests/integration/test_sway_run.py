@@ -70,6 +70,8 @@ def test_a_structure_on_bedrock_takes_the_bedrock_x_directly(fmu_dir):
     np.testing.assert_array_equal(co.signals["node4.displacement_x"], mono.signals["node4.displacement_x"])
     assert np.max(np.abs(co.signals["node4.displacement_x"])) > 0
     assert co.info["sway_frequencies_hz"]["structure"][0] == pytest.approx(3.23, abs=0.005)
+    for key in ("sway_frequencies_hz", "node_heights_m"):
+        np.testing.assert_allclose(co.info[key]["structure"], mono.info[key]["structure"], rtol=1e-12)
 
 
 def test_a_crack_too_deep_to_sway_is_refused_when_the_base_moves_sideways():
@@ -115,3 +117,10 @@ def test_the_shipped_two_component_record_runs_end_to_end(tmp_path):
         assert "response_spectrum" in block and "arias" in block
     assert s["peak"]["node4.displacement_x"] > 0 and s["peak"]["node4.displacement"] > 0
     assert s["peak"]["base_shear_force"] > 0
+    sway = s["sway"]["structure"]
+    assert sway["node_heights_m"] == [3.0, 6.0, 9.0, 12.0]
+    # interstorey drift: the first storey's is its floor's sway over its 3 m
+    assert sway["peak_drift_ratio"][0] == pytest.approx(s["peak"]["node1.displacement_x"] / 3.0)
+    assert all(d > 0 for d in sway["peak_drift_ratio"])
+    folder = next(tmp_path.iterdir())
+    assert (folder / "structure_x.png").is_file()
