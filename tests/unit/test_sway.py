@@ -196,3 +196,16 @@ def test_sway_state_round_trips_and_an_old_state_restores_at_rest():
     old = {k: v for k, v in state.items() if not k.endswith("_x") and k != "sway_moving"}
     other.set_state(old)
     assert not other.sway_moving and not other.displacement_x_m.any()
+
+
+def test_column_sway_nodes_are_the_axial_nodes_and_the_last_is_the_tip():
+    # A crack between grid nodes adds a node; the outputs stay at the axial model's heights.
+    model = FrameModel(
+        StructureConfig.from_parameters(
+            {"structure_kind": "column", "column_crack_depth_ratio": 0.4, "column_crack_height_m": 1.25}
+        )
+    )
+    np.testing.assert_allclose(model.sway.heights_m, model.chain.height_m, rtol=1e-12)
+    assert model.sway.stiffness.shape[0] == 2 * 10 + 3  # 10 free grid nodes; the crack node: u, two thetas
+    with pytest.raises(ConfigError, match=r"column_crack_height_m = 3.5 is not allowed"):
+        StructureConfig.from_parameters({"structure_kind": "column", "column_crack_height_m": 3.5})
