@@ -580,7 +580,7 @@ def reproduce(
     """The paper's examples as a table against its reported trends.
 
     ``direction = 'horizontal'``: the same structures on the same sand shaken sideways (the
-    frame sways, the column bends; 0.05 g at 20 Hz, master.studies.reproduce.horizontal), over
+    frame sways, the column bends; 0.02 g at 20 Hz, master.studies.reproduce.horizontal), over
     ``seeds`` (default 1) packing seeds, written to ``out/reproduce-horizontal.md`` and ``.json``
     beside the vertical table of the same folder; the returned dict carries its ``markdown``.
 

@@ -549,7 +549,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("vertical", "horizontal"),
         default="vertical",
         help="vertical: the paper's base motion (default); horizontal: the same structures on the same "
-        "sand shaken sideways (0.05 g at 20 Hz), printed beside the vertical table of --out",
+        "sand shaken sideways (0.02 g at 20 Hz), printed beside the vertical table of --out",
     )
     p.add_argument(
         "--ramp-cycles",

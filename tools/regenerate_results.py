@@ -77,6 +77,37 @@ ARTEFACTS = {
         "reproduce-seeds.md",
         4,
     ),
+    "reproduce-horizontal": Artefact(
+        "the paper's questions shaken sideways (0.02 g at 20 Hz), 8 packing seeds, beside the vertical table",
+        (
+            "cp docs/results/reproduce-seeds-paper/reproduce-seeds.json {out}/",
+            "sandframe reproduce --direction horizontal --seeds 8 --quiet --out {out}",
+            "rm -r {out}/runs",
+        ),
+        "reproduce-horizontal.md",
+        15,
+    ),
+    "horizontal-level": Artefact(
+        "the horizontal reproduce table's input level: each preset's shear strain at 0.01-0.05 g, 2 seeds",
+        ("python tools/horizontal_level.py --out {out}",),
+        "level.md",
+        12,
+    ),
+    "record-two-component": Artefact(
+        "the shipped two-component synthetic record through the dense deposit into the damaged frame",
+        (
+            "sandframe run record_two_component --quiet --out {out}/runs",
+            "mv {out}/runs/record_two_component-*/* {out}/ && rm -r {out}/runs {out}/results.csv",
+        ),
+        "summary.json",
+        2,
+    ),
+    "sway-cost": Artefact(
+        "what swaying costs the structure: a Newmark step axial, in sway and both, core and FMU",
+        ("python benchmarks/bench_sway.py --repeats 5 > {out}/bench_sway.txt",),
+        "bench_sway.txt",
+        3,
+    ),
     "reproduce-seeds-paper-8000": Artefact(
         "the trend table at 8000 grains of the same sand, 8 seeds",
         ("sandframe reproduce --seeds 8 --grains 8000 --out {out}", "rm -r {out}/runs"),

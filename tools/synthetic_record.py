@@ -6,8 +6,9 @@ What it is (documented, reproducible; no real event): band-limited Gaussian nois
 Butterworth band-pass 0.5-20 Hz, applied forward and back) under a Saragoni-Hart envelope
 e(t) = (t / t_p)^b exp(b (1 - t / t_p)) peaking at t_p = 1.0 s with b = 2 (a build-up, a strong
 phase, a decaying coda over 4 s), a 0.2 s cosine taper at each end and the mean velocity removed
-so the base does not drift. The horizontal component (H1) peaks at 0.05 g - the level the
-horizontal reproduce table uses, below the DEM sand's failure - and the vertical (UP) is an
+so the base does not drift. The horizontal component (H1) peaks at 0.05 g - the dense deposit
+the shipped scene drives stays near-linear there (docs/results/horizontal-level: mean shear
+strain about 7e-5 under a 0.05 g harmonic at 20 Hz) - and the vertical (UP) is an
 independent draw scaled to 2/3 of it, the usual vertical-to-horizontal ratio of far-field
 records. 200 samples a second (DT = 0.005 s), the accelerations in g as PEER writes them.
 """

@@ -6,13 +6,13 @@ bends (a cracked cantilever; its a/h sweep stops at 0.6, where the bending compl
 The vertical base is still.
 
 The input level. The paper's 20 Hz harmonic displacement, with a cosine ramp over 2 cycles (a
-rough base moved impulsively would kick the deposit), at a peak base acceleration of 0.05 g.
-The level comes from the DEM sand's own modulus-reduction study (docs, "The deposit in shear"):
-at 0.05 g its layers keep G/G_max >= 0.95 below the topmost (shear strain about 1e-5), at 0.1 g
-they reach 0.86-0.90 and from 0.2 g they soften to 0.6 and below on the way to sliding (tau /
-sigma_v is about a / g, and the sand slides near 0.3-0.4 g). Every run reports the shear strain
-it reached (the column's mean, surface against base over the settled height) and the table
-warns where it passed 1e-4 (G/G_max below about 0.6: no longer the small-strain sand).
+rough base moved impulsively would kick the deposit), at a peak base acceleration of 0.02 g:
+the largest level at which every preset stays in its small-strain range. Measured on the
+paper's deposit (python tools/horizontal_level.py; docs/results/horizontal-level): the loose
+preset's peak mean shear strain is about 1e-5 at 0.01 g and 2e-5 at 0.02 g, then jumps to 1e-4 -
+1e-3 from 0.03 g on (it starts to slide: a chaotic, seed-dependent response); dense and medium
+stay near-linear to 0.05 g. Every run reports the strain it reached and the table warns where it
+passed 1e-4 (in the DEM sand's modulus-reduction study G/G_max is below about 0.6 there).
 """
 
 import json
@@ -34,14 +34,14 @@ from .scenario import COLUMN_RATIOS, PRESETS, TOP, excitation_hz, frames, paper_
 from .scenario import duration_s as example_duration_s
 
 G = 9.80665
-PEAK_ACCELERATION_G = 0.05
+PEAK_ACCELERATION_G = 0.02
 RAMP_CYCLES = 2
 STRAIN_WARN = 1e-4
 COLUMN_RATIOS_X = tuple(r for r in COLUMN_RATIOS if r <= 0.6 + 1e-12)
 
 
 def bedrock_x() -> dict:
-    """The horizontal input: the paper's frequency, a displacement of peak acceleration 0.05 g."""
+    """The horizontal input: the paper's frequency, a displacement of peak acceleration 0.02 g."""
     f = excitation_hz()
     amp = PEAK_ACCELERATION_G * G / (2.0 * math.pi * f) ** 2
     return {"kind": "displacement", "amplitude": amp, "frequency_hz": f, "ramp_cycles": RAMP_CYCLES}
