@@ -87,6 +87,16 @@ ARTEFACTS = {
         "reproduce-horizontal.md",
         15,
     ),
+    "deposit-shear-presets": Artefact(
+        "the paper's deposit of each preset shaken sideways on the virtual shaking table: SH f1, v_s, damping",
+        tuple(
+            f"sandframe deposit example3_{p} --direction x --quiet --out {{out}}/{p} && "
+            f"rm -rf {{out}}/{p}/fmus {{out}}/{p}/example3_* {{out}}/{p}/*.csv"
+            for p in ("dense", "medium", "loose")
+        ),
+        "dense/deposit.json",
+        12,
+    ),
     "horizontal-level": Artefact(
         "the horizontal reproduce table's input level: each preset's shear strain at 0.01-0.05 g, 2 seeds",
         ("python tools/horizontal_level.py --out {out}",),
@@ -98,6 +108,7 @@ ARTEFACTS = {
         (
             "sandframe run record_two_component --quiet --out {out}/runs",
             "mv {out}/runs/record_two_component-*/* {out}/ && rm -r {out}/runs {out}/results.csv",
+            "python tools/sway_table.py {out} > {out}/sway.md",
         ),
         "summary.json",
         2,
