@@ -439,7 +439,7 @@ PARAMETERS = (
         "string",
         default_of(StructureConfig, "crack_form"),
         "a crack's compliance in bending: 'ostachowicz' (Ostachowicz-Krawczuk 1991) or "
-        "'dimarogonas' (about 20 % less compliant) [-]",
+        "'dimarogonas' (17-24 % less compliant over a/d 0.05-0.6) [-]",
     ),
     Param(
         "damping_kind",

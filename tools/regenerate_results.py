@@ -88,7 +88,7 @@ ARTEFACTS = {
         15,
     ),
     "deposit-shear-presets": Artefact(
-        "the paper's deposit of each preset shaken sideways on the virtual shaking table: SH f1, v_s, damping",
+        "each preset's deposit shaken sideways on the virtual shaking table: SH f1, v_s, damping",
         tuple(
             f"sandframe deposit example3_{p} --direction x --quiet --out {{out}}/{p} && "
             f"rm -rf {{out}}/{p}/fmus {{out}}/{p}/example3_* {{out}}/{p}/*.csv"
