@@ -319,33 +319,45 @@ def plot_depth_profile(whole: dict, steady: dict | None, out_dir: Path, title: s
 
 
 def _plot_sweep(result, labels, out_dir, plt) -> list[Path]:
-    """Top-node displacement of each swept structure, and its peak against the swept value."""
-    t, sig = result.time_s, result.signals
+    """Top-node displacement of each swept structure, and its peak against the swept value: axially
+    and in sway, each direction that moved (a still direction would draw a flat line at zero)."""
     files = []
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    peaks = []
+    for suffix, word, tail in ((".displacement", "top displacement (relative)", ""),
+                               (".displacement_x", "top sway (relative)", "_x")):  # fmt: skip
+        files += _plot_sweep_direction(result, labels, out_dir, plt, suffix, word, tail)
+    return files
+
+
+def _plot_sweep_direction(result, labels, out_dir, plt, suffix, word, tail) -> list[Path]:
+    t, sig = result.time_s, result.signals
+    series = []
     for label in labels:
-        key = f"{label}/{top_node(s for s in sig if s.startswith(label + '/'))}.displacement"
+        key = f"{label}/{top_node(s for s in sig if s.startswith(label + '/'))}{suffix}"
         if key in sig:
-            ax.plot(t, sig[key], lw=0.7, label=label)
-            peaks.append((label, peak(sig[key])))
-    ax.set(xlabel="time [s]", ylabel="top displacement (relative) [m]", title=f"{result.plan.name}: sweep")
+            series.append((label, sig[key]))
+    if not any(np.any(y) for _, y in series):
+        return []
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for label, y in series:
+        ax.plot(t, y, lw=0.7, label=label)
+    ax.set(xlabel="time [s]", ylabel=f"{word} [m]", title=f"{result.plan.name}: sweep")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    files.append(out_dir / "sweep_top_displacement.png")
+    files = [out_dir / f"sweep_top_displacement{tail}.png"]
     save(fig, files[-1], 120)
     plt.close(fig)
     try:
         key = labels[0].split("=")[0]
-        values = [float(lbl.split("=")[1]) for lbl, _ in peaks]
+        values = [float(lbl.split("=")[1]) for lbl, _ in series]
     except (IndexError, ValueError):
         return files
     order = np.argsort(values)
     fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.plot(np.array(values)[order], np.array([p for _, p in peaks])[order], "o-")
-    ax.set(xlabel=key, ylabel="peak top displacement [m]", title="peak against the swept parameter")
+    ax.plot(np.array(values)[order], np.array([peak(y) for _, y in series])[order], "o-")
+    ax.set(xlabel=key, ylabel=f"peak {word.replace(' (relative)', '')} [m]",
+           title="peak against the swept parameter")  # fmt: skip
     fig.tight_layout()
-    files.append(out_dir / "peak_vs_sweep.png")
+    files.append(out_dir / f"peak_vs_sweep{tail}.png")
     save(fig, files[-1], 120)
     plt.close(fig)
     return files

@@ -124,3 +124,35 @@ def test_the_shipped_two_component_record_runs_end_to_end(tmp_path):
     assert all(d > 0 for d in sway["peak_drift_ratio"])
     folder = next(tmp_path.iterdir())
     assert (folder / "structure_x.png").is_file()
+
+
+def test_the_shipped_sway_sweep_on_bedrock_plots_the_direction_that_moved(tmp_path):
+    """record_sway_bedrock.toml (1 s of it): the horizontal record alone into the intact and the
+    damaged frame. The sweep draws sway, not the axial top displacement that stayed at zero, and
+    each member's base shear is bounded by its floors' mass times their peak acceleration."""
+    import tomllib
+
+    import sandframe
+    from master.cosim.scene import SCENE_DIR
+
+    data = tomllib.loads((SCENE_DIR / "record_sway_bedrock.toml").read_text())
+    data["run"]["duration_s"] = 1.0
+    data["bedrock_x"]["record_file"] = str(SCENE_DIR / data["bedrock_x"]["record_file"])
+    result = sandframe.run(data, out=tmp_path, progress=False)
+    s = result.summary
+    assert s["complete"], s["message"]
+    folder = next(tmp_path.iterdir())
+    assert (folder / "sweep_top_displacement_x.png").is_file() and (folder / "peak_vs_sweep_x.png").is_file()
+    assert not (folder / "sweep_top_displacement.png").exists()  # axially nothing moved
+    masses = [st.floor_mass_kg for st in StructureConfig.from_parameters({}).frame.storeys]
+    for label in ("storey_crack_depth_ratios=0.0", "storey_crack_depth_ratios=0.6"):
+        assert s["peak"][f"{label}/node4.displacement"] == 0
+        sway = s["sway"][label]
+        assert sway["peak_top_displacement_x_m"] > 0
+        # base shear = the floors' inertia forces m_j a_j (absolute) at any instant, so its peak
+        # is at most the sum of each floor's mass times its peak absolute acceleration
+        bound = sum(
+            m * np.max(np.abs(result.signals[f"{label}/node{j + 1}.acceleration_x"]))
+            for j, m in enumerate(masses)
+        )
+        assert 0 < sway["peak_base_shear_n"] <= bound * (1 + 1e-9)
