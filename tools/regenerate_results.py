@@ -113,6 +113,16 @@ ARTEFACTS = {
         "summary.json",
         2,
     ),
+    "record-sway-bedrock": Artefact(
+        "the synthetic H1 record alone into the intact and the damaged frame, no soil",
+        (
+            "sandframe run record_sway_bedrock --quiet --out {out}/runs",
+            "mv {out}/runs/record_sway_bedrock-*/* {out}/ && rm -r {out}/runs {out}/results.csv",
+            "python tools/sway_table.py {out} > {out}/sway.md",
+        ),
+        "sway.md",
+        1,
+    ),
     "sway-cost": Artefact(
         "what swaying costs the structure: a Newmark step axial, in sway and both, core and FMU",
         ("python benchmarks/bench_sway.py --repeats 5 > {out}/bench_sway.txt",),

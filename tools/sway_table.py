@@ -30,10 +30,11 @@ def main(argv=None) -> int:
             lines.append(f"| {label} | {j} | {d:.3g} |")
         lines.append(f"| {label} | top sway [m] | {s['peak_top_displacement_x_m']:.3g} |")
         lines.append(f"| {label} | base shear [kN] | {s['peak_base_shear_n'] / 1e3:.4g} |")
-    lines += ["", "| component | bedrock peak PSA [m/s2] | surface peak PSA [m/s2] | at period [s] |",
-              "|---|---|---|---|"]  # fmt: skip
-    lines += psa_rows(summary.get("site_response") or {}, "vertical")
-    lines += psa_rows((summary.get("horizontal") or {}).get("site_response") or {}, "horizontal")
+    psa = psa_rows(summary.get("site_response") or {}, "vertical")
+    psa += psa_rows((summary.get("horizontal") or {}).get("site_response") or {}, "horizontal")
+    if psa:  # a structure on bedrock has no surface to compare
+        lines += ["", "| component | bedrock peak PSA [m/s2] | surface peak PSA [m/s2] | at period [s] |",
+                  "|---|---|---|---|", *psa]  # fmt: skip
     print("\n".join(lines))
     return 0
 
