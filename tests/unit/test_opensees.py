@@ -21,7 +21,7 @@ from frame_fmu.sway import cantilever_matrices, condensed_storey_stiffness, rota
 def _opensees():
     spec = importlib.util.find_spec("openseespylinux")
     if spec is None:
-        pytest.skip("openseespy is not installed (pip install -e '.[test]')")
+        pytest.skip("openseespy is not installed: it is in the test extra (pip install -e '.[test]')")
     lib = os.path.join(os.path.dirname(spec.origin), "lib")
     for name in ("libquadmath.so.0", "libgfortran.so.4", "libblas.so.3", "liblapack.so.3"):
         path = os.path.join(lib, name)
