@@ -159,23 +159,20 @@ class FrameModel:
         n_sub = self.substeps(h)
         it = self.integrator
         saved = (it.x.copy(), it.v.copy(), it.a.copy())
-        if sway:
-            sw = self.sway_integrator
-            saved_x = (sw.x.copy(), sw.v.copy(), sw.a.copy())
         it.advance(base_acceleration_m_s2, h, n_sub)
         ok = np.isfinite(it.x).all() and np.isfinite(it.v).all() and np.isfinite(it.a).all()
-        if sway:
-            sw.advance(base_acceleration_x_m_s2, h, n_sub)
-            ok = ok and np.isfinite(sw.x).all() and np.isfinite(sw.v).all() and np.isfinite(sw.a).all()
+        if sway:  # computed, and taken only once both directions are finite
+            sway_state = self.sway_integrator.step(base_acceleration_x_m_s2, h, n_sub)
+            ok = ok and np.isfinite(sway_state).all()
         if not ok:
             it.x[:], it.v[:], it.a[:] = saved
-            if sway:
-                sw.x[:], sw.v[:], sw.a[:] = saved_x
             raise SimulationError(
                 f"the structure's response became non-finite at t = {t + h:.6g} s under base "
                 f"accelerations of {base_acceleration_m_s2!r} (vertical) and {base_acceleration_x_m_s2!r} "
                 "(horizontal) m/s2 (the step is undone)"
             )
+        if sway:
+            self.sway_integrator.commit(sway_state)
         self.base_acceleration_m_s2 = base_acceleration_m_s2
         self.base_acceleration_x_m_s2 = base_acceleration_x_m_s2
         self.sway_moving = sway

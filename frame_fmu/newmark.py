@@ -85,6 +85,12 @@ class MatrixAverageAcceleration:
     (1 on lateral translations, 0 on rotations). The sway models use it; the axial chain keeps
     :class:`AverageAcceleration` (lumped mass, r = 1), whose arithmetic it leaves unchanged.
 
+    A communication step's ``n_sub`` Newmark steps under a held input are a linear map of the
+    state at its start: (x, v) and the input give (x, v, a) at its end (a is re-evaluated from
+    equilibrium at the step's start, so it carries no state of its own). The map is built once
+    per step size by running the scheme on each unit state and on a unit input, and a step is
+    then one matrix-vector product (:meth:`step`), the same numbers to round-off.
+
     Parameters
     ----------
     mass : (n,) lumped or (n, n) mass matrix
@@ -101,36 +107,54 @@ class MatrixAverageAcceleration:
         n = self.r.size
         self.mr = self.m @ self.r  # load per unit base acceleration (with the minus sign below)
         self.m_inv = scipy.linalg.cho_solve(scipy.linalg.cho_factor(self.m), np.eye(n))
-        self.x = np.zeros(n)
-        self.v = np.zeros(n)
-        self.a = np.zeros(n)
-        self._dt = None
-        self._keff_inv = None
-
-    def _factorise(self, dt: float) -> None:
-        keff = self.k + (2.0 / dt) * self.c + (4.0 / dt**2) * self.m
-        self._keff_inv = scipy.linalg.cho_solve(scipy.linalg.cho_factor(keff), np.eye(self.r.size))
-        self._dt = dt
+        self._state = np.zeros(3 * n)  # x, v, a as views of one array: a step is one product
+        self.x, self.v, self.a = self._state[:n], self._state[n : 2 * n], self._state[2 * n :]
+        self._map_key = None
+        self._map = self._map_input = None
 
     def equilibrium_acceleration(self, base_acceleration: float) -> np.ndarray:
         """Relative acceleration from equilibrium at the current x, v and input."""
         return self.m_inv @ (-self.mr * base_acceleration - self.c @ self.v - self.k @ self.x)
 
-    def advance(self, base_acceleration: float, h: float, n_sub: int) -> None:
-        """Advance by ``h`` in ``n_sub`` equal steps under a constant base acceleration [m/s2]."""
-        dt = h / n_sub
-        if self._dt is None or dt != self._dt:
-            self._factorise(dt)
+    def _newmark(self, x0: np.ndarray, v0: np.ndarray, base_acceleration: float, dt: float, n_sub: int,
+                 keff_inv: np.ndarray) -> np.ndarray:  # fmt: skip
+        """The scheme itself, step by step, from (x0, v0): (x, v, a) stacked after ``n_sub`` steps."""
         f = -self.mr * base_acceleration
-        x, v, a = self.x, self.v, self.a
-        a[:] = self.equilibrium_acceleration(base_acceleration)
+        x, v = x0.copy(), v0.copy()
+        a = self.m_inv @ (f - self.c @ v - self.k @ x)
         c2, m4, m4v = 2.0 / dt, 4.0 / dt**2, 4.0 / dt
         for _ in range(n_sub):
             rhs = f + self.c @ (c2 * x + v) + self.m @ (m4 * x + m4v * v + a)
-            x_new = self._keff_inv @ rhs
-            v[:] = c2 * (x_new - x) - v
-            x[:] = x_new
-            a[:] = self.m_inv @ (f - self.c @ v - self.k @ x)
+            x_new = keff_inv @ rhs
+            v = c2 * (x_new - x) - v
+            x = x_new
+            a = self.m_inv @ (f - self.c @ v - self.k @ x)
+        return np.concatenate([x, v, a])
+
+    def _build_map(self, h: float, n_sub: int) -> None:
+        n, dt = self.r.size, h / n_sub
+        keff = self.k + (2.0 / dt) * self.c + (4.0 / dt**2) * self.m
+        keff_inv = scipy.linalg.cho_solve(scipy.linalg.cho_factor(keff), np.eye(n))
+        unit, zero = np.eye(2 * n), np.zeros(n)
+        self._map = np.column_stack([self._newmark(e[:n], e[n:], 0.0, dt, n_sub, keff_inv) for e in unit])
+        self._map_input = self._newmark(zero, zero, 1.0, dt, n_sub, keff_inv)
+        self._map_key = (h, n_sub)
+
+    def step(self, base_acceleration: float, h: float, n_sub: int) -> np.ndarray:
+        """The state (x, v, a stacked) ``h`` later in ``n_sub`` equal steps under a constant base
+        acceleration [m/s2], without taking it: :meth:`commit` does (so a refused step costs
+        no copy of the state)."""
+        if self._map_key != (h, n_sub):
+            self._build_map(h, n_sub)
+        return self._map @ self._state[: 2 * self.r.size] + self._map_input * base_acceleration
+
+    def commit(self, state: np.ndarray) -> None:
+        """Take a state from :meth:`step`."""
+        self._state[:] = state
+
+    def advance(self, base_acceleration: float, h: float, n_sub: int) -> None:
+        """Advance by ``h`` in ``n_sub`` equal steps under a constant base acceleration [m/s2]."""
+        self.commit(self.step(base_acceleration, h, n_sub))
 
     def energy(self) -> float:
         """Kinetic (relative) plus strain energy [J]."""

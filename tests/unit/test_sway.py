@@ -128,6 +128,41 @@ def test_matrix_newmark_equals_the_lumped_one_for_a_lumped_chain():
     np.testing.assert_allclose(b.x, a.x, rtol=1e-10, atol=1e-16)
 
 
+@pytest.mark.parametrize("n_sub", [1, 3])
+def test_the_matrix_newmarks_step_map_is_the_scheme_step_by_step(n_sub):
+    # The step map (one product a communication step) against the scheme written out here with
+    # a linear solve per step, on the cracked cantilever: translations and rotations of very
+    # different scales, a consistent mass, Rayleigh damping, 3000 steps of a varying input.
+    # Against their peaks, x and v agree to 1e-11 here and a to 1e-6: a = M^-1 (f - C v - K x)
+    # cancels large terms in the stiff rotations, and two step-by-step codings (an explicit
+    # inverse, a solve) differ by as much (3e-7 to 1.3e-6 of the peak, measured).
+    s = cantilever_matrices(L, EI, RHO_A, 10, [(0.0, rotational_crack_compliance(E, I, D, 0.2, 0.5))])
+    m, k, r = s.mass, s.stiffness, s.influence
+    c = 0.5 * m + 2e-4 * k
+    it = MatrixAverageAcceleration(m, c, k, r)
+    h = 1e-3
+    dt = h / n_sub
+    keff = k + 2 / dt * c + 4 / dt**2 * m
+    x, v = np.zeros(r.size), np.zeros(r.size)
+    diff, peak = np.zeros(3), np.zeros(3)
+    for step in range(3000):
+        g = 3.0 * math.sin(0.07 * step) + math.sin(0.31 * step)
+        it.advance(g, h, n_sub)
+        f = -m @ r * g
+        a = np.linalg.solve(m, f - c @ v - k @ x)
+        for _ in range(n_sub):
+            x_new = np.linalg.solve(keff, f + c @ (2 / dt * x + v) + m @ (4 / dt**2 * x + 4 / dt * v + a))
+            v = 2 / dt * (x_new - x) - v
+            x = x_new
+            a = np.linalg.solve(m, f - c @ v - k @ x)
+        for j, (ours, theirs) in enumerate(((it.x, x), (it.v, v), (it.a, a))):
+            diff[j] = max(diff[j], np.max(np.abs(ours - theirs)))
+            peak[j] = max(peak[j], np.max(np.abs(theirs)))
+    assert (peak > 0).all()
+    assert diff[0] < 1e-9 * peak[0] and diff[1] < 1e-9 * peak[1]
+    assert diff[2] < 1e-5 * peak[2]
+
+
 def test_undamped_cantilever_conserves_energy_in_free_vibration():
     s = cantilever_matrices(L, EI, RHO_A, 8, [(0.0, rotational_crack_compliance(E, I, D, 0.2, 0.5))])
     it = MatrixAverageAcceleration(s.mass, np.zeros_like(s.stiffness), s.stiffness, s.influence)
