@@ -41,12 +41,15 @@ def axial_us(params) -> float:
 
 
 def sway_us(params) -> float:
-    """The sway integrator alone, as the model steps it (no axial chain, no model around it)."""
+    """The sway alone as a model of it alone would step it: the step, its finite check, taken
+    (no axial chain)."""
     model = FrameModel(StructureConfig.from_parameters(params))
     sw, n_sub = model.sway_integrator, model.substeps(H)
     t0 = time.perf_counter()
     for k in range(N):
-        sw.advance(math.sin(0.1 * k), H, n_sub)
+        state = sw.step(math.sin(0.1 * k), H, n_sub)
+        if math.isfinite(state.sum()):
+            sw.commit(state)
     return (time.perf_counter() - t0) / N * 1e6
 
 

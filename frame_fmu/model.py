@@ -163,7 +163,7 @@ class FrameModel:
         ok = np.isfinite(it.x).all() and np.isfinite(it.v).all() and np.isfinite(it.a).all()
         if sway:  # computed, and taken only once both directions are finite
             sway_state = self.sway_integrator.step(base_acceleration_x_m_s2, h, n_sub)
-            ok = ok and np.isfinite(sway_state).all()
+            ok = ok and math.isfinite(sway_state.sum())  # a NaN or inf anywhere makes the sum one
         if not ok:
             it.x[:], it.v[:], it.a[:] = saved
             raise SimulationError(

@@ -107,10 +107,13 @@ class MatrixAverageAcceleration:
         n = self.r.size
         self.mr = self.m @ self.r  # load per unit base acceleration (with the minus sign below)
         self.m_inv = scipy.linalg.cho_solve(scipy.linalg.cho_factor(self.m), np.eye(n))
-        self._state = np.zeros(3 * n)  # x, v, a as views of one array: a step is one product
-        self.x, self.v, self.a = self._state[:n], self._state[n : 2 * n], self._state[2 * n :]
+        # x, v, the held input and a as views of one array: a step is one product of the map with
+        # its head (x, v, input), and taking it one copy (the map's input row is zero)
+        self._state = np.zeros(3 * n + 1)
+        self.x, self.v, self.a = self._state[:n], self._state[n : 2 * n], self._state[2 * n + 1 :]
+        self._head = self._state[: 2 * n + 1]
         self._map_key = None
-        self._map = self._map_input = None
+        self._map = None
 
     def equilibrium_acceleration(self, base_acceleration: float) -> np.ndarray:
         """Relative acceleration from equilibrium at the current x, v and input."""
@@ -135,18 +138,19 @@ class MatrixAverageAcceleration:
         n, dt = self.r.size, h / n_sub
         keff = self.k + (2.0 / dt) * self.c + (4.0 / dt**2) * self.m
         keff_inv = scipy.linalg.cho_solve(scipy.linalg.cho_factor(keff), np.eye(n))
-        unit, zero = np.eye(2 * n), np.zeros(n)
-        self._map = np.column_stack([self._newmark(e[:n], e[n:], 0.0, dt, n_sub, keff_inv) for e in unit])
-        self._map_input = self._newmark(zero, zero, 1.0, dt, n_sub, keff_inv)
+        unit = np.eye(2 * n + 1)  # each state on its own, then the input on its own
+        columns = [self._newmark(e[:n], e[n : 2 * n], e[2 * n], dt, n_sub, keff_inv) for e in unit]
+        self._map = np.insert(np.column_stack(columns), 2 * n, 0.0, axis=0)  # (3n + 1, 2n + 1)
         self._map_key = (h, n_sub)
 
     def step(self, base_acceleration: float, h: float, n_sub: int) -> np.ndarray:
-        """The state (x, v, a stacked) ``h`` later in ``n_sub`` equal steps under a constant base
-        acceleration [m/s2], without taking it: :meth:`commit` does (so a refused step costs
-        no copy of the state)."""
+        """The state ``h`` later in ``n_sub`` equal steps under a constant base acceleration
+        [m/s2], without taking it: :meth:`commit` does (so a refused step costs no copy of the
+        state). An opaque array: read x, v and a after the commit."""
         if self._map_key != (h, n_sub):
             self._build_map(h, n_sub)
-        return self._map @ self._state[: 2 * self.r.size] + self._map_input * base_acceleration
+        self._head[-1] = base_acceleration
+        return self._map @ self._head
 
     def commit(self, state: np.ndarray) -> None:
         """Take a state from :meth:`step`."""
