@@ -149,7 +149,8 @@ class FrameModel:
         Transactional: a refused input or a non-finite result leaves the state at ``t``."""
         require_positive("step size h", h)
         check_input_acceleration("base_acceleration", base_acceleration_m_s2, t)
-        check_input_acceleration("base_acceleration_x", base_acceleration_x_m_s2, t)
+        if base_acceleration_x_m_s2 != 0.0:  # (a vertical-only run pays nothing for the sway)
+            check_input_acceleration("base_acceleration_x", base_acceleration_x_m_s2, t)
         sway = base_acceleration_x_m_s2 != 0.0 or self.sway_moving
         if sway and self.sway is None:
             raise ConfigError(
