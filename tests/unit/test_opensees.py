@@ -168,3 +168,4 @@ def test_cracked_shear_frame_sway_modes_match_an_opensees_frame():
     ops.wipe()
     f_ops = np.sqrt(lam) / (2 * math.pi)
     np.testing.assert_allclose(f_ours, f_ops, rtol=1e-3)
+    np.testing.assert_allclose(f_ours, f_ops, rtol=1e-8)  # the same model: to round-off (2.6e-14 here)
