@@ -93,7 +93,8 @@ def plot_run(result, out_dir: Path, summary: dict | None = None) -> list[Path]:
     nodes = sorted({s.split(".")[0] for s in sig if s.startswith("node")})
     for sfx, name, what in (("", "structure.png", "structure response"),
                             ("_x", "structure_x.png", "sway")):  # fmt: skip
-        if not nodes or not any(f"{n}.displacement{sfx}" in sig for n in nodes):
+        moved = [np.any(sig[f"{n}.displacement{sfx}"]) for n in nodes if f"{n}.displacement{sfx}" in sig]
+        if not any(moved):  # not recorded, or a direction the base did not move (a flat line at zero)
             continue
         fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
         for q, ax, unit in zip(

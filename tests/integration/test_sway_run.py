@@ -156,3 +156,14 @@ def test_the_shipped_sway_sweep_on_bedrock_plots_the_direction_that_moved(tmp_pa
             for j, m in enumerate(masses)
         )
         assert 0 < sway["peak_base_shear_n"] <= bound * (1 + 1e-9)
+
+
+def test_a_run_shaken_only_sideways_draws_the_sway_not_a_still_axial_response(tmp_path):
+    import sandframe
+
+    scene = {"run": {"duration_s": 0.2, "step_s": 1e-3}, "bedrock_x": TWO["bedrock_x"], "structure": {}}
+    s = sandframe.run(scene, out=tmp_path, progress=False).summary
+    assert s["complete"], s["message"]
+    folder = next(tmp_path.iterdir())
+    assert (folder / "structure_x.png").is_file()
+    assert not (folder / "structure.png").exists()
