@@ -56,6 +56,7 @@ nav:
       - The deposit: guide/deposit.md
       - Site response: guide/site-response.md
       - The deposit in shear: guide/shear.md
+      - The structure sways: guide/sway.md
       - Studies on Dask: guide/studies.md
       - FMUs in other tools: guide/fmus.md
       - Crack identification: guide/identification.md
