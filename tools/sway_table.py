@@ -3,8 +3,9 @@
     python tools/sway_table.py RUN_DIR > sway.md
 
 Per structure (one column each): the peak interstorey drift ratio of each storey (between
-output nodes), the top's peak sway and the peak base shear; per component: the peak spectral acceleration (5 % damping)
-at the surface and at the bedrock and the period where the surface's peaks.
+output nodes), the top's peak sway and the peak base shear; per component: the peak spectral
+acceleration (5 % damping) at the surface and at the bedrock and the period where the surface's
+peaks.
 """
 
 import json
