@@ -71,24 +71,35 @@ class FrameModel:
         self.time_s = 0.0
         self._build_sway(config)
 
+    _SWAY_PARTS = ("sway", "sway_modal", "sway_damping", "sway_integrator", "_sway_m_r")
+
     def _build_sway(self, config: StructureConfig) -> None:
         self.sway_refusal = config.sway_refusal()
-        self.sway = None
-        self.sway_modal = ModalData(np.zeros(0), np.zeros((0, 0)))
         self.sway_moving = False  # stepped yet: before that the sway state is exactly zero
         self.base_acceleration_x_m_s2 = 0.0
-        n = self.chain.n_dof
-        self._sway_zero = np.zeros(n)
+        self._sway_zero = np.zeros(self.chain.n_dof)
+
+    def __getattr__(self, name: str):
+        # The sway model is built on its first use: a model asked only for its axial modes (crack
+        # identification builds hundreds) does not pay for a beam assembly and its eigenproblem.
+        if name not in FrameModel._SWAY_PARTS or "config" not in self.__dict__:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        self._build_sway_parts()
+        return self.__dict__[name]
+
+    def _build_sway_parts(self) -> None:
+        self.sway, self.sway_modal = None, ModalData(np.zeros(0), np.zeros((0, 0)))
+        self.sway_damping = self.sway_integrator = self._sway_m_r = None
         if self.sway_refusal is not None:
             return
-        sway = build_sway(config)
+        sway = build_sway(self.config)
         omega, shapes = sway_modes(sway)
-        self.sway, self.sway_modal = sway, ModalData(omega / (2.0 * math.pi), shapes)
-        bm, bk = rayleigh_coefficients(config.damping, omega)
+        bm, bk = rayleigh_coefficients(self.config.damping, omega)
         m = sway.mass if sway.mass.ndim == 2 else np.diag(sway.mass)
         self.sway_damping = bm * m + bk * sway.stiffness
         self.sway_integrator = MatrixAverageAcceleration(m, self.sway_damping, sway.stiffness, sway.influence)
         self._sway_m_r = m @ sway.influence
+        self.sway, self.sway_modal = sway, ModalData(omega / (2.0 * math.pi), shapes)
 
     @property
     def n_dof(self) -> int:
