@@ -203,6 +203,19 @@ def _refine(f, p, k):
     return float(f[k])
 
 
+def input_band(pxx: np.ndarray, dynamic_range: float = 1e-6) -> np.ndarray:
+    """The bins up to the highest where the input's power is within ``dynamic_range`` of its
+    peak: above it (above a record's band) H1 divides one tiny power by another and its humps
+    are not modes. Below it every bin counts: a harmonic input's power between its lines is 1e-8
+    of the line and more, and the modes sit there (a threshold on each bin left them out), and
+    a mode below a harmonic input's frequency is reached through the run's own low-frequency
+    content, which a lower cut would hang on."""
+    live = np.flatnonzero(pxx >= dynamic_range * pxx.max())
+    band = np.zeros(pxx.shape, dtype=bool)
+    band[: (live[-1] + 1) if live.size else pxx.size] = True
+    return band
+
+
 def estimate_frequencies(t_s, floors: list, n_modes: int, base=None, excitation_hz: float | None = None,
                          nperseg: int | None = None,
                          prominence: float = PEAK_PROMINENCE) -> dict:  # fmt: skip
@@ -225,8 +238,7 @@ def estimate_frequencies(t_s, floors: list, n_modes: int, base=None, excitation_
         acc = np.asarray(acc, dtype=float)
         if base is not None:
             f, h1, pxx, _ = h1_estimate(np.asarray(base, dtype=float), acc, fs, nperseg)
-            # H1 is noise where the input carries no power (above a record's band): not a mode
-            powered = pxx >= 1e-4 * pxx.max()
+            powered = input_band(pxx)
             v = np.abs(h1)
             spectra.append(v / max(v[1:][powered[1:]].max(), 1e-300))
         else:

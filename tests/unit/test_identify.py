@@ -99,3 +99,20 @@ def test_a_column_is_refused_instead_of_inverting_the_default_frame():
         ConfigError, match=r"structure_kind = 'column' is not allowed: identify inverts a frame"
     ):
         identify([10.0, 30.0], {"structure_kind": "column"})
+
+
+def test_the_input_band_keeps_the_gaps_of_a_harmonic_input_and_drops_a_records_tail():
+    # Measured on runs: a 20 Hz harmonic through the deposit has 4e-8..1.5e-7 of its line's power
+    # at the frame's modes (10.7, 30.3, 45.9 Hz) and harmonics up to 200 Hz at 1e-6 and more;
+    # white noise band-limited to 40 Hz falls to 2e-11 at 45 Hz and 5e-19 at 190 Hz.
+    from master.analysis.identify import input_band
+
+    f = np.arange(0.0, 500.0, 1.0)
+    harmonic = np.full(f.size, 1e-7)
+    harmonic[[20, 40, 60, 100, 200]] = [1.0, 1.6e-4, 3.7e-5, 6e-5, 1.6e-6]
+    harmonic[f > 300] = 5e-9
+    band = input_band(harmonic)
+    assert band[:201].all() and not band[201:].any()  # a mode below the line (11 Hz) included
+    noise = np.where(f <= 40, 0.5, 1e-11 * np.exp(-(f - 45) / 20))
+    band = input_band(noise)
+    assert band[:41].all() and not band[41:].any()
