@@ -17,7 +17,6 @@ passed 1e-4 (in the DEM sand's modulus-reduction study G/G_max is below about 0.
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,9 +25,6 @@ from master.analysis.stats import T_INTERVAL, mean_ci
 from sandframe_common.atomic import atomic_write
 from sandframe_common.errors import ConfigError, warn
 
-from ..executor import Progress, build_fmus_bytes, execute
-from ..members import code_version
-from ..study import StudyLock
 from .metrics import pct, peak, spectral_ratio_at
 from .scenario import COLUMN_RATIOS, PRESETS, TOP, excitation_hz, frames, paper_soil, step_s, structures
 from .scenario import duration_s as example_duration_s
@@ -191,7 +187,7 @@ def reproduce_horizontal(out_dir: Path, seeds: int = 1, quick: bool = False, dur
                          **where) -> dict:  # fmt: skip
     """The horizontal table over ``seeds`` packing seeds (finished runs kept in out_dir/runs, as
     the vertical table's), written to reproduce-horizontal.md and .json beside the vertical one."""
-    from .runner import _member_runs, load_run, machine, run_file, save_run
+    from .runner import _member_runs, machine, run_kept
 
     if int(seeds) < 1:
         raise ConfigError(
@@ -201,27 +197,7 @@ def reproduce_horizontal(out_dir: Path, seeds: int = 1, quick: bool = False, dur
     duration = duration_s or example_duration_s(quick)
     todo_jobs, deposit = jobs(int(seeds), quick, duration, n_grains, int(first_seed))
     seed_list = list(range(int(first_seed), int(first_seed) + int(seeds)))
-    runs_dir = out_dir / "runs"
-    code = code_version()
-    files = {key: run_file(runs_dir, key, job, code) for key, job in todo_jobs.items()}
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with StudyLock(out_dir, "sandframe reproduce"):
-        results = {key: r for key in todo_jobs if (r := load_run(files[key])) is not None}
-        todo = {k: j for k, j in todo_jobs.items() if k not in results}
-        if progress:
-            print(f"reproduce (horizontal): {len(todo_jobs)} runs, {len(results)} kept from before in "
-                  f"{runs_dir}, {len(todo)} to run", file=sys.stderr)  # fmt: skip
-        prog = Progress(len(todo_jobs), len(results), progress, what="reproduce", unit="runs")
-
-        def on_result(key, res):
-            save_run(files[key], res)
-            results[key] = res
-            prog.update(
-                [{"key": key, "status": res["status"], "message": res.get("message", ""), "point": {}}]
-            )
-
-        if todo:
-            execute(todo, on_result, fmus=build_fmus_bytes(True, True), **where)
+    results, code = run_kept(todo_jobs, out_dir, progress, "reproduce (horizontal)", **where)
     per_seed = []
     for seed in seed_list:
         runs = {"bedrock": _member_runs(results, "bedrock")}

@@ -140,6 +140,41 @@ def load_run(path: Path) -> dict | None:
             "info": meta.get("info") or {}, "wall_s": meta.get("wall_s")}  # fmt: skip
 
 
+def run_kept(jobs: dict, out_dir: Path, progress, what: str, **where) -> tuple[dict, str]:
+    """Run ``jobs`` (study members) under ``out_dir``'s lock, each finished run kept in
+    ``out_dir/runs`` as it comes (named by its job and the code version) and taken back by the
+    same command instead of run again: Ctrl-C or a killed driver loses no finished run. Returns
+    the results by job key and the code version they were made with."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    runs_dir = out_dir / "runs"
+    code = code_version()
+    files = {key: run_file(runs_dir, key, job, code) for key, job in jobs.items()}
+    with StudyLock(out_dir, "sandframe reproduce"):  # a second one into this folder is refused
+        results = {key: r for key in jobs if (r := load_run(files[key])) is not None}
+        todo = {key: job for key, job in jobs.items() if key not in results}
+        if progress:
+            print(f"{what}: {len(jobs)} runs, {len(results)} kept from before in {runs_dir}, "
+                  f"{len(todo)} to run", file=sys.stderr)  # fmt: skip
+        prog = Progress(len(jobs), len(results), progress, what="reproduce", unit="runs")
+
+        def on_result(key, res):
+            save_run(files[key], res)
+            results[key] = res
+            prog.update(
+                [{"key": key, "status": res["status"], "message": res.get("message", ""), "point": {}}]
+            )
+
+        if todo:
+            try:
+                execute(todo, on_result, fmus=build_fmus_bytes(True, True), **where)
+            except KeyboardInterrupt:
+                done = sum(1 for k in jobs if k in results and results[k]["status"] == "ok")
+                print(f"{what}: interrupted; {done} of {len(jobs)} runs kept in {runs_dir}: the same "
+                      "command goes on from them", file=sys.stderr)  # fmt: skip
+                raise
+    return results, code
+
+
 def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: float | None = None,
                     progress: bool = True, steady_from_s: float | None = None, n_grains: int | None = None,
                     first_seed: int = 1, **where) -> dict:  # fmt: skip
@@ -174,33 +209,7 @@ def reproduce_seeds(out_dir: Path, seeds: int, quick: bool = False, duration_s: 
             soil = {**deposit, "preset": preset, "seed": seed}
             jobs[f"{preset}-seed{seed}"] = {"name": preset, "data": {**base, "soil": soil},
                                             "variants": structures(), "base_dir": None}  # fmt: skip
-    out_dir.mkdir(parents=True, exist_ok=True)
-    runs_dir = out_dir / "runs"
-    code = code_version()
-    files = {key: run_file(runs_dir, key, job, code) for key, job in jobs.items()}
-    with StudyLock(out_dir, "sandframe reproduce"):  # a second one into this folder is refused
-        results = {key: r for key in jobs if (r := load_run(files[key])) is not None}
-        todo = {key: job for key, job in jobs.items() if key not in results}
-        if progress:
-            print(f"reproduce: {len(jobs)} runs, {len(results)} kept from before in {runs_dir}, "
-                  f"{len(todo)} to run", file=sys.stderr)  # fmt: skip
-        prog = Progress(len(jobs), len(results), progress, what="reproduce", unit="runs")
-
-        def on_result(key, res):
-            save_run(files[key], res)  # kept as it comes: Ctrl-C or a killed driver loses no finished run
-            results[key] = res
-            prog.update(
-                [{"key": key, "status": res["status"], "message": res.get("message", ""), "point": {}}]
-            )
-
-        if todo:
-            try:
-                execute(todo, on_result, fmus=build_fmus_bytes(True, True), **where)
-            except KeyboardInterrupt:
-                done = sum(1 for k in jobs if k in results and results[k]["status"] == "ok")
-                print(f"reproduce: interrupted; {done} of {len(jobs)} runs kept in {runs_dir}: the same "
-                      "command goes on from them", file=sys.stderr)  # fmt: skip
-                raise
+    results, code = run_kept(jobs, out_dir, progress, "reproduce", **where)
     per_seed, per_seed_steady = [], []
     for seed in seed_list:
         runs = {"bedrock": _member_runs(results, "bedrock")}
