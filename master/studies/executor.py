@@ -10,6 +10,7 @@ its own) before the members that use it start.
 """
 
 import hashlib
+import logging
 import math
 import os
 import signal
@@ -258,8 +259,18 @@ def _client(workers, scheduler, futures: dict):
         client = connect(scheduler)
     else:
         client = Client(cluster, set_as_default=False)
+    quieted = {}
     try:
         yield client
+    except KeyboardInterrupt:
+        # Ctrl-C inside one of Dask's sync calls can leave a callback that fails in Dask's own
+        # code as the loop stops (distributed.utils.sync's cancel: "cannot access free variable
+        # 'future'"), logged by tornado as a traceback under our message (seen about one Ctrl-C in
+        # five): quiet while this client and cluster close, as they were going to.
+        for name in ("tornado.application", "distributed"):
+            quieted[name] = logging.getLogger(name).level
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+        raise
     finally:
         for fut in futures:
             fut.cancel()
@@ -274,6 +285,8 @@ def _client(workers, scheduler, futures: dict):
         client.close()
         if cluster is not None:
             cluster.close()
+        for name, level in quieted.items():  # a notebook's later studies log as before
+            logging.getLogger(name).setLevel(level)
 
 
 def _quiet_logs() -> None:
