@@ -95,15 +95,18 @@ class CrackedFrame(GuardedSlave):
         local = dict(
             causality=Fmi2Causality.local, variability=Fmi2Variability.fixed, initial=Fmi2Initial.calculated
         )
-        for j in range(self.n_out):
-            for q, desc, _ in NODE_OUTPUTS:
-                getter = lambda j=j, v=self._node[q]: v[j]  # noqa: E731
-                self.register_variable(
-                    Real(
-                        f"node{j + 1}.{q}", description=f"output node {j + 1}: {desc}", getter=getter, **out
-                    ),
-                    nested=False,
-                )
+
+        def node_outputs(table):  # every output node's quantities of one table, node by node
+            for j in range(self.n_out):
+                for q, desc, _ in table:
+                    getter = lambda j=j, v=self._node[q]: v[j]  # noqa: E731
+                    self.register_variable(
+                        Real(f"node{j + 1}.{q}", description=f"output node {j + 1}: {desc}", getter=getter,
+                             **out),
+                        nested=False,
+                    )  # fmt: skip
+
+        node_outputs(NODE_OUTPUTS)
         self.register_variable(Real(BASE_REACTION[0], description=BASE_REACTION[1], **out))
         for j in range(self.n_out):
             height = (
@@ -128,15 +131,7 @@ class CrackedFrame(GuardedSlave):
                 description="absolute horizontal acceleration of the base (drives the sway) [m/s2]",
             )
         )
-        for j in range(self.n_out):
-            for q, desc, _ in NODE_OUTPUTS_X:
-                getter = lambda j=j, v=self._node[q]: v[j]  # noqa: E731
-                self.register_variable(
-                    Real(
-                        f"node{j + 1}.{q}", description=f"output node {j + 1}: {desc}", getter=getter, **out
-                    ),
-                    nested=False,
-                )
+        node_outputs(NODE_OUTPUTS_X)
         self.register_variable(Real(BASE_SHEAR[0], description=BASE_SHEAR[1], **out))
         for j in range(self.n_out):
             self.register_variable(
